@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(toolpose VERSION 0.1.0 DESCRIPTION "Tool pose of a mill-turn machine from CAN" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(TOOLPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(TOOLPOSE_BUILD_TESTS "Build the tests" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+include(cmake/ToolposeTarget.cmake)
+include(cmake/Embed.cmake)
+
+add_subdirectory(kinematics)
+add_subdirectory(machine)
+add_subdirectory(tools)
+
+if(TOOLPOSE_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,122 @@
+#include "toolpose/kinematics/tree.hpp"
+
+#include <map>
+
+namespace toolpose::kinematics {
+
+Model Model::build(const std::vector<JointSpec>& joints) {
+  std::map<std::string, int, std::less<>> joint_by_name;
+  std::map<std::string, int, std::less<>> joint_by_child;
+  for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
+    const JointSpec& js = joints[i];
+    if (js.name.empty()) throw TreeError(i, "name", "joint name is empty");
+    if (js.parent.empty()) throw TreeError(i, "parent", "parent frame name is empty");
+    if (js.child.empty()) throw TreeError(i, "child", "child frame name is empty");
+    if (!joint_by_name.emplace(js.name, i).second) {
+      throw TreeError(i, "name", "duplicate joint name '" + js.name + "'");
+    }
+    if (js.parent == js.child) {
+      throw TreeError(i, "child", "frame '" + js.child + "' is its own parent");
+    }
+    if (auto [it, inserted] = joint_by_child.emplace(js.child, i); !inserted) {
+      throw TreeError(i, "child",
+                      "frame '" + js.child + "' already has a parent joint '" +
+                          joints[it->second].name + "'");
+    }
+  }
+  if (joints.empty()) throw TreeError(-1, "", "the tree has no joints");
+
+  // Roots are parents that are no joint's child; exactly one is allowed.
+  std::string root;
+  for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
+    const std::string& parent = joints[i].parent;
+    if (joint_by_child.count(parent) != 0 || parent == root) continue;
+    if (!root.empty()) {
+      throw TreeError(i, "parent",
+                      "two root frames, '" + root + "' and '" + parent +
+                          "': every frame but one must be some joint's child");
+    }
+    root = parent;
+  }
+  if (root.empty()) throw TreeError(0, "parent", "no root frame: the joints form a cycle");
+
+  std::multimap<std::string, int, std::less<>> children;  // parent frame → joint indices
+  for (int i = 0; i < static_cast<int>(joints.size()); ++i) children.emplace(joints[i].parent, i);
+
+  Model m;
+  m.frame_names_.push_back(root);
+  m.parents_.push_back(-1);
+  m.joints_.emplace_back();
+  m.joint_names_.emplace_back();
+  m.value_offsets_.push_back(0);
+
+  // Depth-first from the root, children in input order, so parent(i) < i.
+  std::vector<std::pair<int, int>> stack;  // (joint index, parent frame index)
+  auto push_children = [&](const std::string& frame, int frame_index) {
+    auto [lo, hi] = children.equal_range(frame);
+    std::vector<int> kids;
+    for (auto it = lo; it != hi; ++it) kids.push_back(it->second);
+    for (auto it = kids.rbegin(); it != kids.rend(); ++it) stack.emplace_back(*it, frame_index);
+  };
+  push_children(root, 0);
+  while (!stack.empty()) {
+    const auto [ji, parent_index] = stack.back();
+    stack.pop_back();
+    const JointSpec& js = joints[ji];
+    const int index = m.frame_count();
+    m.frame_names_.push_back(js.child);
+    m.parents_.push_back(parent_index);
+    m.joints_.push_back(js.joint);
+    m.joint_names_.push_back(js.name);
+    m.value_offsets_.push_back(m.value_count_);
+    m.value_count_ += joint_value_count(js.joint.type);
+    push_children(js.child, index);
+  }
+  // Joints not reached from the root hang in a cycle of their own.
+  if (m.frame_count() != static_cast<int>(joints.size()) + 1) {
+    for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
+      if (!m.find_frame(joints[i].child)) {
+        throw TreeError(i, "parent",
+                        "joint '" + joints[i].name + "' is part of a cycle not connected to root '" +
+                            root + "'");
+      }
+    }
+  }
+  return m;
+}
+
+std::optional<int> Model::find_frame(std::string_view name) const {
+  for (int i = 0; i < frame_count(); ++i) {
+    if (frame_names_[i] == name) return i;
+  }
+  return std::nullopt;
+}
+
+std::optional<int> Model::find_joint(std::string_view name) const {
+  for (int i = 1; i < frame_count(); ++i) {
+    if (joint_names_[i] == name) return i;
+  }
+  return std::nullopt;
+}
+
+void forward_kinematics(const Model& model, std::span<const double> q, State& state) {
+  if (static_cast<int>(q.size()) != model.value_count()) {
+    throw std::invalid_argument("forward_kinematics: expected " +
+                                std::to_string(model.value_count()) + " joint values, got " +
+                                std::to_string(q.size()));
+  }
+  if (static_cast<int>(state.T_root_frame.size()) != model.frame_count()) {
+    throw std::invalid_argument("forward_kinematics: state was made for another model");
+  }
+  state.T_root_frame[0] = Transform::identity();
+  for (int i = 1; i < model.frame_count(); ++i) {
+    state.T_root_frame[i] = state.T_root_frame[model.parent(i)] *
+                            joint_transform(model.joint(i), q.data() + model.value_offset(i));
+  }
+}
+
+Transform relative_pose(const State& state, int reference, int target) {
+  return state.T_root_frame[reference].inverse() * state.T_root_frame[target];
+}
+
+}  // namespace toolpose::kinematics

@@ -1,0 +1,14 @@
+# toolpose::machine — the machine model: machine files, the embedded default, poses.
+add_library(toolpose_machine
+  src/json_reader.cpp
+  src/machine.cpp
+  src/machine_file.cpp
+  src/pose.cpp
+  src/pose_json.cpp
+)
+add_library(toolpose::machine ALIAS toolpose_machine)
+target_include_directories(toolpose_machine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics nlohmann_json::nlohmann_json)
+toolpose_embed_text(toolpose_machine default_machine_json
+                    ${PROJECT_SOURCE_DIR}/examples/machines/mill-turn-xyc.json)
+toolpose_set_warnings(toolpose_machine)

@@ -1,0 +1,82 @@
+#pragma once
+/// The machine model: a kinematic tree with named joint values in interface units (mm, deg),
+/// limits, the reference and tool frames, and the CAN mapping of its axes.
+
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "toolpose/kinematics/dh.hpp"
+#include "toolpose/kinematics/tree.hpp"
+
+namespace toolpose::machine {
+
+struct Limits {
+  double lower;
+  double upper;
+};
+
+/// A joint as the machine file describes it (units of the file: mm and degrees).
+struct JointDescription {
+  std::string name;
+  kinematics::JointType type = kinematics::JointType::fixed;
+  std::string parent;
+  std::string child;
+  Eigen::Vector3d origin_xyz_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d origin_rpy_deg = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  ///< normalised
+  std::optional<Limits> limits;
+  double pitch_mm_per_turn = 0;  ///< screw joints
+  /// DH parameters in mm and degrees, when the joint is given by `dh` instead of origin/axis.
+  std::optional<kinematics::DhConvention> dh_convention;
+  kinematics::DhParams dh_deg;  ///< theta_rad and alpha_rad hold degrees here
+};
+
+/// One joint value at the interface: "X" for a 1-DoF joint, "J.angle" for multi-value joints.
+struct JointValue {
+  std::string name;
+  std::string unit;  ///< "mm", "deg" or "" (quaternion components)
+  int frame;         ///< the model frame whose joint this value drives
+  int q_index;       ///< index into the kinematics configuration vector
+  bool angle;        ///< converted deg → rad for the kinematics
+  bool wrap;         ///< pure rotation: reduced to [−180, 180] first (exact at quarter turns)
+  std::optional<Limits> limits;
+};
+
+/// An axis fed from CAN: joint value = scale · signal + offset.
+struct AxisMapping {
+  std::string joint;    ///< a JointValue name
+  std::string message;  ///< empty when the file gave only the signal name
+  std::string signal;
+  double scale = 1;
+  double offset = 0;
+};
+
+struct Machine {
+  std::string name;
+  std::string reference_frame;
+  std::string tool_frame;
+  std::vector<JointDescription> joints;  ///< in file order
+  kinematics::Model model;
+  int reference_index = 0;
+  int tool_index = 0;
+  std::vector<JointValue> values;  ///< movable joint values, in file order
+  std::string dbc;                 ///< `can.dbc` as written in the file (empty if none)
+  std::string dbc_path;            ///< resolved against the machine file's folder
+  std::vector<AxisMapping> axes;   ///< in file order
+  std::string source;              ///< the file it came from, or "<embedded>"
+
+  /// Index into `values` by name.
+  std::optional<int> find_value(std::string_view value_name) const;
+};
+
+/// The configuration vector for the kinematics from values in interface units (one per
+/// Machine::values entry, same order). `q` must have model.value_count() entries; values of
+/// quaternion joints are passed through unnormalised.
+void to_configuration(const Machine& m, std::span<const double> values, std::span<double> q);
+
+/// True when the value lies within its limits (or has none).
+bool within_limits(const JointValue& v, double value);
+
+}  // namespace toolpose::machine

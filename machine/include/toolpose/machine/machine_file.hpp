@@ -1,0 +1,37 @@
+#pragma once
+/// Reading and writing machine files (contract §2) and the embedded default machine (§3).
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "toolpose/machine/json_reader.hpp"
+#include "toolpose/machine/machine.hpp"
+
+namespace toolpose::machine {
+
+/// A machine file that cannot be used. what() is the one-line message for the user:
+/// `FILE: JSON.PATH: reason` (or `FILE:LINE:COLUMN: reason` for JSON syntax errors).
+using MachineFileError = InputFileError;
+
+/// Parses and validates machine-file text. `source_name` names it in messages; `base_dir` is
+/// where `can.dbc` is resolved. Throws MachineFileError.
+Machine parse_machine(std::string_view text, const std::string& source_name,
+                      const std::filesystem::path& base_dir);
+
+/// Reads and parses a machine file. Throws MachineFileError (also when it cannot be read).
+Machine load_machine_file(const std::filesystem::path& path);
+
+/// The embedded default machine `mill-turn-xyc` (contract §3).
+const Machine& default_machine();
+
+/// The text of the embedded default machine file.
+std::string_view default_machine_text();
+
+/// The machine in the machine-file format (the joints as described, the CAN part as given).
+nlohmann::ordered_json machine_to_json(const Machine& m);
+
+}  // namespace toolpose::machine

@@ -1,0 +1,326 @@
+#include "toolpose/machine/machine_file.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "toolpose/kinematics/angles.hpp"
+#include "toolpose/kinematics/euler.hpp"
+#include "toolpose/machine/json_reader.hpp"
+#include "toolpose/machine/pose_json.hpp"
+
+namespace toolpose::embedded {
+extern const std::string_view default_machine_json;
+}
+
+namespace toolpose::machine {
+namespace {
+
+using nlohmann::json;
+using Reader = JsonReader;
+namespace kin = toolpose::kinematics;
+
+constexpr std::string_view kFormat = "toolpose-machine/1";
+
+std::optional<kin::JointType> parse_joint_type(std::string_view s) {
+  using T = kin::JointType;
+  for (T t : {T::fixed, T::revolute, T::continuous, T::prismatic, T::screw, T::cylindrical,
+              T::planar, T::spherical, T::floating}) {
+    if (kin::to_string(t) == s) return t;
+  }
+  return std::nullopt;
+}
+
+JointDescription read_joint(const Reader& r, const json& j, const std::string& path) {
+  r.expect_object(j, path);
+  r.only_keys(j, path, {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh"});
+  JointDescription d;
+  d.name = r.string(r.required(j, path, "name"), Reader::member(path, "name"));
+  const std::string type_path = Reader::member(path, "type");
+  const std::string type = r.string(r.required(j, path, "type"), type_path);
+  auto t = parse_joint_type(type);
+  if (!t) {
+    r.fail(type_path, "unknown joint type '" + type +
+                          "' (expected fixed, revolute, continuous, prismatic, screw, "
+                          "cylindrical, planar, spherical or floating)");
+  }
+  d.type = *t;
+  d.parent = r.string(r.required(j, path, "parent"), Reader::member(path, "parent"));
+  d.child = r.string(r.required(j, path, "child"), Reader::member(path, "child"));
+
+  if (auto it = j.find("dh"); it != j.end()) {
+    const std::string dh_path = Reader::member(path, "dh");
+    if (j.contains("origin") || j.contains("axis")) {
+      r.fail(dh_path, "give either dh or origin/axis, not both");
+    }
+    using T = kin::JointType;
+    if (d.type != T::revolute && d.type != T::continuous && d.type != T::prismatic &&
+        d.type != T::fixed) {
+      r.fail(dh_path, "dh parameters are for revolute, continuous, prismatic and fixed joints");
+    }
+    r.expect_object(*it, dh_path);
+    r.only_keys(*it, dh_path, {"convention", "a", "alpha", "d", "theta"});
+    const std::string conv_path = Reader::member(dh_path, "convention");
+    const std::string conv = r.string(r.required(*it, dh_path, "convention"), conv_path);
+    if (conv == "classic") {
+      d.dh_convention = kin::DhConvention::classic;
+    } else if (conv == "modified") {
+      d.dh_convention = kin::DhConvention::modified;
+    } else {
+      r.fail(conv_path, "unknown convention '" + conv + "' (expected classic or modified)");
+    }
+    d.dh_deg.a_mm = r.number_or(*it, dh_path, "a", 0);
+    d.dh_deg.alpha_rad = r.number_or(*it, dh_path, "alpha", 0);
+    d.dh_deg.d_mm = r.number_or(*it, dh_path, "d", 0);
+    d.dh_deg.theta_rad = r.number_or(*it, dh_path, "theta", 0);
+    d.axis = Eigen::Vector3d::UnitZ();
+  }
+
+  if (auto it = j.find("origin"); it != j.end()) {
+    const std::string origin_path = Reader::member(path, "origin");
+    r.expect_object(*it, origin_path);
+    r.only_keys(*it, origin_path, {"xyz", "rpy"});
+    if (auto xyz = it->find("xyz"); xyz != it->end()) {
+      d.origin_xyz_mm = r.vec3(*xyz, Reader::member(origin_path, "xyz"));
+    }
+    if (auto rpy = it->find("rpy"); rpy != it->end()) {
+      d.origin_rpy_deg = r.vec3(*rpy, Reader::member(origin_path, "rpy"));
+    }
+  }
+  if (auto it = j.find("axis"); it != j.end()) {
+    const std::string axis_path = Reader::member(path, "axis");
+    const Eigen::Vector3d axis = r.vec3(*it, axis_path);
+    const double n = axis.norm();
+    if (!(n > 0)) r.fail(axis_path, "axis has zero length");
+    if (!std::isfinite(n)) r.fail(axis_path, "axis length is not finite");
+    d.axis = axis / n;
+  }
+
+  const bool one_value = kin::joint_value_count(d.type) == 1;
+  const std::string limits_path = Reader::member(path, "limits");
+  if (auto it = j.find("limits"); it != j.end()) {
+    if (d.type == kin::JointType::continuous) {
+      r.fail(limits_path, "continuous joints have no limits (use type revolute)");
+    }
+    if (!one_value) r.fail(limits_path, "limits apply to joints with one value only");
+    r.expect_object(*it, limits_path);
+    r.only_keys(*it, limits_path, {"lower", "upper"});
+    Limits l{r.number(r.required(*it, limits_path, "lower"), Reader::member(limits_path, "lower")),
+             r.number(r.required(*it, limits_path, "upper"), Reader::member(limits_path, "upper"))};
+    if (l.lower > l.upper) {
+      std::ostringstream msg;
+      msg << "lower (" << l.lower << ") is greater than upper (" << l.upper << ")";
+      r.fail(limits_path, msg.str());
+    }
+    d.limits = l;
+  } else if (d.type == kin::JointType::revolute) {
+    r.fail(limits_path, "missing (required for revolute joints; use continuous for none)");
+  }
+
+  const std::string pitch_path = Reader::member(path, "pitch");
+  if (auto it = j.find("pitch"); it != j.end()) {
+    if (d.type != kin::JointType::screw) r.fail(pitch_path, "only screw joints have a pitch");
+    d.pitch_mm_per_turn = r.number(*it, pitch_path);
+  } else if (d.type == kin::JointType::screw) {
+    r.fail(pitch_path, "missing (required for screw joints: mm per 360 deg)");
+  }
+  return d;
+}
+
+kin::Joint to_kinematics(const JointDescription& d) {
+  const kin::Transform origin{
+      kin::rpy_to_matrix(kin::deg_to_rad(d.origin_rpy_deg.x()), kin::deg_to_rad(d.origin_rpy_deg.y()),
+                         kin::deg_to_rad(d.origin_rpy_deg.z())),
+      d.origin_xyz_mm};
+  if (!d.dh_convention) {
+    return kin::make_joint(d.type, origin, d.axis, d.pitch_mm_per_turn / (2 * kin::kPi));
+  }
+  const kin::DhParams p{kin::deg_to_rad(d.dh_deg.theta_rad), d.dh_deg.d_mm, d.dh_deg.a_mm,
+                        kin::deg_to_rad(d.dh_deg.alpha_rad)};
+  const kin::Transform dh = kin::dh_transform(*d.dh_convention, p);
+  if (*d.dh_convention == kin::DhConvention::modified) {
+    return kin::make_joint(d.type, dh, Eigen::Vector3d::UnitZ());  // origin · motion about z
+  }
+  // Classic: the motion about the parent's z comes first, the constant part after it.
+  kin::Joint j = kin::make_joint(d.type, kin::Transform::identity(), Eigen::Vector3d::UnitZ());
+  j.tip = dh;
+  j.has_tip = true;
+  return j;
+}
+
+std::string frame_list(const kin::Model& m) {
+  std::string s;
+  for (int i = 0; i < m.frame_count(); ++i) s += (i ? ", " : "") + m.frame_name(i);
+  return s;
+}
+
+int frame_index(const Reader& r, const kin::Model& m, const json& doc, std::string_view key) {
+  const std::string name = r.string(r.required(doc, "", key), std::string(key));
+  auto f = m.find_frame(name);
+  if (!f) r.fail(std::string(key), "unknown frame '" + name + "' (frames: " + frame_list(m) + ")");
+  return *f;
+}
+
+void add_values(Machine& m) {
+  for (const JointDescription& d : m.joints) {
+    const auto names = kin::joint_value_names(d.type);
+    if (names.empty()) continue;
+    const int frame = *m.model.find_joint(d.name);
+    for (int k = 0; k < static_cast<int>(names.size()); ++k) {
+      JointValue v;
+      v.name = names.size() == 1 ? d.name : d.name + "." + std::string(names[k]);
+      v.angle = kin::joint_value_is_angle(d.type, k);
+      v.unit = v.angle ? "deg" : (names[k].front() == 'q' ? "" : "mm");
+      v.frame = frame;
+      v.q_index = m.model.value_offset(frame) + k;
+      v.wrap = v.angle && d.type != kin::JointType::screw;
+      v.limits = d.limits;
+      m.values.push_back(std::move(v));
+    }
+  }
+}
+
+void read_can(const Reader& r, const json& doc, Machine& m, const std::filesystem::path& base_dir) {
+  if (auto it = doc.find("can"); it != doc.end()) {
+    r.expect_object(*it, "can");
+    r.only_keys(*it, "can", {"dbc"});
+    m.dbc = r.string(r.required(*it, "can", "dbc"), "can.dbc");
+    m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
+  }
+  auto it = doc.find("axes");
+  if (it == doc.end()) return;
+  r.expect_object(*it, "axes");
+  if (!it->empty() && m.dbc.empty()) {
+    r.fail("can", "missing: the axes are mapped to CAN signals, so can.dbc must name the DBC file");
+  }
+  for (const auto& [name, spec] : it->items()) {
+    const std::string path = "axes." + name;
+    if (!m.find_value(name)) {
+      std::string list;
+      for (const auto& v : m.values) list += (list.empty() ? "" : ", ") + v.name;
+      r.fail(path, "no movable joint value '" + name + "' (values: " + list + ")");
+    }
+    r.expect_object(spec, path);
+    r.only_keys(spec, path, {"signal", "scale", "offset"});
+    AxisMapping a;
+    a.joint = name;
+    const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
+    if (auto dot = signal.find('.'); dot != std::string::npos) {
+      a.message = signal.substr(0, dot);
+      a.signal = signal.substr(dot + 1);
+      if (a.message.empty() || a.signal.empty()) {
+        r.fail(path + ".signal", "expected \"Signal\" or \"Message.Signal\", got '" + signal + "'");
+      }
+    } else {
+      a.signal = signal;
+    }
+    a.scale = r.number_or(spec, path, "scale", 1);
+    a.offset = r.number_or(spec, path, "offset", 0);
+    m.axes.push_back(std::move(a));
+  }
+}
+
+}  // namespace
+
+Machine parse_machine(std::string_view text, const std::string& source_name,
+                      const std::filesystem::path& base_dir) {
+  const Reader r(source_name);
+  const json doc = parse_json_text(text, source_name);
+  r.expect_object(doc, "");
+  r.only_keys(doc, "",
+              {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes"});
+  const std::string format = r.string(r.required(doc, "", "format"), "format");
+  if (format != kFormat) {
+    r.fail("format", "unsupported format '" + format + "' (expected " + std::string(kFormat) + ")");
+  }
+  Machine m;
+  m.source = source_name;
+  m.name = r.string(r.required(doc, "", "name"), "name");
+
+  const json& joints = r.required(doc, "", "joints");
+  if (!joints.is_array() || joints.empty()) r.fail("joints", "expected a non-empty array of joints");
+  std::vector<kin::JointSpec> specs;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const std::string path = "joints[" + std::to_string(i) + "]";
+    m.joints.push_back(read_joint(r, joints[i], path));
+    const JointDescription& d = m.joints.back();
+    specs.push_back({d.name, d.parent, d.child, to_kinematics(d)});
+  }
+  try {
+    m.model = kin::Model::build(specs);
+  } catch (const kin::TreeError& e) {
+    const std::string path =
+        e.joint_index() < 0 ? "joints"
+                            : Reader::member("joints[" + std::to_string(e.joint_index()) + "]",
+                                             e.field());
+    r.fail(path, e.what());
+  }
+  m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
+  m.tool_frame = r.string(r.required(doc, "", "tool_frame"), "tool_frame");
+  m.reference_index = frame_index(r, m.model, doc, "reference_frame");
+  m.tool_index = frame_index(r, m.model, doc, "tool_frame");
+  add_values(m);
+  read_can(r, doc, m, base_dir);
+  return m;
+}
+
+Machine load_machine_file(const std::filesystem::path& path) {
+  const std::string text = read_text_file(path.string(), "machine file");
+  return parse_machine(text, path.string(), path.parent_path());
+}
+
+std::string_view default_machine_text() { return embedded::default_machine_json; }
+
+const Machine& default_machine() {
+  static const Machine m = [] {
+    Machine d = parse_machine(default_machine_text(), "<embedded>", {});
+    d.dbc_path.clear();  // the default machine's DBC is the embedded one
+    return d;
+  }();
+  return m;
+}
+
+nlohmann::ordered_json machine_to_json(const Machine& m) {
+  using ojson = nlohmann::ordered_json;
+  ojson doc;
+  doc["format"] = kFormat;
+  doc["name"] = m.name;
+  doc["reference_frame"] = m.reference_frame;
+  doc["tool_frame"] = m.tool_frame;
+  ojson joints = ojson::array();
+  for (const JointDescription& d : m.joints) {
+    ojson j;
+    j["name"] = d.name;
+    j["type"] = kin::to_string(d.type);
+    j["parent"] = d.parent;
+    j["child"] = d.child;
+    if (d.dh_convention) {
+      j["dh"] = {{"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
+                 {"a", json_number(d.dh_deg.a_mm)},
+                 {"alpha", json_number(d.dh_deg.alpha_rad)},
+                 {"d", json_number(d.dh_deg.d_mm)},
+                 {"theta", json_number(d.dh_deg.theta_rad)}};
+    } else {
+      j["origin"] = {{"xyz", json_vector(d.origin_xyz_mm)}, {"rpy", json_vector(d.origin_rpy_deg)}};
+      if (d.type != kin::JointType::fixed) j["axis"] = json_vector(d.axis);
+    }
+    if (d.limits) {
+      j["limits"] = {{"lower", json_number(d.limits->lower)}, {"upper", json_number(d.limits->upper)}};
+    }
+    if (d.type == kin::JointType::screw) j["pitch"] = json_number(d.pitch_mm_per_turn);
+    joints.push_back(std::move(j));
+  }
+  doc["joints"] = std::move(joints);
+  if (!m.dbc.empty()) doc["can"] = {{"dbc", m.dbc}};
+  ojson axes = ojson::object();
+  for (const AxisMapping& a : m.axes) {
+    axes[a.joint] = {{"signal", a.message.empty() ? a.signal : a.message + "." + a.signal},
+                     {"scale", json_number(a.scale)},
+                     {"offset", json_number(a.offset)}};
+  }
+  doc["axes"] = std::move(axes);
+  return doc;
+}
+
+}  // namespace toolpose::machine

@@ -1,0 +1,3 @@
+add_subdirectory(kinematics)
+add_subdirectory(machine)
+add_subdirectory(tools)

@@ -1,0 +1,14 @@
+# toolpose::tools — the subcommands of the `toolpose` executable, as a library the tests call.
+add_library(toolpose_tools
+  command.cpp
+  dh_command.cpp
+  fk_command.cpp
+)
+add_library(toolpose::tools ALIAS toolpose_tools)
+target_include_directories(toolpose_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(toolpose_tools PUBLIC toolpose::machine CLI11::CLI11)
+toolpose_set_warnings(toolpose_tools)
+
+add_executable(toolpose main.cpp)
+target_link_libraries(toolpose PRIVATE toolpose::tools)
+toolpose_set_warnings(toolpose)

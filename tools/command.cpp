@@ -1,0 +1,15 @@
+#include "command.hpp"
+
+#include "toolpose/machine/machine_file.hpp"
+
+namespace toolpose::tools {
+
+std::shared_ptr<const machine::Machine> select_machine(const std::string& path) {
+  if (path.empty()) {
+    // The default lives for the whole program; share it without copying or owning it.
+    return {std::shared_ptr<const machine::Machine>{}, &machine::default_machine()};
+  }
+  return std::make_shared<const machine::Machine>(machine::load_machine_file(path));
+}
+
+}  // namespace toolpose::tools
