@@ -4,7 +4,7 @@
 /// Rodrigues' form: R(n̂, α) = P + (I − P)·cos α + [n̂]×·sin α with P = n̂n̂ᵀ, the projector onto
 /// the axis: the component along n̂ stays, the perpendicular part turns by α. R(n̂, α) = R(−n̂, −α).
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace toolpose::kinematics {
 

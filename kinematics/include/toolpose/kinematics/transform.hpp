@@ -6,7 +6,7 @@
 /// Then T_a_c = T_a_b · T_b_c and T_b_a = T_a_b⁻¹. Stored as a rotation and a translation
 /// rather than a 4×4 matrix: composing costs 36 multiplications instead of 64.
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace toolpose::kinematics {
 

@@ -1,0 +1,52 @@
+#include "toolpose/kinematics/angles.hpp"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "support/test_support.hpp"
+
+namespace toolpose::kinematics {
+namespace {
+
+TEST(Angles, DegreesAndRadiansAreExactAtQuarterTurns) {
+  EXPECT_EQ(deg_to_rad(90), kHalfPi);
+  EXPECT_EQ(deg_to_rad(180), kPi);
+  EXPECT_EQ(deg_to_rad(-90), -kHalfPi);
+  EXPECT_EQ(rad_to_deg(kHalfPi), 90.0);
+  EXPECT_EQ(rad_to_deg(kPi), 180.0);
+  EXPECT_EQ(rad_to_deg(-kPi), -180.0);
+}
+
+TEST(Angles, SinCosIsExactAtQuarterTurns) {
+  const double turns[] = {0, kHalfPi, kPi, 3 * kHalfPi, 2 * kPi, -kHalfPi, -kPi, -2 * kPi};
+  const double sin_expected[] = {0, 1, 0, -1, 0, -1, 0, 0};
+  const double cos_expected[] = {1, 0, -1, 0, 1, 0, -1, 1};
+  for (int i = 0; i < 8; ++i) {
+    const SinCos sc = sin_cos(turns[i]);
+    EXPECT_EQ(sc.sin, sin_expected[i]) << turns[i];
+    EXPECT_EQ(sc.cos, cos_expected[i]) << turns[i];
+  }
+}
+
+TEST(Angles, SinCosAgreesWithTheLibraryElsewhere) {
+  for (int i = 0; i < 10000; ++i) {
+    const double a = test::uniform(-20, 20);
+    const SinCos sc = sin_cos(a);
+    EXPECT_NEAR(sc.sin, std::sin(a), 4e-16) << a;
+    EXPECT_NEAR(sc.cos, std::cos(a), 4e-16) << a;
+  }
+}
+
+TEST(Angles, WrapAndUnwrap) {
+  EXPECT_EQ(wrap_deg(270), -90);
+  EXPECT_EQ(wrap_deg(-190), 170);
+  EXPECT_EQ(wrap_deg(720.5), 0.5);
+  EXPECT_NEAR(wrap_rad(3 * kPi / 2), -kHalfPi, 1e-15);
+  // Continuous axes: the representative nearest the previous value, never a jump of 2π.
+  EXPECT_NEAR(unwrap_near(-kPi + 0.1, kPi - 0.1), kPi + 0.1, 1e-12);
+  EXPECT_NEAR(unwrap_near(0.2, 10 * kPi), 10 * kPi + 0.2, 1e-12);
+}
+
+}  // namespace
+}  // namespace toolpose::kinematics
