@@ -24,10 +24,10 @@ void add_dh_options(CLI::App& cmd, DhOptions& options) {
 
 ordered_json dh_from_axes_text(std::string_view text, const std::string& source_name) {
   const machine::JsonReader r(source_name);
-  const nlohmann::json doc = machine::parse_json_text(text, source_name);
+  const nlohmann::ordered_json doc = machine::parse_json_text(text, source_name);
   r.expect_object(doc, "");
   r.only_keys(doc, "", {"axes", "base_x"});
-  const nlohmann::json& axes = r.required(doc, "", "axes");
+  const nlohmann::ordered_json& axes = r.required(doc, "", "axes");
   if (!axes.is_array() || axes.empty()) r.fail("axes", "expected a non-empty array of axis lines");
   std::vector<kin::AxisLine> lines;
   for (std::size_t i = 0; i < axes.size(); ++i) {

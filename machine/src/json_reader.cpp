@@ -3,11 +3,46 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 namespace toolpose::machine {
 
-using nlohmann::json;
+using json = nlohmann::ordered_json;
+
+namespace {
+
+// Line and column (1-based) of the first number token equal to `token` outside strings.
+std::optional<std::pair<std::size_t, std::size_t>> find_number_token(std::string_view text,
+                                                                      std::string_view token) {
+  std::size_t line = 1, column = 1;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+        ++column;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (text.compare(i, token.size(), token) == 0 &&
+               (i == 0 || std::string_view(" \t\r\n,:[").find(text[i - 1]) != std::string_view::npos)) {
+      return std::pair{line, column};
+    }
+    if (c == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 json parse_json_text(std::string_view text, const std::string& source_name) {
   try {
@@ -28,6 +63,19 @@ json parse_json_text(std::string_view text, const std::string& source_name) {
     if (auto pos = reason.find(": "); pos != std::string::npos) reason = reason.substr(pos + 2);
     throw InputFileError(source_name + ":" + std::to_string(line) + ":" + std::to_string(column) +
                            ": invalid JSON: " + reason);
+  } catch (const json::out_of_range& e) {
+    // A number too large for a double (e.g. 1e999): nlohmann names the token but not where it is.
+    std::string reason = e.what();
+    if (auto pos = reason.find("] "); pos != std::string::npos) reason = reason.substr(pos + 2);
+    std::string where;
+    if (auto q = reason.find('\''); q != std::string::npos) {
+      const std::string token = reason.substr(q + 1, reason.rfind('\'') - q - 1);
+      if (auto at = find_number_token(text, token)) {
+        where = ":" + std::to_string(at->first) + ":" + std::to_string(at->second);
+      }
+    }
+    throw InputFileError(source_name + where + ": invalid JSON: " + reason +
+                         " (not a finite number)");
   }
 }
 

@@ -17,7 +17,7 @@ extern const std::string_view default_machine_json;
 namespace toolpose::machine {
 namespace {
 
-using nlohmann::json;
+using json = nlohmann::ordered_json;
 using Reader = JsonReader;
 namespace kin = toolpose::kinematics;
 

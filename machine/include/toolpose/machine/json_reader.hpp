@@ -19,7 +19,7 @@ class InputFileError : public std::runtime_error {
 };
 
 /// Parses JSON text; syntax errors become InputFileError with line and column.
-nlohmann::json parse_json_text(std::string_view text, const std::string& source_name);
+nlohmann::ordered_json parse_json_text(std::string_view text, const std::string& source_name);
 
 /// Reads a whole file as text; failures become InputFileError naming the file.
 std::string read_text_file(const std::string& path, std::string_view what);
@@ -35,20 +35,20 @@ class JsonReader {
   /// `path.key`, or `key` at the top level.
   static std::string member(const std::string& path, std::string_view key);
 
-  void expect_object(const nlohmann::json& j, const std::string& path) const;
+  void expect_object(const nlohmann::ordered_json& j, const std::string& path) const;
   /// Refuses keys other than `allowed`: a misspelt key is an error, not silently ignored.
-  void only_keys(const nlohmann::json& j, const std::string& path,
+  void only_keys(const nlohmann::ordered_json& j, const std::string& path,
                  std::initializer_list<std::string_view> allowed) const;
-  const nlohmann::json& required(const nlohmann::json& obj, const std::string& path,
+  const nlohmann::ordered_json& required(const nlohmann::ordered_json& obj, const std::string& path,
                                  std::string_view key) const;
   /// A non-empty string.
-  std::string string(const nlohmann::json& j, const std::string& path) const;
+  std::string string(const nlohmann::ordered_json& j, const std::string& path) const;
   /// A finite number.
-  double number(const nlohmann::json& j, const std::string& path) const;
-  double number_or(const nlohmann::json& obj, const std::string& path, std::string_view key,
+  double number(const nlohmann::ordered_json& j, const std::string& path) const;
+  double number_or(const nlohmann::ordered_json& obj, const std::string& path, std::string_view key,
                    double fallback) const;
   /// An array of three finite numbers.
-  Eigen::Vector3d vec3(const nlohmann::json& j, const std::string& path) const;
+  Eigen::Vector3d vec3(const nlohmann::ordered_json& j, const std::string& path) const;
 
  private:
   const std::string& source_;
