@@ -20,11 +20,13 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
 
 include(cmake/ToolposeTarget.cmake)
 include(cmake/Embed.cmake)
 
 add_subdirectory(kinematics)
+add_subdirectory(can)
 add_subdirectory(machine)
 add_subdirectory(tools)
 

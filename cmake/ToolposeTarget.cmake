@@ -6,3 +6,19 @@ function(toolpose_set_warnings target)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
 endfunction()
+
+# toolpose_add_test(NAME LIBS lib... [DEFINITIONS def...]): one GoogleTest executable from
+# NAME.cpp, its tests registered with CTest one by one.
+function(toolpose_add_test name)
+  cmake_parse_arguments(T "" "" "LIBS;DEFINITIONS;DEPENDS" ${ARGN})
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             ${T_DEFINITIONS})
+  if(T_DEPENDS)
+    add_dependencies(${name} ${T_DEPENDS})
+  endif()
+  toolpose_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST)
+endfunction()

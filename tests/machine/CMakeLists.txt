@@ -1,11 +1,2 @@
-function(toolpose_machine_test name)
-  add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE toolpose::machine GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-  target_compile_definitions(${name} PRIVATE TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  toolpose_set_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST)
-endfunction()
-
-toolpose_machine_test(machine_file_test)
-toolpose_machine_test(pose_test)
+toolpose_add_test(machine_file_test LIBS toolpose::machine)
+toolpose_add_test(pose_test LIBS toolpose::machine)

@@ -1,0 +1,11 @@
+# toolpose::can — CAN frames, candump text formats, DBC import and signal decoding, frame sources.
+# Depends on no other project library. <linux/can.h> appears only in the SocketCAN source.
+add_library(toolpose_can
+  src/candump.cpp
+  src/frame.cpp
+  src/line_reader.cpp
+)
+add_library(toolpose::can ALIAS toolpose_can)
+target_include_directories(toolpose_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(toolpose_can PRIVATE ZLIB::ZLIB)
+toolpose_set_warnings(toolpose_can)

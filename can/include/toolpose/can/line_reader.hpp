@@ -1,0 +1,53 @@
+#pragma once
+/// Reads a text file (or stdin) line by line in large blocks; gzip-compressed files are
+/// decompressed transparently (zlib reads uncompressed files unchanged).
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace toolpose::can {
+
+/// A file that cannot be opened or read; what() names it and the reason.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class LineReader {
+ public:
+  /// Opens `path`, or standard input for "-". Throws InputError.
+  explicit LineReader(const std::string& path, std::size_t block_size = 1 << 20);
+  ~LineReader();
+  LineReader(const LineReader&) = delete;
+  LineReader& operator=(const LineReader&) = delete;
+
+  /// The next line without its '\n' (valid until the next call); false at the end. A last line
+  /// without a newline is still returned. Throws InputError on a read error.
+  bool next(std::string_view& line);
+
+  /// 1-based number of the line last returned.
+  std::uint64_t line_number() const { return line_number_; }
+  /// Bytes of the (compressed) file consumed so far, and its size (0 when unknown, e.g. stdin).
+  std::uint64_t position() const;
+  std::uint64_t size() const { return size_; }
+  const std::string& name() const { return name_; }
+
+ private:
+  bool fill();
+
+  struct Gz;
+  std::unique_ptr<Gz> gz_;
+  std::string name_;
+  std::vector<char> buffer_;
+  std::size_t begin_ = 0;  // start of unread data
+  std::size_t end_ = 0;    // end of valid data
+  bool eof_ = false;
+  std::uint64_t line_number_ = 0;
+  std::uint64_t size_ = 0;
+};
+
+}  // namespace toolpose::can

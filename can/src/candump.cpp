@@ -1,0 +1,418 @@
+#include "toolpose/can/candump.hpp"
+
+#include <cstring>
+
+namespace toolpose::can {
+namespace {
+
+constexpr std::uint32_t kErrFlag = 0x20000000;
+
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  return -1;
+}
+
+bool is_blank(char c) { return c == ' ' || c == '\t'; }
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+// A cursor over one line. Every parse step returns an error string or nullptr.
+struct Cursor {
+  std::string_view s;
+  std::size_t i = 0;
+
+  bool done() const { return i >= s.size(); }
+  char peek(std::size_t ahead = 0) const { return i + ahead < s.size() ? s[i + ahead] : '\0'; }
+  void skip_blanks() {
+    while (!done() && is_blank(s[i])) ++i;
+  }
+  // The next run of non-blank characters.
+  std::string_view token() {
+    const std::size_t start = i;
+    while (!done() && !is_blank(s[i])) ++i;
+    return s.substr(start, i - start);
+  }
+};
+
+// Days since 1970-01-01 of a proleptic Gregorian date (Howard Hinnant's days_from_civil).
+std::int64_t days_from_civil(std::int64_t y, unsigned m, unsigned d) {
+  y -= m <= 2;
+  const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
+  const unsigned yoe = static_cast<unsigned>(y - era * 400);
+  const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+  return era * 146097 + static_cast<std::int64_t>(doe) - 719468;
+}
+
+// Reads `count` digits as a number; false when any is not a digit.
+bool fixed_digits(std::string_view s, std::size_t at, std::size_t count, std::int64_t& out) {
+  if (at + count > s.size()) return false;
+  out = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    if (!is_digit(s[at + k])) return false;
+    out = out * 10 + (s[at + k] - '0');
+  }
+  return true;
+}
+
+// FRACTION of 6 or 9 digits → nanoseconds.
+const char* parse_fraction(std::string_view frac, std::int64_t& ns) {
+  if (frac.size() != 6 && frac.size() != 9) {
+    return "timestamp needs 6 or 9 fractional digits";
+  }
+  std::int64_t v;
+  if (!fixed_digits(frac, 0, frac.size(), v)) return "timestamp is not a number";
+  ns = frac.size() == 6 ? v * 1000 : v;
+  return nullptr;
+}
+
+// SECONDS '.' FRACTION, the text between the parentheses.
+const char* parse_seconds(std::string_view t, std::int64_t& ns) {
+  const std::size_t dot = t.find('.');
+  if (dot == std::string_view::npos || dot == 0) return "timestamp must be SECONDS.FRACTION";
+  if (dot > 10) return "timestamp out of range";
+  std::int64_t sec;
+  if (!fixed_digits(t, 0, dot, sec)) return "timestamp is not a number";
+  std::int64_t frac_ns;
+  if (const char* e = parse_fraction(t.substr(dot + 1), frac_ns)) return e;
+  ns = sec * 1'000'000'000 + frac_ns;
+  return nullptr;
+}
+
+// YYYY-MM-DD HH:MM:SS.FRACTION (candump -tA), taken as UTC.
+const char* parse_date_time(std::string_view t, std::int64_t& ns) {
+  std::int64_t y, mo, d, h, mi, sec;
+  if (t.size() < 20 || t[4] != '-' || t[7] != '-' || t[10] != ' ' || t[13] != ':' ||
+      t[16] != ':' || t[19] != '.' || !fixed_digits(t, 0, 4, y) || !fixed_digits(t, 5, 2, mo) ||
+      !fixed_digits(t, 8, 2, d) || !fixed_digits(t, 11, 2, h) || !fixed_digits(t, 14, 2, mi) ||
+      !fixed_digits(t, 17, 2, sec)) {
+    return "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION";
+  }
+  if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) {
+    return "date timestamp out of range";
+  }
+  std::int64_t frac_ns;
+  if (const char* e = parse_fraction(t.substr(20), frac_ns)) return e;
+  const std::int64_t days =
+      days_from_civil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d));
+  ns = ((days * 24 + h) * 60 + mi) * 60 * 1'000'000'000 + sec * 1'000'000'000 + frac_ns;
+  return nullptr;
+}
+
+// '(' TIME ')' at the cursor; leaves the cursor after ')'.
+const char* parse_time(Cursor& c, std::int64_t& ns, bool allow_date) {
+  ++c.i;  // '('
+  const std::size_t close = c.s.find(')', c.i);
+  if (close == std::string_view::npos) return "missing ')' after timestamp";
+  const std::string_view t = c.s.substr(c.i, close - c.i);
+  c.i = close + 1;
+  if (allow_date && t.size() > 4 && t[4] == '-') return parse_date_time(t, ns);
+  return parse_seconds(t, ns);
+}
+
+// 3 or 8 hex digits: sets id, extended and error.
+const char* parse_id(std::string_view digits, Frame& f) {
+  if (digits.size() != 3 && digits.size() != 8) return "CAN id must have 3 or 8 hex digits";
+  std::uint32_t id = 0;
+  for (char ch : digits) {
+    const int v = hex_value(ch);
+    if (v < 0) return "CAN id is not hexadecimal";
+    id = (id << 4) | static_cast<std::uint32_t>(v);
+  }
+  if (digits.size() == 3) {
+    if (id > kMaxStandardId) return "standard CAN id above 7FF";
+    f.id = id;
+    return nullptr;
+  }
+  if (id & kErrFlag) {
+    f.error = true;
+    f.id = id & kMaxExtendedId;
+    return nullptr;
+  }
+  if (id > kMaxExtendedId) return "extended CAN id above 1FFFFFFF";
+  f.extended = true;
+  f.id = id;
+  return nullptr;
+}
+
+const char* check_lengths(Frame& f) {
+  if (f.fd) {
+    if (f.length > kMaxFdLength) return "more than 64 data bytes in a CAN FD frame";
+    if (!is_fd_length(f.length)) {
+      return "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes";
+    }
+  } else if (f.length > kMaxClassicLength) {
+    return "more than 8 data bytes in a classic frame";
+  }
+  if (f.error && f.fd) return "error frames cannot be CAN FD";
+  return nullptr;
+}
+
+// `_` RAWDLC after 8 bytes.
+const char* parse_raw_dlc(std::string_view rest, Frame& f) {
+  if (rest.size() != 2 || rest[0] != '_') return "unexpected text after data";
+  const int v = hex_value(rest[1]);
+  if (f.length != 8 || v < 9) return "raw DLC _X needs 8 data bytes and a DLC of 9 to F";
+  f.raw_dlc = static_cast<std::uint8_t>(v);
+  return nullptr;
+}
+
+// COMPACT: ID '#' ... as in log files and cansend.
+const char* parse_compact(std::string_view s, Frame& f) {
+  const std::size_t hash = s.find('#');
+  if (hash == std::string_view::npos) return "missing '#' after CAN id";
+  if (const char* e = parse_id(s.substr(0, hash), f)) return e;
+  std::size_t i = hash + 1;
+  if (i < s.size() && (s[i] == 'R' || s[i] == 'r')) {
+    if (f.error) return "error frames cannot be remote frames";
+    f.remote = true;
+    ++i;
+    if (i < s.size()) {
+      const int len = hex_value(s[i]);
+      if (len < 0 || len > 8) return "remote frame length must be 0 to 8";
+      f.length = static_cast<std::uint8_t>(len);
+      ++i;
+      if (i < s.size()) return parse_raw_dlc(s.substr(i), f);
+    }
+    return nullptr;
+  }
+  if (i < s.size() && s[i] == '#') {
+    f.fd = true;
+    ++i;
+    const int flags = i < s.size() ? hex_value(s[i]) : -1;
+    if (flags < 0) return "CAN FD frame needs a flags digit after ##";
+    f.brs = (flags & 0x1) != 0;
+    f.esi = (flags & 0x2) != 0;
+    ++i;
+    if (i < s.size() && s[i] == '.') ++i;  // `sep` output puts a '.' after the flags
+  }
+  const std::size_t max = f.fd ? kMaxFdLength : kMaxClassicLength;
+  std::size_t n = 0;
+  while (i < s.size()) {
+    if (s[i] == '.') {
+      ++i;
+      continue;
+    }
+    if (s[i] == '_' && !f.fd) {
+      f.length = static_cast<std::uint8_t>(n);
+      return parse_raw_dlc(s.substr(i), f);
+    }
+    if (s[i] == ':' || s[i] == '#') return "CAN XL frames are not supported";
+    const int hi = hex_value(s[i]);
+    if (hi < 0) return "data is not hexadecimal";
+    if (i + 1 >= s.size() || s[i + 1] == '.' || s[i + 1] == '_') {
+      return "odd number of hex digits in data";
+    }
+    const int lo = hex_value(s[i + 1]);
+    if (lo < 0) return "data is not hexadecimal";
+    if (n == max) {
+      return f.fd ? "more than 64 data bytes in a CAN FD frame"
+                  : "more than 8 data bytes in a classic frame";
+    }
+    f.data[n++] = static_cast<std::uint8_t>(hi << 4 | lo);
+    i += 2;
+  }
+  f.length = static_cast<std::uint8_t>(n);
+  return check_lengths(f);
+}
+
+const char* parse_log_line(Cursor& c, Frame& f) {
+  if (const char* e = parse_time(c, f.timestamp_ns, false)) return e;
+  c.skip_blanks();
+  const std::string_view iface = c.token();
+  if (iface.empty()) return "missing interface name";
+  if (!f.set_interface(iface)) return "interface name longer than 15 characters";
+  c.skip_blanks();
+  const std::string_view compact = c.token();
+  if (compact.empty()) return "missing frame after interface name";
+  if (const char* e = parse_compact(compact, f)) return e;
+  c.skip_blanks();
+  const std::string_view tail = c.token();
+  if (!tail.empty() && tail != "R" && tail != "T") return "unexpected text after frame";
+  c.skip_blanks();
+  if (!c.done()) return "unexpected text after frame";
+  return nullptr;
+}
+
+// After the interface (and optional -x fields): ID LENFIELD PAYLOAD.
+const char* parse_human_frame(Cursor& c, Frame& f) {
+  const std::string_view id = c.token();
+  if (id.empty()) return "missing CAN id";
+  if (const char* e = parse_id(id, f)) return e;
+  c.skip_blanks();
+  const std::string_view len_field = c.token();
+  std::size_t length = 0;
+  if (len_field.size() == 3 && len_field[0] == '[' && len_field[2] == ']' && is_digit(len_field[1])) {
+    length = static_cast<std::size_t>(len_field[1] - '0');
+  } else if (len_field.size() == 4 && len_field[0] == '[' && len_field[3] == ']' &&
+             is_digit(len_field[1]) && is_digit(len_field[2])) {
+    f.fd = true;
+    length = static_cast<std::size_t>((len_field[1] - '0') * 10 + (len_field[2] - '0'));
+  } else if (len_field.size() == 3 && len_field[0] == '{' && len_field[2] == '}' &&
+             hex_value(len_field[1]) >= 0) {
+    const int dlc = hex_value(len_field[1]);
+    length = dlc > 8 ? 8 : static_cast<std::size_t>(dlc);
+    if (dlc > 8) f.raw_dlc = static_cast<std::uint8_t>(dlc);
+  } else {
+    return "expected a length like [4], [12] or {9} after the CAN id";
+  }
+  if (length > (f.fd ? kMaxFdLength : kMaxClassicLength)) {
+    return f.fd ? "more than 64 data bytes in a CAN FD frame"
+                : "more than 8 data bytes in a classic frame";
+  }
+  if (f.fd && !is_fd_length(length)) {
+    return "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes";
+  }
+  f.length = static_cast<std::uint8_t>(length);
+  c.skip_blanks();
+  if (c.s.substr(c.i).starts_with("remote request")) {
+    if (f.fd || f.error) return "only classic data frames can be remote requests";
+    f.remote = true;
+    c.i += 14;
+    c.skip_blanks();
+    return c.done() ? nullptr : "unexpected text after remote request";
+  }
+  std::size_t n = 0;
+  while (!c.done()) {
+    const std::size_t start = c.i;
+    const std::string_view t = c.token();
+    if (t == "ERRORFRAME" || t.front() == '\'' || t.front() == '`') break;  // -a / error text
+    if (t.size() != 2 || hex_value(t[0]) < 0 || hex_value(t[1]) < 0) {
+      c.i = start;
+      return t.size() == 1 || t.size() == 3 ? "odd number of hex digits in data"
+                                            : "data byte is not two hex digits";
+    }
+    if (n == length) return "more data bytes than the length says";
+    f.data[n++] = static_cast<std::uint8_t>(hex_value(t[0]) << 4 | hex_value(t[1]));
+    c.skip_blanks();
+  }
+  if (n != length) return "fewer data bytes than the length says";
+  return check_lengths(f);
+}
+
+const char* parse_human_line(Cursor& c, Frame& f, bool& has_time) {
+  if (c.peek() == '(') {
+    if (const char* e = parse_time(c, f.timestamp_ns, true)) return e;
+    has_time = true;
+    c.skip_blanks();
+  }
+  const std::string_view iface = c.token();
+  if (iface.empty()) return "missing interface name";
+  if (!f.set_interface(iface)) return "interface name longer than 15 characters";
+  c.skip_blanks();
+  // candump -x: direction and the FD flags, `RX B E` or `TX - -`.
+  if ((c.s.substr(c.i).starts_with("RX ") || c.s.substr(c.i).starts_with("TX "))) {
+    c.i += 3;
+    c.skip_blanks();
+    const char brs = c.peek();
+    c.i += 1;
+    c.skip_blanks();
+    const char esi = c.peek();
+    c.i += 1;
+    if ((brs != 'B' && brs != '-') || (esi != 'E' && esi != '-')) {
+      return "expected the flags 'B'/'-' and 'E'/'-' after RX/TX";
+    }
+    f.brs = brs == 'B';
+    f.esi = esi == 'E';
+    c.skip_blanks();
+  }
+  return parse_human_frame(c, f);
+}
+
+constexpr char kHex[] = "0123456789ABCDEF";
+
+char* put_hex(char* p, std::uint32_t v, int digits) {
+  for (int k = digits - 1; k >= 0; --k) p[k] = kHex[v & 0xF], v >>= 4;
+  return p + digits;
+}
+
+char* put_decimal(char* p, std::uint64_t v, int width) {
+  char tmp[20];
+  int n = 0;
+  do {
+    tmp[n++] = static_cast<char>('0' + v % 10);
+    v /= 10;
+  } while (v != 0);
+  for (int k = n; k < width; ++k) *p++ = '0';
+  while (n > 0) *p++ = tmp[--n];
+  return p;
+}
+
+}  // namespace
+
+LineResult parse_candump_line(std::string_view line, Frame& frame) {
+  while (!line.empty() && (line.back() == '\r' || is_blank(line.back()))) line.remove_suffix(1);
+  Cursor c{line};
+  c.skip_blanks();
+  if (c.done() || c.peek() == '#') return {LineKind::skipped, {}, false};
+  frame = Frame{};
+  const bool starts_with_time = c.peek() == '(';
+  bool has_time = false;
+  const char* error = nullptr;
+  if (starts_with_time) {
+    // A log line has the compact `ID#...` right after the interface; a timestamped human line
+    // has an id and a [len] there. Look at what follows the interface to tell them apart.
+    Cursor probe = c;
+    std::int64_t ignored;
+    if (!parse_time(probe, ignored, true)) {
+      probe.skip_blanks();
+      probe.token();
+      probe.skip_blanks();
+      const std::string_view next = probe.token();
+      probe.skip_blanks();
+      const std::string_view after = probe.token();
+      // `ID#...`, or a lone token where the frame should be (a log line missing its '#').
+      const bool log_like = after.empty() || after == "R" || after == "T";
+      if (next.find('#') != std::string_view::npos || log_like) {
+        error = parse_log_line(c, frame);
+        has_time = true;
+        if (!error) return {LineKind::frame, {}, true};
+        return {LineKind::malformed, error, true};
+      }
+    }
+  }
+  error = parse_human_line(c, frame, has_time);
+  if (error) return {LineKind::malformed, error, has_time};
+  return {LineKind::frame, {}, has_time};
+}
+
+std::size_t format_log_line(const Frame& f, std::span<char> out) {
+  char* p = out.data();
+  std::int64_t sec = f.timestamp_ns / 1'000'000'000;
+  std::int64_t rem = f.timestamp_ns % 1'000'000'000;
+  if (rem < 0) {
+    rem += 1'000'000'000;
+    --sec;
+  }
+  *p++ = '(';
+  p = put_decimal(p, static_cast<std::uint64_t>(sec < 0 ? 0 : sec), 10);
+  *p++ = '.';
+  p = put_decimal(p, static_cast<std::uint64_t>(rem / 1000), 6);
+  *p++ = ')';
+  *p++ = ' ';
+  const std::string_view iface = f.interface_name();
+  std::memcpy(p, iface.data(), iface.size());
+  p += iface.size();
+  *p++ = ' ';
+  if (f.error) {
+    p = put_hex(p, f.id | kErrFlag, 8);
+  } else {
+    p = f.extended ? put_hex(p, f.id, 8) : put_hex(p, f.id, 3);
+  }
+  *p++ = '#';
+  if (f.remote && !f.fd) {
+    *p++ = 'R';
+    if (f.length > 0) *p++ = kHex[f.length & 0xF];
+    if (f.length == 8 && f.raw_dlc > 8) *p++ = '_', *p++ = kHex[f.raw_dlc & 0xF];
+  } else {
+    if (f.fd) *p++ = '#', *p++ = kHex[(f.brs ? 1 : 0) | (f.esi ? 2 : 0)];
+    const std::size_t n = f.fd ? f.length : (f.length > 8 ? 8 : f.length);
+    for (std::size_t k = 0; k < n; ++k) p = put_hex(p, f.data[k], 2);
+    if (!f.fd && n == 8 && f.raw_dlc > 8) *p++ = '_', *p++ = kHex[f.raw_dlc & 0xF];
+  }
+  *p++ = '\n';
+  return static_cast<std::size_t>(p - out.data());
+}
+
+}  // namespace toolpose::can
