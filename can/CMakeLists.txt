@@ -2,6 +2,8 @@
 # Depends on no other project library. <linux/can.h> appears only in the SocketCAN source.
 add_library(toolpose_can
   src/candump.cpp
+  src/dbc.cpp
+  src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp
 )
@@ -9,3 +11,4 @@ add_library(toolpose::can ALIAS toolpose_can)
 target_include_directories(toolpose_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(toolpose_can PRIVATE ZLIB::ZLIB)
 toolpose_set_warnings(toolpose_can)
+toolpose_embed_text(toolpose_can default_dbc ${PROJECT_SOURCE_DIR}/examples/mill-turn.dbc)

@@ -1,0 +1,119 @@
+#pragma once
+/// A DBC database (the CAN world's signal description format) and its importer.
+///
+/// Supported: VERSION, NS_, BS_, BU_, BO_ (extended ids by bit 31), SG_ with multiplexor `M`,
+/// multiplexed `m<n>` (and `m<n>M`, read as multiplexed by n), CM_ for the database, nodes,
+/// messages and signals, VAL_ and VAL_TABLE_, BA_DEF_ / BA_DEF_DEF_ / BA_ (kept as text),
+/// SIG_VALTYPE_ (IEEE float and double). Other sections (BO_TX_BU_, SG_MUL_VAL_, EV_, SIG_GROUP_,
+/// ...) are skipped up to their closing ';'. Errors name the file, line and column.
+/// Ids above 0x7FF without the extended flag (bit 31) are taken as extended, as several tools
+/// write them; Vector's VECTOR__INDEPENDENT_SIG_MSG (0xC0000000) is kept but matches no frame.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace toolpose::can {
+
+/// A DBC file that cannot be used: what() is `FILE:LINE:COLUMN: reason`.
+class DbcError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class ByteOrder {
+  intel,     ///< `@1`: little endian; the start bit is the least significant bit
+  motorola,  ///< `@0`: big endian; the start bit is the most significant bit, in DBC's
+             ///< sawtooth numbering (bit 7 of byte 0 is bit 7, bit 0 of byte 0 is bit 0, bit 7
+             ///< of byte 1 is bit 15, ...)
+};
+
+enum class ValueType { unsigned_integer, signed_integer, float32, float64 };
+
+enum class MuxRole { none, multiplexor, multiplexed };
+
+struct ValueDescription {
+  std::int64_t value;
+  std::string label;
+};
+
+struct Signal {
+  std::string name;
+  std::uint16_t start_bit = 0;
+  std::uint16_t length = 1;  ///< bits, 1–64
+  ByteOrder byte_order = ByteOrder::intel;
+  ValueType value_type = ValueType::unsigned_integer;
+  double factor = 1;
+  double offset = 0;
+  double minimum = 0;  ///< with maximum: [0|0] means no range given
+  double maximum = 0;
+  std::string unit;
+  std::vector<std::string> receivers;
+  MuxRole mux = MuxRole::none;
+  std::int64_t mux_value = 0;  ///< for multiplexed signals
+  std::string comment;
+  std::vector<ValueDescription> values;  ///< sorted by value
+  std::map<std::string, std::string, std::less<>> attributes;
+  /// Bytes a frame must have to hold the signal (computed on load).
+  std::uint16_t required_bytes = 1;
+
+  /// The label for a raw value, if the signal has one.
+  const std::string* label_for(std::int64_t raw) const;
+  /// True when a range is given and the physical value lies outside it.
+  bool out_of_range(double physical) const;
+};
+
+struct Message {
+  std::uint32_t id = 0;  ///< without the extended flag
+  bool extended = false;
+  std::string name;
+  std::uint32_t size = 0;  ///< declared length in bytes
+  std::string transmitter;
+  std::vector<Signal> signals;
+  std::string comment;
+  std::map<std::string, std::string, std::less<>> attributes;
+  int multiplexor = -1;  ///< index of the multiplexor signal, −1 if none
+
+  const Signal* find_signal(std::string_view name) const;
+};
+
+struct AttributeDefinition {
+  std::string object;  ///< "", "BU_", "BO_", "SG_" or "EV_"
+  std::string name;
+  std::string type;    ///< the definition's text after the name, e.g. `INT 0 10000`
+  std::string default_value;
+};
+
+struct Database {
+  std::string version;
+  std::vector<std::string> nodes;
+  std::vector<Message> messages;
+  std::string comment;
+  std::map<std::string, std::string, std::less<>> node_comments;
+  std::map<std::string, std::vector<ValueDescription>, std::less<>> value_tables;
+  std::vector<AttributeDefinition> attribute_definitions;
+  std::map<std::string, std::string, std::less<>> attributes;  ///< database-level BA_
+  /// `LINE:COLUMN: what` for references the file makes to messages or signals it never
+  /// defines (comments, value descriptions): ignored, but not silently.
+  std::vector<std::string> warnings;
+
+  /// The message with this id, or nullptr.
+  const Message* find_message(std::uint32_t id, bool extended) const;
+  const Message* find_message(std::string_view name) const;
+};
+
+/// Parses DBC text; `source_name` names it in errors. Throws DbcError.
+Database parse_dbc(std::string_view text, const std::string& source_name);
+
+/// Reads and parses a DBC file. Throws DbcError (also when it cannot be read).
+Database load_dbc_file(const std::string& path);
+
+/// The default layout of the embedded machine (examples/mill-turn.dbc, compiled in).
+const Database& default_dbc();
+std::string_view default_dbc_text();
+
+}  // namespace toolpose::can

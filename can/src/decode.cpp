@@ -1,0 +1,84 @@
+#include "toolpose/can/decode.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cstring>
+
+namespace toolpose::can {
+
+std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
+  std::uint64_t raw = 0;
+  if (s.byte_order == ByteOrder::intel) {
+    // Take the bits byte by byte, least significant first.
+    unsigned bit = s.start_bit;
+    unsigned got = 0;
+    while (got < s.length) {
+      const unsigned offset = bit % 8;
+      const unsigned take = std::min(8u - offset, s.length - got);
+      const std::uint64_t chunk = (p[bit / 8] >> offset) & ((1u << take) - 1u);
+      raw |= chunk << got;
+      got += take;
+      bit += take;
+    }
+  } else {
+    int pos = s.start_bit;
+    for (unsigned k = 0; k < s.length; ++k) {
+      raw = (raw << 1) | ((p[pos / 8] >> (pos % 8)) & 1u);
+      pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
+    }
+  }
+  return s.length == 64 ? raw : raw & ((std::uint64_t{1} << s.length) - 1);
+}
+
+std::int64_t raw_as_integer(const Signal& s, std::uint64_t raw) {
+  if (s.value_type != ValueType::signed_integer || s.length == 64) {
+    return static_cast<std::int64_t>(raw);
+  }
+  const std::uint64_t sign = std::uint64_t{1} << (s.length - 1);
+  return static_cast<std::int64_t>((raw ^ sign) - sign);  // two's-complement sign extension
+}
+
+double physical_value(const Signal& s, std::uint64_t raw) {
+  double v = 0;
+  switch (s.value_type) {
+    case ValueType::unsigned_integer: v = static_cast<double>(raw); break;
+    case ValueType::signed_integer: v = static_cast<double>(raw_as_integer(s, raw)); break;
+    case ValueType::float32: v = std::bit_cast<float>(static_cast<std::uint32_t>(raw)); break;
+    case ValueType::float64: v = std::bit_cast<double>(raw); break;
+  }
+  return v * s.factor + s.offset;
+}
+
+DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,
+                           SignalValue& out) {
+  if (s.mux == MuxRole::multiplexed) {
+    const Signal& mux = m.signals[static_cast<std::size_t>(m.multiplexor)];
+    if (p.size() < mux.required_bytes) return DecodeStatus::too_short;
+    if (raw_as_integer(mux, extract_raw(mux, p)) != s.mux_value) return DecodeStatus::not_present;
+  }
+  if (p.size() < s.required_bytes) return DecodeStatus::too_short;
+  out.signal = &s;
+  out.raw = extract_raw(s, p);
+  out.value = physical_value(s, out.raw);
+  out.out_of_range = s.out_of_range(out.value);
+  out.label = s.values.empty() ? nullptr : s.label_for(raw_as_integer(s, out.raw));
+  return DecodeStatus::ok;
+}
+
+DecodeStatus decode_message(const Message& m, std::span<const std::uint8_t> p,
+                            std::vector<SignalValue>& out) {
+  out.clear();
+  DecodeStatus status = DecodeStatus::ok;
+  for (const Signal& s : m.signals) {
+    SignalValue v;
+    const DecodeStatus st = decode_signal(m, s, p, v);
+    if (st == DecodeStatus::ok) {
+      out.push_back(v);
+    } else if (st == DecodeStatus::too_short) {
+      status = DecodeStatus::too_short;
+    }
+  }
+  return status;
+}
+
+}  // namespace toolpose::can
