@@ -6,6 +6,7 @@ add_library(toolpose_can
   src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp
+  src/time_format.cpp
 )
 add_library(toolpose::can ALIAS toolpose_can)
 target_include_directories(toolpose_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

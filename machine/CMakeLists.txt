@@ -8,7 +8,7 @@ add_library(toolpose_machine
 )
 add_library(toolpose::machine ALIAS toolpose_machine)
 target_include_directories(toolpose_machine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics nlohmann_json::nlohmann_json)
+target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json)
 toolpose_embed_text(toolpose_machine default_machine_json
                     ${PROJECT_SOURCE_DIR}/examples/machines/mill-turn-xyc.json)
 toolpose_set_warnings(toolpose_machine)

@@ -87,7 +87,7 @@ Exit run_fk(const FkOptions& options, const Io& io) {
   machine::PoseSolver solver(*m);
   machine::Pose pose;
   solver.solve(values, *order, pose);
-  io.out << machine::fk_pose_json(*m, pose).dump() << '\n';
+  io.out << machine::fk_pose_json(*m, pose) << '\n';
   return Exit::success;
 }
 

@@ -1,48 +1,187 @@
 #include "toolpose/machine/pose_json.hpp"
 
+#include <charconv>
+#include <cmath>
+
+#include "toolpose/can/time_format.hpp"
 #include "toolpose/kinematics/angles.hpp"
 
 namespace toolpose::machine {
 
-using nlohmann::ordered_json;
 namespace kin = toolpose::kinematics;
 
-ordered_json json_vector(const Eigen::Vector3d& v) {
-  return ordered_json::array({json_number(v.x()), json_number(v.y()), json_number(v.z())});
+nlohmann::ordered_json json_vector(const Eigen::Vector3d& v) {
+  return nlohmann::ordered_json::array({json_number(v.x()), json_number(v.y()), json_number(v.z())});
 }
 
-ordered_json pose_geometry_json(const Machine& m, const Pose& pose) {
-  const kin::Transform& T = pose.T_reference_tool;
-  ordered_json j;
-  j["machine"] = m.name;
-  j["reference_frame"] = m.reference_frame;
-  j["tool_frame"] = m.tool_frame;
-  j["position"] = json_vector(T.p);
-  ordered_json rows = ordered_json::array();
-  for (int r = 0; r < 3; ++r) rows.push_back(json_vector(T.R.row(r).transpose()));
-  j["rotation_matrix"] = std::move(rows);
-  const kin::Quaternion& q = pose.quaternion;
-  j["quaternion"] = ordered_json::array(
-      {json_number(q.w()), json_number(q.x()), json_number(q.y()), json_number(q.z())});
-  j["euler"] = {{"order", std::string(kin::to_string(pose.euler_order))},
-                {"angles", json_vector(pose.euler_rad.unaryExpr(&kin::rad_to_deg))}};
-  j["axis_angle"] = {{"axis", json_vector(pose.axis_angle.axis)},
-                     {"angle", json_number(kin::rad_to_deg(pose.axis_angle.angle_rad))}};
-  j["tool_axis"] = json_vector(pose.tool_axis());
-  return j;
-}
-
-ordered_json fk_pose_json(const Machine& m, const Pose& pose) {
-  ordered_json j = pose_geometry_json(m, pose);
-  ordered_json joints = ordered_json::object();
-  for (std::size_t i = 0; i < m.values.size(); ++i) {
-    joints[m.values[i].name] = {{"value", json_number(pose.values[i])},
-                                {"unit", m.values[i].unit},
-                                {"within_limits", static_cast<bool>(pose.values_in_limits[i])}};
+void append_number(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
   }
-  j["joints"] = std::move(joints);
-  j["valid"] = pose.within_limits;
-  return j;
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v + 0.0);
+  std::string_view s(buf, static_cast<std::size_t>(end - buf));
+  out += s;
+  if (s.find_first_of(".e") == std::string_view::npos) out += ".0";
+}
+
+void append_string(std::string& out, std::string_view s) {
+  out += '"';
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          static constexpr char kHex[] = "0123456789abcdef";
+          out += "\\u00";
+          out += kHex[(c >> 4) & 0xF];
+          out += kHex[c & 0xF];
+        } else {
+          out += c;
+        }
+    }
+  }
+  out += '"';
+}
+
+namespace {
+
+void append_vector(std::string& out, const Eigen::Vector3d& v) {
+  out += '[';
+  append_number(out, v.x());
+  out += ',';
+  append_number(out, v.y());
+  out += ',';
+  append_number(out, v.z());
+  out += ']';
+}
+
+void append_integer(std::string& out, std::int64_t v) {
+  char buf[24];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, static_cast<std::size_t>(end - buf));
+}
+
+void append_key(std::string& out, std::string_view key) {
+  out += '"';
+  out += key;
+  out += "\":";
+}
+
+// "machine" ... "tool_axis", without braces.
+void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
+  const kin::Transform& T = pose.T_reference_tool;
+  append_key(out, "machine");
+  append_string(out, m.name);
+  out += ',';
+  append_key(out, "reference_frame");
+  append_string(out, m.reference_frame);
+  out += ',';
+  append_key(out, "tool_frame");
+  append_string(out, m.tool_frame);
+  out += ',';
+  append_key(out, "position");
+  append_vector(out, T.p);
+  out += ',';
+  append_key(out, "rotation_matrix");
+  out += '[';
+  for (int r = 0; r < 3; ++r) {
+    if (r) out += ',';
+    append_vector(out, T.R.row(r).transpose());
+  }
+  out += "],";
+  append_key(out, "quaternion");
+  const kin::Quaternion& q = pose.quaternion;
+  out += '[';
+  append_number(out, q.w());
+  out += ',';
+  append_number(out, q.x());
+  out += ',';
+  append_number(out, q.y());
+  out += ',';
+  append_number(out, q.z());
+  out += "],";
+  append_key(out, "euler");
+  out += "{\"order\":\"";
+  out += kin::to_string(pose.euler_order);
+  out += "\",\"angles\":";
+  append_vector(out, pose.euler_rad.unaryExpr(&kin::rad_to_deg));
+  out += "},";
+  append_key(out, "axis_angle");
+  out += "{\"axis\":";
+  append_vector(out, pose.axis_angle.axis);
+  out += ",\"angle\":";
+  append_number(out, kin::rad_to_deg(pose.axis_angle.angle_rad));
+  out += "},";
+  append_key(out, "tool_axis");
+  append_vector(out, pose.tool_axis());
+}
+
+}  // namespace
+
+std::string fk_pose_json(const Machine& m, const Pose& pose) {
+  std::string out = "{";
+  append_geometry(out, m, pose);
+  out += ",\"joints\":{";
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    if (i) out += ',';
+    append_key(out, m.values[i].name);
+    out += "{\"value\":";
+    append_number(out, pose.values[i]);
+    out += ",\"unit\":";
+    append_string(out, m.values[i].unit);
+    out += ",\"within_limits\":";
+    out += pose.values_in_limits[i] ? "true" : "false";
+    out += '}';
+  }
+  out += "},\"valid\":";
+  out += pose.within_limits ? "true" : "false";
+  out += '}';
+  return out;
+}
+
+void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
+                           const LivePoseInfo& info) {
+  char time[can::kIsoTimeLength];
+  out += "{\"sequence\":";
+  append_integer(out, static_cast<std::int64_t>(info.sequence));
+  out += ",\"time\":\"";
+  out.append(time, can::format_iso_time(info.time_ns, time));
+  out += "\",\"timestamp_ns\":";
+  append_integer(out, info.time_ns);
+  out += ',';
+  append_geometry(out, m, pose);
+  out += ",\"skew_ns\":";
+  append_integer(out, info.skew_ns);
+  out += ",\"joints\":{";
+  bool valid = pose.within_limits;
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    const SampleInfo& s = info.samples[i];
+    valid = valid && !s.stale;
+    if (i) out += ',';
+    append_key(out, m.values[i].name);
+    out += "{\"value\":";
+    append_number(out, pose.values[i]);
+    out += ",\"unit\":";
+    append_string(out, m.values[i].unit);
+    out += ",\"time\":\"";
+    out.append(time, can::format_iso_time(s.time_ns, time));
+    out += "\",\"age_ms\":";
+    append_number(out, s.age_ms);
+    out += ",\"stale\":";
+    out += s.stale ? "true" : "false";
+    out += ",\"within_limits\":";
+    out += pose.values_in_limits[i] ? "true" : "false";
+    out += '}';
+  }
+  out += "},\"valid\":";
+  out += valid ? "true" : "false";
+  out += '}';
 }
 
 }  // namespace toolpose::machine

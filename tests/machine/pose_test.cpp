@@ -58,7 +58,7 @@ TEST(Pose, ContractExampleIsExact) {
             Eigen::Vector4d(0.5, -0.5, -0.5, -0.5));
   EXPECT_EQ(p.tool_axis(), Eigen::Vector3d(0, 1, 0));
   EXPECT_TRUE(p.within_limits);
-  const auto j = fk_pose_json(default_machine(), p);
+  const auto j = nlohmann::json::parse(fk_pose_json(default_machine(), p));
   EXPECT_EQ(j["euler"]["angles"].dump(), "[-90.0,-90.0,0.0]");
   EXPECT_EQ(j["axis_angle"]["angle"].dump(), "120.0");
   EXPECT_EQ(j["axis_angle"]["axis"].dump(),
@@ -114,7 +114,7 @@ TEST(Pose, LimitsAreReportedNotClamped) {
   EXPECT_FALSE(p.values_in_limits[1]);  // X = 400 > 300
   EXPECT_FALSE(p.values_in_limits[2]);  // Y = −70 < −60
   EXPECT_EQ(p.T_reference_tool.p, Eigen::Vector3d(400, -70, 0));  // the real value, not a clamp
-  const auto j = fk_pose_json(default_machine(), p);
+  const auto j = nlohmann::json::parse(fk_pose_json(default_machine(), p));
   EXPECT_EQ(j["valid"], false);
   EXPECT_EQ(j["joints"]["X"]["within_limits"], false);
   EXPECT_EQ(j["joints"]["C"]["within_limits"], true);
@@ -124,7 +124,7 @@ TEST(Pose, EulerOrderIsSelectable) {
   const Pose p = solve(default_machine(), {90, 40, 5}, kinematics::EulerOrder::ZXZ);
   const Eigen::Matrix3d R = kinematics::euler_to_matrix(kinematics::EulerOrder::ZXZ, p.euler_rad);
   EXPECT_TRUE(test::near(R, p.T_reference_tool.R, 1e-15));
-  EXPECT_EQ(fk_pose_json(default_machine(), p)["euler"]["order"], "ZXZ");
+  EXPECT_EQ(nlohmann::json::parse(fk_pose_json(default_machine(), p))["euler"]["order"], "ZXZ");
 }
 
 }  // namespace

@@ -1,5 +1,13 @@
 #pragma once
-/// The pose object of contract §4 as JSON.
+/// The pose object of contract §4, written straight into a string buffer (no DOM, no allocation
+/// once the buffer has grown): poses are the hot output of replay and the service.
+///
+/// Numbers print in shortest round-trip form (std::to_chars), integral values with a trailing
+/// `.0` as nlohmann::json does, and −0 as 0.
+
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -7,18 +15,38 @@
 
 namespace toolpose::machine {
 
-/// A double for JSON output: −0 becomes 0 (nlohmann prints doubles in shortest round-trip form).
+/// A double for nlohmann-built JSON: −0 becomes 0.
 inline double json_number(double v) { return v + 0.0; }
 
-/// A 3-vector as a JSON array.
+/// A 3-vector as a nlohmann JSON array.
 nlohmann::ordered_json json_vector(const Eigen::Vector3d& v);
 
-/// The geometric part of a pose object: machine, frames, position, rotation_matrix, quaternion,
-/// euler, axis_angle, tool_axis (units: mm, degrees).
-nlohmann::ordered_json pose_geometry_json(const Machine& m, const Pose& pose);
+/// Appends a double in shortest round-trip form (`null` if not finite).
+void append_number(std::string& out, double v);
+/// Appends a JSON string literal with escaping.
+void append_string(std::string& out, std::string_view s);
 
-/// The pose object as `toolpose fk` prints it: the geometry, then `joints` with value, unit and
-/// within_limits, then `valid`.
-nlohmann::ordered_json fk_pose_json(const Machine& m, const Pose& pose);
+/// Per-axis sample information of a pose formed from CAN data.
+struct SampleInfo {
+  std::int64_t time_ns = 0;
+  double age_ms = 0;
+  bool stale = false;
+};
+
+/// What a pose formed from CAN data adds to the geometry.
+struct LivePoseInfo {
+  std::uint64_t sequence = 0;
+  std::int64_t time_ns = 0;  ///< of the newest sample
+  std::int64_t skew_ns = 0;
+  std::vector<SampleInfo> samples;  ///< one per Machine::values entry
+};
+
+/// The pose object as `toolpose fk` prints it (no sequence or time; joints with value, unit and
+/// within_limits).
+std::string fk_pose_json(const Machine& m, const Pose& pose);
+
+/// Appends the full pose object of contract §4 for a pose formed from CAN data.
+void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
+                           const LivePoseInfo& info);
 
 }  // namespace toolpose::machine
