@@ -1,9 +1,12 @@
 # toolpose::machine — the machine model: machine files, the embedded default, poses.
 add_library(toolpose_machine
+  src/axis_decoder.cpp
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp
   src/pose.cpp
+  src/pose_assembler.cpp
+  src/pose_pipeline.cpp
   src/pose_json.cpp
 )
 add_library(toolpose::machine ALIAS toolpose_machine)

@@ -1,0 +1,82 @@
+#pragma once
+/// From CAN frames to axis values: a machine's `axes` mappings resolved against its DBC.
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "toolpose/can/dbc.hpp"
+#include "toolpose/can/frame.hpp"
+#include "toolpose/machine/machine.hpp"
+
+namespace toolpose::machine {
+
+/// One decoded axis value from a frame: joint value = scale · signal + offset.
+struct AxisSample {
+  int axis = 0;  ///< index into Machine::values
+  double value = 0;
+  bool out_of_range = false;  ///< the signal value lies outside its DBC range
+};
+
+/// What a frame was, for the counts that must add up: decoded + unmapped + decode_error = frames.
+enum class FrameClass {
+  decoded,       ///< carried at least one mapped signal
+  unmapped,      ///< no mapped signal: other ids, error frames, remote frames, mux not selected
+  decode_error,  ///< a mapped message, but the frame is shorter than its signals need
+};
+
+/// The largest number of axis samples one frame can give (one per mapped signal of a message).
+inline constexpr std::size_t kMaxSamplesPerFrame = 16;
+
+class AxisDecoder {
+ public:
+  /// Resolves every movable joint value of `m` to a DBC signal. Throws machine::InputFileError
+  /// naming the machine file and `axes.NAME` when a value has no mapping, the signal is unknown,
+  /// or a bare signal name is ambiguous. `db` must outlive the decoder.
+  AxisDecoder(const Machine& m, const can::Database& db);
+
+  /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
+  /// Allocates nothing.
+  FrameClass decode(const can::Frame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
+                    std::size_t& count) const;
+
+  /// The (id, extended) pairs that carry axes, for kernel receive filters.
+  struct MappedId {
+    std::uint32_t id;
+    bool extended;
+  };
+  std::vector<MappedId> mapped_ids() const;
+
+  std::size_t axis_count() const { return axis_count_; }
+
+ private:
+  struct Binding {
+    int axis;
+    const can::Signal* signal;
+    double scale;
+    double offset;
+  };
+  struct Entry {
+    std::uint32_t key;  // id | extended << 31
+    const can::Message* message;
+    std::vector<Binding> bindings;
+  };
+  std::vector<Entry> entries_;  // sorted by key
+  std::size_t axis_count_ = 0;
+};
+
+/// A machine together with its DBC, as the tools and the service load them.
+struct MachineSetup {
+  std::shared_ptr<const Machine> machine;
+  std::shared_ptr<const can::Database> dbc;
+  std::string dbc_name;  ///< the DBC file, or "<embedded mill-turn.dbc>"
+};
+
+/// The machine of `machine_path` (embedded default when empty) and its DBC: `dbc_override` when
+/// given, else the machine's `can.dbc`, else — for the embedded machine — the embedded layout.
+/// Throws machine::InputFileError or can::DbcError.
+MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override = {});
+
+}  // namespace toolpose::machine

@@ -1,0 +1,107 @@
+#pragma once
+/// The frame → pose path shared by `toolpose replay` and `toolposed`: decode the machine's axes,
+/// form poses per §4a, compute the kinematics. Every frame is counted as decoded, unmapped or a
+/// decode error. Nothing on this path allocates once the first pose has been formed, and there
+/// is no virtual call: the pose callback is a template parameter.
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "toolpose/can/frame.hpp"
+#include "toolpose/kinematics/euler.hpp"
+#include "toolpose/machine/axis_decoder.hpp"
+#include "toolpose/machine/pose.hpp"
+#include "toolpose/machine/pose_assembler.hpp"
+#include "toolpose/machine/pose_json.hpp"
+
+namespace toolpose::machine {
+
+struct FrameCounters {
+  std::uint64_t frames = 0;
+  std::uint64_t decoded = 0;
+  std::uint64_t unmapped = 0;
+  std::uint64_t decode_errors = 0;
+  std::uint64_t poses = 0;
+  std::map<std::string, std::uint64_t> decode_errors_by_message;
+};
+
+struct PipelineOptions {
+  AssemblerOptions assembler;
+  kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
+  double stale_ms = 500;  ///< an axis sample older than this (relative to the pose) is stale
+};
+
+class PosePipeline {
+ public:
+  PosePipeline(const MachineSetup& setup, PipelineOptions options);
+
+  /// Feeds one frame. `on_pose(const Pose&, const LivePoseInfo&)` is called for each pose formed.
+  template <class OnPose>
+  void on_frame(const can::Frame& frame, OnPose&& on_pose);
+
+  /// Live sources: time passes without frames (closes a timed-out cycle).
+  template <class OnPose>
+  void advance_to(std::int64_t t_ns, OnPose&& on_pose) {
+    assembler_.advance_to(t_ns, [&](const FormedPose& p) { emit(p, on_pose); });
+  }
+
+  /// End of input: forms the open cycle.
+  template <class OnPose>
+  void finish(OnPose&& on_pose) {
+    assembler_.finish([&](const FormedPose& p) { emit(p, on_pose); });
+  }
+
+  const FrameCounters& counters() const { return counters_; }
+  const PoseAssembler& assembler() const { return assembler_; }
+  const AxisDecoder& decoder() const { return decoder_; }
+  const Machine& machine() const { return *setup_.machine; }
+
+ private:
+  template <class OnPose>
+  void emit(const FormedPose& formed, OnPose& on_pose);
+  void solve(const FormedPose& formed);
+
+  MachineSetup setup_;
+  PipelineOptions options_;
+  AxisDecoder decoder_;
+  PoseAssembler assembler_;
+  PoseSolver solver_;
+  FrameCounters counters_;
+  std::array<AxisSample, kMaxSamplesPerFrame> samples_{};
+  std::vector<double> values_;
+  Pose pose_;
+  LivePoseInfo info_;
+};
+
+template <class OnPose>
+void PosePipeline::on_frame(const can::Frame& frame, OnPose&& on_pose) {
+  ++counters_.frames;
+  std::size_t n = 0;
+  switch (decoder_.decode(frame, samples_, n)) {
+    case FrameClass::decoded: ++counters_.decoded; break;
+    case FrameClass::unmapped: ++counters_.unmapped; break;
+    case FrameClass::decode_error: {
+      ++counters_.decode_errors;
+      const can::Message* m = setup_.dbc->find_message(frame.id, frame.extended);
+      ++counters_.decode_errors_by_message[m ? m->name : std::to_string(frame.id)];
+      break;
+    }
+  }
+  auto cb = [&](const FormedPose& p) { emit(p, on_pose); };
+  if (n == 0) {
+    assembler_.advance_to(frame.timestamp_ns, cb);
+  } else {
+    assembler_.add_frame(frame.timestamp_ns, std::span<const AxisSample>(samples_.data(), n), cb);
+  }
+}
+
+template <class OnPose>
+void PosePipeline::emit(const FormedPose& formed, OnPose& on_pose) {
+  solve(formed);
+  ++counters_.poses;
+  on_pose(static_cast<const Pose&>(pose_), static_cast<const LivePoseInfo&>(info_));
+}
+
+}  // namespace toolpose::machine

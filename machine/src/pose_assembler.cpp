@@ -1,0 +1,29 @@
+#include "toolpose/machine/pose_assembler.hpp"
+
+#include <algorithm>
+
+namespace toolpose::machine {
+
+PoseAssembler::PoseAssembler(std::size_t axis_count, AssemblerOptions options)
+    : options_(options), axes_(axis_count), seen_(axis_count, false), reported_(axis_count, false) {}
+
+void PoseAssembler::close_cycle() {
+  std::fill(reported_.begin(), reported_.end(), false);
+  reported_count_ = 0;
+  cycle_open_ = false;
+}
+
+bool PoseAssembler::form(FormedPose& out) {
+  close_cycle();
+  if (!all_seen()) return false;  // no pose until every axis has been seen
+  std::int64_t newest = axes_.front().time_ns;
+  std::int64_t oldest = newest;
+  for (const AxisState& a : axes_) {
+    newest = std::max(newest, a.time_ns);
+    oldest = std::min(oldest, a.time_ns);
+  }
+  out = {++sequence_, newest, newest - oldest, axes_};
+  return true;
+}
+
+}  // namespace toolpose::machine
