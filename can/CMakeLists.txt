@@ -2,10 +2,12 @@
 # Depends on no other project library. <linux/can.h> appears only in the SocketCAN source.
 add_library(toolpose_can
   src/candump.cpp
+  src/candump_file.cpp
   src/dbc.cpp
   src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp
+  src/socketcan.cpp
   src/time_format.cpp
 )
 add_library(toolpose::can ALIAS toolpose_can)

@@ -1,8 +1,14 @@
 # toolpose::tools — the subcommands of the `toolpose` executable, as a library the tests call.
 add_library(toolpose_tools
   command.cpp
+  decode_command.cpp
   dh_command.cpp
   fk_command.cpp
+  input.cpp
+  options.cpp
+  replay_command.cpp
+  sim_command.cpp
+  sim_programs.cpp
 )
 add_library(toolpose::tools ALIAS toolpose_tools)
 target_include_directories(toolpose_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

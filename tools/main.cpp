@@ -3,9 +3,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "decode_command.hpp"
 #include "dh_command.hpp"
 #include "fk_command.hpp"
-#include "toolpose/machine/json_reader.hpp"
+#include "replay_command.hpp"
+#include "sim_command.hpp"
 
 int main(int argc, char** argv) {
   using namespace toolpose::tools;
@@ -19,6 +21,18 @@ int main(int argc, char** argv) {
   DhOptions dh;
   CLI::App* dh_cmd = app.add_subcommand("dh", "Classic DH parameters from joint axis lines");
   add_dh_options(*dh_cmd, dh);
+
+  ReplayOptions replay;
+  CLI::App* replay_cmd = app.add_subcommand("replay", "Poses from a candump log");
+  add_replay_options(*replay_cmd, replay);
+
+  DecodeOptions decode;
+  CLI::App* decode_cmd = app.add_subcommand("decode", "Decode the signals of a candump log");
+  add_decode_options(*decode_cmd, decode);
+
+  SimOptions sim;
+  CLI::App* sim_cmd = app.add_subcommand("sim", "CAN traffic of a machining program");
+  add_sim_options(*sim_cmd, sim);
 
   try {
     app.parse(argc, argv);
@@ -38,15 +52,16 @@ int main(int argc, char** argv) {
     Exit code = Exit::success;
     if (*fk_cmd) code = run_fk(fk, io);
     if (*dh_cmd) code = run_dh(dh, io);
+    if (*replay_cmd) code = run_replay(replay, io);
+    if (*decode_cmd) code = run_decode(decode, io);
+    if (*sim_cmd) code = run_sim(sim, io);
     std::cout.flush();
     return static_cast<int>(code);
   } catch (const UsageError& e) {
     std::cerr << "toolpose: " << e.what() << "\nRun with --help for more information.\n";
     return static_cast<int>(Exit::usage);
-  } catch (const toolpose::machine::InputFileError& e) {
-    std::cerr << "toolpose: " << e.what() << '\n';
-    return static_cast<int>(Exit::failure);
   } catch (const std::exception& e) {
+    // Bad input files, DBC errors, I/O and SocketCAN failures: one line naming what and where.
     std::cerr << "toolpose: " << e.what() << '\n';
     return static_cast<int>(Exit::failure);
   }

@@ -144,6 +144,13 @@ bool signal_layout(const Signal& s, std::uint16_t& required_bytes) {
   return true;
 }
 
+// n when factor is the double nearest 1/n for a whole n up to 10^12.
+double exact_divisor(double factor) {
+  if (!(factor > 0) || factor >= 1) return 0;
+  const double n = std::nearbyint(1 / factor);
+  return n <= 1e12 && 1 / n == factor ? n : 0;
+}
+
 class Parser {
  public:
   Parser(std::string_view text, const std::string& source) : lex_(text, source) { advance(); }
@@ -417,6 +424,7 @@ class Parser {
       }
       s.receivers.push_back(ident("a receiver node"));
     }
+    s.factor_divisor = exact_divisor(s.factor);
     if (!signal_layout(s, s.required_bytes)) {
       fail(start_at, "signal '" + s.name + "' does not fit in 64 bytes");
     }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 
 namespace toolpose::can {
@@ -46,7 +47,48 @@ double physical_value(const Signal& s, std::uint64_t raw) {
     case ValueType::float32: v = std::bit_cast<float>(static_cast<std::uint32_t>(raw)); break;
     case ValueType::float64: v = std::bit_cast<double>(raw); break;
   }
-  return v * s.factor + s.offset;
+  return (s.factor_divisor != 0 ? v / s.factor_divisor : v * s.factor) + s.offset;
+}
+
+std::uint64_t raw_from_physical(const Signal& s, double physical) {
+  const double shifted = physical - s.offset;
+  const double scaled = s.factor_divisor != 0 ? shifted * s.factor_divisor : shifted / s.factor;
+  switch (s.value_type) {
+    case ValueType::float32:
+      return std::bit_cast<std::uint32_t>(static_cast<float>(scaled));
+    case ValueType::float64:
+      return std::bit_cast<std::uint64_t>(scaled);
+    case ValueType::unsigned_integer: {
+      const double max = s.length == 64 ? 18446744073709549568.0 : std::ldexp(1.0, s.length) - 1;
+      const double r = std::clamp(std::nearbyint(scaled), 0.0, max);
+      return static_cast<std::uint64_t>(r);
+    }
+    case ValueType::signed_integer: {
+      const double half = std::ldexp(1.0, s.length - 1);
+      const double r = std::clamp(std::nearbyint(scaled), -half, half - 1 > 9.2e18 ? 9.2e18 : half - 1);
+      const auto v = static_cast<std::uint64_t>(static_cast<std::int64_t>(r));
+      return s.length == 64 ? v : v & ((std::uint64_t{1} << s.length) - 1);
+    }
+  }
+  return 0;
+}
+
+void insert_raw(const Signal& s, std::uint64_t raw, std::span<std::uint8_t> p) {
+  if (s.byte_order == ByteOrder::intel) {
+    unsigned bit = s.start_bit;
+    for (unsigned k = 0; k < s.length; ++k, ++bit) {
+      const std::uint8_t mask = static_cast<std::uint8_t>(1u << (bit % 8));
+      p[bit / 8] = static_cast<std::uint8_t>((raw >> k) & 1u ? p[bit / 8] | mask : p[bit / 8] & ~mask);
+    }
+    return;
+  }
+  int pos = s.start_bit;
+  for (unsigned k = 0; k < s.length; ++k) {
+    const std::uint8_t mask = static_cast<std::uint8_t>(1u << (pos % 8));
+    const bool one = (raw >> (s.length - 1 - k)) & 1u;
+    p[pos / 8] = static_cast<std::uint8_t>(one ? p[pos / 8] | mask : p[pos / 8] & ~mask);
+    pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
+  }
 }
 
 DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,

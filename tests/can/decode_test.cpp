@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -129,6 +130,50 @@ TEST(Decode, ShortFrameIsAnErrorNotACrash) {
   ASSERT_EQ(out.size(), 1u);  // the multiplexor still decodes
   EXPECT_EQ(decode_message(m, Bytes{}, out), DecodeStatus::too_short);
   EXPECT_TRUE(out.empty());
+}
+
+}  // namespace
+}  // namespace toolpose::can
+
+namespace toolpose::can {
+namespace {
+
+TEST(Encode, InsertThenExtractRoundTrips) {
+  std::mt19937_64 rng(7);
+  for (int n = 0; n < 5000; ++n) {
+    const auto order = (rng() & 1) ? ByteOrder::intel : ByteOrder::motorola;
+    const auto length = static_cast<std::uint16_t>(1 + rng() % 64);
+    const auto start = static_cast<std::uint16_t>(rng() % 64);
+    const Signal s = sig(start, length, order);
+    // Skip layouts that leave the 16-byte buffer.
+    int pos = start;
+    for (int k = 1; k < length; ++k) pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
+    const int last = order == ByteOrder::intel ? (start + length - 1) / 8 : std::max(pos / 8, start / 8);
+    if (last >= 16) continue;
+    Bytes buf(16, 0);
+    const std::uint64_t value = length == 64 ? rng() : rng() & ((std::uint64_t{1} << length) - 1);
+    for (auto& b : buf) b = static_cast<std::uint8_t>(rng());
+    const Bytes before = buf;
+    insert_raw(s, value, buf);
+    EXPECT_EQ(extract_raw(s, buf), value);
+    // Bits outside the signal are untouched: clearing the signal in both gives the same bytes.
+    Bytes a = buf, b = before;
+    insert_raw(s, 0, a);
+    insert_raw(s, 0, b);
+    EXPECT_EQ(a, b);
+  }
+}
+
+TEST(Encode, PhysicalToRawRoundsAndSaturates) {
+  const Signal x = sig(0, 32, ByteOrder::intel, ValueType::signed_integer, 0.0001);
+  EXPECT_EQ(raw_as_integer(x, raw_from_physical(x, 40.0)), 400000);
+  EXPECT_EQ(raw_as_integer(x, raw_from_physical(x, -40.00004)), -400000);
+  EXPECT_EQ(raw_as_integer(x, raw_from_physical(x, 1e9)), 2147483647);
+  const Signal u8 = sig(0, 8, ByteOrder::intel, ValueType::unsigned_integer, 1, -10);
+  EXPECT_EQ(raw_from_physical(u8, -20), 0u);
+  EXPECT_EQ(raw_from_physical(u8, 300), 255u);
+  const Signal f = sig(0, 32, ByteOrder::intel, ValueType::float32);
+  EXPECT_EQ(physical_value(f, raw_from_physical(f, 2.5)), 2.5);
 }
 
 }  // namespace

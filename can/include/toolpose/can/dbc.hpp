@@ -60,6 +60,9 @@ struct Signal {
   std::map<std::string, std::string, std::less<>> attributes;
   /// Bytes a frame must have to hold the signal (computed on load).
   std::uint16_t required_bytes = 1;
+  /// When the factor is 1/n for a whole n (0.1, 0.0001, ...): n, so that decoding divides by n
+  /// and 123456 · 0.0001 prints as 12.3456 rather than 12.345600000000001. 0 otherwise.
+  double factor_divisor = 0;
 
   /// The label for a raw value, if the signal has one.
   const std::string* label_for(std::int64_t raw) const;

@@ -31,6 +31,13 @@ std::int64_t raw_as_integer(const Signal& signal, std::uint64_t raw);
 /// signed, IEEE float or double.
 double physical_value(const Signal& signal, std::uint64_t raw);
 
+/// The inverse of physical_value: the raw bits for a physical value, rounded to the nearest
+/// step and saturated to the signal's integer range.
+std::uint64_t raw_from_physical(const Signal& signal, double physical);
+
+/// Writes raw bits into the payload at the signal's position (the inverse of extract_raw).
+void insert_raw(const Signal& signal, std::uint64_t raw, std::span<std::uint8_t> payload);
+
 struct SignalValue {
   const Signal* signal = nullptr;
   std::uint64_t raw = 0;

@@ -1,0 +1,160 @@
+#include "replay_command.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <zlib.h>
+
+namespace toolpose::tools {
+namespace {
+
+const std::string kData = std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/";
+
+struct ReplayRun {
+  Exit exit;
+  std::string out;
+  std::string err;
+};
+
+ReplayRun replay(ReplayOptions o) {
+  std::ostringstream out, err;
+  o.progress = false;
+  const Exit e = run_replay(o, {out, err});
+  return {e, out.str(), err.str()};
+}
+
+std::string temp_file(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(ReplayCommand, ContractExampleFromThreeFrames) {
+  ReplayOptions o;
+  o.file = kData + "xyc-example.log";
+  const ReplayRun r = replay(o);
+  ASSERT_EQ(r.exit, Exit::success);
+  const auto pose = nlohmann::json::parse(r.out);
+  EXPECT_EQ(pose["sequence"], 1);
+  EXPECT_EQ(pose["time"], "2025-12-06T05:46:40.000125Z");
+  EXPECT_EQ(pose["timestamp_ns"], 1765000000000125000);
+  EXPECT_EQ(pose["position"].dump(), "[5.0,-40.0,0.0]");
+  EXPECT_EQ(pose["rotation_matrix"].dump(), "[[0.0,1.0,0.0],[0.0,0.0,1.0],[1.0,0.0,0.0]]");
+  EXPECT_EQ(pose["quaternion"].dump(), "[0.5,-0.5,-0.5,-0.5]");
+  EXPECT_EQ(pose["tool_axis"].dump(), "[0.0,1.0,0.0]");
+  EXPECT_EQ(pose["skew_ns"], 125000);
+  EXPECT_EQ(pose["joints"]["X"]["value"], 40.0);
+  EXPECT_EQ(pose["joints"]["X"]["time"], "2025-12-06T05:46:40.000000Z");
+  EXPECT_EQ(pose["joints"]["X"]["age_ms"], 0.125);
+  EXPECT_EQ(pose["joints"]["X"]["stale"], false);
+  EXPECT_EQ(pose["joints"]["C"]["unit"], "deg");
+  EXPECT_EQ(pose["valid"], true);
+}
+
+TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
+  std::string text = "# a comment candump never writes\n";
+  text += "  vcan0  123   [1]  01\n";  // human format without time: skipped, as canplayer does
+  text += "(1765000000.000000) can0 181#801A060027000000\n";
+  text += "(1765000000.000100) can0 182#50C3\n";  // too short for Y_ActualPosition
+  text += "(1765000000.000100) can0 182#50C3000027000000\n";
+  text += "(1765000000.000110) can0 123#ABC\n";  // malformed
+  text += "(1765000000.000120) can0 20000080#0000000000000000\n";  // error frame
+  text += "(1765000000.000125) can0 183#A0BB0D0027000000\n";
+  text += "(1765000000.000130) can0 183#R\n";  // remote
+  ReplayOptions o;
+  o.file = temp_file("summary.log", text);
+  o.format = "summary";
+  const ReplayRun r = replay(o);
+  ASSERT_EQ(r.exit, Exit::success);
+  EXPECT_EQ(r.err, o.file + ":6: odd number of hex digits in data\n");
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_EQ(s["lines"], 9);
+  EXPECT_EQ(s["skipped_lines"], 2);
+  EXPECT_EQ(s["malformed_lines"], 1);
+  EXPECT_EQ(s["frames"], 6);
+  EXPECT_EQ(s["decoded_frames"], 3);
+  EXPECT_EQ(s["unmapped_frames"], 2);
+  EXPECT_EQ(s["decode_errors"], 1);
+  EXPECT_EQ(s["decode_errors_by_message"]["Y_AXIS"], 1);
+  EXPECT_EQ(s["poses"], 1);
+  EXPECT_EQ(s["lines"].get<int>(), s["frames"].get<int>() + s["skipped_lines"].get<int>() +
+                                       s["malformed_lines"].get<int>());
+  EXPECT_EQ(s["frames"].get<int>(), s["decoded_frames"].get<int>() +
+                                        s["unmapped_frames"].get<int>() + s["decode_errors"].get<int>());
+  EXPECT_EQ(s["first_time"], "2025-12-06T05:46:40.000000Z");
+  EXPECT_EQ(s["last_time"], "2025-12-06T05:46:40.000130Z");
+  EXPECT_EQ(s["last_pose"]["position"].dump(), "[5.0,-40.0,0.0]");
+}
+
+TEST(ReplayCommand, FirstTwentyMalformedLinesThenACount) {
+  std::string text;
+  for (int i = 0; i < 25; ++i) text += "(1.000000) can0 12#00\n";
+  ReplayOptions o;
+  o.file = temp_file("bad.log", text);
+  o.format = "summary";
+  const ReplayRun r = replay(o);
+  EXPECT_EQ(r.exit, Exit::success);
+  std::istringstream lines(r.err);
+  std::vector<std::string> err;
+  for (std::string l; std::getline(lines, l);) err.push_back(l);
+  ASSERT_EQ(err.size(), 21u);
+  EXPECT_EQ(err[0], o.file + ":1: CAN id must have 3 or 8 hex digits");
+  EXPECT_EQ(err[19], o.file + ":20: CAN id must have 3 or 8 hex digits");
+  EXPECT_EQ(err[20], o.file + ": 5 more malformed lines");
+  EXPECT_EQ(nlohmann::json::parse(r.out)["last_pose"], nullptr);
+}
+
+TEST(ReplayCommand, StrictStopsAtTheFirstMalformedLine) {
+  ReplayOptions o;
+  o.file = temp_file("strict.log", "(1.000000) can0 181#00\n(1.000001) can0 181#0\n(1.000002) can0 18#0\n");
+  o.strict = true;
+  const ReplayRun r = replay(o);
+  EXPECT_EQ(r.exit, Exit::failure);
+  EXPECT_EQ(r.err, o.file + ":2: odd number of hex digits in data\n");
+}
+
+TEST(ReplayCommand, CsvHasTheContractHeader) {
+  ReplayOptions o;
+  o.file = kData + "xyc-example.log";
+  o.format = "csv";
+  const ReplayRun r = replay(o);
+  EXPECT_EQ(r.out,
+            "sequence,time,timestamp_ns,C,X,Y,x,y,z,qw,qx,qy,qz\n"
+            "1,2025-12-06T05:46:40.000125Z,1765000000000125000,90.0,40.0,5.0,5.0,-40.0,0.0,0.5,-0.5,-0.5,-0.5\n");
+}
+
+TEST(ReplayCommand, FrameModeGivesAPosePerAxisFrame) {
+  ReplayOptions o;
+  o.file = kData + "xyc-example.log";
+  o.pose_on = "frame";
+  std::string text;
+  for (const char* l : {"(1765000000.000000) can0 181#801A060027000000\n",
+                        "(1765000000.000100) can0 182#50C3000027000000\n",
+                        "(1765000000.000125) can0 183#A0BB0D0027000000\n",
+                        "(1765000000.001000) can0 181#801A060027000000\n",
+                        "(1765000000.001100) can0 182#50C3000027000000\n"}) {
+    text += l;
+  }
+  o.file = temp_file("frames.log", text);
+  const ReplayRun r = replay(o);
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 3);  // from the third frame on
+}
+
+TEST(ReplayCommand, GzipInput) {
+  const std::string path = ::testing::TempDir() + "example.log.gz";
+  std::ifstream in(kData + "xyc-example.log");
+  std::stringstream text;
+  text << in.rdbuf();
+  gzFile gz = gzopen(path.c_str(), "wb");
+  gzwrite(gz, text.str().data(), static_cast<unsigned>(text.str().size()));
+  gzclose(gz);
+  ReplayOptions o;
+  o.file = path;
+  o.format = "summary";
+  EXPECT_EQ(nlohmann::json::parse(replay(o).out)["poses"], 1);
+}
+
+}  // namespace
+}  // namespace toolpose::tools

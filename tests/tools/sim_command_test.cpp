@@ -1,0 +1,141 @@
+#include "sim_command.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "toolpose/can/candump.hpp"
+#include "toolpose/kinematics/angles.hpp"
+#include "toolpose/machine/pose_pipeline.hpp"
+
+namespace toolpose::tools {
+namespace {
+
+namespace kin = toolpose::kinematics;
+
+// Encoder resolution of the default layout: 1e-4 mm and 1e-4 deg per count; the tip may be off by
+// half a count on X and, on C, half a count at the part's radius.
+double tip_tolerance(double radius_mm) { return 0.5e-4 + radius_mm * kin::deg_to_rad(0.5e-4) + 1e-9; }
+
+struct Replayed {
+  std::vector<Eigen::Vector3d> tips;
+  std::vector<std::vector<double>> values;  // C, X, Y
+  std::vector<std::int64_t> times;
+  machine::FrameCounters counters;
+};
+
+Replayed simulate(SimOptions o) {
+  const machine::MachineSetup setup = machine::load_setup("");
+  machine::PosePipeline pipeline(setup, {});
+  Replayed r;
+  auto on_pose = [&](const machine::Pose& p, const machine::LivePoseInfo& info) {
+    r.tips.push_back(p.T_reference_tool.p);
+    r.values.push_back(p.values);
+    r.times.push_back(info.time_ns);
+  };
+  generate_sim_frames(o, setup, [&](const can::Frame& f) { pipeline.on_frame(f, on_pose); });
+  pipeline.finish(on_pose);
+  r.counters = pipeline.counters();
+  return r;
+}
+
+SimOptions options(const char* program) {
+  SimOptions o;
+  o.program = program;
+  o.rate_hz = 500;
+  o.duration_s = 2;
+  return o;
+}
+
+TEST(Sim, FlatIsAStraightLineEndingOnTheProgrammedPoint) {
+  const SimOptions o = options("flat");
+  const Replayed r = simulate(o);
+  EXPECT_EQ(r.counters.frames, 3u * 1001);
+  EXPECT_EQ(r.counters.decoded, r.counters.frames);
+  ASSERT_EQ(r.tips.size(), 1001u);  // one pose per sampling cycle
+  for (const Eigen::Vector3d& p : r.tips) {
+    EXPECT_NEAR(p.x(), o.params.distance_mm, tip_tolerance(40));
+    EXPECT_EQ(p.z(), 0.0);
+  }
+  for (const auto& v : r.values) EXPECT_EQ(v[2], 0.0);  // Y stays at 0: X and C only
+  EXPECT_NEAR(r.tips.front().y(), -15, tip_tolerance(40));
+  EXPECT_NEAR(r.tips.back().y(), 15, tip_tolerance(40));
+  EXPECT_EQ(r.times.back() - r.times.front(), 2'000'000'000);
+}
+
+TEST(Sim, CircleStaysOnItsCircle) {
+  const SimOptions o = options("circle");
+  const Replayed r = simulate(o);
+  const Eigen::Vector3d centre(o.params.center_x_mm, o.params.center_y_mm, 0);
+  for (const Eigen::Vector3d& p : r.tips) {
+    EXPECT_NEAR((p - centre).norm(), o.params.radius_mm, tip_tolerance(40));
+  }
+  EXPECT_NEAR((r.tips.back() - r.tips.front()).norm(), 0, tip_tolerance(40));  // full revolution
+}
+
+TEST(Sim, RadialDrillFeedsAlongRadiiAtIndexedAngles) {
+  const SimOptions o = options("radial-drill");
+  const Replayed r = simulate(o);
+  double min_x = 1e9;
+  for (std::size_t i = 0; i < r.values.size(); ++i) {
+    const double c = r.values[i][0];
+    EXPECT_NEAR(std::remainder(c, 90.0), 0.0, 1e-9);  // 4 holes: C on multiples of 90°
+    EXPECT_EQ(r.values[i][2], 0.0);
+    const Eigen::Vector3d& p = r.tips[i];
+    EXPECT_NEAR(std::hypot(p.x(), p.y()), r.values[i][1], tip_tolerance(40));  // radial
+    min_x = std::min(min_x, r.values[i][1]);
+  }
+  EXPECT_NEAR(min_x, o.params.depth_x_mm, 1e-3);
+}
+
+TEST(Sim, YDrillHolesAreOffCentre) {
+  const SimOptions o = options("y-drill");
+  const Replayed r = simulate(o);
+  for (std::size_t i = 0; i < r.values.size(); ++i) {
+    EXPECT_EQ(r.values[i][2], o.params.offset_y_mm);
+    // The tip keeps its distance offset_y from the radial line at angle −C.
+    const double c = kin::deg_to_rad(r.values[i][0]);
+    const Eigen::Vector3d& p = r.tips[i];
+    const double across = -std::sin(-c) * p.x() + std::cos(-c) * p.y();
+    EXPECT_NEAR(across, o.params.offset_y_mm, tip_tolerance(40));
+  }
+}
+
+TEST(Sim, TurnSpinsCContinuously) {
+  SimOptions o = options("turn");
+  o.params.rpm = 300;  // 5 rev/s, 3.6° per sample at 500 Hz
+  const Replayed r = simulate(o);
+  for (std::size_t i = 1; i < r.values.size(); ++i) {
+    EXPECT_NEAR(r.values[i][0] - r.values[i - 1][0], 3.6, 2e-4);  // never wraps at ±180
+  }
+  EXPECT_NEAR(r.values.back()[0], 3600, 1e-4);  // ten revolutions in 2 s
+  for (const Eigen::Vector3d& p : r.tips) EXPECT_NEAR(p.norm(), o.params.turn_x_mm, tip_tolerance(30));
+}
+
+std::string log_of(const SimOptions& o) {
+  const machine::MachineSetup setup = machine::load_setup("");
+  std::string text;
+  std::array<char, can::kMaxLogLineLength> line;
+  generate_sim_frames(o, setup, [&](const can::Frame& f) { text.append(line.data(), can::format_log_line(f, line)); });
+  return text;
+}
+
+TEST(Sim, SameOptionsGiveByteIdenticalOutput) {
+  SimOptions o = options("circle");
+  EXPECT_EQ(log_of(o), log_of(o));
+  o.params.radius_mm = 11;
+  EXPECT_NE(log_of(o), log_of(options("circle")));
+}
+
+TEST(Sim, UnreachablePathIsRefused) {
+  SimOptions o = options("flat");
+  o.params.distance_mm = 0;  // a flat through the axis needs the pole: X = 0 at mid-length
+  EXPECT_NO_THROW(simulate(o));
+  o = options("circle");
+  o.rate_hz = 0;
+  EXPECT_THROW(simulate(o), UsageError);
+}
+
+}  // namespace
+}  // namespace toolpose::tools

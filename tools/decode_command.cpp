@@ -1,0 +1,94 @@
+#include "decode_command.hpp"
+
+#include <ostream>
+#include <vector>
+
+#include "input.hpp"
+#include "toolpose/can/decode.hpp"
+#include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/axis_decoder.hpp"
+#include "toolpose/machine/pose_json.hpp"
+
+namespace toolpose::tools {
+
+using machine::append_number;
+using machine::append_string;
+
+void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
+  cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)")->required();
+  cmd.add_option("--dbc", o.dbc_path, "DBC file (default: the machine's)");
+  cmd.add_option("--machine", o.machine_path, "Machine whose DBC to use (default: embedded)");
+  cmd.add_flag("--all", o.all, "Also print frames of ids the DBC does not know (\"message\": null)");
+}
+
+void append_decoded_frame(std::string& out, const can::Frame& f, const can::Message* m) {
+  out += "{\"timestamp_ns\":" + std::to_string(f.timestamp_ns);
+  out += ",\"time\":\"" + can::iso_time(f.timestamp_ns) + "\"";
+  out += ",\"interface\":";
+  append_string(out, f.interface_name());
+  out += ",\"id\":" + std::to_string(f.id);
+  out += f.extended ? ",\"extended\":true" : ",\"extended\":false";
+  if (f.remote) out += ",\"remote\":true";
+  if (f.error) out += ",\"error_frame\":true";
+  out += ",\"message\":";
+  if (m) {
+    append_string(out, m->name);
+  } else {
+    out += "null";
+  }
+  out += ",\"signals\":{";
+  bool too_short = false;
+  if (m && !f.remote && !f.error) {
+    bool first = true;
+    for (const can::Signal& s : m->signals) {
+      can::SignalValue v;
+      const can::DecodeStatus st = can::decode_signal(*m, s, f.payload(), v);
+      if (st == can::DecodeStatus::too_short) too_short = true;
+      if (st != can::DecodeStatus::ok) continue;
+      if (!first) out += ',';
+      first = false;
+      append_string(out, s.name);
+      out += ':';
+      if (v.label) {
+        append_string(out, *v.label);
+      } else {
+        append_number(out, v.value);
+      }
+    }
+  }
+  out += '}';
+  if (too_short) {
+    out += ",\"error\":\"frame has " + std::to_string(f.length) + " bytes, message " + m->name +
+           " needs more\"";
+  }
+  out += "}\n";
+}
+
+Exit run_decode(const DecodeOptions& o, const Io& io) {
+  std::shared_ptr<const can::Database> db;
+  if (!o.dbc_path.empty()) {
+    db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
+  } else {
+    db = machine::load_setup(o.machine_path).dbc;
+  }
+  can::CandumpFile file(o.file);
+  MalformedReport report(io.err, file.reader().name(), false);
+  std::string out;
+  read_frames(
+      file, report,
+      [&](const can::Frame& f) {
+        const can::Message* m = f.error ? nullptr : db->find_message(f.id, f.extended);
+        if (!m && !o.all) return;
+        if (f.remote && !o.all) return;
+        append_decoded_frame(out, f, m);
+        if (out.size() > (1u << 20)) {
+          io.out << out;
+          out.clear();
+        }
+      },
+      [](std::uint64_t, std::uint64_t) {});
+  io.out << out;
+  return Exit::success;
+}
+
+}  // namespace toolpose::tools

@@ -1,0 +1,28 @@
+#pragma once
+/// `toolpose decode FILE [--dbc DBC] [--all]` — one JSON object per decoded frame.
+
+#include <string>
+
+#include <CLI/App.hpp>
+
+#include "command.hpp"
+#include "toolpose/can/dbc.hpp"
+#include "toolpose/can/frame.hpp"
+
+namespace toolpose::tools {
+
+struct DecodeOptions {
+  std::string file;
+  std::string dbc_path;
+  std::string machine_path;
+  bool all = false;
+};
+
+void add_decode_options(CLI::App& cmd, DecodeOptions& options);
+
+/// Appends the JSON object of one frame (`message` may be null for unknown ids).
+void append_decoded_frame(std::string& out, const can::Frame& frame, const can::Message* message);
+
+Exit run_decode(const DecodeOptions& options, const Io& io);
+
+}  // namespace toolpose::tools

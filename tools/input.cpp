@@ -1,0 +1,16 @@
+#include "input.hpp"
+
+namespace toolpose::tools {
+
+void MalformedReport::report(std::uint64_t line, std::string_view reason) {
+  ++count_;
+  const std::string message = file_ + ":" + std::to_string(line) + ": " + std::string(reason);
+  if (strict_) throw StrictError(message);
+  if (count_ <= kShown) err_ << message << '\n';
+}
+
+void MalformedReport::finish() {
+  if (count_ > kShown) err_ << file_ << ": " << (count_ - kShown) << " more malformed lines\n";
+}
+
+}  // namespace toolpose::tools

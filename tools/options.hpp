@@ -1,0 +1,19 @@
+#pragma once
+/// Command-line options shared by replay and the service: how poses are formed.
+
+#include <string>
+
+#include <CLI/App.hpp>
+
+#include "toolpose/machine/pose_pipeline.hpp"
+
+namespace toolpose::tools {
+
+/// Adds --pose-on cycle|frame and --cycle-timeout MS.
+void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle_timeout_ms);
+
+/// The pipeline options; throws UsageError for a bad Euler order or timeout.
+machine::PipelineOptions pipeline_options_from(const std::string& pose_on, double cycle_timeout_ms,
+                                               const std::string& euler_order);
+
+}  // namespace toolpose::tools

@@ -1,0 +1,174 @@
+#include "replay_command.hpp"
+
+#include <cstdio>
+#include <ostream>
+
+#include <unistd.h>
+
+#include "input.hpp"
+#include "options.hpp"
+#include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/pose_pipeline.hpp"
+
+namespace toolpose::tools {
+namespace {
+
+using machine::LivePoseInfo;
+using machine::Pose;
+
+// Output is gathered in a large buffer and written in blocks.
+class Output {
+ public:
+  explicit Output(std::ostream& out) : out_(out) { buf_.reserve(kBlock + 4096); }
+  ~Output() { flush(); }
+  std::string& buffer() { return buf_; }
+  void maybe_flush() {
+    if (buf_.size() >= kBlock) flush();
+  }
+  void flush() {
+    out_.write(buf_.data(), static_cast<std::streamsize>(buf_.size()));
+    buf_.clear();
+  }
+
+ private:
+  static constexpr std::size_t kBlock = 1 << 20;
+  std::ostream& out_;
+  std::string buf_;
+};
+
+void append_csv_header(std::string& out, const machine::Machine& m) {
+  out += "sequence,time,timestamp_ns";
+  for (const auto& v : m.values) out += "," + v.name;
+  out += ",x,y,z,qw,qx,qy,qz\n";
+}
+
+void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info) {
+  char time[can::kIsoTimeLength];
+  out += std::to_string(info.sequence);
+  out += ',';
+  out.append(time, can::format_iso_time(info.time_ns, time));
+  out += ',';
+  out += std::to_string(info.time_ns);
+  for (double v : pose.values) {
+    out += ',';
+    machine::append_number(out, v);
+  }
+  const Eigen::Vector3d& p = pose.T_reference_tool.p;
+  const double numbers[] = {p.x(), p.y(), p.z(), pose.quaternion.w(), pose.quaternion.x(),
+                            pose.quaternion.y(), pose.quaternion.z()};
+  for (double v : numbers) {
+    out += ',';
+    machine::append_number(out, v);
+  }
+  out += '\n';
+}
+
+void append_time_or_null(std::string& out, bool has, std::int64_t ns) {
+  if (!has) {
+    out += "null";
+    return;
+  }
+  out += '"';
+  out += can::iso_time(ns);
+  out += '"';
+}
+
+}  // namespace
+
+void add_replay_options(CLI::App& cmd, ReplayOptions& o) {
+  cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)")->required();
+  cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
+  cmd.add_option("--format", o.format, "Output: jsonl (a pose per line), csv, or summary")
+      ->check(CLI::IsMember({"jsonl", "csv", "summary"}))
+      ->capture_default_str();
+  cmd.add_flag("--strict", o.strict, "Stop with exit code 1 at the first malformed line");
+  add_pose_forming_options(cmd, o.pose_on, o.cycle_timeout_ms);
+  cmd.add_option("--euler", o.euler_order, "Euler order of the poses (any of the 12)")
+      ->capture_default_str();
+  cmd.add_flag("!--no-progress", o.progress, "No progress bar on stderr");
+}
+
+Exit run_replay(const ReplayOptions& o, const Io& io) {
+  const machine::PipelineOptions pipeline_options =
+      pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
+  const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  machine::PosePipeline pipeline(setup, pipeline_options);
+  can::CandumpFile file(o.file);
+  MalformedReport report(io.err, file.reader().name(), o.strict);
+  Output out(io.out);
+  const machine::Machine& m = *setup.machine;
+
+  const bool show_progress = o.progress && isatty(STDERR_FILENO) && file.reader().size() > (64u << 20);
+  auto progress = [&](std::uint64_t done, std::uint64_t total) {
+    if (!show_progress || total == 0) return;
+    const int pct = static_cast<int>(100.0 * static_cast<double>(done) / static_cast<double>(total));
+    io.err << "\rreplay: " << pct << "% (" << file.counts().lines << " lines)" << std::flush;
+  };
+
+  std::string last_pose;
+  bool have_frames = false;
+  std::int64_t first_time = 0, last_time = 0;
+  auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
+    if (o.format == "jsonl") {
+      machine::append_live_pose_json(out.buffer(), m, pose, info);
+      out.buffer() += '\n';
+      out.maybe_flush();
+    } else if (o.format == "csv") {
+      append_csv_row(out.buffer(), pose, info);
+      out.maybe_flush();
+    } else {
+      last_pose.clear();
+      machine::append_live_pose_json(last_pose, m, pose, info);
+    }
+  };
+  if (o.format == "csv") append_csv_header(out.buffer(), m);
+  try {
+    read_frames(
+        file, report,
+        [&](const can::Frame& f) {
+          if (!have_frames) first_time = f.timestamp_ns;
+          have_frames = true;
+          last_time = f.timestamp_ns;
+          pipeline.on_frame(f, on_pose);
+        },
+        progress);
+  } catch (const StrictError& e) {
+    out.flush();
+    io.err << e.what() << '\n';
+    return Exit::failure;
+  }
+  pipeline.finish(on_pose);
+  if (show_progress) io.err << "\r\033[K" << std::flush;
+
+  if (o.format == "summary") {
+    const can::LineCounts& lc = file.counts();
+    const machine::FrameCounters& fc = pipeline.counters();
+    std::string& s = out.buffer();
+    s += "{\"lines\":" + std::to_string(lc.lines);
+    s += ",\"frames\":" + std::to_string(lc.frames);
+    s += ",\"skipped_lines\":" + std::to_string(lc.skipped);
+    s += ",\"malformed_lines\":" + std::to_string(lc.malformed);
+    s += ",\"decoded_frames\":" + std::to_string(fc.decoded);
+    s += ",\"unmapped_frames\":" + std::to_string(fc.unmapped);
+    s += ",\"decode_errors\":" + std::to_string(fc.decode_errors);
+    s += ",\"poses\":" + std::to_string(fc.poses);
+    s += ",\"first_time\":";
+    append_time_or_null(s, have_frames, first_time);
+    s += ",\"last_time\":";
+    append_time_or_null(s, have_frames, last_time);
+    s += ",\"last_pose\":";
+    s += last_pose.empty() ? "null" : last_pose;
+    s += ",\"decode_errors_by_message\":{";
+    bool first = true;
+    for (const auto& [name, count] : fc.decode_errors_by_message) {
+      if (!first) s += ',';
+      first = false;
+      machine::append_string(s, name);
+      s += ':' + std::to_string(count);
+    }
+    s += "}}\n";
+  }
+  return Exit::success;
+}
+
+}  // namespace toolpose::tools

@@ -1,0 +1,229 @@
+#include "sim_command.hpp"
+
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <chrono>
+#include <ostream>
+#include <thread>
+
+#include "toolpose/can/candump.hpp"
+#include "toolpose/can/decode.hpp"
+#include "toolpose/can/socketcan.hpp"
+#include "toolpose/kinematics/angles.hpp"
+#include "toolpose/machine/machine_file.hpp"
+#include "toolpose/machine/pose.hpp"
+
+namespace toolpose::tools {
+
+namespace kin = toolpose::kinematics;
+
+void add_sim_options(CLI::App& cmd, SimOptions& o) {
+  cmd.add_option("PROGRAM", o.program, "flat, circle, radial-drill, y-drill or turn")
+      ->required()
+      ->check(CLI::IsMember({"flat", "circle", "radial-drill", "y-drill", "turn"}));
+  cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
+  cmd.add_option("--rate", o.rate_hz, "Updates per axis per second")->capture_default_str();
+  cmd.add_option("--duration", o.duration_s, "Length of the program in seconds")->capture_default_str();
+  cmd.add_option("--start", o.start_s, "Time of the first frame (s since the Unix epoch)")
+      ->capture_default_str();
+  cmd.add_option("--interface", o.interface, "Interface name written in the log")->capture_default_str();
+  auto* out = cmd.add_option("--out", o.out_path, "Write a candump log here (- for stdout)");
+  auto* live = cmd.add_option("--can", o.can_interface, "Send live to this SocketCAN interface");
+  out->excludes(live);
+  live->excludes(out);
+  ProgramParams& p = o.params;
+  cmd.add_option("--distance", p.distance_mm, "flat: distance of the flat from the spindle axis (mm)")
+      ->capture_default_str();
+  cmd.add_option("--length", p.length_mm, "flat: length of the flat (mm)")->capture_default_str();
+  cmd.add_option("--radius", p.radius_mm, "circle: radius (mm)")->capture_default_str();
+  cmd.add_option("--center-x", p.center_x_mm, "circle: centre x in the spindle frame (mm)")
+      ->capture_default_str();
+  cmd.add_option("--center-y", p.center_y_mm, "circle: centre y in the spindle frame (mm)")
+      ->capture_default_str();
+  cmd.add_option("--holes", p.holes, "radial-drill, y-drill: number of holes around the part")
+      ->capture_default_str();
+  cmd.add_option("--start-x", p.start_x_mm, "drills: X above each hole (mm)")->capture_default_str();
+  cmd.add_option("--depth-x", p.depth_x_mm, "drills: X at the bottom of each hole (mm)")
+      ->capture_default_str();
+  cmd.add_option("--offset-y", p.offset_y_mm, "y-drill: Y offset of the holes (mm)")
+      ->capture_default_str();
+  cmd.add_option("--rpm", p.rpm, "turn: spindle speed (1/min)")->capture_default_str();
+  cmd.add_option("--x", p.turn_x_mm, "turn: X at the start (mm)")->capture_default_str();
+  cmd.add_option("--feed", p.feed_mm_per_rev, "turn: X change per revolution (mm)")
+      ->capture_default_str();
+}
+
+namespace {
+
+struct Channel {
+  int value;  // index into Machine::values
+  const can::Signal* signal;
+  double scale;
+  double offset;
+};
+
+struct Message {
+  const can::Message* message;
+  std::vector<Channel> channels;
+};
+
+// The machine's geometry for the IK, checked against its own forward kinematics.
+kin::MillTurnGeometry geometry_of(const machine::Machine& m, int x, int y, int z, int c) {
+  machine::PoseSolver solver(m);
+  machine::Pose pose;
+  std::vector<double> values(m.values.size(), 0.0);
+  solver.solve(values, kin::EulerOrder::ZYX, pose);
+  kin::MillTurnGeometry g;
+  g.tip_offset = pose.T_reference_tool.p;  // at C = 0 the spindle frame is the base frame
+  g.has_z = z >= 0;
+  const double samples[][4] = {{37, 11, 5, 33}, {-8, 3, -2, -140}, {120, -40, 9, 271}};
+  for (const auto& s : samples) {
+    std::fill(values.begin(), values.end(), 0.0);
+    values[x] = s[0];
+    values[y] = s[1];
+    if (z >= 0) values[z] = s[2];
+    values[c] = s[3];
+    solver.solve(values, kin::EulerOrder::ZYX, pose);
+    const Eigen::Vector3d expected = kin::tool_tip_in_spindle(
+        g, {s[0], s[1], z >= 0 ? s[2] : 0.0, kin::deg_to_rad(s[3])});
+    if ((pose.T_reference_tool.p - expected).norm() > 1e-6) {
+      throw machine::InputFileError(m.source + ": machine '" + m.name +
+                                    "' is not an X/Y/(Z)/C mill-turn with the spindle turning about "
+                                    "base z and slides along base x, y, z: sim cannot drive it");
+    }
+  }
+  return g;
+}
+
+int value_index(const machine::Machine& m, const char* name) {
+  auto v = m.find_value(name);
+  return v ? *v : -1;
+}
+
+}  // namespace
+
+void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup,
+                         const std::function<void(const can::Frame&)>& on_frame) {
+  const auto program = parse_sim_program(o.program);
+  if (!program) throw UsageError("unknown program '" + o.program + "'");
+  if (!(o.rate_hz > 0) || o.rate_hz > 1e6) throw UsageError("--rate: must be in (0, 1000000]");
+  if (!(o.duration_s >= 0) || o.duration_s > 1e7) throw UsageError("--duration: must be ≥ 0");
+  if (o.params.holes < 1) throw UsageError("--holes: must be at least 1");
+  if (!(o.start_s >= 0) || o.start_s > 9e9) throw UsageError("--start: must be ≥ 0");
+  can::Frame probe;
+  if (!probe.set_interface(o.interface)) throw UsageError("--interface: longer than 15 characters");
+
+  const machine::Machine& m = *setup.machine;
+  const int x = value_index(m, "X"), y = value_index(m, "Y"), z = value_index(m, "Z"),
+            c = value_index(m, "C");
+  const std::size_t expected = 3 + (z >= 0 ? 1 : 0);
+  if (x < 0 || y < 0 || c < 0 || m.values.size() != expected) {
+    throw machine::InputFileError(m.source + ": machine '" + m.name +
+                                  "': sim needs exactly the joints X, Y, C (and optionally Z)");
+  }
+  const kin::MillTurnGeometry g = geometry_of(m, x, y, z, c);
+
+  // Which message carries which axis (the decoder has already checked the mapping).
+  std::vector<Message> messages;
+  for (const machine::AxisMapping& a : m.axes) {
+    const int v = *m.find_value(a.joint);
+    const can::Message* msg = nullptr;
+    const can::Signal* sig = nullptr;
+    for (const can::Message& candidate : setup.dbc->messages) {
+      if (!a.message.empty() && candidate.name != a.message) continue;
+      if (const can::Signal* s = candidate.find_signal(a.signal)) {
+        msg = &candidate;
+        sig = s;
+        break;
+      }
+    }
+    auto it = std::find_if(messages.begin(), messages.end(), [&](const Message& e) { return e.message == msg; });
+    if (it == messages.end()) it = messages.insert(messages.end(), {msg, {}});
+    it->channels.push_back({v, sig, a.scale, a.offset});
+  }
+  std::sort(messages.begin(), messages.end(),
+            [](const Message& a, const Message& b) { return a.message->id < b.message->id; });
+
+  const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
+  const auto cycles = static_cast<std::int64_t>(std::floor(o.duration_s * o.rate_hz + 1e-9)) + 1;
+  const double program_duration = static_cast<double>((cycles - 1) * period_ns) / 1e9;
+  const std::int64_t gap_ns =
+      std::min<std::int64_t>(120'000, period_ns / static_cast<std::int64_t>(messages.size() + 1));
+  const auto start_ns = static_cast<std::int64_t>(std::llround(o.start_s * 1e9));
+
+  std::vector<double> values(m.values.size(), 0.0);
+  double previous_c = 0;
+  can::Frame f;
+  f.set_interface(o.interface);
+  for (std::int64_t k = 0; k < cycles; ++k) {
+    const double t = static_cast<double>(k * period_ns) / 1e9;
+    const AxisValues a = program_axes(*program, o.params, g, program_duration, t, previous_c);
+    previous_c = a.c_deg;
+    values[x] = a.x_mm;
+    values[y] = a.y_mm;
+    values[c] = a.c_deg;
+    if (z >= 0) values[z] = 0;
+    for (std::size_t n = 0; n < messages.size(); ++n) {
+      const can::Message& msg = *messages[n].message;
+      f.id = msg.id;
+      f.extended = msg.extended;
+      f.fd = msg.size > 8;
+      f.length = static_cast<std::uint8_t>(f.fd ? msg.size : std::min<std::uint32_t>(msg.size, 8));
+      f.data.fill(0);
+      for (const can::Signal& s : msg.signals) {  // drive status: "Operation enabled" if known
+        for (const can::ValueDescription& vd : s.values) {
+          if (vd.label == "Operation enabled") can::insert_raw(s, static_cast<std::uint64_t>(vd.value), f.data);
+        }
+      }
+      for (const Channel& ch : messages[n].channels) {
+        const double physical = (values[ch.value] - ch.offset) / ch.scale;
+        can::insert_raw(*ch.signal, can::raw_from_physical(*ch.signal, physical), f.data);
+      }
+      f.timestamp_ns = start_ns + k * period_ns + static_cast<std::int64_t>(n) * gap_ns;
+      on_frame(f);
+    }
+  }
+}
+
+Exit run_sim(const SimOptions& o, const Io& io) {
+  if (o.out_path.empty() == o.can_interface.empty()) {
+    throw UsageError("give either --out FILE or --can IFACE");
+  }
+  const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  const machine::AxisDecoder check(*setup.machine, *setup.dbc);  // every axis mapped to a signal
+  if (!o.out_path.empty()) {
+    std::ofstream file;
+    std::ostream* out = &io.out;
+    if (o.out_path != "-") {
+      file.open(o.out_path, std::ios::binary | std::ios::trunc);
+      if (!file) throw machine::InputFileError(o.out_path + ": cannot write");
+      out = &file;
+    }
+    std::string buf;
+    std::array<char, can::kMaxLogLineLength> line;
+    generate_sim_frames(o, setup, [&](const can::Frame& f) {
+      buf.append(line.data(), can::format_log_line(f, line));
+      if (buf.size() > (1u << 20)) {
+        out->write(buf.data(), static_cast<std::streamsize>(buf.size()));
+        buf.clear();
+      }
+    });
+    out->write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    out->flush();
+    if (!*out) throw machine::InputFileError(o.out_path + ": write error");
+    return Exit::success;
+  }
+  // Live: frames at real time, paced by their own timestamps.
+  can::SocketCanWriter writer(o.can_interface);
+  std::int64_t first = -1;
+  const auto t0 = std::chrono::steady_clock::now();
+  generate_sim_frames(o, setup, [&](const can::Frame& f) {
+    if (first < 0) first = f.timestamp_ns;
+    std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(f.timestamp_ns - first));
+    writer.send(f);
+  });
+  return Exit::success;
+}
+
+}  // namespace toolpose::tools

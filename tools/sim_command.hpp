@@ -1,0 +1,39 @@
+#pragma once
+/// `toolpose sim PROGRAM [options] (--out FILE | --can IFACE)` — CAN traffic of a machining
+/// program on the machine's layout: a candump log, or live at real time.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include <CLI/App.hpp>
+
+#include "command.hpp"
+#include "sim_programs.hpp"
+#include "toolpose/can/frame.hpp"
+#include "toolpose/machine/axis_decoder.hpp"
+
+namespace toolpose::tools {
+
+struct SimOptions {
+  std::string program;
+  std::string machine_path;
+  double rate_hz = 1000;
+  double duration_s = 2;
+  double start_s = 1765000000;  ///< time of the first frame, seconds since the Unix epoch
+  std::string interface = "can0";
+  std::string out_path;
+  std::string can_interface;
+  ProgramParams params;
+};
+
+void add_sim_options(CLI::App& cmd, SimOptions& options);
+
+/// Generates the program's frames in time order (pure: no clock, no IO). Throws UsageError for
+/// options that make no program, machine::InputFileError for a machine sim cannot drive.
+void generate_sim_frames(const SimOptions& options, const machine::MachineSetup& setup,
+                         const std::function<void(const can::Frame&)>& on_frame);
+
+Exit run_sim(const SimOptions& options, const Io& io);
+
+}  // namespace toolpose::tools
