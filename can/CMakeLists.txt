@@ -7,11 +7,14 @@ add_library(toolpose_can
   src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp
+  src/replay_source.cpp
   src/socketcan.cpp
+  src/socketcan_source.cpp
+  src/source.cpp
   src/time_format.cpp
 )
 add_library(toolpose::can ALIAS toolpose_can)
 target_include_directories(toolpose_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(toolpose_can PRIVATE ZLIB::ZLIB)
+target_link_libraries(toolpose_can PUBLIC Boost::headers PRIVATE ZLIB::ZLIB Threads::Threads)
 toolpose_set_warnings(toolpose_can)
 toolpose_embed_text(toolpose_can default_dbc ${PROJECT_SOURCE_DIR}/examples/mill-turn.dbc)

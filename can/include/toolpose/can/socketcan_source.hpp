@@ -1,0 +1,115 @@
+#pragma once
+/// The SocketCAN frame source on Boost.Asio: a CAN_RAW socket bound by interface name.
+///
+/// - Kernel filters pass only the mapped ids (exact-match masks; remote frames excluded) and all
+///   error frames; CAN FD frames are enabled.
+/// - Receive timestamps from the kernel: hardware stamps when the driver gives them
+///   (SO_TIMESTAMPING), else the kernel's software stamp (SO_TIMESTAMPNS), else the wall clock.
+/// - Drops are counted through SO_RXQ_OVFL, a cumulative counter: deltas go to the sink.
+/// - Reads are batched with recvmmsg (up to 32 frames per system call).
+/// - ENETDOWN (interface down) keeps the socket and reports `down` until frames flow again;
+///   ENODEV (interface gone) closes it and reopens by name with backoff (100 ms doubling to 5 s),
+///   reporting `missing`; an interface that does not exist yet at start is waited for likewise.
+/// All callbacks run on the io_context's thread.
+
+#include <sys/socket.h>
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/posix/stream_descriptor.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include "toolpose/can/socketcan.hpp"
+#include "toolpose/can/source.hpp"
+
+namespace toolpose::can {
+
+struct CanFilter {
+  std::uint32_t id;
+  bool extended;
+};
+
+struct SocketCanOptions {
+  std::string interface;
+  std::vector<CanFilter> filters;  ///< empty: receive everything
+  int receive_buffer_bytes = 0;    ///< SO_RCVBUF; 0 keeps the system default
+  std::chrono::milliseconds min_backoff{100};
+  std::chrono::milliseconds max_backoff{5000};
+};
+
+/// What the source needs from a received message: its bytes and control messages. Split out so
+/// tests can feed both (a socketpair cannot carry CAN control messages).
+struct ReceivedMessage {
+  std::span<const std::uint8_t> bytes;
+  const msghdr* header;  ///< for CMSG_FIRSTHDR/NXTHDR
+};
+
+/// Decodes one received message: the frame from its bytes, its time from the control messages
+/// (hardware, else software kernel stamp, else `fallback_ns`) and the cumulative drop counter if
+/// present. False when the bytes are not a frame struct.
+bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& frame,
+                     bool& has_drop_counter, std::uint32_t& drop_counter);
+
+class SocketCanSource {
+ public:
+  /// The system call that receives a batch: recvmmsg by default; tests substitute their own.
+  using ReceiveFn = std::function<int(int fd, mmsghdr* messages, unsigned count)>;
+
+  /// Opens `options.interface` when start() is called.
+  SocketCanSource(boost::asio::io_context& io, SocketCanOptions options, FrameSink& sink);
+  /// Adopts an open socket (e.g. one end of a socketpair in tests); no reopening.
+  SocketCanSource(boost::asio::io_context& io, int fd, std::string name, FrameSink& sink,
+                  ReceiveFn receive = {});
+  ~SocketCanSource();
+  SocketCanSource(const SocketCanSource&) = delete;
+  SocketCanSource& operator=(const SocketCanSource&) = delete;
+
+  void start();
+  void stop();
+
+  SourceState state() const { return state_; }
+  std::uint64_t frames() const { return frames_; }
+  std::uint64_t error_frames() const { return error_frames_; }
+  std::uint64_t dropped() const { return dropped_; }
+
+  static constexpr unsigned kBatch = 32;
+
+ private:
+  void open_socket();
+  void configure(int fd);
+  void schedule_reopen();
+  void wait_readable();
+  void on_readable();
+  void set_state(SourceState s, const std::string& detail);
+
+  boost::asio::io_context& io_;
+  SocketCanOptions options_;
+  FrameSink& sink_;
+  ReceiveFn receive_;
+  bool adopted_ = false;
+  boost::asio::posix::stream_descriptor socket_;
+  boost::asio::steady_timer timer_;
+  std::chrono::milliseconds backoff_;
+  SourceState state_ = SourceState::missing;
+  bool reported_ = false;  // the first state is always reported
+  bool stopped_ = false;
+  bool has_drop_base_ = false;
+  std::uint32_t last_drop_counter_ = 0;
+  std::uint64_t frames_ = 0;
+  std::uint64_t error_frames_ = 0;
+  std::uint64_t dropped_ = 0;
+
+  // recvmmsg buffers, allocated once.
+  std::vector<mmsghdr> headers_;
+  std::vector<iovec> iovecs_;
+  std::vector<std::array<std::uint8_t, kFdFrameSize>> buffers_;
+  std::vector<std::array<std::uint8_t, 256>> controls_;
+  std::vector<Frame> batch_;
+};
+
+}  // namespace toolpose::can

@@ -1,0 +1,76 @@
+#include "toolpose/can/replay_source.hpp"
+
+#include <vector>
+
+#include "toolpose/can/candump_file.hpp"
+
+namespace toolpose::can {
+
+ReplaySource::ReplaySource(std::string path, ReplayOptions options, Clock& clock)
+    : path_(std::move(path)), options_(options), clock_(clock) {}
+
+void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
+  sink.on_state(SourceState::up, path_);
+  std::vector<Frame> batch;
+  batch.reserve(options_.batch);
+  const bool paced = options_.rate > 0;
+  std::int64_t shift_ns = 0;         // added to recorded times in later passes
+  std::int64_t play_ns = 0;          // recording time played so far, gaps shortened
+  std::int64_t previous_ns = 0;
+  bool have_previous = false;
+  const std::int64_t start_wall = clock_.now_ns();
+  auto flush = [&] {
+    if (!batch.empty()) sink.on_frames(batch);
+    batch.clear();
+  };
+
+  do {
+    CandumpFile file(path_);
+    Frame f;
+    std::int64_t first_ns = 0, last_ns = 0, first_gap_ns = 0;
+    bool any = false;
+    for (;;) {
+      if (stop.load(std::memory_order_relaxed)) {
+        flush();
+        return;
+      }
+      const auto event = file.next(f);
+      if (event == CandumpFile::Event::end) break;
+      if (event == CandumpFile::Event::malformed) {
+        sink.on_malformed(file.line_number(), file.error());
+        continue;
+      }
+      if (!any) first_ns = f.timestamp_ns;
+      if (any && first_gap_ns == 0) first_gap_ns = f.timestamp_ns - first_ns;
+      any = true;
+      last_ns = f.timestamp_ns;
+      f.timestamp_ns += shift_ns;
+      if (have_previous) {
+        std::int64_t gap = f.timestamp_ns - previous_ns;
+        if (gap < 0) gap = 0;
+        if (options_.max_gap_ns > 0 && gap > options_.max_gap_ns) gap = options_.max_gap_ns;
+        play_ns += gap;
+      }
+      have_previous = true;
+      previous_ns = f.timestamp_ns;
+      if (paced) {
+        const auto due = start_wall + static_cast<std::int64_t>(static_cast<double>(play_ns) / options_.rate);
+        if (clock_.now_ns() < due) {
+          flush();  // hand over what is due before waiting
+          clock_.sleep_until(due);
+        }
+      }
+      batch.push_back(f);
+      ++frames_;
+      if (batch.size() >= options_.batch) flush();
+    }
+    flush();
+    ++passes_;
+    if (!any) break;  // an empty file does not loop forever
+    // The next pass continues one first-gap after this one's last frame.
+    shift_ns += (last_ns - first_ns) + (first_gap_ns > 0 ? first_gap_ns : 1'000'000);
+  } while (options_.loop && !stop.load());
+  sink.on_state(SourceState::finished, path_);
+}
+
+}  // namespace toolpose::can

@@ -1,0 +1,228 @@
+#include "toolpose/can/socketcan_source.hpp"
+
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <linux/errqueue.h>
+#include <linux/net_tstamp.h>
+#include <sys/socket.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include <unistd.h>
+
+#include <boost/asio/post.hpp>
+
+namespace toolpose::can {
+namespace {
+
+std::int64_t to_ns(const timespec& t) {
+  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+}
+
+std::string errno_text(int e) { return std::strerror(e); }
+
+}  // namespace
+
+bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& frame,
+                     bool& has_drop_counter, std::uint32_t& drop_counter) {
+  if (!frame_from_kernel(m.bytes, frame)) return false;
+  std::int64_t software = 0, hardware = 0;
+  has_drop_counter = false;
+  for (cmsghdr* c = CMSG_FIRSTHDR(m.header); c; c = CMSG_NXTHDR(const_cast<msghdr*>(m.header), c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    if (c->cmsg_type == SO_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+      timespec t;
+      std::memcpy(&t, CMSG_DATA(c), sizeof t);
+      software = to_ns(t);
+    } else if (c->cmsg_type == SO_TIMESTAMPING && c->cmsg_len >= CMSG_LEN(sizeof(scm_timestamping))) {
+      scm_timestamping ts;
+      std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
+      if (to_ns(ts.ts[2]) != 0) hardware = to_ns(ts.ts[2]);  // raw hardware stamp
+      if (to_ns(ts.ts[0]) != 0 && software == 0) software = to_ns(ts.ts[0]);
+    } else if (c->cmsg_type == SO_RXQ_OVFL && c->cmsg_len >= CMSG_LEN(sizeof(std::uint32_t))) {
+      std::memcpy(&drop_counter, CMSG_DATA(c), sizeof drop_counter);
+      has_drop_counter = true;
+    }
+  }
+  frame.timestamp_ns = hardware != 0 ? hardware : software != 0 ? software : fallback_ns;
+  return true;
+}
+
+SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions options, FrameSink& sink)
+    : io_(io), options_(std::move(options)), sink_(sink), socket_(io), timer_(io),
+      backoff_(options_.min_backoff) {
+  headers_.resize(kBatch);
+  iovecs_.resize(kBatch);
+  buffers_.resize(kBatch);
+  controls_.resize(kBatch);
+  batch_.reserve(kBatch);
+}
+
+SocketCanSource::SocketCanSource(boost::asio::io_context& io, int fd, std::string name, FrameSink& sink,
+                                 ReceiveFn receive)
+    : SocketCanSource(io, SocketCanOptions{std::move(name), {}, 0, {}, {}}, sink) {
+  adopted_ = true;
+  receive_ = std::move(receive);
+  socket_.assign(fd);
+}
+
+SocketCanSource::~SocketCanSource() {
+  boost::system::error_code ignored;
+  socket_.close(ignored);
+}
+
+void SocketCanSource::set_state(SourceState s, const std::string& detail) {
+  if (reported_ && s == state_) return;
+  reported_ = true;
+  state_ = s;
+  sink_.on_state(s, detail);
+}
+
+void SocketCanSource::start() {
+  stopped_ = false;
+  if (adopted_) {
+    set_state(SourceState::up, options_.interface);
+    wait_readable();
+    return;
+  }
+  open_socket();
+}
+
+void SocketCanSource::stop() {
+  stopped_ = true;
+  timer_.cancel();
+  boost::system::error_code ignored;
+  socket_.cancel(ignored);
+}
+
+void SocketCanSource::configure(int fd) {
+  const int on = 1;
+  if (!options_.filters.empty()) {
+    std::vector<can_filter> filters;
+    for (const CanFilter& f : options_.filters) {
+      // Exact match on the id and the EFF flag; the RTR bit in the mask keeps remote frames out.
+      can_filter k{};
+      k.can_id = f.extended ? (f.id | CAN_EFF_FLAG) : f.id;
+      k.can_mask = (f.extended ? CAN_EFF_MASK : CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG;
+      filters.push_back(k);
+    }
+    setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
+               static_cast<socklen_t>(filters.size() * sizeof(can_filter)));
+  }
+  const can_err_mask_t errors = CAN_ERR_MASK;  // every class of error frame
+  setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors);
+  setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
+  const int stamping = SOF_TIMESTAMPING_RX_HARDWARE | SOF_TIMESTAMPING_RAW_HARDWARE |
+                       SOF_TIMESTAMPING_RX_SOFTWARE | SOF_TIMESTAMPING_SOFTWARE;
+  setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping);
+  setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
+  if (options_.receive_buffer_bytes > 0) {
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int));
+  }
+}
+
+void SocketCanSource::open_socket() {
+  if (stopped_) return;
+  try {
+    const int fd = open_can_socket(options_.interface);
+    configure(fd);
+    socket_.assign(fd);
+    has_drop_base_ = false;
+    backoff_ = options_.min_backoff;
+    set_state(SourceState::up, options_.interface);
+    wait_readable();
+  } catch (const SocketCanError& e) {
+    set_state(SourceState::missing, e.what());
+    schedule_reopen();
+  }
+}
+
+void SocketCanSource::schedule_reopen() {
+  if (stopped_ || adopted_) return;
+  timer_.expires_after(backoff_);
+  backoff_ = std::min(backoff_ * 2, options_.max_backoff);
+  timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec) open_socket();
+  });
+}
+
+void SocketCanSource::wait_readable() {
+  if (stopped_) return;
+  socket_.async_wait(boost::asio::posix::stream_descriptor::wait_read,
+                     [this](const boost::system::error_code& ec) {
+                       if (ec) return;  // cancelled: stopping
+                       on_readable();
+                     });
+}
+
+void SocketCanSource::on_readable() {
+  const int fd = socket_.native_handle();
+  for (unsigned i = 0; i < kBatch; ++i) {
+    iovecs_[i] = {buffers_[i].data(), buffers_[i].size()};
+    msghdr& h = headers_[i].msg_hdr;
+    h = {};
+    h.msg_iov = &iovecs_[i];
+    h.msg_iovlen = 1;
+    h.msg_control = controls_[i].data();
+    h.msg_controllen = controls_[i].size();
+    headers_[i].msg_len = 0;
+  }
+  const int n = receive_ ? receive_(fd, headers_.data(), kBatch)
+                         : ::recvmmsg(fd, headers_.data(), kBatch, MSG_DONTWAIT, nullptr);
+  if (n < 0) {
+    const int e = errno;
+    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) {
+      wait_readable();
+    } else if (e == ENETDOWN) {
+      // The interface is down; the socket stays bound and frames come back when it is up.
+      set_state(SourceState::down, options_.interface + ": interface is down");
+      wait_readable();
+    } else if (e == ENODEV && !adopted_) {
+      set_state(SourceState::missing, options_.interface + ": interface disappeared");
+      boost::system::error_code ignored;
+      socket_.close(ignored);
+      schedule_reopen();
+    } else {
+      set_state(SourceState::down, options_.interface + ": receive error: " + errno_text(e));
+      if (adopted_ && (e == EBADF || e == ENOTSOCK)) return;
+      wait_readable();
+    }
+    return;
+  }
+  if (n == 0) {  // the peer of a socketpair closed: nothing more will come
+    set_state(SourceState::finished, options_.interface + ": socket closed");
+    return;
+  }
+  const std::int64_t now = realtime_now_ns();
+  batch_.clear();
+  for (int i = 0; i < n; ++i) {
+    Frame f;
+    bool has_drops = false;
+    std::uint32_t counter = 0;
+    const ReceivedMessage m{{buffers_[i].data(), headers_[i].msg_len}, &headers_[i].msg_hdr};
+    if (!decode_received(m, now, f, has_drops, counter)) continue;
+    f.set_interface(options_.interface);
+    if (has_drops) {
+      // SO_RXQ_OVFL is cumulative since the socket opened: report only what is new.
+      if (has_drop_base_ && counter > last_drop_counter_) {
+        const std::uint64_t delta = counter - last_drop_counter_;
+        dropped_ += delta;
+        sink_.on_dropped(delta);
+      } else if (!has_drop_base_ && counter > 0) {
+        dropped_ += counter;
+        sink_.on_dropped(counter);
+      }
+      has_drop_base_ = true;
+      last_drop_counter_ = counter;
+    }
+    if (f.error) ++error_frames_;
+    ++frames_;
+    batch_.push_back(f);
+  }
+  set_state(SourceState::up, options_.interface);
+  if (!batch_.empty()) sink_.on_frames(batch_);
+  wait_readable();
+}
+
+}  // namespace toolpose::can
