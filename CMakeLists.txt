@@ -30,6 +30,7 @@ include(cmake/Embed.cmake)
 add_subdirectory(kinematics)
 add_subdirectory(can)
 add_subdirectory(machine)
+add_subdirectory(service)
 add_subdirectory(tools)
 
 if(TOOLPOSE_BUILD_TESTS)

@@ -1,6 +1,5 @@
 #include "options.hpp"
 
-#include <cmath>
 
 #include "command.hpp"
 
@@ -19,16 +18,11 @@ void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle
 
 machine::PipelineOptions pipeline_options_from(const std::string& pose_on, double cycle_timeout_ms,
                                                const std::string& euler_order) {
-  machine::PipelineOptions p;
-  p.assembler.pose_on = pose_on == "frame" ? machine::PoseOn::frame : machine::PoseOn::cycle;
-  if (!(cycle_timeout_ms > 0) || !std::isfinite(cycle_timeout_ms) || cycle_timeout_ms > 1e9) {
-    throw UsageError("--cycle-timeout: must be a positive number of milliseconds");
+  try {
+    return machine::make_pipeline_options(pose_on, cycle_timeout_ms, euler_order);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
-  p.assembler.cycle_timeout_ns = static_cast<std::int64_t>(std::llround(cycle_timeout_ms * 1e6));
-  auto order = kinematics::parse_euler_order(euler_order);
-  if (!order) throw UsageError("--euler: unknown order '" + euler_order + "'");
-  p.euler_order = *order;
-  return p;
 }
 
 }  // namespace toolpose::tools

@@ -43,9 +43,15 @@ LineReader::LineReader(const std::string& path, std::size_t block_size)
   gzbuffer(gz_->file, 256 * 1024);
 }
 
+LineReader::LineReader(std::string name, std::string_view text)
+    : gz_(std::make_unique<Gz>()), name_(std::move(name)), memory_(text), in_memory_(true) {
+  size_ = text.size();
+}
+
 LineReader::~LineReader() = default;
 
 std::uint64_t LineReader::position() const {
+  if (in_memory_) return static_cast<std::uint64_t>(begin_);
   const z_off_t off = gzoffset(gz_->file);
   return off < 0 ? 0 : static_cast<std::uint64_t>(off);
 }
@@ -73,6 +79,15 @@ bool LineReader::fill() {
 }
 
 bool LineReader::next(std::string_view& line) {
+  if (in_memory_) {
+    if (begin_ >= memory_.size()) return false;
+    const std::size_t nl = memory_.find('\n', begin_);
+    const std::size_t end = nl == std::string_view::npos ? memory_.size() : nl;
+    line = memory_.substr(begin_, end - begin_);
+    begin_ = nl == std::string_view::npos ? memory_.size() : nl + 1;
+    ++line_number_;
+    return true;
+  }
   for (;;) {
     const char* start = buffer_.data() + begin_;
     if (const void* nl = std::memchr(start, '\n', end_ - begin_)) {

@@ -1,5 +1,6 @@
 #include "toolpose/can/replay_source.hpp"
 
+#include <optional>
 #include <vector>
 
 #include "toolpose/can/candump_file.hpp"
@@ -8,6 +9,9 @@ namespace toolpose::can {
 
 ReplaySource::ReplaySource(std::string path, ReplayOptions options, Clock& clock)
     : path_(std::move(path)), options_(options), clock_(clock) {}
+
+ReplaySource::ReplaySource(std::string name, std::string_view text, ReplayOptions options, Clock& clock)
+    : path_(std::move(name)), text_(text), in_memory_(true), options_(options), clock_(clock) {}
 
 void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   sink.on_state(SourceState::up, path_);
@@ -25,7 +29,13 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   };
 
   do {
-    CandumpFile file(path_);
+    std::optional<CandumpFile> opened;
+    if (in_memory_) {
+      opened.emplace(path_, text_);
+    } else {
+      opened.emplace(path_);
+    }
+    CandumpFile& file = *opened;
     Frame f;
     std::int64_t first_ns = 0, last_ns = 0, first_gap_ns = 0;
     bool any = false;

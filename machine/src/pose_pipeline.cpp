@@ -1,6 +1,27 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
+#include <cmath>
+#include <stdexcept>
+
 namespace toolpose::machine {
+
+PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_timeout_ms,
+                                      std::string_view euler_order) {
+  PipelineOptions p;
+  if (pose_on == "frame") {
+    p.assembler.pose_on = PoseOn::frame;
+  } else if (pose_on != "cycle") {
+    throw std::invalid_argument("--pose-on: expected cycle or frame, got '" + std::string(pose_on) + "'");
+  }
+  if (!(cycle_timeout_ms > 0) || !std::isfinite(cycle_timeout_ms) || cycle_timeout_ms > 1e9) {
+    throw std::invalid_argument("--cycle-timeout: must be a positive number of milliseconds");
+  }
+  p.assembler.cycle_timeout_ns = static_cast<std::int64_t>(std::llround(cycle_timeout_ms * 1e6));
+  auto order = kinematics::parse_euler_order(euler_order);
+  if (!order) throw std::invalid_argument("--euler: unknown order '" + std::string(euler_order) + "'");
+  p.euler_order = *order;
+  return p;
+}
 
 PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
     : setup_(setup),

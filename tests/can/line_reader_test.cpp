@@ -61,3 +61,20 @@ TEST(LineReader, MissingFileIsNamed) {
 
 }  // namespace
 }  // namespace toolpose::can
+
+namespace toolpose::can {
+namespace {
+
+TEST(LineReader, ReadsFromMemory) {
+  const std::string_view text = "one\ntwo\n\nthree";
+  LineReader r("<memory>", text);
+  std::vector<std::string> lines;
+  std::string_view line;
+  while (r.next(line)) lines.emplace_back(line);
+  EXPECT_EQ(lines, (std::vector<std::string>{"one", "two", "", "three"}));
+  EXPECT_EQ(r.line_number(), 4u);
+  EXPECT_EQ(r.name(), "<memory>");
+}
+
+}  // namespace
+}  // namespace toolpose::can

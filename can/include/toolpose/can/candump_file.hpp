@@ -22,6 +22,8 @@ class CandumpFile {
  public:
   /// Opens a file ("-" for stdin; .gz read transparently). Throws InputError.
   explicit CandumpFile(const std::string& path) : reader_(path) {}
+  /// A recording held in memory.
+  CandumpFile(std::string name, std::string_view text) : reader_(std::move(name), text) {}
 
   enum class Event { frame, malformed, end };
 

@@ -21,6 +21,9 @@ class LineReader {
  public:
   /// Opens `path`, or standard input for "-". Throws InputError.
   explicit LineReader(const std::string& path, std::size_t block_size = 1 << 20);
+  /// Reads lines from text already in memory (e.g. a recording compiled into the program); the
+  /// text must outlive the reader. `name` is used in messages.
+  LineReader(std::string name, std::string_view text);
   ~LineReader();
   LineReader(const LineReader&) = delete;
   LineReader& operator=(const LineReader&) = delete;
@@ -48,6 +51,8 @@ class LineReader {
   bool eof_ = false;
   std::uint64_t line_number_ = 0;
   std::uint64_t size_ = 0;
+  std::string_view memory_;  // the text, for in-memory readers
+  bool in_memory_ = false;
 };
 
 }  // namespace toolpose::can

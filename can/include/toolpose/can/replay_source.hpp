@@ -22,6 +22,8 @@ struct ReplayOptions {
 class ReplaySource {
  public:
   ReplaySource(std::string path, ReplayOptions options, Clock& clock);
+  /// Replays a recording held in memory (which must outlive the source); `name` labels it.
+  ReplaySource(std::string name, std::string_view text, ReplayOptions options, Clock& clock);
 
   /// Plays the file into `sink` until its end (or forever with loop) or until `stop` is set.
   /// Looped passes shift the timestamps by the recording's length, so time keeps increasing.
@@ -34,6 +36,8 @@ class ReplaySource {
 
  private:
   std::string path_;
+  std::string_view text_;
+  bool in_memory_ = false;
   ReplayOptions options_;
   Clock& clock_;
   std::uint64_t frames_ = 0;

@@ -33,6 +33,11 @@ struct PipelineOptions {
   double stale_ms = 500;  ///< an axis sample older than this (relative to the pose) is stale
 };
 
+/// Options from their command-line spelling: pose_on "cycle" or "frame", the cycle timeout in ms,
+/// an Euler order name. Throws std::invalid_argument naming the option at fault.
+PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_timeout_ms,
+                                      std::string_view euler_order = "ZYX");
+
 class PosePipeline {
  public:
   PosePipeline(const MachineSetup& setup, PipelineOptions options);

@@ -1,0 +1,63 @@
+#pragma once
+/// The data path: frames from a source through the pose pipeline into the telemetry. Runs on its
+/// own thread, never waits on a client, and allocates nothing per frame.
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "toolpose/can/source.hpp"
+#include "toolpose/machine/pose_pipeline.hpp"
+#include "toolpose/service/telemetry.hpp"
+
+namespace toolpose::service {
+
+class DataPath : public can::FrameSink {
+ public:
+  /// `rate`: how fast source time runs against the steady clock (1 live, the replay rate).
+  DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options, Telemetry& telemetry,
+           double rate);
+
+  void on_frames(std::span<const can::Frame> frames) override;
+  void on_state(can::SourceState state, std::string_view detail) override;
+  void on_dropped(std::uint64_t frames) override;
+  void on_malformed(std::uint64_t line, std::string_view reason) override;
+
+  /// Time passes without frames (live sources): closes a timed-out cycle.
+  void tick(std::int64_t source_now_ns);
+  /// The end of a replay: forms the open cycle.
+  void finish();
+
+ private:
+  void publish_counts();
+
+  machine::PosePipeline pipeline_;
+  Telemetry& telemetry_;
+  double rate_;
+  std::int64_t receipt_steady_ns_ = 0;
+};
+
+/// What to read frames from.
+struct SourceConfig {
+  enum class Kind { socketcan, replay } kind = Kind::replay;
+  std::string name;             ///< interface, file, or "demo"
+  std::string_view text;        ///< an in-memory recording (the demo), else empty
+  double rate = 1;              ///< replay speed factor; 0 = as fast as possible
+  bool loop = false;
+};
+
+/// Runs a source on its own thread, feeding a DataPath.
+class SourceRunner {
+ public:
+  SourceRunner(SourceConfig config, DataPath& data, const machine::AxisDecoder& decoder);
+  ~SourceRunner();
+  void start();
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace toolpose::service

@@ -1,0 +1,32 @@
+#pragma once
+/// toolposed's command line (contract §6), read once at the edge into a typed struct.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace toolpose::service {
+
+struct ServiceOptions {
+  std::string machine_path;
+  std::string can_interface;
+  std::string replay_file;
+  double rate = 1;
+  bool loop = false;
+  bool demo = false;
+  std::string listen = "127.0.0.1:8080";
+  std::uint64_t history = 100000;
+  double stale_ms = 500;
+  std::string pose_on = "cycle";
+  double cycle_timeout_ms = 20;
+  std::string log_level = "info";
+};
+
+/// Parses argv. Returns the exit code when the program should end right away (0 after --help,
+/// 2 for a usage error, with the message printed), nothing when it should run.
+std::optional<int> parse_options(int argc, char** argv, ServiceOptions& out);
+
+/// Splits HOST:PORT (IPv6 hosts in brackets: [::1]:8080); false when it is not one.
+bool split_host_port(const std::string& listen, std::string& host, unsigned short& port);
+
+}  // namespace toolpose::service

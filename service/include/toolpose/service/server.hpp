@@ -1,0 +1,44 @@
+#pragma once
+/// The HTTP server on Boost.Beast: a session per connection with a timeout on every read, an
+/// 8 KiB header limit (431 beyond it), no request bodies, keep-alive and pipelining; event-stream
+/// sessions that pull poses from the history at their own pace; a clean shutdown that finishes
+/// in-flight responses and closes the streams.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+
+#include "toolpose/service/api.hpp"
+
+namespace toolpose::service {
+
+struct ServerOptions {
+  std::chrono::seconds read_timeout{15};   ///< a request's headers must arrive within this
+  std::chrono::seconds idle_timeout{60};   ///< keep-alive connections idle longer are closed
+  std::chrono::seconds write_timeout{10};  ///< a stream client that takes longer is dropped
+  std::chrono::seconds keep_alive_comment{10};
+  std::size_t header_limit = 8 * 1024;
+};
+
+class HttpServer {
+ public:
+  HttpServer(boost::asio::io_context& io, Api& api, Telemetry& telemetry, ServerOptions options);
+  ~HttpServer();
+
+  /// Binds and listens; throws boost::system::system_error naming the address.
+  void listen(const boost::asio::ip::tcp::endpoint& endpoint);
+  boost::asio::ip::tcp::endpoint local_endpoint() const;
+
+  /// Stops accepting, lets in-flight responses finish and closes streams and idle connections.
+  void shutdown();
+
+  struct Impl;
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace toolpose::service

@@ -1,0 +1,106 @@
+#pragma once
+/// What the data path publishes and the HTTP side reads: the pose history, the axes, the source
+/// state and the counters. The data path holds the lock only to copy a few numbers in.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "toolpose/can/source.hpp"
+#include "toolpose/machine/pose_assembler.hpp"
+#include "toolpose/machine/pose_json.hpp"
+#include "toolpose/service/history.hpp"
+
+namespace toolpose::service {
+
+/// Frame receipt → pose published, in seconds; Prometheus buckets.
+class LatencyHistogram {
+ public:
+  static constexpr std::array<double, 11> kBounds = {1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4,
+                                                     1e-3, 2.5e-3, 5e-3, 1e-2, 1e-1};
+  void record(std::int64_t ns);
+  /// Cumulative counts per bound, then +Inf; the sum in seconds; the count.
+  std::array<std::uint64_t, kBounds.size() + 1> cumulative() const;
+  double sum_seconds() const { return static_cast<double>(sum_ns_.load()) / 1e9; }
+  std::uint64_t count() const { return count_.load(); }
+  /// The smallest bucket bound (seconds) at or above quantile q, for reports; +inf if beyond.
+  double quantile_bound(double q) const;
+  std::int64_t max_ns() const { return max_ns_.load(); }
+
+ private:
+  std::array<std::atomic<std::uint64_t>, kBounds.size() + 1> buckets_{};
+  std::atomic<std::int64_t> sum_ns_{0};
+  std::atomic<std::uint64_t> count_{0};
+  std::atomic<std::int64_t> max_ns_{0};
+};
+
+struct Counters {
+  std::atomic<std::uint64_t> frames_received{0};
+  std::atomic<std::uint64_t> frames_decoded{0};
+  std::atomic<std::uint64_t> frames_unmapped{0};
+  std::atomic<std::uint64_t> frames_dropped{0};
+  std::atomic<std::uint64_t> decode_errors{0};
+  std::atomic<std::uint64_t> error_frames{0};
+  std::atomic<std::uint64_t> malformed_lines{0};
+  std::atomic<std::uint64_t> poses{0};
+  std::atomic<std::uint64_t> stream_clients{0};
+  std::atomic<std::uint64_t> stream_clients_dropped{0};
+  std::atomic<std::uint64_t> stream_events_decimated{0};
+};
+
+struct AxisSnapshot {
+  double value = 0;
+  std::int64_t time_ns = 0;
+  std::uint64_t updates = 0;
+};
+
+class Telemetry {
+ public:
+  Telemetry(std::size_t history_capacity, std::size_t axis_count);
+
+  // --- data path ---
+  void publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info);
+  void update_axes(std::span<const machine::AxisState> axes);
+  /// The source's clock: the newest frame time and when (steady ns) it arrived, and how fast
+  /// source time runs against the steady clock (1 live; the replay rate; 0 frozen).
+  void note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate);
+  void set_source_state(can::SourceState state, std::string detail);
+
+  // --- readers ---
+  struct Snapshot {
+    std::uint64_t first_sequence = 0;
+    std::uint64_t last_sequence = 0;
+    bool empty = true;
+  };
+  Snapshot history_bounds() const;
+  /// Copies pose `sequence`; false when the history no longer (or not yet) holds it.
+  bool copy_pose(std::uint64_t sequence, PoseHistory::Record& out) const;
+  /// The latest value of every axis (updates == 0: never seen).
+  std::vector<AxisSnapshot> axes() const;
+  std::pair<can::SourceState, std::string> source_state() const;
+  /// The source's time now (ns since the epoch), extrapolated from the newest frame.
+  std::int64_t source_now_ns(std::int64_t steady_now_ns) const;
+  bool any_frame() const;
+  std::size_t history_memory_bytes() const;
+  std::size_t history_capacity() const;
+
+  Counters counters;
+  LatencyHistogram latency;
+
+ private:
+  mutable std::mutex mu_;
+  PoseHistory history_;
+  std::vector<AxisSnapshot> axes_;
+  std::vector<std::int64_t> times_scratch_;
+  can::SourceState state_ = can::SourceState::missing;
+  std::string state_detail_ = "starting";
+  std::int64_t last_frame_ns_ = 0;
+  std::int64_t last_frame_steady_ns_ = 0;
+  double rate_ = 1;
+  bool any_frame_ = false;
+};
+
+}  // namespace toolpose::service

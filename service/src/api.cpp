@@ -1,0 +1,322 @@
+#include "toolpose/service/api.hpp"
+
+#include <charconv>
+#include <cmath>
+
+#include "toolpose/can/decode.hpp"
+#include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/machine_file.hpp"
+#include "toolpose/machine/pose_json.hpp"
+#include "toolpose/service/metrics.hpp"
+
+namespace toolpose::service {
+
+using machine::append_number;
+using machine::append_string;
+
+namespace {
+
+int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+bool percent_decode(std::string_view in, std::string& out) {
+  out.clear();
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (in[i] == '%') {
+      if (i + 2 >= in.size()) return false;
+      const int hi = hex_digit(in[i + 1]), lo = hex_digit(in[i + 2]);
+      if (hi < 0 || lo < 0) return false;
+      out += static_cast<char>(hi * 16 + lo);
+      i += 2;
+    } else {
+      out += in[i] == '+' ? ' ' : in[i];
+    }
+  }
+  return true;
+}
+
+std::int64_t steady_now() { return can::SteadyClock().now_ns(); }
+
+}  // namespace
+
+std::optional<std::string_view> Target::param(std::string_view name) const {
+  for (const auto& [k, v] : query) {
+    if (k == name) return std::string_view(v);
+  }
+  return std::nullopt;
+}
+
+bool parse_target(std::string_view target, Target& out) {
+  const std::size_t q = target.find('?');
+  out.path = target.substr(0, q);
+  out.query.clear();
+  if (q == std::string_view::npos) return true;
+  std::string_view rest = target.substr(q + 1);
+  while (!rest.empty()) {
+    const std::size_t amp = rest.find('&');
+    const std::string_view pair = rest.substr(0, amp);
+    rest = amp == std::string_view::npos ? std::string_view() : rest.substr(amp + 1);
+    if (pair.empty()) continue;
+    const std::size_t eq = pair.find('=');
+    std::string key, value;
+    if (!percent_decode(pair.substr(0, eq), key)) return false;
+    if (eq != std::string_view::npos && !percent_decode(pair.substr(eq + 1), value)) return false;
+    out.query.emplace_back(std::move(key), std::move(value));
+  }
+  return true;
+}
+
+std::optional<std::uint64_t> parse_count(std::string_view s) {
+  if (s.empty() || s.size() > 19) return std::nullopt;
+  std::uint64_t v = 0;
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || p != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+ApiResponse error_response(int status, std::string_view code, std::string_view message) {
+  ApiResponse r;
+  r.status = status;
+  r.body = "{\"error\":{\"code\":";
+  append_string(r.body, code);
+  r.body += ",\"message\":";
+  append_string(r.body, message);
+  r.body += "}}";
+  return r;
+}
+
+Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig config,
+         std::string_view dashboard_html)
+    : setup_(setup), telemetry_(telemetry), config_(std::move(config)), dashboard_(dashboard_html),
+      solver_(*setup.machine) {
+  info_.samples.resize(setup.machine->values.size());
+  // The machine in the machine-file format, plus its CAN layout: which signal drives which joint.
+  nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
+  nlohmann::ordered_json layout = nlohmann::ordered_json::array();
+  const machine::AxisDecoder decoder(*setup.machine, *setup.dbc);
+  for (const machine::AxisMapping& a : setup.machine->axes) {
+    for (const can::Message& m : setup.dbc->messages) {
+      if (!a.message.empty() && m.name != a.message) continue;
+      const can::Signal* s = m.find_signal(a.signal);
+      if (!s) continue;
+      layout.push_back({{"joint", a.joint},
+                        {"message", m.name},
+                        {"id", m.id},
+                        {"extended", m.extended},
+                        {"signal", s->name},
+                        {"start_bit", s->start_bit},
+                        {"length", s->length},
+                        {"byte_order", s->byte_order == can::ByteOrder::intel ? "little_endian" : "big_endian"},
+                        {"signed", s->value_type == can::ValueType::signed_integer},
+                        {"factor", s->factor},
+                        {"offset", s->offset},
+                        {"unit", s->unit},
+                        {"scale", a.scale},
+                        {"joint_offset", a.offset}});
+      break;
+    }
+  }
+  j["can_layout"] = {{"dbc", setup.dbc_name}, {"axes", std::move(layout)}};
+  machine_json_ = j.dump();
+}
+
+void Api::count_response(int status) {
+  for (auto& [code, n] : responses_) {
+    if (code == status) {
+      ++n;
+      return;
+    }
+  }
+  responses_.emplace_back(status, 1);
+}
+
+bool Api::render_pose(std::uint64_t sequence, std::string& out) {
+  if (!telemetry_.copy_pose(sequence, record_)) return false;
+  for (std::size_t i = 0; i < record_.values.size(); ++i) {
+    machine::SampleInfo& s = info_.samples[i];
+    s.time_ns = record_.sample_times_ns[i];
+    s.age_ms = static_cast<double>(record_.time_ns - s.time_ns) / 1e6;
+    s.stale = s.age_ms > config_.stale_ms;
+  }
+  info_.sequence = record_.sequence;
+  info_.time_ns = record_.time_ns;
+  info_.skew_ns = record_.skew_ns;
+  solver_.solve(record_.values, config_.euler_order, pose_);
+  machine::append_live_pose_json(out, *setup_.machine, pose_, info_);
+  return true;
+}
+
+ApiResponse Api::handle(const ApiRequest& request) {
+  Target t;
+  if (!parse_target(request.target, t)) {
+    return error_response(400, "bad_request", "malformed query string");
+  }
+  static constexpr std::string_view kPaths[] = {"/", "/api/v1/pose", "/api/v1/poses", "/api/v1/axes",
+                                                "/api/v1/machine", "/api/v1/stream", "/healthz",
+                                                "/metrics"};
+  bool known = false;
+  for (auto p : kPaths) known = known || t.path == p;
+  if (!known) return error_response(404, "not_found", "no such resource: " + std::string(t.path));
+  if (request.method != "GET" && request.method != "HEAD") {
+    ApiResponse r = error_response(405, "method_not_allowed",
+                                   std::string(request.method) + " is not allowed; use GET or HEAD");
+    r.allow = "GET, HEAD";
+    return r;
+  }
+  if (t.path == "/") {
+    ApiResponse r;
+    r.content_type = "text/html; charset=utf-8";
+    r.body = std::string(dashboard_);
+    r.cache_control = "no-cache";
+    return r;
+  }
+  if (t.path == "/api/v1/pose") return pose();
+  if (t.path == "/api/v1/poses") return poses(t);
+  if (t.path == "/api/v1/axes") return axes();
+  if (t.path == "/api/v1/machine") return machine();
+  if (t.path == "/healthz") return health();
+  if (t.path == "/metrics") return metrics();
+  return error_response(404, "not_found", "the event stream is served by the server");
+}
+
+ApiResponse Api::pose() {
+  const Telemetry::Snapshot b = telemetry_.history_bounds();
+  if (b.empty) return error_response(503, "no_pose", "no pose yet: not every axis has been seen");
+  if (b.last_sequence != cached_sequence_) {
+    cached_pose_.clear();
+    if (!render_pose(b.last_sequence, cached_pose_)) {
+      return error_response(503, "no_pose", "no pose yet");
+    }
+    cached_sequence_ = b.last_sequence;
+  }
+  ApiResponse r;
+  r.body = cached_pose_;
+  return r;
+}
+
+ApiResponse Api::poses(const Target& t) {
+  const Telemetry::Snapshot b = telemetry_.history_bounds();
+  const std::uint64_t first = b.empty ? b.last_sequence + 1 : b.first_sequence;
+  const std::uint64_t last = b.last_sequence;
+  const std::uint64_t next = last + 1;
+  std::uint64_t from = first;
+  std::uint64_t count = kDefaultCount;
+  if (auto f = t.param("from")) {
+    auto v = parse_count(*f);
+    if (!v) return error_response(400, "bad_request", "from must be a sequence number");
+    from = *v;
+  }
+  if (auto c = t.param("count")) {
+    auto v = parse_count(*c);
+    if (!v) return error_response(400, "bad_request", "count must be a whole number");
+    if (*v > kMaxCount) return error_response(400, "bad_request", "count must be at most 10000");
+    count = *v;
+  }
+  if (from < first || from > next) {
+    return error_response(400, "out_of_range",
+                          "from=" + std::to_string(from) + " is outside the history [" +
+                              std::to_string(first) + ", " + std::to_string(next) + "]");
+  }
+  ApiResponse r;
+  r.body = "{\"first_sequence\":" + std::to_string(first) + ",\"last_sequence\":" +
+           std::to_string(last) + ",\"next_sequence\":" + std::to_string(next) + ",\"poses\":[";
+  bool first_pose = true;
+  for (std::uint64_t s = from; s <= last && s < from + count; ++s) {
+    if (!first_pose) r.body += ',';
+    const std::size_t mark = r.body.size();
+    if (!render_pose(s, r.body)) {  // overwritten while we read: stop at what is still held
+      r.body.resize(mark > 0 && !first_pose ? mark - 1 : mark);
+      break;
+    }
+    first_pose = false;
+  }
+  r.body += "]}";
+  return r;
+}
+
+ApiResponse Api::axes() {
+  const auto axes = telemetry_.axes();
+  const std::int64_t now = telemetry_.source_now_ns(steady_now());
+  const machine::Machine& m = *setup_.machine;
+  ApiResponse r;
+  r.body = "{\"axes\":{";
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    if (i) r.body += ',';
+    append_string(r.body, m.values[i].name);
+    const AxisSnapshot& a = axes[i];
+    r.body += ":{\"value\":";
+    if (a.updates == 0) {
+      r.body += "null,\"unit\":";
+      append_string(r.body, m.values[i].unit);
+      r.body += ",\"time\":null,\"timestamp_ns\":null,\"age_ms\":null,\"stale\":true,\"updates\":0}";
+      continue;
+    }
+    append_number(r.body, a.value);
+    r.body += ",\"unit\":";
+    append_string(r.body, m.values[i].unit);
+    r.body += ",\"time\":\"" + can::iso_time(a.time_ns) + "\",\"timestamp_ns\":" + std::to_string(a.time_ns);
+    const double age_ms = std::max(0.0, static_cast<double>(now - a.time_ns) / 1e6);
+    r.body += ",\"age_ms\":";
+    append_number(r.body, age_ms);
+    r.body += age_ms > config_.stale_ms ? ",\"stale\":true" : ",\"stale\":false";
+    r.body += ",\"updates\":" + std::to_string(a.updates) + "}";
+  }
+  r.body += "}}";
+  return r;
+}
+
+ApiResponse Api::machine() {
+  ApiResponse r;
+  r.body = machine_json_;
+  r.cache_control = "no-cache";
+  return r;
+}
+
+ApiResponse Api::health() {
+  const auto [state, detail] = telemetry_.source_state();
+  const auto axes = telemetry_.axes();
+  const std::int64_t now = telemetry_.source_now_ns(steady_now());
+  const machine::Machine& m = *setup_.machine;
+  bool all_fresh = true;
+  std::string axes_json = "{";
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    const char* status = "fresh";
+    if (axes[i].updates == 0) {
+      status = "missing";
+    } else if (static_cast<double>(now - axes[i].time_ns) / 1e6 > config_.stale_ms) {
+      status = "stale";
+    }
+    all_fresh = all_fresh && std::string_view(status) == "fresh";
+    if (i) axes_json += ',';
+    append_string(axes_json, m.values[i].name);
+    axes_json += ":\"" + std::string(status) + "\"";
+  }
+  axes_json += '}';
+  const bool down = state == can::SourceState::down || state == can::SourceState::missing;
+  const char* status = down ? "down" : (all_fresh && state == can::SourceState::up) ? "ok" : "degraded";
+  ApiResponse r;
+  r.status = down ? 503 : 200;
+  r.body = "{\"status\":\"" + std::string(status) + "\",\"source\":{\"kind\":";
+  append_string(r.body, config_.source_kind);
+  r.body += ",\"name\":";
+  append_string(r.body, config_.source_name);
+  r.body += ",\"state\":\"" + std::string(can::to_string(state)) + "\",\"detail\":";
+  append_string(r.body, detail);
+  r.body += "},\"axes\":" + axes_json;
+  r.body += ",\"frames_dropped\":" + std::to_string(telemetry_.counters.frames_dropped.load());
+  r.body += ",\"poses\":" + std::to_string(telemetry_.counters.poses.load()) + "}";
+  return r;
+}
+
+ApiResponse Api::metrics() {
+  ApiResponse r;
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  r.body = render_metrics(telemetry_, responses_);
+  return r;
+}
+
+}  // namespace toolpose::service

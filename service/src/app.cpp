@@ -1,0 +1,113 @@
+#include "toolpose/service/app.hpp"
+
+#include <cstdio>
+#include <iostream>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/address.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "toolpose/service/api.hpp"
+#include "toolpose/service/data_path.hpp"
+#include "toolpose/service/server.hpp"
+
+namespace toolpose::embedded {
+extern const std::string_view demo_recording;
+extern const std::string_view dashboard_html;
+}  // namespace toolpose::embedded
+
+namespace toolpose::service {
+
+namespace net = boost::asio;
+
+int run_service(const ServiceOptions& o) {
+  auto logger = spdlog::stderr_color_mt("toolposed");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+
+  machine::MachineSetup setup;
+  machine::PipelineOptions pipeline_options;
+  try {
+    setup = machine::load_setup(o.machine_path);
+    pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
+    pipeline_options.stale_ms = o.stale_ms;
+  } catch (const std::exception& e) {
+    std::cerr << "toolposed: " << e.what() << '\n';
+    return 1;
+  }
+
+  SourceConfig source;
+  if (!o.can_interface.empty()) {
+    source.kind = SourceConfig::Kind::socketcan;
+    source.name = o.can_interface;
+  } else if (o.demo) {
+    source.name = "demo (examples/recordings/circle.log)";
+    source.text = embedded::demo_recording;
+    source.rate = 1;
+    source.loop = true;
+  } else {
+    source.name = o.replay_file;
+    source.rate = o.rate;
+    source.loop = o.loop;
+  }
+
+  try {
+    Telemetry telemetry(o.history, setup.machine->values.size());
+    DataPath data(setup, pipeline_options, telemetry,
+                  source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
+    const machine::AxisDecoder decoder(*setup.machine, *setup.dbc);
+    ApiConfig api_config;
+    api_config.stale_ms = o.stale_ms;
+    api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
+    api_config.source_name = source.name;
+    Api api(setup, telemetry, api_config, embedded::dashboard_html);
+
+    net::io_context io(1);
+    HttpServer server(io, api, telemetry, {});
+    std::string host;
+    unsigned short port = 0;
+    split_host_port(o.listen, host, port);
+    boost::system::error_code ec;
+    const auto address = net::ip::make_address(host, ec);
+    if (ec) {
+      std::cerr << "toolposed: --listen: '" << host << "' is not an IP address\n";
+      return 2;
+    }
+    try {
+      server.listen({address, port});
+    } catch (const boost::system::system_error& e) {
+      std::cerr << "toolposed: cannot listen on " << o.listen << ": " << e.code().message() << '\n';
+      return 1;
+    }
+    const auto bound = server.local_endpoint();
+    const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]" : bound.address().to_string();
+    spdlog::info("machine {} ({}), {} joints; DBC {}", setup.machine->name, setup.machine->source,
+                 setup.machine->values.size(), setup.dbc_name);
+    spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind, source.name,
+                 source.loop ? " (looped)" : "", o.history, static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
+    std::printf("toolposed: listening on http://%s:%u\n", shown.c_str(), bound.port());
+    std::fflush(stdout);
+
+    SourceRunner runner(source, data, decoder);
+    runner.start();
+
+    net::signal_set signals(io, SIGINT, SIGTERM);
+    signals.async_wait([&](const boost::system::error_code& e, int signal) {
+      if (e) return;
+      spdlog::info("signal {}: shutting down", signal);
+      server.shutdown();
+      runner.stop();
+    });
+    io.run();
+    runner.stop();
+    spdlog::info("stopped");
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "toolposed: " << e.what() << '\n';
+    return 1;
+  }
+}
+
+}  // namespace toolpose::service

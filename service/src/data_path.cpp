@@ -1,0 +1,172 @@
+#include "toolpose/service/data_path.hpp"
+
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <spdlog/spdlog.h>
+
+#include "toolpose/can/replay_source.hpp"
+#include "toolpose/can/socketcan_source.hpp"
+
+namespace toolpose::service {
+namespace {
+
+std::int64_t steady_ns() { return can::SteadyClock().now_ns(); }
+
+}  // namespace
+
+DataPath::DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options,
+                   Telemetry& telemetry, double rate)
+    : pipeline_(setup, options), telemetry_(telemetry), rate_(rate) {}
+
+void DataPath::on_frames(std::span<const can::Frame> frames) {
+  receipt_steady_ns_ = steady_ns();
+  auto on_pose = [this](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+    telemetry_.publish_pose(pose, info);
+    telemetry_.latency.record(steady_ns() - receipt_steady_ns_);
+  };
+  for (const can::Frame& f : frames) {
+    if (f.error) telemetry_.counters.error_frames.fetch_add(1, std::memory_order_relaxed);
+    pipeline_.on_frame(f, on_pose);
+  }
+  publish_counts();
+  telemetry_.note_frame_time(frames.back().timestamp_ns, receipt_steady_ns_, rate_);
+}
+
+void DataPath::publish_counts() {
+  const machine::FrameCounters& c = pipeline_.counters();
+  Counters& t = telemetry_.counters;
+  t.frames_received.store(c.frames, std::memory_order_relaxed);
+  t.frames_decoded.store(c.decoded, std::memory_order_relaxed);
+  t.frames_unmapped.store(c.unmapped, std::memory_order_relaxed);
+  t.decode_errors.store(c.decode_errors, std::memory_order_relaxed);
+  t.poses.store(c.poses, std::memory_order_relaxed);
+  telemetry_.update_axes(pipeline_.assembler().axes());
+}
+
+void DataPath::on_state(can::SourceState state, std::string_view detail) {
+  const auto previous = telemetry_.source_state().first;
+  telemetry_.set_source_state(state, std::string(detail));
+  if (state == can::SourceState::up || state == can::SourceState::finished) {
+    spdlog::info("source {}: {}", can::to_string(state), detail);
+  } else if (state != previous) {
+    spdlog::warn("source {}: {}", can::to_string(state), detail);
+  }
+}
+
+void DataPath::on_dropped(std::uint64_t frames) {
+  telemetry_.counters.frames_dropped.fetch_add(frames, std::memory_order_relaxed);
+}
+
+void DataPath::on_malformed(std::uint64_t line, std::string_view reason) {
+  telemetry_.counters.malformed_lines.fetch_add(1, std::memory_order_relaxed);
+  spdlog::debug("replay line {}: {}", line, reason);
+}
+
+void DataPath::tick(std::int64_t source_now_ns) {
+  receipt_steady_ns_ = steady_ns();
+  pipeline_.advance_to(source_now_ns, [this](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+    telemetry_.publish_pose(pose, info);
+  });
+  publish_counts();
+}
+
+void DataPath::finish() {
+  pipeline_.finish([this](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+    telemetry_.publish_pose(pose, info);
+  });
+  publish_counts();
+}
+
+// The steady clock, but a sleep ends early when the runner stops.
+struct StoppableClock : can::Clock {
+  explicit StoppableClock(std::atomic<bool>& flag) : stop(flag) {}
+  std::int64_t now_ns() override { return steady_ns(); }
+  void sleep_until(std::int64_t t_ns) override {
+    std::unique_lock lock(mutex);
+    wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t_ns)),
+                    [this] { return stop.load(); });
+  }
+  std::atomic<bool>& stop;
+  std::mutex mutex;
+  std::condition_variable wake;
+};
+
+struct SourceRunner::Impl {
+  SourceConfig config;
+  DataPath& data;
+  std::vector<can::CanFilter> filters;
+  std::thread thread;
+  std::atomic<bool> stop{false};
+  boost::asio::io_context io;  // the SocketCAN source's executor
+
+  StoppableClock clock{stop};
+
+  void run_replay() {
+    can::ReplayOptions o;
+    o.rate = config.rate;
+    o.loop = config.loop;
+    try {
+      if (!config.text.empty()) {
+        can::ReplaySource(config.name, config.text, o, clock).run(data, stop);
+      } else {
+        can::ReplaySource(config.name, o, clock).run(data, stop);
+      }
+      data.finish();
+    } catch (const std::exception& e) {
+      data.on_state(can::SourceState::missing, e.what());
+    }
+  }
+
+  void run_socketcan() {
+    can::SocketCanOptions o;
+    o.interface = config.name;
+    o.filters = filters;
+    can::SocketCanSource source(io, o, data);
+    boost::asio::steady_timer timer(io);
+    // Drives that send only on change leave cycles open: close them on time, not on frames.
+    std::function<void()> arm = [&] {
+      timer.expires_after(std::chrono::milliseconds(5));
+      timer.async_wait([&](const boost::system::error_code& ec) {
+        if (ec) return;
+        data.tick(can::realtime_now_ns());
+        arm();
+      });
+    };
+    source.start();
+    arm();
+    io.run();
+  }
+};
+
+SourceRunner::SourceRunner(SourceConfig config, DataPath& data, const machine::AxisDecoder& decoder)
+    : impl_(new Impl{std::move(config), data, {}, {}, {}, {}}) {
+  for (const auto& id : decoder.mapped_ids()) impl_->filters.push_back({id.id, id.extended});
+}
+
+SourceRunner::~SourceRunner() { stop(); }
+
+void SourceRunner::start() {
+  impl_->thread = std::thread([this] {
+    if (impl_->config.kind == SourceConfig::Kind::replay) {
+      impl_->run_replay();
+    } else {
+      impl_->run_socketcan();
+    }
+  });
+}
+
+void SourceRunner::stop() {
+  {
+    std::lock_guard lock(impl_->clock.mutex);
+    impl_->stop = true;
+  }
+  impl_->clock.wake.notify_all();
+  impl_->io.stop();
+  if (impl_->thread.joinable()) impl_->thread.join();
+}
+
+}  // namespace toolpose::service

@@ -1,0 +1,42 @@
+#include "toolpose/service/history.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace toolpose::service {
+
+PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count)
+    : capacity_(capacity), axes_(axis_count), times_(2 * capacity), values_(capacity * axis_count),
+      samples_(capacity * axis_count) {
+  if (capacity == 0) throw std::invalid_argument("history capacity must be at least 1");
+}
+
+void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
+                       std::span<const double> values, std::span<const std::int64_t> sample_times_ns) {
+  const std::size_t slot = sequence % capacity_;
+  times_[2 * slot] = time_ns;
+  times_[2 * slot + 1] = skew_ns;
+  std::copy(values.begin(), values.end(), values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
+  std::copy(sample_times_ns.begin(), sample_times_ns.end(),
+            samples_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
+  last_ = sequence;
+  count_ = std::min(count_ + 1, capacity_);
+}
+
+void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
+  const std::size_t slot = sequence % capacity_;
+  out.sequence = sequence;
+  out.time_ns = times_[2 * slot];
+  out.skew_ns = times_[2 * slot + 1];
+  const auto begin = static_cast<std::ptrdiff_t>(slot * axes_);
+  out.values.assign(values_.begin() + begin, values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
+  out.sample_times_ns.assign(samples_.begin() + begin,
+                             samples_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
+}
+
+std::size_t PoseHistory::memory_bytes() const {
+  return times_.size() * sizeof(std::int64_t) + values_.size() * sizeof(double) +
+         samples_.size() * sizeof(std::int64_t);
+}
+
+}  // namespace toolpose::service

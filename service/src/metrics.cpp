@@ -1,0 +1,87 @@
+#include "toolpose/service/metrics.hpp"
+
+#include <algorithm>
+
+#include "toolpose/machine/pose_json.hpp"
+
+namespace toolpose::service {
+namespace {
+
+void counter(std::string& out, const char* name, const char* help, std::uint64_t value) {
+  out += "# HELP ";
+  out += name;
+  out += ' ';
+  out += help;
+  out += "\n# TYPE ";
+  out += name;
+  out += " counter\n";
+  out += name;
+  out += ' ' + std::to_string(value) + '\n';
+}
+
+void gauge(std::string& out, const char* name, const char* help, double value) {
+  out += "# HELP ";
+  out += name;
+  out += ' ';
+  out += help;
+  out += "\n# TYPE ";
+  out += name;
+  out += " gauge\n";
+  out += name;
+  out += ' ';
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%.17g", value);
+  out.append(buf, static_cast<std::size_t>(n));
+  out += '\n';
+}
+
+std::string seconds(double v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, "%g", v);
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+}  // namespace
+
+std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, std::uint64_t>>& responses) {
+  const Counters& c = t.counters;
+  std::string out;
+  out.reserve(4096);
+  counter(out, "toolpose_frames_received_total", "CAN frames received from the source.", c.frames_received.load());
+  counter(out, "toolpose_frames_decoded_total", "Frames that carried a mapped axis signal.", c.frames_decoded.load());
+  counter(out, "toolpose_frames_unmapped_total", "Frames with no mapped signal (other ids, error and remote frames).",
+          c.frames_unmapped.load());
+  counter(out, "toolpose_frames_dropped_total", "Frames the kernel dropped before they were read (SO_RXQ_OVFL).",
+          c.frames_dropped.load());
+  counter(out, "toolpose_decode_errors_total", "Frames of mapped messages too short for their signals.",
+          c.decode_errors.load());
+  counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
+  counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.", c.malformed_lines.load());
+  counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
+  out += "# HELP toolpose_http_requests_total HTTP responses by status code.\n";
+  out += "# TYPE toolpose_http_requests_total counter\n";
+  auto sorted = responses;
+  std::sort(sorted.begin(), sorted.end());
+  for (const auto& [code, n] : sorted) {
+    out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " + std::to_string(n) + '\n';
+  }
+  gauge(out, "toolpose_stream_clients", "Connected event-stream clients.", static_cast<double>(c.stream_clients.load()));
+  counter(out, "toolpose_stream_clients_dropped_total", "Stream clients disconnected for falling behind.",
+          c.stream_clients_dropped.load());
+  counter(out, "toolpose_stream_events_decimated_total", "Poses not sent to rate-limited stream clients.",
+          c.stream_events_decimated.load());
+  gauge(out, "toolpose_history_bytes", "Memory held by the pose history.", static_cast<double>(t.history_memory_bytes()));
+  out += "# HELP toolpose_pose_latency_seconds Frame receipt to pose published.\n";
+  out += "# TYPE toolpose_pose_latency_seconds histogram\n";
+  const auto cumulative = t.latency.cumulative();
+  for (std::size_t i = 0; i < LatencyHistogram::kBounds.size(); ++i) {
+    out += "toolpose_pose_latency_seconds_bucket{le=\"" + seconds(LatencyHistogram::kBounds[i]) + "\"} " +
+           std::to_string(cumulative[i]) + '\n';
+  }
+  out += "toolpose_pose_latency_seconds_bucket{le=\"+Inf\"} " + std::to_string(cumulative.back()) + '\n';
+  out += "toolpose_pose_latency_seconds_sum " + seconds(t.latency.sum_seconds()) + '\n';
+  out += "toolpose_pose_latency_seconds_count " + std::to_string(t.latency.count()) + '\n';
+  return out;
+}
+
+}  // namespace toolpose::service

@@ -1,0 +1,78 @@
+#include "toolpose/service/options.hpp"
+
+#include <charconv>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+namespace toolpose::service {
+
+bool split_host_port(const std::string& listen, std::string& host, unsigned short& port) {
+  std::size_t colon;
+  if (!listen.empty() && listen.front() == '[') {
+    const std::size_t close = listen.find(']');
+    if (close == std::string::npos || close + 1 >= listen.size() || listen[close + 1] != ':') return false;
+    host = listen.substr(1, close - 1);
+    colon = close + 1;
+  } else {
+    colon = listen.rfind(':');
+    if (colon == std::string::npos) return false;
+    host = listen.substr(0, colon);
+  }
+  const std::string p = listen.substr(colon + 1);
+  unsigned value = 0;
+  const auto [end, ec] = std::from_chars(p.data(), p.data() + p.size(), value);
+  if (p.empty() || ec != std::errc() || end != p.data() + p.size() || value > 65535 || host.empty()) return false;
+  port = static_cast<unsigned short>(value);
+  return true;
+}
+
+std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
+  CLI::App app{"toolposed — live tool pose of a mill-turn machine over HTTP/JSON"};
+  app.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
+  auto* can = app.add_option("--can", o.can_interface, "Read frames from this SocketCAN interface");
+  auto* replay = app.add_option("--replay", o.replay_file, "Replay this candump log (- for stdin)");
+  auto* demo = app.add_flag("--demo", o.demo, "Replay the bundled recording of the default machine, looped");
+  can->excludes(replay)->excludes(demo);
+  replay->excludes(demo);
+  auto* rate = app.add_option("--rate", o.rate, "Replay speed factor (1 real time, 0 as fast as possible)")
+                   ->capture_default_str();
+  auto* loop = app.add_flag("--loop", o.loop, "Replay the file again and again");
+  rate->needs(replay);
+  loop->needs(replay);
+  app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")->capture_default_str();
+  app.add_option("--history", o.history, "Poses kept in the history")->capture_default_str()->check(CLI::Range(1, 100000000));
+  app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--pose-on", o.pose_on, "cycle or frame")->check(CLI::IsMember({"cycle", "frame"}))->capture_default_str();
+  app.add_option("--cycle-timeout", o.cycle_timeout_ms, "ms of frame time before an open cycle is formed")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical or off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  if (o.can_interface.empty() && o.replay_file.empty() && !o.demo) {
+    std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help for more information.\n";
+    return 2;
+  }
+  if (!(o.rate >= 0)) {
+    std::cerr << "toolposed: --rate must be ≥ 0\n";
+    return 2;
+  }
+  std::string host;
+  unsigned short port = 0;
+  if (!split_host_port(o.listen, host, port)) {
+    std::cerr << "toolposed: --listen: expected HOST:PORT, got '" << o.listen << "'\n";
+    return 2;
+  }
+  return std::nullopt;
+}
+
+}  // namespace toolpose::service

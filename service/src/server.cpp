@@ -1,0 +1,397 @@
+#include "toolpose/service/server.hpp"
+
+#include <list>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/asio/write.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <spdlog/spdlog.h>
+
+namespace toolpose::service {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+namespace {
+
+constexpr std::string_view kServerName = "toolposed";
+
+// Boost 1.74's string_view is not std::string_view.
+std::string_view sv(beast::string_view s) { return {s.data(), s.size()}; }
+beast::string_view bsv(std::string_view s) { return {s.data(), s.size()}; }
+
+http::response<http::string_body> to_http(const ApiResponse& r, unsigned version, bool keep_alive,
+                                          bool head) {
+  http::response<http::string_body> res{static_cast<http::status>(r.status), version};
+  res.set(http::field::server, bsv(kServerName));
+  res.set(http::field::content_type, r.content_type);
+  res.set(http::field::cache_control, r.cache_control);
+  if (!r.allow.empty()) res.set(http::field::allow, r.allow);
+  res.keep_alive(keep_alive);
+  if (head) {
+    res.content_length(r.body.size());  // the length the GET would have, no body
+  } else {
+    res.body() = r.body;
+    res.prepare_payload();
+  }
+  return res;
+}
+
+}  // namespace
+
+class StreamSession;
+
+struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
+  Impl(net::io_context& io_, Api& api_, Telemetry& t, ServerOptions o)
+      : io(io_), api(api_), telemetry(t), options(o), acceptor(io_), tick(io_) {}
+
+  net::io_context& io;
+  Api& api;
+  Telemetry& telemetry;
+  ServerOptions options;
+  tcp::acceptor acceptor;
+  net::steady_timer tick;  // wakes the streams when new poses are in the history
+  bool stopping = false;
+  std::list<std::weak_ptr<class Session>> sessions;
+  std::list<std::weak_ptr<StreamSession>> streams;
+  std::uint64_t seen_sequence = 0;
+
+  void accept();
+  void start_tick();
+};
+
+// One HTTP connection: read a request, answer it, repeat (keep-alive) — Beast's server shape.
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket socket, std::shared_ptr<HttpServer::Impl> server)
+      : stream_(std::move(socket)), server_(std::move(server)) {}
+
+  void start() { do_read(); }
+
+  // Shutdown: an idle connection closes now; a busy one after its response.
+  void stop() {
+    stopping_ = true;
+    if (!busy_) {
+      beast::error_code ec;
+      stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+      stream_.close();
+    }
+  }
+
+ private:
+  void do_read();
+  void on_read(beast::error_code ec);
+  void respond(const ApiResponse& r, bool keep_alive);
+  void close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  }
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_{8 * 1024};
+  std::optional<http::request_parser<http::empty_body>> parser_;
+  std::shared_ptr<HttpServer::Impl> server_;
+  http::response<http::string_body> response_;
+  bool busy_ = false;
+  bool stopping_ = false;
+  bool first_ = true;
+};
+
+// The event stream: `id:`, `event: pose`, `data:` per pose; pulls from the history, so a slow
+// client never holds up the data path. Its only buffer is the batch being written.
+class StreamSession : public std::enable_shared_from_this<StreamSession> {
+ public:
+  StreamSession(beast::tcp_stream stream, std::shared_ptr<HttpServer::Impl> server,
+                std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version)
+      : stream_(std::move(stream)), server_(std::move(server)), next_(next_sequence),
+        catching_up_(catching_up), max_rate_hz_(max_rate_hz), version_(version),
+        keep_alive_timer_(stream_.get_executor()) {}
+
+  void start() {
+    ++server_->telemetry.counters.stream_clients;
+    counted_ = true;
+    auto res = std::make_shared<http::response<http::empty_body>>(http::status::ok, version_);
+    res->set(http::field::server, bsv(kServerName));
+    res->set(http::field::content_type, "text/event-stream");
+    res->set(http::field::cache_control, "no-cache");
+    res->set("X-Accel-Buffering", "no");
+    res->keep_alive(true);
+    auto sr = std::make_shared<http::response_serializer<http::empty_body>>(*res);
+    writing_ = true;
+    stream_.expires_after(server_->options.write_timeout);
+    http::async_write_header(stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code ec, std::size_t) {
+      self->writing_ = false;
+      if (ec) return self->finish("writing headers: " + ec.message());
+      self->watch_for_close();
+      self->arm_keep_alive();
+      self->pump();
+    });
+  }
+
+  // New poses may be in the history.
+  void notify() {
+    if (!writing_ && !closed_) pump();
+  }
+
+  void stop() {
+    stopping_ = true;
+    if (!writing_) finish("");
+  }
+
+ private:
+  static constexpr std::size_t kBatch = 200;
+
+  // Reads nothing the client says, but notices when it goes away.
+  void watch_for_close() {
+    stream_.socket().async_read_some(net::buffer(discard_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        self->client_gone_ = true;
+        if (!self->writing_) self->finish("");
+        return;
+      }
+      self->watch_for_close();
+    });
+  }
+
+  void arm_keep_alive() {
+    keep_alive_timer_.expires_after(server_->options.keep_alive_comment);
+    keep_alive_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->closed_) return;
+      if (!self->writing_) self->write(": keep-alive\n\n");
+      self->arm_keep_alive();
+    });
+  }
+
+  void pump() {
+    if (closed_ || writing_) return;
+    if (stopping_ || client_gone_) return finish("");
+    const Telemetry::Snapshot b = server_->telemetry.history_bounds();
+    if (b.empty || next_ > b.last_sequence) return;
+    if (next_ < b.first_sequence) {
+      if (catching_up_) {
+        next_ = b.first_sequence;  // what history still holds
+      } else {
+        ++server_->telemetry.counters.stream_clients_dropped;
+        return finish("fell behind the history; disconnected");
+      }
+    }
+    out_.clear();
+    const auto now = std::chrono::steady_clock::now();
+    if (!catching_up_ && max_rate_hz_ > 0) {
+      // Decimated: at most max_rate_hz events per second, always the newest pose.
+      const auto interval = std::chrono::duration<double>(1.0 / max_rate_hz_);
+      if (sent_any_ && now - last_sent_ < interval) return;  // the tick comes back
+      server_->telemetry.counters.stream_events_decimated += b.last_sequence - next_;
+      next_ = b.last_sequence;
+    }
+    std::size_t n = 0;
+    while (next_ <= b.last_sequence && n < kBatch) {
+      const std::size_t mark = out_.size();
+      out_ += "id: " + std::to_string(next_) + "\nevent: pose\ndata: ";
+      if (!server_->api.render_pose(next_, out_)) {
+        out_.resize(mark);
+        break;
+      }
+      out_ += "\n\n";
+      ++next_;
+      ++n;
+    }
+    if (next_ > b.last_sequence) catching_up_ = false;
+    if (out_.empty()) return;
+    last_sent_ = now;
+    sent_any_ = true;
+    write(std::move(out_));
+  }
+
+  void write(std::string text) {
+    writing_ = true;
+    pending_ = std::move(text);
+    stream_.expires_after(server_->options.write_timeout);
+    net::async_write(stream_, net::buffer(pending_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      self->writing_ = false;
+      if (ec == beast::error::timeout) {
+        ++self->server_->telemetry.counters.stream_clients_dropped;
+        return self->finish("a write took too long; disconnected");
+      }
+      if (ec) return self->finish("");
+      self->pump();
+    });
+  }
+
+  void finish(const std::string& why) {
+    if (closed_) return;
+    closed_ = true;
+    if (!why.empty()) spdlog::info("stream client: {}", why);
+    keep_alive_timer_.cancel();
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+    stream_.close();
+    if (counted_) --server_->telemetry.counters.stream_clients;
+    counted_ = false;
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<HttpServer::Impl> server_;
+  std::uint64_t next_;
+  bool catching_up_;
+  double max_rate_hz_;
+  unsigned version_;
+  net::steady_timer keep_alive_timer_;
+  std::string out_;
+  std::string pending_;
+  std::array<char, 256> discard_{};
+  std::chrono::steady_clock::time_point last_sent_{};
+  bool sent_any_ = false;
+  bool writing_ = false;
+  bool closed_ = false;
+  bool stopping_ = false;
+  bool client_gone_ = false;
+  bool counted_ = false;
+};
+
+void Session::do_read() {
+  if (stopping_) return close();
+  parser_.emplace();
+  parser_->header_limit(static_cast<std::uint32_t>(server_->options.header_limit));
+  parser_->body_limit(0);  // no request bodies
+  // The first request of a connection must come quickly; a kept-alive one may idle longer.
+  stream_.expires_after(first_ ? server_->options.read_timeout : server_->options.idle_timeout);
+  http::async_read_header(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    self->on_read(ec);
+  });
+}
+
+void Session::on_read(beast::error_code ec) {
+  if (ec == http::error::end_of_stream || ec == net::error::eof || ec == beast::error::timeout ||
+      ec == net::error::operation_aborted || ec == net::error::connection_reset) {
+    return close();
+  }
+  if (ec == http::error::header_limit) {
+    return respond(error_response(431, "header_too_large", "request headers exceed 8 KiB"), false);
+  }
+  if (ec) {
+    spdlog::debug("http: bad request: {}", ec.message());
+    return respond(error_response(400, "bad_request", "malformed request: " + ec.message()), false);
+  }
+  first_ = false;
+  auto& req = parser_->get();
+  const bool has_body = (req.has_content_length() && sv(req[http::field::content_length]) != "0") || req.chunked();
+  if (has_body) return respond(error_response(400, "bad_request", "requests must not have a body"), false);
+
+  const std::string_view method = sv(req.method_string());
+  const std::string_view target = sv(req.target());
+  Target t;
+  if (parse_target(target, t) && t.path == "/api/v1/stream" && (method == "GET")) {
+    // Where the stream starts: after Last-Event-ID / ?from= while history holds it, else live.
+    const Telemetry::Snapshot b = server_->telemetry.history_bounds();
+    std::uint64_t next = b.last_sequence + 1;
+    bool catching_up = false;
+    std::optional<std::uint64_t> resume;
+    if (auto it = req.find("Last-Event-ID"); it != req.end()) resume = parse_count(sv(it->value()));
+    if (auto f = t.param("from")) {
+      resume = parse_count(*f);
+      if (!resume) return respond(error_response(400, "bad_request", "from must be a sequence number"), true);
+      resume = *resume - (*resume > 0 ? 1 : 0);  // ?from= is the first to send; Last-Event-ID the last seen
+    }
+    if (resume) {
+      next = std::max<std::uint64_t>(*resume + 1, b.first_sequence);
+      catching_up = next <= b.last_sequence;
+    }
+    double rate = 50;
+    if (auto r = t.param("max_rate_hz")) {
+      char* end = nullptr;
+      const std::string s(*r);
+      rate = std::strtod(s.c_str(), &end);
+      if (s.empty() || *end != '\0' || !(rate >= 0) || rate > 1e6) {
+        return respond(error_response(400, "bad_request", "max_rate_hz must be a number ≥ 0"), true);
+      }
+    }
+    server_->api.count_response(200);
+    auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate, req.version());
+    server_->streams.push_back(s);
+    s->start();
+    return;
+  }
+  const ApiResponse r = server_->api.handle({method, target});
+  respond(r, req.keep_alive() && !stopping_);
+}
+
+void Session::respond(const ApiResponse& r, bool keep_alive) {
+  server_->api.count_response(r.status);
+  const bool head = parser_ && parser_->is_header_done() && parser_->get().method() == http::verb::head;
+  const unsigned version = parser_ && parser_->is_header_done() ? parser_->get().version() : 11;
+  response_ = to_http(r, version, keep_alive, head);
+  busy_ = true;
+  stream_.expires_after(server_->options.write_timeout);
+  http::async_write(stream_, response_, [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+    self->busy_ = false;
+    if (ec) return;
+    if (!keep_alive || self->stopping_) return self->close();
+    self->do_read();
+  });
+}
+
+void HttpServer::Impl::accept() {
+  acceptor.async_accept(net::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    if (self->stopping) return;
+    if (!ec) {
+      auto s = std::make_shared<Session>(std::move(socket), self);
+      self->sessions.push_back(s);
+      if (self->sessions.size() > 4096) self->sessions.remove_if([](const auto& w) { return w.expired(); });
+      s->start();
+    } else if (ec != net::error::operation_aborted) {
+      spdlog::warn("http: accept: {}", ec.message());
+    }
+    self->accept();
+  });
+}
+
+void HttpServer::Impl::start_tick() {
+  tick.expires_after(std::chrono::milliseconds(5));
+  tick.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->stopping) return;
+    self->streams.remove_if([](const auto& w) { return w.expired(); });
+    for (auto& w : self->streams) {
+      if (auto s = w.lock()) s->notify();
+    }
+    self->start_tick();
+  });
+}
+
+HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, ServerOptions options)
+    : impl_(std::make_shared<Impl>(io, api, telemetry, options)) {}
+
+HttpServer::~HttpServer() = default;
+
+void HttpServer::listen(const tcp::endpoint& endpoint) {
+  impl_->acceptor.open(endpoint.protocol());
+  impl_->acceptor.set_option(net::socket_base::reuse_address(true));
+  impl_->acceptor.bind(endpoint);
+  impl_->acceptor.listen(net::socket_base::max_listen_connections);
+  impl_->accept();
+  impl_->start_tick();
+}
+
+tcp::endpoint HttpServer::local_endpoint() const { return impl_->acceptor.local_endpoint(); }
+
+void HttpServer::shutdown() {
+  net::dispatch(impl_->io, [impl = impl_] {
+    impl->stopping = true;
+    beast::error_code ec;
+    impl->acceptor.close(ec);
+    impl->tick.cancel();
+    for (auto& w : impl->streams) {
+      if (auto s = w.lock()) s->stop();
+    }
+    for (auto& w : impl->sessions) {
+      if (auto s = w.lock()) s->stop();
+    }
+  });
+}
+
+}  // namespace toolpose::service
