@@ -1,0 +1,13 @@
+# Service tests against a real toolposed (Python standard library only), one CTest entry per class.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(service_env
+  TOOLPOSED=$<TARGET_FILE:toolposed>
+  TOOLPOSE=$<TARGET_FILE:toolpose>
+  TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+  PYTHONDONTWRITEBYTECODE=1)
+foreach(suite ReplayedValues BeforeTheFirstPose Stream Shutdown)
+  add_test(NAME service.http.${suite}
+           COMMAND ${Python3_EXECUTABLE} -m unittest -v http_test.${suite}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(service.http.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
+endforeach()

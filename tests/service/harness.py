@@ -1,0 +1,98 @@
+"""Helpers for the service tests: start a real toolposed on 127.0.0.1 port 0, talk HTTP to it."""
+import http.client
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import time
+
+TOOLPOSED = os.environ["TOOLPOSED"]
+TOOLPOSE = os.environ["TOOLPOSE"]
+SOURCE_DIR = os.environ["TOOLPOSE_SOURCE_DIR"]
+
+
+def data(name):
+    return os.path.join(SOURCE_DIR, name)
+
+
+class Service:
+    """A toolposed process; reads the contract's `listening on` line to learn its port."""
+
+    def __init__(self, *args, timeout=10):
+        self.proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", *args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        deadline = time.time() + timeout
+        line = b""
+        while not line.endswith(b"\n"):
+            left = deadline - time.time()
+            if left <= 0 or not select.select([self.proc.stdout], [], [], left)[0]:
+                self.proc.kill()
+                raise RuntimeError("toolposed did not report listening: " + self.proc.stderr.read().decode())
+            ch = os.read(self.proc.stdout.fileno(), 1)
+            if not ch:
+                raise RuntimeError("toolposed exited: " + self.proc.stderr.read().decode())
+            line += ch
+        text = line.decode().strip()
+        prefix = "toolposed: listening on http://127.0.0.1:"
+        assert text.startswith(prefix), text
+        self.port = int(text[len(prefix):])
+
+    def conn(self, timeout=10):
+        return http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
+
+    def get(self, path, method="GET", headers=None):
+        c = self.conn()
+        c.request(method, path, headers=headers or {})
+        r = c.getresponse()
+        body = r.read()
+        c.close()
+        return r, body
+
+    def json(self, path):
+        r, body = self.get(path)
+        return r.status, json.loads(body)
+
+    def wait_for(self, predicate, timeout=10):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if predicate():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def stop(self, sig=signal.SIGTERM, timeout=10):
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+        return code
+
+
+def raw_request(port, data_bytes, read=True, timeout=5):
+    """Sends raw bytes, returns what came back (until close or timeout)."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=timeout)
+    s.sendall(data_bytes)
+    out = b""
+    if read:
+        try:
+            while True:
+                chunk = s.recv(65536)
+                if not chunk:
+                    break
+                out += chunk
+        except socket.timeout:
+            pass
+    s.close()
+    return out
+
+
+def replay_jsonl(path, *args):
+    out = subprocess.run([TOOLPOSE, "replay", path, *args], check=True, capture_output=True).stdout
+    return [json.loads(line) for line in out.decode().splitlines()]
