@@ -11,3 +11,9 @@ foreach(suite ReplayedValues BeforeTheFirstPose Stream Shutdown)
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(service.http.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
 endforeach()
+
+add_test(NAME service.browser.Dashboard
+         COMMAND ${Python3_EXECUTABLE} -m unittest -v browser_test
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(service.browser.Dashboard PROPERTIES
+  ENVIRONMENT "${service_env};TOOLPOSE_ARTIFACTS=${PROJECT_BINARY_DIR}/artifacts" TIMEOUT 120)
