@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <initializer_list>
 
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/kinematics/angles.hpp"
@@ -51,15 +52,18 @@ void append_string(std::string& out, std::string_view s) {
 
 namespace {
 
-void append_vector(std::string& out, const Eigen::Vector3d& v) {
+void append_numbers(std::string& out, std::initializer_list<double> numbers) {
   out += '[';
-  append_number(out, v.x());
-  out += ',';
-  append_number(out, v.y());
-  out += ',';
-  append_number(out, v.z());
+  bool first = true;
+  for (double v : numbers) {
+    if (!first) out += ',';
+    first = false;
+    append_number(out, v);
+  }
   out += ']';
 }
+
+void append_vector(std::string& out, const Eigen::Vector3d& v) { append_numbers(out, {v.x(), v.y(), v.z()}); }
 
 void append_integer(std::string& out, std::int64_t v) {
   char buf[24];
@@ -97,15 +101,8 @@ void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
   out += "],";
   append_key(out, "quaternion");
   const kin::Quaternion& q = pose.quaternion;
-  out += '[';
-  append_number(out, q.w());
+  append_numbers(out, {q.w(), q.x(), q.y(), q.z()});
   out += ',';
-  append_number(out, q.x());
-  out += ',';
-  append_number(out, q.y());
-  out += ',';
-  append_number(out, q.z());
-  out += "],";
   append_key(out, "euler");
   out += "{\"order\":\"";
   out += kin::to_string(pose.euler_order);

@@ -65,6 +65,9 @@ int run_service(const ServiceOptions& o) {
     Api api(setup, telemetry, api_config, embedded::dashboard_html);
 
     net::io_context io(1);
+    // Installed before anything is announced: a signal that comes right after the "listening"
+    // line must still shut down cleanly.
+    net::signal_set signals(io, SIGINT, SIGTERM);
     HttpServer server(io, api, telemetry, {});
     std::string host;
     unsigned short port = 0;
@@ -93,7 +96,6 @@ int run_service(const ServiceOptions& o) {
     SourceRunner runner(source, data, decoder);
     runner.start();
 
-    net::signal_set signals(io, SIGINT, SIGTERM);
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);

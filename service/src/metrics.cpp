@@ -7,26 +7,27 @@
 namespace toolpose::service {
 namespace {
 
-void counter(std::string& out, const char* name, const char* help, std::uint64_t value) {
+// `# HELP` and `# TYPE` lines, then the sample's name.
+void header(std::string& out, const char* name, const char* help, const char* type) {
   out += "# HELP ";
   out += name;
   out += ' ';
   out += help;
   out += "\n# TYPE ";
   out += name;
-  out += " counter\n";
+  out += ' ';
+  out += type;
+  out += '\n';
+}
+
+void counter(std::string& out, const char* name, const char* help, std::uint64_t value) {
+  header(out, name, help, "counter");
   out += name;
   out += ' ' + std::to_string(value) + '\n';
 }
 
 void gauge(std::string& out, const char* name, const char* help, double value) {
-  out += "# HELP ";
-  out += name;
-  out += ' ';
-  out += help;
-  out += "\n# TYPE ";
-  out += name;
-  out += " gauge\n";
+  header(out, name, help, "gauge");
   out += name;
   out += ' ';
   char buf[32];
@@ -58,8 +59,7 @@ std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, 
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
   counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.", c.malformed_lines.load());
   counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
-  out += "# HELP toolpose_http_requests_total HTTP responses by status code.\n";
-  out += "# TYPE toolpose_http_requests_total counter\n";
+  header(out, "toolpose_http_requests_total", "HTTP responses by status code.", "counter");
   auto sorted = responses;
   std::sort(sorted.begin(), sorted.end());
   for (const auto& [code, n] : sorted) {
@@ -71,8 +71,7 @@ std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, 
   counter(out, "toolpose_stream_events_decimated_total", "Poses not sent to rate-limited stream clients.",
           c.stream_events_decimated.load());
   gauge(out, "toolpose_history_bytes", "Memory held by the pose history.", static_cast<double>(t.history_memory_bytes()));
-  out += "# HELP toolpose_pose_latency_seconds Frame receipt to pose published.\n";
-  out += "# TYPE toolpose_pose_latency_seconds histogram\n";
+  header(out, "toolpose_pose_latency_seconds", "Frame receipt to pose published.", "histogram");
   const auto cumulative = t.latency.cumulative();
   for (std::size_t i = 0; i < LatencyHistogram::kBounds.size(); ++i) {
     out += "toolpose_pose_latency_seconds_bucket{le=\"" + seconds(LatencyHistogram::kBounds[i]) + "\"} " +
