@@ -1,0 +1,63 @@
+#include "toolpose/machine/pose_pipeline.hpp"
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+// A counting global allocator: proves the frame → pose path allocates nothing per frame. GCC
+// cannot see that the replaced new and delete pair up through malloc/free, hence the pragma.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+std::atomic<long> g_allocations{0};
+}
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace toolpose::machine {
+namespace {
+
+can::Frame axis_frame(std::uint32_t id, std::int32_t counts, std::int64_t t) {
+  can::Frame f;
+  f.id = id;
+  f.length = 8;
+  f.timestamp_ns = t;
+  const auto u = static_cast<std::uint32_t>(counts);
+  for (int i = 0; i < 4; ++i) f.data[i] = static_cast<std::uint8_t>(u >> (8 * i));
+  return f;
+}
+
+TEST(PosePipeline, FrameToPoseAllocatesNothing) {
+  const MachineSetup setup = load_setup("");
+  PosePipeline pipeline(setup, {});
+  std::uint64_t poses = 0;
+  double last_x = 0;
+  auto on_pose = [&](const Pose& p, const LivePoseInfo&) {
+    ++poses;
+    last_x = p.T_reference_tool.p.x();
+  };
+  auto cycle = [&](int k) {
+    const std::int64_t t = 1'000'000'000 + k * 1'000'000;
+    pipeline.on_frame(axis_frame(0x181, 400000 + k, t), on_pose);
+    pipeline.on_frame(axis_frame(0x182, 0, t + 100'000), on_pose);
+    pipeline.on_frame(axis_frame(0x183, 10 * k, t + 200'000), on_pose);
+    pipeline.on_frame(axis_frame(0x700, 5, t + 300'000), on_pose);  // unmapped, e.g. a heartbeat
+  };
+  cycle(0);  // the first pose sizes the pose's vectors
+  const long before = g_allocations.load();
+  for (int k = 1; k <= 1000; ++k) cycle(k);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(poses, 1001u);
+  EXPECT_EQ(pipeline.counters().frames, 4004u);
+  EXPECT_EQ(pipeline.counters().unmapped, 1001u);
+  EXPECT_GT(last_x, 0);
+}
+
+}  // namespace
+}  // namespace toolpose::machine
