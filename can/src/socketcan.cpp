@@ -4,6 +4,7 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 
 #include <cerrno>
@@ -84,6 +85,14 @@ int open_can_socket(const std::string& interface) {
     throw SocketCanError(interface + ": cannot bind CAN socket: " + std::strerror(e), e);
   }
   return fd;
+}
+
+std::optional<bool> interface_is_up(int fd, const std::string& interface) {
+  ifreq req{};
+  if (interface.size() >= sizeof req.ifr_name) return std::nullopt;
+  std::memcpy(req.ifr_name, interface.c_str(), interface.size() + 1);
+  if (::ioctl(fd, SIOCGIFFLAGS, &req) < 0) return std::nullopt;
+  return (req.ifr_flags & IFF_UP) != 0;
 }
 
 SocketCanWriter::SocketCanWriter(const std::string& interface)

@@ -50,7 +50,7 @@ bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& 
 }
 
 SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions options, FrameSink& sink)
-    : io_(io), options_(std::move(options)), sink_(sink), socket_(io), timer_(io),
+    : io_(io), options_(std::move(options)), sink_(sink), socket_(io), timer_(io), link_timer_(io),
       backoff_(options_.min_backoff) {
   headers_.resize(kBatch);
   iovecs_.resize(kBatch);
@@ -92,6 +92,7 @@ void SocketCanSource::start() {
 void SocketCanSource::stop() {
   stopped_ = true;
   timer_.cancel();
+  link_timer_.cancel();
   boost::system::error_code ignored;
   socket_.cancel(ignored);
 }
@@ -147,6 +148,19 @@ void SocketCanSource::schedule_reopen() {
   });
 }
 
+void SocketCanSource::watch_link() {
+  if (stopped_ || adopted_) return;
+  link_timer_.expires_after(std::chrono::milliseconds(200));
+  link_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || state_ != SourceState::down || !socket_.is_open()) return;
+    if (interface_is_up(socket_.native_handle(), options_.interface).value_or(false)) {
+      set_state(SourceState::up, options_.interface);
+    } else {
+      watch_link();
+    }
+  });
+}
+
 void SocketCanSource::wait_readable() {
   if (stopped_) return;
   socket_.async_wait(boost::asio::posix::stream_descriptor::wait_read,
@@ -157,6 +171,17 @@ void SocketCanSource::wait_readable() {
 }
 
 void SocketCanSource::on_readable() {
+  // Drain what the kernel holds (up to kMaxRounds batches) before going back to the reactor: under
+  // a saturated bus that saves one poll per batch.
+  for (int round = 0; round < kMaxRounds; ++round) {
+    const ReadResult r = read_batch();
+    if (r == ReadResult::stop) return;
+    if (r == ReadResult::drained) break;
+  }
+  wait_readable();
+}
+
+SocketCanSource::ReadResult SocketCanSource::read_batch() {
   const int fd = socket_.native_handle();
   for (unsigned i = 0; i < kBatch; ++i) {
     iovecs_[i] = {buffers_[i].data(), buffers_[i].size()};
@@ -172,27 +197,28 @@ void SocketCanSource::on_readable() {
                          : ::recvmmsg(fd, headers_.data(), kBatch, MSG_DONTWAIT, nullptr);
   if (n < 0) {
     const int e = errno;
-    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) {
-      wait_readable();
-    } else if (e == ENETDOWN) {
-      // The interface is down; the socket stays bound and frames come back when it is up.
+    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return ReadResult::drained;
+    if (e == ENETDOWN) {
+      // The interface is down; the socket stays bound and frames come back when it is up. The
+      // link is watched too, so a quiet bus shows `up` again as soon as the interface is.
       set_state(SourceState::down, options_.interface + ": interface is down");
-      wait_readable();
-    } else if (e == ENODEV && !adopted_) {
+      watch_link();
+      return ReadResult::drained;
+    }
+    if (e == ENODEV && !adopted_) {
       set_state(SourceState::missing, options_.interface + ": interface disappeared");
       boost::system::error_code ignored;
       socket_.close(ignored);
       schedule_reopen();
-    } else {
-      set_state(SourceState::down, options_.interface + ": receive error: " + errno_text(e));
-      if (adopted_ && (e == EBADF || e == ENOTSOCK)) return;
-      wait_readable();
+      return ReadResult::stop;
     }
-    return;
+    set_state(SourceState::down, options_.interface + ": receive error: " + errno_text(e));
+    if (adopted_ && (e == EBADF || e == ENOTSOCK)) return ReadResult::stop;
+    return ReadResult::drained;
   }
   if (n == 0) {  // the peer of a socketpair closed: nothing more will come
     set_state(SourceState::finished, options_.interface + ": socket closed");
-    return;
+    return ReadResult::stop;
   }
   const std::int64_t now = realtime_now_ns();
   batch_.clear();
@@ -205,13 +231,10 @@ void SocketCanSource::on_readable() {
     f.set_interface(options_.interface);
     if (has_drops) {
       // SO_RXQ_OVFL is cumulative since the socket opened: report only what is new.
-      if (has_drop_base_ && counter > last_drop_counter_) {
-        const std::uint64_t delta = counter - last_drop_counter_;
-        dropped_ += delta;
-        sink_.on_dropped(delta);
-      } else if (!has_drop_base_ && counter > 0) {
-        dropped_ += counter;
-        sink_.on_dropped(counter);
+      const std::uint32_t base = has_drop_base_ ? last_drop_counter_ : 0;
+      if (counter > base) {
+        dropped_ += counter - base;
+        sink_.on_dropped(counter - base);
       }
       has_drop_base_ = true;
       last_drop_counter_ = counter;
@@ -222,7 +245,7 @@ void SocketCanSource::on_readable() {
   }
   set_state(SourceState::up, options_.interface);
   if (!batch_.empty()) sink_.on_frames(batch_);
-  wait_readable();
+  return static_cast<unsigned>(n) < kBatch ? ReadResult::drained : ReadResult::more;
 }
 
 }  // namespace toolpose::can

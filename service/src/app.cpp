@@ -42,6 +42,7 @@ int run_service(const ServiceOptions& o) {
   if (!o.can_interface.empty()) {
     source.kind = SourceConfig::Kind::socketcan;
     source.name = o.can_interface;
+    source.receive_buffer_bytes = o.receive_buffer_bytes;
   } else if (o.demo) {
     source.name = "demo (examples/recordings/circle.log)";
     source.text = embedded::demo_recording;

@@ -125,6 +125,7 @@ struct SourceRunner::Impl {
     can::SocketCanOptions o;
     o.interface = config.name;
     o.filters = filters;
+    o.receive_buffer_bytes = config.receive_buffer_bytes;
     can::SocketCanSource source(io, o, data);
     boost::asio::steady_timer timer(io);
     // Drives that send only on change leave cycles open: close them on time, not on frames.

@@ -40,6 +40,10 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   auto* loop = app.add_flag("--loop", o.loop, "Replay the file again and again");
   rate->needs(replay);
   loop->needs(replay);
+  app.add_option("--rcvbuf", o.receive_buffer_bytes,
+                 "SO_RCVBUF of the CAN socket in bytes (default: the system's; the kernel doubles it)")
+      ->check(CLI::Range(0, 1 << 30))
+      ->needs(can);
   app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")->capture_default_str();
   app.add_option("--history", o.history, "Poses kept in the history")->capture_default_str()->check(CLI::Range(1, 100000000));
   app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")->capture_default_str()->check(CLI::PositiveNumber);

@@ -3,6 +3,7 @@
 /// source (Boost.Asio) is in socketcan_source.hpp. Only the .cpp files include <linux/can.h>.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -37,6 +38,10 @@ std::size_t frame_to_kernel(const Frame& f, std::span<std::uint8_t, kFdFrameSize
 /// Opens a CAN_RAW socket bound to `interface` with FD frames enabled. Throws SocketCanError
 /// naming the interface: no AF_CAN in the kernel, no such interface, permission denied.
 int open_can_socket(const std::string& interface);
+
+/// Whether the interface is administratively up (IFF_UP), asked through socket `fd`; nullopt when
+/// the interface does not exist.
+std::optional<bool> interface_is_up(int fd, const std::string& interface);
 
 /// Sends frames on an interface (blocking writes), for `toolpose sim --can`.
 class SocketCanWriter {

@@ -7,7 +7,8 @@
 ///   (SO_TIMESTAMPING), else the kernel's software stamp (SO_TIMESTAMPNS), else the wall clock.
 /// - Drops are counted through SO_RXQ_OVFL, a cumulative counter: deltas go to the sink.
 /// - Reads are batched with recvmmsg (up to 32 frames per system call).
-/// - ENETDOWN (interface down) keeps the socket and reports `down` until frames flow again;
+/// - ENETDOWN (interface down) keeps the socket and reports `down` until frames flow again or the
+///   link is up again (checked every 200 ms);
 ///   ENODEV (interface gone) closes it and reopens by name with backoff (100 ms doubling to 5 s),
 ///   reporting `missing`; an interface that does not exist yet at start is waited for likewise.
 /// All callbacks run on the io_context's thread.
@@ -78,13 +79,17 @@ class SocketCanSource {
   std::uint64_t dropped() const { return dropped_; }
 
   static constexpr unsigned kBatch = 32;
+  static constexpr int kMaxRounds = 16;
 
  private:
   void open_socket();
   void configure(int fd);
   void schedule_reopen();
+  void watch_link();
   void wait_readable();
   void on_readable();
+  enum class ReadResult { more, drained, stop };
+  ReadResult read_batch();
   void set_state(SourceState s, const std::string& detail);
 
   boost::asio::io_context& io_;
@@ -93,7 +98,8 @@ class SocketCanSource {
   ReceiveFn receive_;
   bool adopted_ = false;
   boost::asio::posix::stream_descriptor socket_;
-  boost::asio::steady_timer timer_;
+  boost::asio::steady_timer timer_;       // reopening
+  boost::asio::steady_timer link_timer_;  // watching a down link come up
   std::chrono::milliseconds backoff_;
   SourceState state_ = SourceState::missing;
   bool reported_ = false;  // the first state is always reported

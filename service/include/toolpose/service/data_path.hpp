@@ -45,6 +45,7 @@ struct SourceConfig {
   std::string_view text;        ///< an in-memory recording (the demo), else empty
   double rate = 1;              ///< replay speed factor; 0 = as fast as possible
   bool loop = false;
+  int receive_buffer_bytes = 0;  ///< SocketCAN: SO_RCVBUF, 0 = system default
 };
 
 /// Runs a source on its own thread, feeding a DataPath.

@@ -20,6 +20,7 @@ struct ServiceOptions {
   std::string pose_on = "cycle";
   double cycle_timeout_ms = 20;
   std::string log_level = "info";
+  int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
 };
 
 /// Parses argv. Returns the exit code when the program should end right away (0 after --help,

@@ -1,0 +1,231 @@
+"""Tests against the real SocketCAN stack, run as PID 1's child inside a user-mode Linux guest."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "service"))
+from harness import TOOLPOSE, Service, replay_jsonl  # noqa: E402
+
+PROBE = os.environ["VCAN_PROBE"]
+TMP = tempfile.mkdtemp(prefix="toolpose-vcan-")
+
+
+def sh(*cmd, check=True, timeout=60):
+    return subprocess.run(cmd, check=check, capture_output=True, timeout=timeout, text=True)
+
+
+def vcan(up=True, mtu=72):
+    sh("ip", "link", "del", "vcan0", check=False)
+    sh("ip", "link", "add", "dev", "vcan0", "type", "vcan")
+    sh("ip", "link", "set", "vcan0", "mtu", str(mtu))
+    if up:
+        sh("ip", "link", "set", "vcan0", "up")
+
+
+def metric(svc, name):
+    r, body = svc.get("/metrics")
+    for line in body.decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    raise KeyError(name)
+
+
+def health(svc):
+    return svc.json("/healthz")
+
+
+class Probe:
+    """vcan_probe: the SocketCAN source printing what it receives."""
+
+    def __init__(self, count, timeout_ms=10000):
+        self.proc = subprocess.Popen([PROBE, "vcan0", str(count), str(timeout_ms)],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert self.proc.stdout.readline().strip() == "READY"
+
+    def lines(self):
+        out, err = self.proc.communicate(timeout=30)
+        return [l for l in out.splitlines() if l.startswith("(")], out, err
+
+
+class Receive(unittest.TestCase):
+    def setUp(self):
+        vcan()
+
+    def test_cansend_frames_of_every_kind_arrive_with_kernel_timestamps(self):
+        p = Probe(5)
+        before = time.time()
+        for frame in ["123#DEADBEEF", "12345678#112233", "123#R", "7FF#R4", "181##1" + "00112233445566778899AABB"]:
+            sh("cansend", "vcan0", frame)
+        lines, out, err = p.lines()
+        after = time.time()
+        frames = [l.split(" ", 2)[2] for l in lines]
+        self.assertEqual(frames, ["123#DEADBEEF", "12345678#112233", "123#R", "7FF#R4",
+                                  "181##100112233445566778899AABB"], out + err)
+        stamps = [float(l[1:l.index(")")]) for l in lines]
+        self.assertEqual(stamps, sorted(stamps))
+        for t in stamps:  # the kernel's receive time, not a replayed one
+            self.assertGreaterEqual(t, before - 1)
+            self.assertLessEqual(t, after + 1)
+
+    def test_canplayer_replays_a_recording(self):
+        log = os.path.join(TMP, "flat.log")
+        sh(TOOLPOSE, "sim", "flat", "--rate", "100", "--duration", "0.5", "--out", log)
+        with open(log) as f:
+            recorded = [l.split(" ", 2)[2].strip() for l in f]
+        p = Probe(len(recorded))
+        sh("canplayer", "vcan0=can0", "-I", log)
+        lines, out, err = p.lines()
+        self.assertEqual([l.split(" ", 2)[2] for l in lines], recorded)
+
+
+class EndToEnd(unittest.TestCase):
+    def test_service_on_vcan_matches_replay_of_the_same_file(self):
+        vcan()
+        log = os.path.join(TMP, "circle.log")
+        sh(TOOLPOSE, "sim", "circle", "--rate", "100", "--duration", "2", "--out", log)
+        expected = replay_jsonl(log)
+        svc = Service("--can", "vcan0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            sh("canplayer", "vcan0=can0", "-I", log, timeout=60)
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= len(expected)))
+            status, pose = svc.json("/api/v1/pose")
+            geometry = ["sequence", "position", "rotation_matrix", "quaternion", "euler", "axis_angle", "tool_axis"]
+            for key in geometry:
+                self.assertEqual(pose[key], expected[-1][key], key)
+            self.assertEqual({k: v["value"] for k, v in pose["joints"].items()},
+                             {k: v["value"] for k, v in expected[-1]["joints"].items()})
+            status, page = svc.json(f"/api/v1/poses?from=1&count={len(expected)}")
+            self.assertEqual(len(page["poses"]), len(expected))
+            for got, want in zip(page["poses"], expected):
+                for key in geometry:
+                    self.assertEqual(got[key], want[key], (got["sequence"], key))
+            self.assertEqual(metric(svc, "toolpose_frames_dropped_total"), 0)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+
+class KernelFilters(unittest.TestCase):
+    def test_unmapped_ids_never_reach_user_space(self):
+        vcan()
+        svc = Service("--can", "vcan0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            sh("cansend", "vcan0", "181#801A060027000000")
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") == 1))
+            sh("cangen", "vcan0", "-I", "200", "-L", "8", "-g", "0", "-n", "20000", timeout=120)
+            sh("cangen", "vcan0", "-e", "-I", "181", "-L", "8", "-g", "0", "-n", "2000", timeout=60)  # extended 0x181
+            sh("cansend", "vcan0", "181#R")  # a remote request for a mapped id
+            sh("cansend", "vcan0", "182#50C3000027000000")
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") == 2))
+            time.sleep(0.3)
+            self.assertEqual(metric(svc, "toolpose_frames_received_total"), 2)
+            self.assertEqual(metric(svc, "toolpose_frames_unmapped_total"), 0)
+        finally:
+            svc.stop()
+
+
+CYCLE = os.path.join(TMP, "cycle.log")
+with open(CYCLE, "w") as f:  # one SYNC cycle: X, Y, C 120 µs apart (cansend is too slow in the guest)
+    f.write("(1.000000) can0 181#801A060027000000\n(1.000120) can0 182#50C3000027000000\n"
+            "(1.000240) can0 183#A0BB0D0027000000\n")
+
+
+class Faults(unittest.TestCase):
+    def send_cycle(self):
+        sh("canplayer", "vcan0=can0", "-I", CYCLE)
+
+    def test_down_up_delete_and_readd(self):
+        vcan()
+        svc = Service("--can", "vcan0", "--stale-ms", "300")
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            self.send_cycle()
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= 1))
+            poses = metric(svc, "toolpose_poses_total")
+            sh("ip", "link", "set", "vcan0", "down")
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "down"), health(svc))
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["axes"] == {"C": "stale", "X": "stale", "Y": "stale"}))
+            code, h = health(svc)
+            self.assertEqual((code, h["status"]), (503, "down"))
+            sh("ip", "link", "set", "vcan0", "up")
+            self.send_cycle()  # no restart: the same socket receives again
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > poses))
+            poses = metric(svc, "toolpose_poses_total")
+            self.assertEqual(health(svc)[1]["source"]["state"], "up")
+            sh("ip", "link", "del", "vcan0")
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "missing"), health(svc))
+            vcan()
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up", timeout=15))
+            self.send_cycle()  # reopened by name
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > poses))
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+    def test_started_before_the_interface_exists(self):
+        sh("ip", "link", "del", "vcan0", check=False)
+        svc = Service("--can", "vcan0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: "vcan0" in health(svc)[1]["source"]["detail"]))
+            code, h = health(svc)
+            self.assertEqual((code, h["source"]["state"]), (503, "missing"))
+            vcan()
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up", timeout=15))
+            self.send_cycle()
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= 1))
+        finally:
+            svc.stop()
+
+
+def cpu_seconds(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Load(unittest.TestCase):
+    def test_saturated_bus_of_mapped_ids(self):
+        self.saturate([])
+
+    def test_saturated_bus_with_a_larger_receive_buffer(self):
+        self.saturate(["--rcvbuf", os.environ.get("TOOLPOSE_VCAN_RCVBUF", "4194304")])
+
+    def saturate(self, extra):
+        vcan()
+        svc = Service("--can", "vcan0", *extra)
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            cpu0, t0 = cpu_seconds(svc.proc.pid), time.time()
+            gens = [subprocess.Popen(["cangen", "vcan0", "-I", i, "-L", "8", "-D", "i", "-g", "0"],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                    for i in ("181", "182", "183")]
+            time.sleep(10)
+            for g in gens:
+                g.terminate()
+                g.wait()
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") ==
+                                         metric(svc, "toolpose_frames_decoded_total")))
+            time.sleep(0.5)
+            elapsed, cpu = time.time() - t0, cpu_seconds(svc.proc.pid) - cpu0
+            received = metric(svc, "toolpose_frames_received_total")
+            dropped = metric(svc, "toolpose_frames_dropped_total")
+            status, pose = svc.json("/api/v1/pose")
+            self.assertEqual(status, 200)  # still answering
+            report = (f"LOAD {' '.join(extra) or 'default rcvbuf'}: {received:.0f} frames in {elapsed:.1f} s = {received / elapsed:.0f} frames/s, "
+                      f"SO_RXQ_OVFL drops {dropped:.0f}, toolposed CPU {100 * cpu / elapsed:.0f}% of one core, "
+                      f"poses {metric(svc, 'toolpose_poses_total'):.0f}")
+            print(report, file=sys.stderr)
+            with open(os.path.join(os.environ["TOOLPOSE_VCAN_RESULTS"], "load.txt"), "a") as f:
+                f.write(report + "\n")
+            self.assertGreater(received, 10000)
+            self.assertEqual(metric(svc, "toolpose_decode_errors_total"), 0)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+
+if __name__ == "__main__":
+    unittest.main()
