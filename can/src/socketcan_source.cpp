@@ -119,7 +119,10 @@ void SocketCanSource::configure(int fd) {
   setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping);
   setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
   if (options_.receive_buffer_bytes > 0) {
-    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int));
+    // SO_RCVBUF is capped at net.core.rmem_max; SO_RCVBUFFORCE passes the cap with CAP_NET_ADMIN.
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &options_.receive_buffer_bytes, sizeof(int)) < 0) {
+      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int));
+    }
   }
 }
 
@@ -131,7 +134,11 @@ void SocketCanSource::open_socket() {
     socket_.assign(fd);
     has_drop_base_ = false;
     backoff_ = options_.min_backoff;
-    set_state(SourceState::up, options_.interface);
+    int rcvbuf = 0;
+    socklen_t len = sizeof rcvbuf;
+    getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, &len);
+    receive_buffer_ = rcvbuf;
+    set_state(SourceState::up, options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes)");
     wait_readable();
   } catch (const SocketCanError& e) {
     set_state(SourceState::missing, e.what());
@@ -220,14 +227,15 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     set_state(SourceState::finished, options_.interface + ": socket closed");
     return ReadResult::stop;
   }
-  const std::int64_t now = realtime_now_ns();
+  std::int64_t now = 0;  // the wall clock, read only if a frame has no kernel timestamp
   batch_.clear();
   for (int i = 0; i < n; ++i) {
     Frame f;
     bool has_drops = false;
     std::uint32_t counter = 0;
     const ReceivedMessage m{{buffers_[i].data(), headers_[i].msg_len}, &headers_[i].msg_hdr};
-    if (!decode_received(m, now, f, has_drops, counter)) continue;
+    if (!decode_received(m, 0, f, has_drops, counter)) continue;
+    if (f.timestamp_ns == 0) f.timestamp_ns = now != 0 ? now : (now = realtime_now_ns());
     f.set_interface(options_.interface);
     if (has_drops) {
       // SO_RXQ_OVFL is cumulative since the socket opened: report only what is new.

@@ -23,16 +23,22 @@ DataPath::DataPath(const machine::MachineSetup& setup, machine::PipelineOptions 
     : pipeline_(setup, options), telemetry_(telemetry), rate_(rate) {}
 
 void DataPath::on_frames(std::span<const can::Frame> frames) {
+  // Two clock reads per batch, not per pose: where a system call is dear (a VM, user-mode Linux)
+  // they would cost more than the kinematics. Every pose of the batch is charged the latency of
+  // the batch's last one, an upper bound.
   receipt_steady_ns_ = steady_ns();
-  auto on_pose = [this](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+  std::uint64_t formed = 0;
+  auto on_pose = [this, &formed](const machine::Pose& pose, const machine::LivePoseInfo& info) {
     telemetry_.publish_pose(pose, info);
-    telemetry_.latency.record(steady_ns() - receipt_steady_ns_);
+    ++formed;
   };
   for (const can::Frame& f : frames) {
     if (f.error) telemetry_.counters.error_frames.fetch_add(1, std::memory_order_relaxed);
     pipeline_.on_frame(f, on_pose);
   }
   publish_counts();
+  const std::int64_t published = steady_ns();
+  for (std::uint64_t i = 0; i < formed; ++i) telemetry_.latency.record(published - receipt_steady_ns_);
   telemetry_.note_frame_time(frames.back().timestamp_ns, receipt_steady_ns_, rate_);
 }
 

@@ -57,6 +57,7 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   tcp::acceptor acceptor;
   net::steady_timer tick;  // wakes the streams when new poses are in the history
   bool stopping = false;
+  bool ticking = false;  // the stream tick runs only while there are streams
   std::list<std::weak_ptr<class Session>> sessions;
   std::list<std::weak_ptr<StreamSession>> streams;
   std::uint64_t seen_sequence = 0;
@@ -314,6 +315,7 @@ void Session::on_read(beast::error_code ec) {
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate, req.version());
     server_->streams.push_back(s);
+    if (!server_->ticking) server_->start_tick();
     s->start();
     return;
   }
@@ -352,10 +354,18 @@ void HttpServer::Impl::accept() {
 }
 
 void HttpServer::Impl::start_tick() {
+  ticking = true;
   tick.expires_after(std::chrono::milliseconds(5));
   tick.async_wait([self = shared_from_this()](beast::error_code ec) {
-    if (ec || self->stopping) return;
+    if (ec || self->stopping) {
+      self->ticking = false;
+      return;
+    }
     self->streams.remove_if([](const auto& w) { return w.expired(); });
+    if (self->streams.empty()) {
+      self->ticking = false;
+      return;
+    }
     for (auto& w : self->streams) {
       if (auto s = w.lock()) s->notify();
     }
@@ -374,7 +384,6 @@ void HttpServer::listen(const tcp::endpoint& endpoint) {
   impl_->acceptor.bind(endpoint);
   impl_->acceptor.listen(net::socket_base::max_listen_connections);
   impl_->accept();
-  impl_->start_tick();
 }
 
 tcp::endpoint HttpServer::local_endpoint() const { return impl_->acceptor.local_endpoint(); }

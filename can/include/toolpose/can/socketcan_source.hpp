@@ -77,6 +77,8 @@ class SocketCanSource {
   std::uint64_t frames() const { return frames_; }
   std::uint64_t error_frames() const { return error_frames_; }
   std::uint64_t dropped() const { return dropped_; }
+  /// The socket's effective SO_RCVBUF (the kernel doubles what was asked), 0 before opening.
+  int receive_buffer_bytes() const { return receive_buffer_; }
 
   static constexpr unsigned kBatch = 32;
   static constexpr int kMaxRounds = 16;
@@ -109,6 +111,7 @@ class SocketCanSource {
   std::uint64_t frames_ = 0;
   std::uint64_t error_frames_ = 0;
   std::uint64_t dropped_ = 0;
+  int receive_buffer_ = 0;
 
   // recvmmsg buffers, allocated once.
   std::vector<mmsghdr> headers_;
