@@ -82,6 +82,23 @@ class Receive(unittest.TestCase):
         self.assertEqual([l.split(" ", 2)[2] for l in lines], recorded)
 
 
+    def test_sim_sends_live_at_real_time(self):
+        log = os.path.join(TMP, "turn.log")
+        args = ["turn", "--rate", "100", "--duration", "0.5"]
+        sh(TOOLPOSE, "sim", *args, "--out", log)
+        with open(log) as f:
+            recorded = [l.split(" ", 2)[2].strip() for l in f]
+        p = Probe(len(recorded))
+        start = time.time()
+        sh(TOOLPOSE, "sim", *args, "--can", "vcan0")
+        took = time.time() - start
+        lines, out, err = p.lines()
+        self.assertEqual([l.split(" ", 2)[2] for l in lines], recorded)  # the same frames as the log
+        self.assertGreater(took, 0.45)  # paced at real time, not as fast as possible
+        stamps = [float(l[1:l.index(")")]) for l in lines]
+        self.assertAlmostEqual(stamps[-1] - stamps[0], 0.5 + 0.00024, delta=0.2)
+
+
 class EndToEnd(unittest.TestCase):
     def test_service_on_vcan_matches_replay_of_the_same_file(self):
         vcan()
