@@ -1,28 +1,12 @@
 #include "toolpose/kinematics/tree.hpp"
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include <gtest/gtest.h>
 
 #include "support/test_support.hpp"
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/kinematics/rotation.hpp"
 
-// A counting global allocator: proves forward kinematics allocates nothing. GCC cannot see that
-// the replaced new and delete pair up through malloc/free, hence the pragma.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "support/count_allocations.hpp"
 
 namespace toolpose::kinematics {
 namespace {
@@ -81,14 +65,14 @@ TEST(Tree, ForwardKinematicsDoesNotAllocate) {
   const Model m = Model::build(mill_turn());
   State s(m);
   std::vector<double> q = {0.1, 20, -3};
-  const long before = g_allocations.load();
+  const long before = test::allocations();
   for (int i = 0; i < 1000; ++i) {
     q[0] = i * 0.01;
     forward_kinematics(m, q, s);
     const Transform T = relative_pose(s, 1, 4);
     ASSERT_TRUE(T.p.allFinite());
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(test::allocations() - before, 0);
 }
 
 TEST(Tree, SizeMismatchIsRefused) {

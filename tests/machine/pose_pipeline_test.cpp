@@ -1,24 +1,8 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include <gtest/gtest.h>
 
-// A counting global allocator: proves the frame → pose path allocates nothing per frame. GCC
-// cannot see that the replaced new and delete pair up through malloc/free, hence the pragma.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "support/count_allocations.hpp"
 
 namespace toolpose::machine {
 namespace {
@@ -50,9 +34,9 @@ TEST(PosePipeline, FrameToPoseAllocatesNothing) {
     pipeline.on_frame(axis_frame(0x700, 5, t + 300'000), on_pose);  // unmapped, e.g. a heartbeat
   };
   cycle(0);  // the first pose sizes the pose's vectors
-  const long before = g_allocations.load();
+  const long before = test::allocations();
   for (int k = 1; k <= 1000; ++k) cycle(k);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(test::allocations() - before, 0);
   EXPECT_EQ(poses, 1001u);
   EXPECT_EQ(pipeline.counters().frames, 4004u);
   EXPECT_EQ(pipeline.counters().unmapped, 1001u);
