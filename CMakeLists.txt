@@ -11,6 +11,14 @@ endif()
 
 option(TOOLPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(TOOLPOSE_BUILD_TESTS "Build the tests" ON)
+set(TOOLPOSE_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined or thread")
+option(TOOLPOSE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+if(TOOLPOSE_SANITIZE)
+  # A build configuration, so it applies to every target alike.
+  add_compile_options(-fsanitize=${TOOLPOSE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${TOOLPOSE_SANITIZE})
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -32,6 +40,10 @@ add_subdirectory(can)
 add_subdirectory(machine)
 add_subdirectory(service)
 add_subdirectory(tools)
+
+if(TOOLPOSE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(TOOLPOSE_BUILD_TESTS)
   find_package(GTest REQUIRED)

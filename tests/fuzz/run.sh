@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses with clang (ASan + UBSan) and runs each for FUZZ_SECONDS
+# (default 60) from seed corpora made of the project's examples and test data. Fails on any crash,
+# leak or sanitizer report. Longer runs: FUZZ_SECONDS=3600 tests/fuzz/run.sh; a corpus directory
+# that grows between runs: FUZZ_CORPUS=~/toolpose-corpus.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+build=${FUZZ_BUILD_DIR:-build-fuzz}
+seconds=${FUZZ_SECONDS:-60}
+if [[ ! -f $build/build.ninja ]]; then
+  CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
+fi
+cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_decode fuzz_machine fuzz_http >&2
+
+corpus_root=${FUZZ_CORPUS:-$build/corpus}
+seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
+  mkdir -p "$corpus_root/$1"
+}
+seed candump
+n=0
+for f in examples/recordings/*.log tests/data/*.log; do
+  while IFS= read -r line && ((n < 400)); do
+    printf '%s' "$line" > "$corpus_root/candump/seed-$n"; n=$((n + 1))
+  done < <(head -n 40 "$f")
+done
+printf '%s' '(1436509052.249713) vcan0 123##1112233' > "$corpus_root/candump/fd"
+printf '%s' ' (2015-07-10 08:17:32.249713)  vcan0  123   [2]  remote request' > "$corpus_root/candump/human"
+seed dbc
+cp examples/*.dbc tests/data/*.dbc "$corpus_root/dbc/" 2>/dev/null || true
+cp tests/data/dbc-corpus/_*.dbc tests/data/dbc-corpus/honda*.dbc "$corpus_root/dbc/"
+seed decode
+for f in examples/mill-turn.dbc tests/data/mixed.dbc; do
+  { cat "$f"; printf '\0\x80\x1a\x06\x00\x27\x00\x00\x00'; } > "$corpus_root/decode/$(basename "$f").seed"
+done
+seed machine
+cp examples/machines/*.json "$corpus_root/machine/"
+seed http
+for target in / /api/v1/pose /api/v1/axes /api/v1/machine "/api/v1/poses?from=1&count=5" /healthz /metrics; do
+  printf 'GET %s HTTP/1.1\r\nHost: x\r\n\r\n' "$target" > "$corpus_root/http/$(echo "$target" | tr -c 'a-z0-9' _)"
+done
+printf 'HEAD /api/v1/pose HTTP/1.1\r\nHost: x\r\nLast-Event-ID: 5\r\n\r\n' > "$corpus_root/http/head"
+
+status=0
+for target in candump dbc decode machine http; do
+  echo "fuzz_$target: ${seconds}s"
+  mkdir -p "$build/artifacts/$target"
+  if ! "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
+      -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$build/artifacts/$target/" \
+      "$corpus_root/$target" > "$build/artifacts/$target.log" 2>&1; then
+    echo "FAIL: fuzz_$target found a problem:"; tail -n 60 "$build/artifacts/$target.log"; status=1
+  else
+    grep -E "^stat::number_of_executed_units|^Done" "$build/artifacts/$target.log" | tail -n 2
+  fi
+done
+exit $status
