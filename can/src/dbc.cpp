@@ -301,7 +301,10 @@ class Parser {
       skip_line(prev_.line);
     } else if (k == "BU_") {
       expect_punct(':');
-      while (tok_.kind == Tok::ident && !is_section_keyword(tok_.text)) db_.nodes.push_back(ident("a node"));
+      // The node list ends with its line.
+      while (tok_.kind == Tok::ident && tok_.line == kw.line && !is_section_keyword(tok_.text)) {
+        db_.nodes.push_back(ident("a node"));
+      }
     } else if (k == "BO_") {
       message();
     } else if (k == "SG_") {

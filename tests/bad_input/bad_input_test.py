@@ -1,0 +1,115 @@
+"""The bad-input catalogue (tests/data/bad/cases.json): each case asserts the exact user-facing
+error and that nothing valid was lost — counts add up, the good lines around a bad one are still
+used, the service keeps serving."""
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "service"))
+from harness import SOURCE_DIR, TOOLPOSE, Service, data  # noqa: E402
+
+BAD = os.path.join(SOURCE_DIR, "tests", "data", "bad")
+CASES = json.load(open(os.path.join(BAD, "cases.json")))
+
+
+def run(*args):
+    return subprocess.run([TOOLPOSE, *args], capture_output=True, text=True, timeout=30)
+
+
+class Catalogue(unittest.TestCase):
+    def test_there_are_enough_cases(self):
+        self.assertGreaterEqual(len(CASES), 50)
+        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "cli", "http"})
+
+    def test_candump_logs(self):
+        for c in (c for c in CASES if c["kind"] == "candump"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("replay", path, "--format", "summary")
+                self.assertEqual(r.returncode, 0, r.stderr)
+                self.assertEqual(r.stderr, f"{path}:{c['line']}: {c['reason']}\n")
+                s = json.loads(r.stdout)
+                for k, v in c["summary"].items():
+                    self.assertEqual(s[k], v, k)
+                self.assertEqual(s["lines"], s["frames"] + s["skipped_lines"] + s["malformed_lines"])
+                self.assertEqual(s["frames"], s["decoded_frames"] + s["unmapped_frames"] + s["decode_errors"])
+                self.assertEqual(s["last_pose"]["joints"]["X"]["value"], 40.0016)  # the line after it counts
+                strict = run("replay", path, "--strict")
+                self.assertEqual(strict.returncode, 1)
+                self.assertEqual(strict.stderr, f"{path}:{c['line']}: {c['reason']}\n")
+                self.assertEqual(len(strict.stdout.splitlines()), 1)  # poses before the bad line came out
+
+    def test_dbc_files(self):
+        for c in (c for c in CASES if c["kind"] == "dbc"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("decode", "/dev/null", "--dbc", path)
+                self.assertEqual(r.returncode, 1)
+                self.assertEqual(r.stderr, f"toolpose: {path}:{c['reason']}\n")
+                self.assertEqual(r.stdout, "")
+
+    def test_machine_files(self):
+        for c in (c for c in CASES if c["kind"] == "machine"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("fk", "--machine", path, "X=1", "Y=1", "C=1")
+                self.assertEqual(r.returncode, 1)
+                sep = ":" if c.get("located") else ": "
+                self.assertEqual(r.stderr, f"toolpose: {path}{sep}{c['reason']}\n")
+                self.assertEqual(r.stdout, "")
+
+    def test_command_lines(self):
+        for c in (c for c in CASES if c["kind"] == "cli"):
+            with self.subTest(c["name"]):
+                r = run(*c["args"])
+                self.assertEqual(r.returncode, c["exit"], r.stderr)
+                self.assertIn(c["stderr"], r.stderr.splitlines()[0] if c["stderr"].startswith("toolpose:") else r.stderr)
+                if c["stderr"].startswith("toolpose:"):
+                    self.assertEqual(r.stderr.splitlines()[0], c["stderr"])
+                self.assertEqual(r.stdout, "")
+
+
+class HttpRequests(unittest.TestCase):
+    def test_bad_requests_get_their_status_and_the_service_keeps_serving(self):
+        svc = Service("--replay", data("tests/data/xyc-example.log"), "--rate", "0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: svc.json("/api/v1/pose")[0] == 200))
+            status, good = svc.json("/api/v1/pose")
+            for c in (c for c in CASES if c["kind"] == "http"):
+                with self.subTest(c["name"]):
+                    raw = open(os.path.join(BAD, c["file"]), "rb").read()
+                    s = socket.create_connection(("127.0.0.1", svc.port), timeout=5)
+                    s.sendall(raw)
+                    out = b""
+                    try:
+                        while b"\r\n\r\n" not in out or len(out.split(b"\r\n\r\n", 1)[1]) < content_length(out):
+                            chunk = s.recv(65536)
+                            if not chunk:
+                                break
+                            out += chunk
+                    except socket.timeout:
+                        pass
+                    s.close()
+                    m = re.match(rb"HTTP/1\.1 (\d{3}) ", out)
+                    self.assertIsNotNone(m, out[:100])
+                    self.assertEqual(int(m.group(1)), c["status"])
+                    body = json.loads(out.split(b"\r\n\r\n", 1)[1])
+                    self.assertEqual(body["error"]["code"], c["code"])
+                    self.assertTrue(body["error"]["message"])
+                    status, pose = svc.json("/api/v1/pose")
+                    self.assertEqual((status, pose), (200, good))
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+
+def content_length(head):
+    m = re.search(rb"Content-Length: (\d+)", head)
+    return int(m.group(1)) if m else 0
+
+
+if __name__ == "__main__":
+    unittest.main()
