@@ -74,6 +74,7 @@ const char* parse_seconds(std::string_view t, std::int64_t& ns) {
   if (dot > 10) return "timestamp out of range";
   std::int64_t sec;
   if (!fixed_digits(t, 0, dot, sec)) return "timestamp is not a number";
+  if (sec > 9'223'372'035) return "timestamp out of range";  // nanoseconds must fit in 64 bits
   std::int64_t frac_ns;
   if (const char* e = parse_fraction(t.substr(dot + 1), frac_ns)) return e;
   ns = sec * 1'000'000'000 + frac_ns;
@@ -89,7 +90,8 @@ const char* parse_date_time(std::string_view t, std::int64_t& ns) {
       !fixed_digits(t, 17, 2, sec)) {
     return "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION";
   }
-  if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) {
+  // Nanoseconds since 1970 must fit in 64 bits: years 1970 to 2261.
+  if (y < 1970 || y > 2261 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) {
     return "date timestamp out of range";
   }
   std::int64_t frac_ns;

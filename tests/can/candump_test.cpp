@@ -183,6 +183,9 @@ TEST(Candump, MalformedLinesSayWhy) {
       {" (2015-13-10 08:17:32.249713)  vcan0  123   [0]", "date timestamp out of range"},
       {" (2015-07-10 08:17.249713)  vcan0  123   [0]", "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION"},
       {"garbage", "missing CAN id"},
+      {"(9999999999.000000) vcan0 123#00", "timestamp out of range"},  // found by fuzzing
+      {" (9999-07-10 08:17:32.249713)  vcan0  123   [0]", "date timestamp out of range"},
+      {" (1969-12-31 23:59:59.000000)  vcan0  123   [0]", "date timestamp out of range"},
   };
   for (const Bad& b : cases) {
     Frame f;

@@ -8,6 +8,7 @@
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http.hpp>
 
+#include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/api.hpp"
 
 namespace {
