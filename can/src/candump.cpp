@@ -15,6 +15,15 @@ int hex_value(char c) {
 }
 
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
+
+// Linux interface names: printable, no blanks, no '/'.
+const char* check_interface(std::string_view name, Frame& f) {
+  for (char c : name) {
+    if (c < 0x21 || c > 0x7E || c == '/') return "interface name has a character that is not allowed";
+  }
+  if (!f.set_interface(name)) return "interface name longer than 15 characters";
+  return nullptr;
+}
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 // A cursor over one line. Every parse step returns an error string or nullptr.
@@ -224,7 +233,7 @@ const char* parse_log_line(Cursor& c, Frame& f) {
   c.skip_blanks();
   const std::string_view iface = c.token();
   if (iface.empty()) return "missing interface name";
-  if (!f.set_interface(iface)) return "interface name longer than 15 characters";
+  if (const char* e = check_interface(iface, f)) return e;
   c.skip_blanks();
   const std::string_view compact = c.token();
   if (compact.empty()) return "missing frame after interface name";
@@ -301,7 +310,7 @@ const char* parse_human_line(Cursor& c, Frame& f, bool& has_time) {
   }
   const std::string_view iface = c.token();
   if (iface.empty()) return "missing interface name";
-  if (!f.set_interface(iface)) return "interface name longer than 15 characters";
+  if (const char* e = check_interface(iface, f)) return e;
   c.skip_blanks();
   // candump -x: direction and the FD flags, `RX B E` or `TX - -`.
   if ((c.s.substr(c.i).starts_with("RX ") || c.s.substr(c.i).starts_with("TX "))) {

@@ -147,6 +147,13 @@ struct Bad {
   const char* reason;
 };
 
+TEST(Candump, NulInTheInterfaceNameIsRefused) {  // found by fuzzing
+  Frame f;
+  const LineResult r = parse_candump_line(std::string_view(" (2015-07-10 08:17:32.249713)  \0\0vcan0  123   [2]  remote request", 66), f);
+  EXPECT_EQ(r.kind, LineKind::malformed);
+  EXPECT_EQ(r.error, "interface name has a character that is not allowed");
+}
+
 TEST(Candump, MalformedLinesSayWhy) {
   const Bad cases[] = {
       {"(1.000000) vcan0 123#ABC", "odd number of hex digits in data"},
@@ -184,6 +191,8 @@ TEST(Candump, MalformedLinesSayWhy) {
       {" (2015-07-10 08:17.249713)  vcan0  123   [0]", "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION"},
       {"garbage", "missing CAN id"},
       {"(9999999999.000000) vcan0 123#00", "timestamp out of range"},  // found by fuzzing
+      {"(1.000000) \x01vcan0 123#00", "interface name has a character that is not allowed"},
+      {"(1.000000) vc/an0 123#00", "interface name has a character that is not allowed"},
       {" (9999-07-10 08:17:32.249713)  vcan0  123   [0]", "date timestamp out of range"},
       {" (1969-12-31 23:59:59.000000)  vcan0  123   [0]", "date timestamp out of range"},
   };
