@@ -1,5 +1,7 @@
 #include "toolpose/service/app.hpp"
 
+#include <sys/resource.h>
+
 #include <cstdio>
 #include <iostream>
 
@@ -22,7 +24,21 @@ namespace toolpose::service {
 
 namespace net = boost::asio;
 
+namespace {
+
+// Many clients need many descriptors: take the hard limit as the soft one.
+void raise_file_limit() {
+  rlimit r{};
+  if (getrlimit(RLIMIT_NOFILE, &r) == 0 && r.rlim_cur < r.rlim_max) {
+    r.rlim_cur = r.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &r);
+  }
+}
+
+}  // namespace
+
 int run_service(const ServiceOptions& o) {
+  raise_file_limit();
   auto logger = spdlog::stderr_color_mt("toolposed");
   spdlog::set_default_logger(logger);
   spdlog::set_level(spdlog::level::from_str(o.log_level));

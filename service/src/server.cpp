@@ -347,7 +347,13 @@ void HttpServer::Impl::accept() {
       if (self->sessions.size() > 4096) self->sessions.remove_if([](const auto& w) { return w.expired(); });
       s->start();
     } else if (ec != net::error::operation_aborted) {
+      // Out of file descriptors, say: wait a moment instead of spinning on the error.
       spdlog::warn("http: accept: {}", ec.message());
+      auto retry = std::make_shared<net::steady_timer>(self->io, std::chrono::milliseconds(100));
+      retry->async_wait([self, retry](beast::error_code) {
+        if (!self->stopping) self->accept();
+      });
+      return;
     }
     self->accept();
   });

@@ -12,6 +12,11 @@ foreach(suite ReplayedValues BeforeTheFirstPose Stream Shutdown)
   set_tests_properties(service.http.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
 endforeach()
 
+add_test(NAME service.abuse
+         COMMAND ${Python3_EXECUTABLE} -m unittest -v abuse_test
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(service.abuse PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 300)
+
 add_test(NAME service.browser.Dashboard
          COMMAND ${Python3_EXECUTABLE} -m unittest -v browser_test
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
