@@ -18,6 +18,10 @@ if(TOOLPOSE_SANITIZE)
   # A build configuration, so it applies to every target alike.
   add_compile_options(-fsanitize=${TOOLPOSE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TOOLPOSE_SANITIZE})
+  if(TOOLPOSE_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC warns that TSan cannot model the fences in Boost.Asio's headers; that is not our code.
+    add_compile_options(-Wno-tsan)
+  endif()
 endif()
 
 find_program(CCACHE_PROGRAM ccache)
