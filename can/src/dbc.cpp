@@ -1,5 +1,7 @@
 #include "toolpose/can/dbc.hpp"
 
+#include "dbc_lexer.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -13,105 +15,7 @@ extern const std::string_view default_dbc;
 namespace toolpose::can {
 namespace {
 
-enum class Tok { ident, number, string, punct, end };
-
-struct Token {
-  Tok kind = Tok::end;
-  std::string_view text;  // for strings: the raw text between the quotes
-  std::uint32_t line = 0;
-  std::uint32_t column = 0;
-};
-
-bool ident_start(char c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_'; }
-bool ident_char(char c) { return ident_start(c) || (c >= '0' && c <= '9'); }
-bool digit(char c) { return c >= '0' && c <= '9'; }
-
-class Lexer {
- public:
-  Lexer(std::string_view text, const std::string& source) : s_(text), source_(source) {}
-
-  [[noreturn]] void fail(std::uint32_t line, std::uint32_t column, const std::string& why) const {
-    throw DbcError(source_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + why);
-  }
-
-  Token next() {
-    skip_space_and_comments();
-    Token t;
-    t.line = line_;
-    t.column = column();
-    if (i_ >= s_.size()) return t;
-    const char c = s_[i_];
-    const std::size_t start = i_;
-    if (c == '"') {
-      ++i_;
-      while (i_ < s_.size() && s_[i_] != '"') {
-        if (s_[i_] == '\\' && i_ + 1 < s_.size()) ++i_;
-        if (s_[i_] == '\n') new_line(i_ + 1);
-        ++i_;
-      }
-      if (i_ >= s_.size()) fail(t.line, t.column, "unterminated string");
-      t.kind = Tok::string;
-      t.text = s_.substr(start + 1, i_ - start - 1);
-      ++i_;
-      return t;
-    }
-    if (ident_start(c)) {
-      while (i_ < s_.size() && ident_char(s_[i_])) ++i_;
-      t.kind = Tok::ident;
-    } else if (digit(c) || ((c == '-' || c == '+' || c == '.') && i_ + 1 < s_.size() &&
-                            (digit(s_[i_ + 1]) || s_[i_ + 1] == '.'))) {
-      ++i_;
-      while (i_ < s_.size() &&
-             (digit(s_[i_]) || s_[i_] == '.' || s_[i_] == 'e' || s_[i_] == 'E' ||
-              ((s_[i_] == '-' || s_[i_] == '+') && (s_[i_ - 1] == 'e' || s_[i_ - 1] == 'E')))) {
-        ++i_;
-      }
-      t.kind = Tok::number;
-    } else {
-      ++i_;
-      t.kind = Tok::punct;
-    }
-    t.text = s_.substr(start, i_ - start);
-    return t;
-  }
-
- private:
-  void new_line(std::size_t at) {
-    ++line_;
-    line_start_ = at;
-  }
-  std::uint32_t column() const { return static_cast<std::uint32_t>(i_ - line_start_ + 1); }
-  void skip_space_and_comments() {
-    while (i_ < s_.size()) {
-      const char c = s_[i_];
-      if (c == '\n') {
-        new_line(++i_);
-      } else if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
-        ++i_;
-      } else if (c == '/' && i_ + 1 < s_.size() && s_[i_ + 1] == '/') {
-        while (i_ < s_.size() && s_[i_] != '\n') ++i_;  // `//` comment to the end of line
-      } else {
-        break;
-      }
-    }
-  }
-
-  std::string_view s_;
-  const std::string& source_;
-  std::size_t i_ = 0;
-  std::uint32_t line_ = 1;
-  std::size_t line_start_ = 0;
-};
-
-std::string unescape(std::string_view raw) {
-  std::string out;
-  out.reserve(raw.size());
-  for (std::size_t i = 0; i < raw.size(); ++i) {
-    if (raw[i] == '\\' && i + 1 < raw.size()) ++i;
-    out += raw[i];
-  }
-  return out;
-}
+using namespace dbc_detail;
 
 bool is_section_keyword(std::string_view k) {
   static constexpr std::string_view kKeywords[] = {
