@@ -1,6 +1,6 @@
 # toolpose::can — CAN frames, candump text formats, DBC import and signal decoding, frame sources.
 # Depends on no other project library. <linux/can.h> appears only in the SocketCAN source.
-add_library(toolpose_can
+toolpose_library(can
   src/candump.cpp
   src/candump_file.cpp
   src/dbc.cpp
@@ -13,8 +13,5 @@ add_library(toolpose_can
   src/source.cpp
   src/time_format.cpp
 )
-add_library(toolpose::can ALIAS toolpose_can)
-target_include_directories(toolpose_can PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(toolpose_can PUBLIC Boost::headers PRIVATE ZLIB::ZLIB Threads::Threads)
-toolpose_set_warnings(toolpose_can)
 toolpose_embed_text(toolpose_can default_dbc ${PROJECT_SOURCE_DIR}/examples/mill-turn.dbc)

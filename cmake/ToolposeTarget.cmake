@@ -7,6 +7,15 @@ function(toolpose_set_warnings target)
   endif()
 endfunction()
 
+# toolpose_library(NAME SOURCES...): the library of one source folder, `toolpose_NAME` with the
+# alias `toolpose::NAME`, its include/ directory public, the project's warnings on.
+function(toolpose_library name)
+  add_library(toolpose_${name} ${ARGN})
+  add_library(toolpose::${name} ALIAS toolpose_${name})
+  target_include_directories(toolpose_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  toolpose_set_warnings(toolpose_${name})
+endfunction()
+
 # toolpose_add_test(NAME LIBS lib... [DEFINITIONS def...]): one GoogleTest executable from
 # NAME.cpp, its tests registered with CTest one by one.
 function(toolpose_add_test name)

@@ -1,6 +1,6 @@
 # toolpose::kinematics — rotations, transforms, joints, trees, DH, IK. Depends on Eigen only:
 # no IO, no JSON, no logging.
-add_library(toolpose_kinematics
+toolpose_library(kinematics
   src/angles.cpp
   src/axis_angle.cpp
   src/dh.cpp
@@ -13,7 +13,4 @@ add_library(toolpose_kinematics
   src/transform.cpp
   src/tree.cpp
 )
-add_library(toolpose::kinematics ALIAS toolpose_kinematics)
-target_include_directories(toolpose_kinematics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(toolpose_kinematics PUBLIC Eigen3::Eigen)
-toolpose_set_warnings(toolpose_kinematics)

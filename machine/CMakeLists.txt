@@ -1,5 +1,5 @@
 # toolpose::machine — the machine model: machine files, the embedded default, poses.
-add_library(toolpose_machine
+toolpose_library(machine
   src/axis_decoder.cpp
   src/json_reader.cpp
   src/machine.cpp
@@ -9,9 +9,6 @@ add_library(toolpose_machine
   src/pose_pipeline.cpp
   src/pose_json.cpp
 )
-add_library(toolpose::machine ALIAS toolpose_machine)
-target_include_directories(toolpose_machine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json)
 toolpose_embed_text(toolpose_machine default_machine_json
                     ${PROJECT_SOURCE_DIR}/examples/machines/mill-turn-xyc.json)
-toolpose_set_warnings(toolpose_machine)

@@ -4,13 +4,12 @@ used, the service keeps serving."""
 import json
 import os
 import re
-import socket
 import subprocess
 import sys
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "service"))
-from harness import SOURCE_DIR, TOOLPOSE, Service, data  # noqa: E402
+from harness import SOURCE_DIR, TOOLPOSE, Service, data, raw_request  # noqa: E402
 
 BAD = os.path.join(SOURCE_DIR, "tests", "data", "bad")
 CASES = json.load(open(os.path.join(BAD, "cases.json")))
@@ -82,18 +81,7 @@ class HttpRequests(unittest.TestCase):
             for c in (c for c in CASES if c["kind"] == "http"):
                 with self.subTest(c["name"]):
                     raw = open(os.path.join(BAD, c["file"]), "rb").read()
-                    s = socket.create_connection(("127.0.0.1", svc.port), timeout=5)
-                    s.sendall(raw)
-                    out = b""
-                    try:
-                        while b"\r\n\r\n" not in out or len(out.split(b"\r\n\r\n", 1)[1]) < content_length(out):
-                            chunk = s.recv(65536)
-                            if not chunk:
-                                break
-                            out += chunk
-                    except socket.timeout:
-                        pass
-                    s.close()
+                    out = raw_request(svc.port, raw, one_response=True)
                     m = re.match(rb"HTTP/1\.1 (\d{3}) ", out)
                     self.assertIsNotNone(m, out[:100])
                     self.assertEqual(int(m.group(1)), c["status"])
@@ -104,11 +92,6 @@ class HttpRequests(unittest.TestCase):
                     self.assertEqual((status, pose), (200, good))
         finally:
             self.assertEqual(svc.stop(), 0)
-
-
-def content_length(head):
-    m = re.search(rb"Content-Length: (\d+)", head)
-    return int(m.group(1)) if m else 0
 
 
 if __name__ == "__main__":

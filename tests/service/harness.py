@@ -2,6 +2,7 @@
 import http.client
 import json
 import os
+import re
 import select
 import signal
 import socket
@@ -75,20 +76,29 @@ class Service:
         return code
 
 
-def raw_request(port, data_bytes, read=True, timeout=5):
-    """Sends raw bytes, returns what came back (until close or timeout)."""
+def _complete(out):
+    """True when `out` holds one whole response with a Content-Length body."""
+    if b"\r\n\r\n" not in out:
+        return False
+    head, body = out.split(b"\r\n\r\n", 1)
+    m = re.search(rb"Content-Length: (\d+)", head)
+    return m is not None and len(body) >= int(m.group(1))
+
+
+def raw_request(port, data_bytes, timeout=5, one_response=False):
+    """Sends raw bytes, returns what came back: until close or timeout, or with `one_response`
+    as soon as one whole response has arrived (for connections kept alive)."""
     s = socket.create_connection(("127.0.0.1", port), timeout=timeout)
     s.sendall(data_bytes)
     out = b""
-    if read:
-        try:
-            while True:
-                chunk = s.recv(65536)
-                if not chunk:
-                    break
-                out += chunk
-        except socket.timeout:
-            pass
+    try:
+        while not (one_response and _complete(out)):
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            out += chunk
+    except socket.timeout:
+        pass
     s.close()
     return out
 
