@@ -5,6 +5,7 @@ toolpose_library(kinematics
   src/axis_angle.cpp
   src/dh.cpp
   src/euler.cpp
+  src/factor.cpp
   src/joint.cpp
   src/mill_turn_ik.cpp
   src/quaternion.cpp

@@ -1,6 +1,7 @@
 #include "toolpose/kinematics/tree.hpp"
 
 #include <map>
+#include <stdexcept>
 
 namespace toolpose::kinematics {
 
@@ -49,6 +50,7 @@ Model Model::build(const std::vector<JointSpec>& joints) {
   m.joints_.emplace_back();
   m.joint_names_.emplace_back();
   m.value_offsets_.push_back(0);
+  m.factor_begin_.push_back(0);
 
   // Depth-first from the root, children in input order, so parent(i) < i.
   std::vector<std::pair<int, int>> stack;  // (joint index, parent frame index)
@@ -69,9 +71,12 @@ Model Model::build(const std::vector<JointSpec>& joints) {
     m.joints_.push_back(js.joint);
     m.joint_names_.push_back(js.name);
     m.value_offsets_.push_back(m.value_count_);
+    m.factor_begin_.push_back(static_cast<int>(m.factors_.size()));
+    append_joint_factors(js.joint, m.value_count_, m.factors_);
     m.value_count_ += joint_value_count(js.joint.type);
     push_children(js.child, index);
   }
+  m.factor_begin_.push_back(static_cast<int>(m.factors_.size()));
   // Joints not reached from the root hang in a cycle of their own.
   if (m.frame_count() != static_cast<int>(joints.size()) + 1) {
     for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
@@ -108,15 +113,48 @@ void forward_kinematics(const Model& model, std::span<const double> q, State& st
   if (static_cast<int>(state.T_root_frame.size()) != model.frame_count()) {
     throw std::invalid_argument("forward_kinematics: state was made for another model");
   }
-  state.T_root_frame[0] = Transform::identity();
+  std::vector<Transform>& T = state.T_root_frame;
+  T[0] = Transform::identity();
   for (int i = 1; i < model.frame_count(); ++i) {
-    state.T_root_frame[i] = state.T_root_frame[model.parent(i)] *
-                            joint_transform(model.joint(i), q.data() + model.value_offset(i));
+    T[i] = T[model.parent(i)];
+    apply(model.factors(i), q.data(), T[i]);
   }
 }
 
 Transform relative_pose(const State& state, int reference, int target) {
   return state.T_root_frame[reference].inverse() * state.T_root_frame[target];
+}
+
+RelativePath::RelativePath(const Model& model, int reference, int target)
+    : reference_(reference), target_(target), value_count_(model.value_count()) {
+  const int n = model.frame_count();
+  if (reference < 0 || reference >= n || target < 0 || target >= n) {
+    throw std::out_of_range("RelativePath: frame index out of range");
+  }
+  // Depth-first order has parent(i) < i, so stepping the larger index up meets at the common
+  // ancestor.
+  std::vector<int> up;    // reference, ..., below the ancestor
+  std::vector<int> down;  // target, ..., below the ancestor
+  int a = reference;
+  int b = target;
+  while (a != b) {
+    if (a > b) {
+      up.push_back(a);
+      a = model.parent(a);
+    } else {
+      down.push_back(b);
+      b = model.parent(b);
+    }
+  }
+  std::vector<FkFactor> path;
+  for (int frame : up) {
+    const auto fs = model.factors(frame);
+    for (auto it = fs.rbegin(); it != fs.rend(); ++it) path.push_back(inverse(*it));
+  }
+  for (auto it = down.rbegin(); it != down.rend(); ++it) {
+    for (const FkFactor& f : model.factors(*it)) path.push_back(f);
+  }
+  factors_ = fold_constants(path);
 }
 
 }  // namespace toolpose::kinematics

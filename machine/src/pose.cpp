@@ -3,13 +3,13 @@
 namespace toolpose::machine {
 
 PoseSolver::PoseSolver(const Machine& machine)
-    : machine_(machine), state_(machine.model), q_(machine.model.value_count()) {}
+    : machine_(machine),
+      path_(machine.model, machine.reference_index, machine.tool_index),
+      q_(machine.model.value_count()) {}
 
 void PoseSolver::solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose) {
   to_configuration(machine_, values, q_);
-  kinematics::forward_kinematics(machine_.model, q_, state_);
-  pose.T_reference_tool =
-      kinematics::relative_pose(state_, machine_.reference_index, machine_.tool_index);
+  pose.T_reference_tool = path_.evaluate(q_);
   const Eigen::Matrix3d& R = pose.T_reference_tool.R;
   pose.quaternion = kinematics::quat_from_matrix(R);
   pose.euler_order = order;

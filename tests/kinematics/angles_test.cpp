@@ -1,6 +1,7 @@
 #include "toolpose/kinematics/angles.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -35,6 +36,29 @@ TEST(Angles, SinCosAgreesWithTheLibraryElsewhere) {
     const SinCos sc = sin_cos(a);
     EXPECT_NEAR(sc.sin, std::sin(a), 4e-16) << a;
     EXPECT_NEAR(sc.cos, std::cos(a), 4e-16) << a;
+  }
+}
+
+// Within ±π/4 no reduction happens, so this is the polynomial kernels alone: within one ulp of the
+// library everywhere, across the whole range including the tiniest angles and the interval ends.
+TEST(Angles, SinCosIsWithinOneUlpOfTheLibraryOnTheKernelInterval) {
+  auto ulps = [](double a, double b) {
+    return std::abs(a - b) / (std::nextafter(std::abs(b), INFINITY) - std::abs(b));
+  };
+  std::vector<double> angles = {0.0, 1e-300, 1e-20, 1e-8, 0.1, 0.5, kPi / 4, std::nextafter(kPi / 4, 0)};
+  for (int i = 0; i < 200000; ++i) angles.push_back(test::uniform(0, kPi / 4));
+  for (int e = -60; e <= 0; ++e) angles.push_back(std::ldexp(test::uniform(0.5, 0.78), e));
+  for (double a : angles) {
+    for (double x : {a, -a}) {
+      const SinCos sc = sin_cos(x);
+      if (x == 0) {
+        EXPECT_EQ(sc.sin, 0.0);
+        EXPECT_EQ(sc.cos, 1.0);
+        continue;
+      }
+      ASSERT_LE(ulps(sc.sin, std::sin(x)), 1.0) << x;
+      ASSERT_LE(ulps(sc.cos, std::cos(x)), 1.0) << x;
+    }
   }
 }
 

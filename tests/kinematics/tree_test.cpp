@@ -1,4 +1,5 @@
 #include "toolpose/kinematics/tree.hpp"
+#include <cmath>
 
 #include <gtest/gtest.h>
 
@@ -133,6 +134,126 @@ TEST(Tree, BranchesShareTheirCommonParent) {
   const Transform T_right_left = relative_pose(s, *m.find_frame("right"), *m.find_frame("left"));
   // left origin (5, 0, 0) in root; right origin (0, 10, 0) turned 90°: in right's frame (−10, −5, 0).
   EXPECT_TRUE(test::near(T_right_left.p, Eigen::Vector3d(-10, -5, 0), 1e-14));
+}
+
+// A tree with every joint type, axes both coordinate and oblique, origins that rotate and
+// translate, classic DH tips, and two branches.
+std::vector<JointSpec> every_joint_type() {
+  const Transform rotated{rot_x(0.3) * rot_z(-1.1), {1, -2, 3}};
+  const Transform shifted = Transform::translation({0, 0, 25});
+  const Eigen::Vector3d oblique = Eigen::Vector3d(1, 2, -0.5).normalized();
+  std::vector<JointSpec> j = {
+      spec("C", "base", "spindle", JointType::continuous, Eigen::Vector3d::UnitZ()),
+      spec("B", "spindle", "trunnion", JointType::revolute, -Eigen::Vector3d::UnitY(), rotated),
+      spec("X", "base", "x_slide", JointType::prismatic, Eigen::Vector3d::UnitX(), shifted),
+      spec("W", "x_slide", "w_slide", JointType::prismatic, oblique, rotated),
+      spec("R", "w_slide", "head", JointType::revolute, oblique),
+      spec("S", "head", "screw", JointType::screw, Eigen::Vector3d::UnitZ(), shifted),
+      spec("Z", "screw", "cyl", JointType::cylindrical, Eigen::Vector3d::UnitX(), rotated),
+      spec("P", "cyl", "plane", JointType::planar, oblique),
+      spec("Q", "plane", "ball", JointType::spherical, Eigen::Vector3d::UnitZ(), rotated),
+      spec("F", "spindle", "float", JointType::floating, Eigen::Vector3d::UnitZ(), shifted),
+      spec("mount", "ball", "tool", JointType::fixed, Eigen::Vector3d::UnitX(),
+           Transform::rotation(rot_y(-kHalfPi))),
+      spec("mount2", "tool", "tip", JointType::fixed, Eigen::Vector3d::UnitX(), rotated),
+  };
+  j[5].joint.pitch_mm_per_rad = 2.5;
+  // A classic DH joint: Rot_z(q) then the constant DH part.
+  j.push_back(spec("D", "float", "dh_link", JointType::revolute, Eigen::Vector3d::UnitZ()));
+  j.back().joint.tip = Transform{rot_x(0.7), {12, 0, 3}};
+  j.back().joint.has_tip = true;
+  return j;
+}
+
+TEST(RelativePath, EqualsTheWholeTreeForEveryPairOfFrames) {
+  const Model m = Model::build(every_joint_type());
+  State s(m);
+  std::vector<double> q(m.value_count());
+  for (int trial = 0; trial < 50; ++trial) {
+    for (double& v : q) v = test::uniform(-3, 3);
+    forward_kinematics(m, q, s);
+    for (int a = 0; a < m.frame_count(); ++a) {
+      for (int b = 0; b < m.frame_count(); ++b) {
+        const RelativePath path(m, a, b);
+        ASSERT_TRUE(path.evaluate(q).is_approx(relative_pose(s, a, b), 1e-12))
+            << m.frame_name(a) << " -> " << m.frame_name(b);
+      }
+    }
+  }
+}
+
+TEST(RelativePath, TheDefaultMachineIsOneRotationTwoTranslationsAndAPermutation) {
+  const Model m = Model::build(mill_turn());
+  const RelativePath path(m, *m.find_frame("spindle"), *m.find_frame("tool"));
+  using Kind = FkFactor::Kind;
+  const auto f = path.factors();
+  ASSERT_EQ(f.size(), 4u);
+  EXPECT_EQ(f[0].kind, Kind::rotate);  // Rot_z(−C): the spindle joint inverted
+  EXPECT_EQ(f[0].axis, 2);
+  EXPECT_EQ(f[0].sign, -1);
+  EXPECT_EQ(f[1].kind, Kind::translate);
+  EXPECT_EQ(f[2].kind, Kind::translate);
+  EXPECT_EQ(f[3].kind, Kind::constant);
+  EXPECT_TRUE(f[3].permutes);  // the tool mount turns by −90° about y
+  EXPECT_FALSE(f[3].translates);
+  // Exact at quarter turns, as the interface promises: C = 90°, X = 40, Y = 5.
+  const Transform T = path.evaluate(std::vector<double>{kHalfPi, 40, 5});
+  const Transform expected{rot_z(-kHalfPi) * rot_y(-kHalfPi), rot_z(-kHalfPi) * Eigen::Vector3d(40, 5, 0)};
+  EXPECT_EQ(T.R, expected.R);
+  EXPECT_EQ(T.p, expected.p);
+  EXPECT_EQ(T.p, Eigen::Vector3d(5, -40, 0));
+}
+
+TEST(RelativePath, SameFrameIsTheIdentityAndBadFramesAreRefused) {
+  const Model m = Model::build(mill_turn());
+  const RelativePath self(m, 3, 3);
+  EXPECT_TRUE(self.factors().empty());
+  EXPECT_EQ(self.evaluate(std::vector<double>{1, 2, 3}).R, Eigen::Matrix3d::Identity());
+  EXPECT_THROW(RelativePath(m, 0, 5), std::out_of_range);
+  EXPECT_THROW(RelativePath(m, -1, 0), std::out_of_range);
+}
+
+TEST(RelativePath, EvaluatingDoesNotAllocate) {
+  const Model m = Model::build(every_joint_type());
+  const RelativePath path(m, *m.find_frame("tip"), *m.find_frame("dh_link"));
+  std::vector<double> q(m.value_count(), 0.25);
+  const long before = test::allocations();
+  double sum = 0;
+  for (int i = 0; i < 1000; ++i) {
+    q[0] = i * 0.01;
+    sum += path.evaluate(q).p.x();
+  }
+  EXPECT_EQ(test::allocations() - before, 0);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+TEST(Factor, ConstantsAreClassifiedAndInvertedAndFolded) {
+  const FkFactor perm = constant_factor(Transform::rotation(rot_y(-kHalfPi) * rot_x(kPi)));
+  EXPECT_TRUE(perm.rotates);
+  EXPECT_TRUE(perm.permutes);
+  EXPECT_FALSE(perm.translates);
+  const FkFactor general = constant_factor(Transform{rot_z(0.3), {1, 0, 0}});
+  EXPECT_TRUE(general.rotates);
+  EXPECT_FALSE(general.permutes);
+  EXPECT_TRUE(general.translates);
+  // Multiplying by a signed permutation is exact and equals the full product.
+  Transform T{rot_x(0.4) * rot_z(1.3), {1, 2, 3}};
+  const Transform expected = T * perm.T;
+  apply(perm, nullptr, T);
+  EXPECT_EQ(T.R, expected.R);
+  EXPECT_EQ(T.p, expected.p);
+  // Inverse factors undo; neighbouring constants fold, and a constant times its inverse vanishes.
+  const std::vector<FkFactor> pair = {general, inverse(general)};
+  EXPECT_TRUE(fold_constants(pair).empty());
+  FkFactor rotate;
+  rotate.kind = FkFactor::Kind::rotate;
+  rotate.axis = 0;
+  const double q = 0.8;
+  const std::vector<FkFactor> three = {general, rotate, inverse(rotate), perm};
+  const std::vector<FkFactor> folded = fold_constants(three);
+  EXPECT_EQ(folded.size(), 4u);  // the motions sit between the constants: nothing to fold
+  const Transform P = product(folded, &q);
+  EXPECT_TRUE(P.is_approx(general.T * perm.T, 1e-15));
 }
 
 }  // namespace

@@ -7,6 +7,11 @@
 ///   ⁰T_i = ⁰T_parent(i) · parent(i)T_i(q).
 /// Frame i > 0 is the child of joint i; the configuration vector q concatenates the joints' values
 /// (joint_value_count) in frame order.
+///
+/// The model keeps each joint's transform as factors (factor.hpp), decided once when it is built,
+/// so the common joints — rotations about and translations along a coordinate axis — cost a few
+/// multiplications each. RelativePath evaluates the pose of one frame relative to another along
+/// the path between them alone.
 
 #include <optional>
 #include <span>
@@ -15,6 +20,7 @@
 #include <string_view>
 #include <vector>
 
+#include "toolpose/kinematics/factor.hpp"
 #include "toolpose/kinematics/joint.hpp"
 #include "toolpose/kinematics/transform.hpp"
 
@@ -67,12 +73,20 @@ class Model {
   /// The frame a joint leads to, by joint name.
   std::optional<int> find_joint(std::string_view name) const;
 
+  /// The factors of T_parent(i)_i(q) for frame i > 0 (none for the root).
+  std::span<const FkFactor> factors(int frame) const {
+    return std::span(factors_).subspan(factor_begin_[frame],
+                                       factor_begin_[frame + 1] - factor_begin_[frame]);
+  }
+
  private:
   std::vector<std::string> frame_names_;
   std::vector<int> parents_;
   std::vector<Joint> joints_;            // joints_[0] unused (root)
   std::vector<std::string> joint_names_; // joint_names_[0] empty
   std::vector<int> value_offsets_;
+  std::vector<FkFactor> factors_;   // all frames' factors, in frame order
+  std::vector<int> factor_begin_;   // frame i's are [factor_begin_[i], factor_begin_[i + 1])
   int value_count_ = 0;
 };
 
@@ -88,5 +102,30 @@ void forward_kinematics(const Model& model, std::span<const double> q, State& st
 
 /// The pose of frame `target` relative to frame `reference`: (⁰T_ref)⁻¹ · ⁰T_target.
 Transform relative_pose(const State& state, int reference, int target);
+
+/// The pose of one frame relative to another without the rest of the tree: the factors along the
+/// path from `reference` up to the frames' common ancestor (inverted) and down to `target`, with
+/// neighbouring constants multiplied out once. For the default machine, spindle → tool, that is
+/// Rot_z(−C) · Trans_x(X) · Trans_y(Y) · (tool mount): one sin/cos and a few dozen multiplications.
+class RelativePath {
+ public:
+  /// Throws std::out_of_range when a frame index is not in the model.
+  RelativePath(const Model& model, int reference, int target);
+
+  /// T_reference_target for the configuration q (model.value_count() values; not checked here —
+  /// this is the per-frame path). Does not allocate.
+  Transform evaluate(std::span<const double> q) const { return product(factors_, q.data()); }
+
+  int reference() const { return reference_; }
+  int target() const { return target_; }
+  int value_count() const { return value_count_; }
+  std::span<const FkFactor> factors() const { return factors_; }
+
+ private:
+  std::vector<FkFactor> factors_;
+  int reference_;
+  int target_;
+  int value_count_;
+};
 
 }  // namespace toolpose::kinematics

@@ -26,8 +26,8 @@ struct Pose {
   Eigen::Vector3d tool_axis() const { return T_reference_tool.R.col(2); }
 };
 
-/// Computes poses for one machine; owns the preallocated kinematics state, so repeated calls do
-/// not allocate (beyond the first sizing of the Pose's vectors).
+/// Computes poses for one machine along the reference → tool path of its tree (RelativePath);
+/// repeated calls do not allocate (beyond the first sizing of the Pose's vectors).
 class PoseSolver {
  public:
   explicit PoseSolver(const Machine& machine);
@@ -39,7 +39,7 @@ class PoseSolver {
 
  private:
   const Machine& machine_;
-  kinematics::State state_;
+  kinematics::RelativePath path_;
   std::vector<double> q_;
 };
 
