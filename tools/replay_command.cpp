@@ -105,7 +105,10 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     io.err << "\rreplay: " << pct << "% (" << file.counts().lines << " lines)" << std::flush;
   };
 
-  std::string last_pose;
+  // summary: the last pose is kept (copy-assigned, so no allocation once sized) and formatted once.
+  Pose last_pose;
+  LivePoseInfo last_info;
+  bool have_pose = false;
   bool have_frames = false;
   std::int64_t first_time = 0, last_time = 0;
   auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
@@ -117,8 +120,9 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
       append_csv_row(out.buffer(), pose, info);
       out.maybe_flush();
     } else {
-      last_pose.clear();
-      machine::append_live_pose_json(last_pose, m, pose, info);
+      last_pose = pose;
+      last_info = info;
+      have_pose = true;
     }
   };
   if (o.format == "csv") append_csv_header(out.buffer(), m);
@@ -157,7 +161,11 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"last_time\":";
     append_time_or_null(s, have_frames, last_time);
     s += ",\"last_pose\":";
-    s += last_pose.empty() ? "null" : last_pose;
+    if (have_pose) {
+      machine::append_live_pose_json(s, m, last_pose, last_info);
+    } else {
+      s += "null";
+    }
     s += ",\"decode_errors_by_message\":{";
     bool first = true;
     for (const auto& [name, count] : fc.decode_errors_by_message) {

@@ -362,6 +362,12 @@ LineResult parse_candump_line(std::string_view line, Frame& frame) {
   bool has_time = false;
   const char* error = nullptr;
   if (starts_with_time) {
+    // Fast path: most lines are log lines (candump -l), and a line the log grammar accepts is
+    // one: the probe below would choose the log grammar for it too.
+    if (!parse_log_line(c, frame)) return {LineKind::frame, {}, true};
+    c = Cursor{line};
+    c.skip_blanks();
+    frame = Frame{};
     // A log line has the compact `ID#...` right after the interface; a timestamped human line
     // has an id and a [len] there. Look at what follows the interface to tell them apart.
     Cursor probe = c;
