@@ -80,6 +80,8 @@ std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, 
   out += "toolpose_pose_latency_seconds_bucket{le=\"+Inf\"} " + std::to_string(cumulative.back()) + '\n';
   out += "toolpose_pose_latency_seconds_sum " + seconds(t.latency.sum_seconds()) + '\n';
   out += "toolpose_pose_latency_seconds_count " + std::to_string(t.latency.count()) + '\n';
+  gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
+        static_cast<double>(t.latency.max_ns()) / 1e9);
   return out;
 }
 
