@@ -13,6 +13,7 @@ option(TOOLPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(TOOLPOSE_BUILD_TESTS "Build the tests" ON)
 set(TOOLPOSE_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined or thread")
 option(TOOLPOSE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(TOOLPOSE_BUILD_BENCH "Build the benchmarks in bench/ (needs Google Benchmark and Orocos KDL)" OFF)
 
 if(TOOLPOSE_SANITIZE)
   # A build configuration, so it applies to every target alike.
@@ -47,6 +48,10 @@ add_subdirectory(tools)
 
 if(TOOLPOSE_FUZZ)
   add_subdirectory(tests/fuzz)
+endif()
+
+if(TOOLPOSE_BUILD_BENCH)
+  add_subdirectory(bench)
 endif()
 
 if(TOOLPOSE_BUILD_TESTS)

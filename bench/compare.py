@@ -1,0 +1,431 @@
+#!/usr/bin/python3
+"""Runs every comparison of issue 6 and prints one table and a RESULT line. Called by bench/run
+after the Release build; see docs/performance.md.
+
+Each figure is the median of several runs, with min and max. Targets are reported as met or
+missed; the exit code is 0 either way (timings on shared machines are noisy) unless a comparison
+could not run at all."""
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPLAY_LINES = 1_000_000
+
+
+class Table:
+    def __init__(self):
+        self.rows = []  # (section, name, unit, samples, note)
+        self.ratios = {}
+        self.targets = []  # (text, value, met)
+
+    def add(self, section, name, unit, samples, note=""):
+        self.rows.append((section, name, unit, list(samples), note))
+        return statistics.median(samples)
+
+    def target(self, key, text, value, met):
+        self.ratios[key] = value
+        self.targets.append((text, value, met))
+
+    @staticmethod
+    def fmt(v):
+        if v >= 1e6:
+            return f"{v / 1e6:.2f} M"
+        if v >= 1e4:
+            return f"{v / 1e3:.1f} k"
+        if v >= 100:
+            return f"{v:.0f}"
+        if v >= 10:
+            return f"{v:.1f}"
+        return f"{v:.2f}"
+
+    def lines(self, markdown=False):
+        out = []
+        if markdown:
+            out.append("| Measure | Median | Min | Max | Unit | Runs | Note |")
+            out.append("|---|---:|---:|---:|---|---:|---|")
+        else:
+            out.append(f"{'Measure':<48} {'median':>10} {'min':>10} {'max':>10}  {'unit':<10} runs  note")
+        section = None
+        for sec, name, unit, samples, note in self.rows:
+            med, lo, hi = statistics.median(samples), min(samples), max(samples)
+            if markdown:
+                if sec != section:
+                    out.append(f"| **{sec}** | | | | | | |")
+                out.append(f"| {name} | {self.fmt(med)} | {self.fmt(lo)} | {self.fmt(hi)} | {unit} | {len(samples)} | {note} |")
+            else:
+                if sec != section:
+                    out.append(f"-- {sec}")
+                out.append(f"  {name:<46} {self.fmt(med):>10} {self.fmt(lo):>10} {self.fmt(hi):>10}  {unit:<10} {len(samples):>4}  {note}")
+            section = sec
+        out.append("")
+        if markdown:
+            out.append("| Target | Measured | |")
+            out.append("|---|---:|---|")
+        for text, value, met in self.targets:
+            verdict = "met" if met else "MISSED"
+            if markdown:
+                out.append(f"| {text} | {value:.3g} | {verdict} |")
+            else:
+                out.append(f"target {text:<52} {value:>10.3g}  {verdict}")
+        return out
+
+
+def log(msg):
+    print(f"bench: {msg}", file=sys.stderr, flush=True)
+
+
+def timed(cmd, runs, stdout=subprocess.DEVNULL, stdin=None):
+    """Wall-clock seconds of `runs` runs of cmd (each must exit 0)."""
+    samples = []
+    for _ in range(runs):
+        fin = open(stdin, "rb") if stdin else None
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, stdout=stdout, stderr=subprocess.PIPE, stdin=fin)
+        dt = time.perf_counter() - t0
+        if fin:
+            fin.close()
+        if r.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} exited {r.returncode}: {r.stderr.decode()[-500:]}")
+        samples.append(dt)
+    return samples
+
+
+# ---- 1. forward kinematics ----
+
+def google_benchmark(binary, runs, extra=()):
+    """Per-repetition real times (ns) and counters of a Google Benchmark binary."""
+    r = subprocess.run([binary, f"--benchmark_repetitions={runs}", "--benchmark_min_time=0.2",
+                        "--benchmark_format=json", *extra], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{binary} failed: {r.stderr[-2000:]}")
+    for line in r.stderr.splitlines():
+        if line.startswith("bench_fk:"):
+            log(line)
+    data = json.loads(r.stdout)
+    out = {}
+    for b in data["benchmarks"]:
+        if b.get("run_type") != "iteration":
+            continue
+        scale = {"ns": 1, "us": 1e3, "ms": 1e6}[b["time_unit"]]
+        out.setdefault(b["run_name"], []).append(dict(b, real_ns=b["real_time"] * scale))
+    return out
+
+
+def forward_kinematics(t, build, runs):
+    log("forward kinematics: toolpose vs Orocos KDL")
+    res = google_benchmark(os.path.join(build, "bench", "bench_fk"), runs)
+    ns = {name: [r["real_ns"] for r in reps] for name, reps in res.items()}
+    sec = "Forward kinematics (ns per pose)"
+    tp = t.add(sec, "mill-turn spindle→tool: toolpose RelativePath", "ns", ns["BM_MillTurn_Toolpose"],
+               "what PoseSolver runs")
+    tree = t.add(sec, "mill-turn: toolpose whole tree + relative_pose", "ns", ns["BM_MillTurn_ToolposeTree"])
+    kdl_tree = t.add(sec, "mill-turn: KDL TreeFkSolverPos ×2 + Inverse", "ns", ns["BM_MillTurn_KdlTree"])
+    kdl_chain = t.add(sec, "mill-turn: KDL ChainFkSolverPos (getChain)", "ns", ns["BM_MillTurn_KdlChain"])
+    t.add(sec, "mill-turn: toolpose full pose (quat, Euler, axis-angle)", "ns",
+          ns["BM_MillTurn_ToolposeFullPose"])
+    arm = t.add(sec, "6R DH arm: toolpose RelativePath", "ns", ns["BM_Arm6R_Toolpose"])
+    kdl_arm = t.add(sec, "6R DH arm: KDL ChainFkSolverPos (Frame::DH)", "ns", ns["BM_Arm6R_KdlChain"])
+    t.target("fk_vs_kdl_tree", "FK: KDL tree solver / toolpose >= 10", kdl_tree / tp, kdl_tree / tp >= 10)
+    t.ratios["fk_vs_kdl_chain"] = kdl_chain / tp
+    t.ratios["fk_tree_vs_kdl_tree"] = kdl_tree / tree
+    t.ratios["dh6r_vs_kdl_chain"] = kdl_arm / arm
+
+
+def frame_path(t, build, runs):
+    log("frame → pose path micro-benchmarks")
+    res = google_benchmark(os.path.join(build, "bench", "bench_path"), runs)
+    sec = "Frame → pose path (in memory, one core)"
+    t.add(sec, "candump parse", "lines/s", [r["items_per_second"] for r in res["BM_CandumpParse"]])
+    t.add(sec, "decode + form poses + kinematics", "frames/s", [r["items_per_second"] for r in res["BM_PosePipeline"]])
+    t.add(sec, "pose JSON (contract §4) into a buffer", "ns", [r["real_ns"] for r in res["BM_LivePoseJson"]])
+
+
+# ---- 2. replay throughput ----
+
+def make_recording(build, path):
+    if os.path.exists(path):
+        with open(path, "rb") as f:
+            if sum(1 for _ in f) == REPLAY_LINES:
+                return
+    log(f"making {path}: {REPLAY_LINES} lines of `toolpose sim circle`")
+    # 3 frames per 1 ms cycle: 333.4 s of the program, cut to exactly REPLAY_LINES lines.
+    tmp = path + ".tmp"
+    subprocess.run([os.path.join(build, "tools", "toolpose"), "sim", "circle", "--duration", "333.4",
+                    "--out", tmp], check=True)
+    with open(tmp, "rb") as src, open(path, "wb") as dst:
+        for i, line in enumerate(src):
+            if i == REPLAY_LINES:
+                break
+            dst.write(line)
+    os.remove(tmp)
+
+
+def replay(t, build, runs, recording):
+    toolpose = os.path.join(build, "tools", "toolpose")
+    sec = f"Replay throughput ({REPLAY_LINES:,} lines, {os.path.getsize(recording) / 1e6:.0f} MB, page cache warm)"
+    log("replay: wc -l, toolpose replay, log2long, python-can")
+    wc = timed(["wc", "-l", recording], runs)  # also warms the page cache
+    summary = timed([toolpose, "replay", "--format", "summary", "--no-progress", recording], runs)
+    jsonl = timed([toolpose, "replay", "--format", "jsonl", "--no-progress", recording], runs)
+    log2long = timed(["log2long"], runs, stdin=recording)
+    py_runs = max(3, runs // 2)
+    python = timed(["/usr/bin/python3", os.path.join(ROOT, "bench", "python_can_reader.py"), recording], py_runs)
+    rate = lambda s: [REPLAY_LINES / x for x in s]
+    wc_rate = t.add(sec, "wc -l (reading the bytes: the floor)", "lines/s", rate(wc))
+    tp_rate = t.add(sec, "toolpose replay --format summary", "lines/s", rate(summary))
+    t.add(sec, "toolpose replay --format jsonl > /dev/null", "lines/s", rate(jsonl), "a pose per cycle")
+    l2l_rate = t.add(sec, "can-utils log2long > /dev/null", "lines/s", rate(log2long))
+    py_rate = t.add(sec, "python-can CanutilsLogReader + unpack X, Y, C", "lines/s", rate(python))
+    t.target("replay_vs_python_can", "replay: toolpose / python-can >= 50", tp_rate / py_rate, tp_rate / py_rate >= 50)
+    t.target("replay_slowdown_vs_wc", "replay: wc -l / toolpose <= 10 (within 10x)", wc_rate / tp_rate,
+             wc_rate / tp_rate <= 10)
+    t.ratios["replay_vs_log2long"] = tp_rate / l2l_rate
+    t.ratios["jsonl_lines_per_s"] = statistics.median(rate(jsonl))
+
+
+# ---- 3. HTTP and 4. latency ----
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_http(url, timeout=15):
+    deadline = time.time() + timeout
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=2) as r:
+                return r.read()
+        except Exception:
+            if time.time() > deadline:
+                raise
+            time.sleep(0.1)
+
+
+class Daemon:
+    def __init__(self, cmd, url):
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            wait_http(url)
+        except Exception:
+            self.stop()
+            raise RuntimeError(f"{cmd[0]} did not come up: {self.proc.stderr.read().decode()[-1000:]}")
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+def toolposed(build, recording, port, loop):
+    cmd = [os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "1",
+           "--listen", f"127.0.0.1:{port}", "--log-level", "warn"]
+    if loop:
+        cmd.append("--loop")
+    return Daemon(cmd, f"http://127.0.0.1:{port}/healthz")
+
+
+def nginx(tmp, body, workers):
+    port = free_port()
+    www = os.path.join(tmp, "www")
+    os.makedirs(www, exist_ok=True)
+    with open(os.path.join(www, "pose.json"), "wb") as f:
+        f.write(body)
+    for p in (tmp, www, os.path.join(www, "pose.json")):
+        os.chmod(p, 0o755)  # nginx's workers may run as nobody
+    conf = os.path.join(tmp, f"nginx-{workers}.conf")
+    with open(conf, "w") as f:
+        f.write(f"""worker_processes {workers};
+pid {tmp}/nginx-{workers}.pid;
+error_log {tmp}/nginx-error.log;
+events {{ worker_connections 1024; }}
+http {{
+  access_log off;
+  client_body_temp_path {tmp}/body; proxy_temp_path {tmp}/proxy; fastcgi_temp_path {tmp}/fcgi;
+  uwsgi_temp_path {tmp}/uwsgi; scgi_temp_path {tmp}/scgi;
+  server {{
+    listen 127.0.0.1:{port};
+    root {www};
+    location / {{ default_type application/json; }}
+  }}
+}}
+""")
+    d = Daemon(["nginx", "-p", tmp, "-c", conf, "-g", "daemon off;"], f"http://127.0.0.1:{port}/pose.json")
+    return d, f"http://127.0.0.1:{port}/pose.json"
+
+
+def wrk(url, runs):
+    """req/s, p50 ms, p99 ms per run of wrk -t2 -c64 -d10s."""
+    out = []
+    for _ in range(runs):
+        r = subprocess.run(["wrk", "-t2", "-c64", "-d10s", "--latency", url], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"wrk failed: {r.stderr}")
+        text = r.stdout
+        if "Non-2xx" in text:
+            raise RuntimeError(f"wrk saw error responses from {url}:\n{text}")
+        rps = float(re.search(r"Requests/sec:\s+([\d.]+)", text).group(1))
+        lat = {}
+        for pct, val, unit in re.findall(r"^\s+(50|99)%\s+([\d.]+)(us|ms|s)\s*$", text, re.M):
+            lat[pct] = float(val) * {"us": 1e-3, "ms": 1, "s": 1e3}[unit]
+        errors = re.search(r"Socket errors: (.*)", text)
+        if errors:
+            log(f"wrk socket errors on {url}: {errors.group(1)}")
+        out.append((rps, lat["50"], lat["99"]))
+    return out
+
+
+def metrics(port):
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
+        return r.read().decode()
+
+
+def latency_quantiles(text):
+    """p50, p99 (interpolated within buckets, as Prometheus' histogram_quantile) and max, in µs."""
+    buckets = []
+    for le, n in re.findall(r'^toolpose_pose_latency_seconds_bucket\{le="([^"]+)"\} (\d+)$', text, re.M):
+        buckets.append((float("inf") if le == "+Inf" else float(le), int(n)))
+    total = buckets[-1][1]
+    mx = float(re.search(r"^toolpose_pose_latency_max_seconds (\S+)$", text, re.M).group(1))
+
+    def q(frac):
+        rank = frac * total
+        lo_bound, lo_count = 0.0, 0
+        for bound, count in buckets:
+            if count >= rank:
+                if bound == float("inf"):
+                    return mx * 1e6
+                width = count - lo_count
+                return (lo_bound + (bound - lo_bound) * ((rank - lo_count) / width if width else 1)) * 1e6
+            lo_bound, lo_count = bound, count
+        return mx * 1e6
+
+    return q(0.5), q(0.99), mx * 1e6, total
+
+
+def http_and_latency(t, build, runs, recording, latency_seconds):
+    http_runs = max(3, runs // 2)
+    tmp = tempfile.mkdtemp(prefix="toolpose-bench-")
+    try:
+        # 4. latency first, on an otherwise idle machine.
+        log(f"latency: toolposed replaying at real time for {latency_seconds} s")
+        port = free_port()
+        d = toolposed(build, recording, port, loop=False)
+        samples = []
+        try:
+            for _ in range(runs):
+                time.sleep(latency_seconds / runs)
+                samples.append(latency_quantiles(metrics(port)))
+        finally:
+            d.stop()
+        p50, p99, mx, n = samples[-1]
+        sec = "Pipeline latency, frame receipt → pose published (real-time replay)"
+        t.add(sec, "p50 (histogram, interpolated)", "µs", [s[0] for s in samples], f"{n} poses at the end")
+        t.add(sec, "p99 (histogram, interpolated)", "µs", [s[1] for s in samples])
+        t.add(sec, "max", "µs", [s[2] for s in samples])
+        p99_med = statistics.median(s[1] for s in samples)
+        t.target("latency_p99_us", "latency: p99 <= 1000 µs", p99_med, p99_med <= 1000)
+
+        # 3. HTTP.
+        log("http: wrk on toolposed GET /api/v1/pose (replay looping) and on nginx")
+        port = free_port()
+        d = toolposed(build, recording, port, loop=True)
+        try:
+            time.sleep(1)
+            body = wait_http(f"http://127.0.0.1:{port}/api/v1/pose")
+            tp = wrk(f"http://127.0.0.1:{port}/api/v1/pose", http_runs)
+            under_load = latency_quantiles(metrics(port))
+        finally:
+            d.stop()
+        results = {}
+        for workers in ("1", "auto"):
+            ng, url = nginx(tmp, body, workers)
+            try:
+                results[workers] = wrk(url, http_runs)
+            finally:
+                ng.stop()
+        sec = f"HTTP, wrk -t2 -c64 -d10s on loopback, {len(body)}-byte body"
+        tp_rps = t.add(sec, "toolposed GET /api/v1/pose: req/s", "req/s", [r[0] for r in tp], "1 HTTP thread")
+        t.add(sec, "toolposed: p50 latency", "ms", [r[1] for r in tp])
+        t.add(sec, "toolposed: p99 latency", "ms", [r[2] for r in tp])
+        ng1 = t.add(sec, "nginx static file, worker_processes 1: req/s", "req/s", [r[0] for r in results["1"]])
+        t.add(sec, "nginx, worker_processes 1: p50 latency", "ms", [r[1] for r in results["1"]])
+        t.add(sec, "nginx, worker_processes 1: p99 latency", "ms", [r[2] for r in results["1"]])
+        nga = t.add(sec, "nginx static file, worker_processes auto: req/s", "req/s", [r[0] for r in results["auto"]],
+                    f"{os.cpu_count()} workers")
+        t.add(sec, "nginx, worker_processes auto: p99 latency", "ms", [r[2] for r in results["auto"]])
+        t.add(sec, "toolposed pose latency p99 during the wrk runs", "µs", [under_load[1]])
+        best = max(ng1, nga)
+        t.target("http_vs_nginx", "HTTP: toolposed / best nginx req/s >= 0.5", tp_rps / best, tp_rps / best >= 0.5)
+        t.ratios["http_vs_nginx_1worker"] = tp_rps / ng1
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def machine_description():
+    cpu = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            m = re.search(r"model name\s*:\s*(.*)", f.read())
+            cpu = m.group(1) if m else cpu
+    except OSError:
+        pass
+    cxx = subprocess.run(["c++", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    return f"{cpu}, {os.cpu_count()} cores, Linux {platform.release()}, {cxx}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--build", required=True, help="Release build directory with the bench targets")
+    ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
+    ap.add_argument("--latency-seconds", type=float, default=10)
+    ap.add_argument("--markdown", help="also write the table as Markdown to this file")
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http"])
+    args = ap.parse_args()
+
+    t = Table()
+    recording = os.path.join(args.build, "bench-data", "replay-1M.log")
+    os.makedirs(os.path.dirname(recording), exist_ok=True)
+    if "fk" in args.only:
+        forward_kinematics(t, args.build, args.runs)
+    if "path" in args.only:
+        frame_path(t, args.build, args.runs)
+    if {"replay", "http"} & set(args.only):
+        make_recording(args.build, recording)
+    if "replay" in args.only:
+        replay(t, args.build, args.runs, recording)
+    if "http" in args.only:
+        http_and_latency(t, args.build, args.runs, recording, args.latency_seconds)
+
+    machine = machine_description()
+    print(f"toolpose benchmarks — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} — {machine}")
+    print("\n".join(t.lines()))
+    met = sum(1 for _, _, ok in t.targets if ok)
+    fields = " ".join(f"{k}={v:.4g}" for k, v in t.ratios.items())
+    print(f"RESULT {fields} targets_met={met}/{len(t.targets)}")
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {machine}.\n\n")
+            f.write("\n".join(t.lines(markdown=True)) + "\n\n")
+            f.write(f"```\nRESULT {fields} targets_met={met}/{len(t.targets)}\n```\n")
+
+
+if __name__ == "__main__":
+    main()
