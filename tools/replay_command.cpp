@@ -105,24 +105,18 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     io.err << "\rreplay: " << pct << "% (" << file.counts().lines << " lines)" << std::flush;
   };
 
-  // summary: the last pose is kept (copy-assigned, so no allocation once sized) and formatted once.
-  Pose last_pose;
-  LivePoseInfo last_info;
-  bool have_pose = false;
   bool have_frames = false;
   std::int64_t first_time = 0, last_time = 0;
+  enum class Format { jsonl, csv, summary };
+  const Format format = o.format == "jsonl" ? Format::jsonl : o.format == "csv" ? Format::csv : Format::summary;
   auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
-    if (o.format == "jsonl") {
+    if (format == Format::jsonl) {
       machine::append_live_pose_json(out.buffer(), m, pose, info);
       out.buffer() += '\n';
       out.maybe_flush();
-    } else if (o.format == "csv") {
+    } else if (format == Format::csv) {
       append_csv_row(out.buffer(), pose, info);
       out.maybe_flush();
-    } else {
-      last_pose = pose;
-      last_info = info;
-      have_pose = true;
     }
   };
   if (o.format == "csv") append_csv_header(out.buffer(), m);
@@ -133,7 +127,13 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
           if (!have_frames) first_time = f.timestamp_ns;
           have_frames = true;
           last_time = f.timestamp_ns;
-          pipeline.on_frame(f, on_pose);
+          // The summary shows only the last pose: every pose is formed and counted, and only
+          // that one is computed.
+          if (format == Format::summary) {
+            pipeline.on_frame(f);
+          } else {
+            pipeline.on_frame(f, on_pose);
+          }
         },
         progress);
   } catch (const StrictError& e) {
@@ -141,10 +141,14 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     io.err << e.what() << '\n';
     return Exit::failure;
   }
-  pipeline.finish(on_pose);
+  if (format == Format::summary) {
+    pipeline.finish();
+  } else {
+    pipeline.finish(on_pose);
+  }
   if (show_progress) io.err << "\r\033[K" << std::flush;
 
-  if (o.format == "summary") {
+  if (format == Format::summary) {
     const can::LineCounts& lc = file.counts();
     const machine::FrameCounters& fc = pipeline.counters();
     std::string& s = out.buffer();
@@ -161,8 +165,8 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"last_time\":";
     append_time_or_null(s, have_frames, last_time);
     s += ",\"last_pose\":";
-    if (have_pose) {
-      machine::append_live_pose_json(s, m, last_pose, last_info);
+    if (const Pose* last = pipeline.last_pose()) {
+      machine::append_live_pose_json(s, m, *last, pipeline.last_info());
     } else {
       s += "null";
     }

@@ -1,5 +1,8 @@
 #include "toolpose/can/candump.hpp"
 
+#include <array>
+#include <bit>
+#include <cstdint>
 #include <cstring>
 
 namespace toolpose::can {
@@ -7,12 +10,17 @@ namespace {
 
 constexpr std::uint32_t kErrFlag = 0x20000000;
 
-int hex_value(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  return -1;
-}
+// Hex digit values by character, −1 for anything else: one load per digit.
+constexpr std::array<std::int8_t, 256> kHexValue = [] {
+  std::array<std::int8_t, 256> t{};
+  t.fill(-1);
+  for (int c = '0'; c <= '9'; ++c) t[c] = static_cast<std::int8_t>(c - '0');
+  for (int c = 'A'; c <= 'F'; ++c) t[c] = static_cast<std::int8_t>(c - 'A' + 10);
+  for (int c = 'a'; c <= 'f'; ++c) t[c] = static_cast<std::int8_t>(c - 'a' + 10);
+  return t;
+}();
+
+int hex_value(char c) { return kHexValue[static_cast<unsigned char>(c)]; }
 
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
@@ -338,6 +346,77 @@ char* put_hex(char* p, std::uint32_t v, int digits) {
   return p + digits;
 }
 
+// Eight ASCII digits at p as a number, eight at a time in one 64-bit word (the SWAR method of
+// simdjson, Lemire 2018): check that every byte is '0'..'9', then combine neighbouring digits,
+// pairs and quads by three multiplications. False, with nothing consumed, unless all eight are
+// digits.
+bool eight_digits(const char* p, std::uint32_t& out) {
+  if constexpr (std::endian::native != std::endian::little) return false;  // the digit loop then
+  std::uint64_t w;
+  std::memcpy(&w, p, 8);
+  // A byte is a digit when its high nibble is 3 and adding 6 does not carry into it.
+  if (((w & 0xF0F0F0F0F0F0F0F0) | (((w + 0x0606060606060606) & 0xF0F0F0F0F0F0F0F0) >> 4)) !=
+      0x3333333333333333) {
+    return false;
+  }
+  w = (w & 0x0F0F0F0F0F0F0F0F) * 2561 >> 8;                   // 10·a + b in every 16 bits
+  w = (w & 0x00FF00FF00FF00FF) * 6553601 >> 16;               // 100·ab + cd in every 32 bits
+  out = static_cast<std::uint32_t>((w & 0x0000FFFF0000FFFF) * 42949672960001 >> 32);
+  return true;
+}
+
+// The line exactly as `candump -l` writes it — `(SECONDS.FRACTION) IFACE ID#DATA`, single
+// spaces, a classic frame with whole data bytes, optionally ` R`/` T` — in one forward pass. Any
+// other line (or any error) returns false and goes through the full grammar, which accepts the
+// same lines with the same result and words the errors; this only skips the general machinery
+// for the common case.
+bool parse_plain_log_line(std::string_view line, Frame& f) {
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  // A run of decimal digits; returns how many. Unsigned, so that an absurdly long run wraps
+  // harmlessly before the digit count rejects it.
+  auto digits = [&](std::uint64_t& v) {
+    const char* start = p;
+    v = 0;
+    std::uint32_t eight;
+    while (end - p >= 8 && eight_digits(p, eight)) {
+      v = v * 100'000'000 + eight;
+      p += 8;
+    }
+    while (p < end && static_cast<unsigned>(*p - '0') <= 9) v = v * 10 + static_cast<unsigned>(*p++ - '0');
+    return p - start;
+  };
+  if (p == end || *p++ != '(') return false;
+  std::uint64_t sec, frac;
+  const auto sec_digits = digits(sec);
+  if (sec_digits < 1 || sec_digits > 10 || sec > 9'223'372'035 || p == end || *p++ != '.') return false;
+  const auto frac_digits = digits(frac);
+  if ((frac_digits != 6 && frac_digits != 9) || p == end || *p++ != ')') return false;
+  f.timestamp_ns = static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
+  if (p == end || *p++ != ' ') return false;
+  const char* iface = p;
+  while (p < end && *p > 0x20 && *p < 0x7F && *p != '/') ++p;
+  if (p == iface || p == end || *p != ' ' ||
+      !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
+    return false;
+  }
+  const char* id = ++p;
+  while (p < end && *p != '#') ++p;
+  if (p == end || parse_id({id, static_cast<std::size_t>(p - id)}, f)) return false;
+  ++p;  // '#'
+  std::size_t n = 0;
+  while (p + 1 < end && *p != ' ') {
+    const int hi = hex_value(p[0]);
+    const int lo = hex_value(p[1]);
+    if (hi < 0 || lo < 0 || n == kMaxClassicLength) return false;
+    f.data[n++] = static_cast<std::uint8_t>(hi << 4 | lo);
+    p += 2;
+  }
+  f.length = static_cast<std::uint8_t>(n);
+  if (p == end) return true;
+  return end - p == 2 && p[0] == ' ' && (p[1] == 'R' || p[1] == 'T');
+}
+
 char* put_decimal(char* p, std::uint64_t v, int width) {
   char tmp[20];
   int n = 0;
@@ -362,11 +441,8 @@ LineResult parse_candump_line(std::string_view line, Frame& frame) {
   bool has_time = false;
   const char* error = nullptr;
   if (starts_with_time) {
-    // Fast path: most lines are log lines (candump -l), and a line the log grammar accepts is
-    // one: the probe below would choose the log grammar for it too.
-    if (!parse_log_line(c, frame)) return {LineKind::frame, {}, true};
-    c = Cursor{line};
-    c.skip_blanks();
+    // Fast path: most lines are exactly what candump -l writes.
+    if (c.i == 0 && parse_plain_log_line(line, frame)) return {LineKind::frame, {}, true};
     frame = Frame{};
     // A log line has the compact `ID#...` right after the interface; a timestamped human line
     // has an id and a [len] there. Look at what follows the interface to tell them apart.

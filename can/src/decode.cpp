@@ -9,7 +9,15 @@ namespace toolpose::can {
 
 std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
   std::uint64_t raw = 0;
-  if (s.byte_order == ByteOrder::intel) {
+  const unsigned first_byte = s.start_bit / 8u;
+  const unsigned first_bit = s.start_bit % 8u;
+  if (s.byte_order == ByteOrder::intel && first_bit + s.length <= 64) {
+    // The bytes the signal touches, little-endian into one word, then shifted: the common case.
+    const unsigned bytes = (first_bit + s.length + 7u) / 8u;
+    std::uint64_t word = 0;
+    for (unsigned k = 0; k < bytes; ++k) word |= std::uint64_t{p[first_byte + k]} << (8u * k);
+    raw = word >> first_bit;
+  } else if (s.byte_order == ByteOrder::intel) {
     // Take the bits byte by byte, least significant first.
     unsigned bit = s.start_bit;
     unsigned got = 0;

@@ -5,10 +5,10 @@
 namespace toolpose::machine {
 
 PoseAssembler::PoseAssembler(std::size_t axis_count, AssemblerOptions options)
-    : options_(options), axes_(axis_count), seen_(axis_count, false), reported_(axis_count, false) {}
+    : options_(options), axes_(axis_count), seen_(axis_count, 0), reported_(axis_count, 0) {}
 
 void PoseAssembler::close_cycle() {
-  std::fill(reported_.begin(), reported_.end(), false);
+  std::fill(reported_.begin(), reported_.end(), 0);
   reported_count_ = 0;
   cycle_open_ = false;
 }

@@ -35,7 +35,7 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
   pose_.values_in_limits.reserve(values_.size());
 }
 
-void PosePipeline::solve(const FormedPose& formed) {
+void PosePipeline::capture(const FormedPose& formed) {
   for (std::size_t i = 0; i < values_.size(); ++i) {
     const AxisState& a = formed.axes[i];
     values_[i] = a.value;
@@ -47,7 +47,19 @@ void PosePipeline::solve(const FormedPose& formed) {
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;
+  have_pose_ = true;
+  pose_solved_ = false;
+}
+
+void PosePipeline::solve() {
   solver_.solve(values_, options_.euler_order, pose_);
+  pose_solved_ = true;
+}
+
+const Pose* PosePipeline::last_pose() {
+  if (!have_pose_) return nullptr;
+  if (!pose_solved_) solve();
+  return &pose_;
 }
 
 }  // namespace toolpose::machine

@@ -243,5 +243,76 @@ TEST(Candump, WriteThenParseRoundTrips) {
   }
 }
 
+// Lines exactly as candump -l writes them take a fast path; a leading blank sends the same line
+// through the full grammar. Both must agree on every line, valid or not, to the last field.
+void expect_same_as_full_grammar(const std::string& line) {
+  Frame fast, full;
+  const LineResult a = parse_candump_line(line, fast);
+  const LineResult b = parse_candump_line(" " + line, full);
+  ASSERT_EQ(a.kind, b.kind) << line << " | " << a.error << " | " << b.error;
+  ASSERT_EQ(a.error, b.error) << line;
+  ASSERT_EQ(a.has_timestamp, b.has_timestamp) << line;
+  if (a.kind != LineKind::frame) return;
+  ASSERT_EQ(std::memcmp(&fast.id, &full.id, sizeof fast.id), 0) << line;
+  ASSERT_TRUE(fast.length == full.length && fast.raw_dlc == full.raw_dlc &&
+              fast.extended == full.extended && fast.remote == full.remote &&
+              fast.error == full.error && fast.fd == full.fd && fast.brs == full.brs &&
+              fast.esi == full.esi && fast.timestamp_ns == full.timestamp_ns &&
+              fast.interface == full.interface && fast.data == full.data)
+      << line;
+}
+
+TEST(Candump, TheFastPathAgreesWithTheFullGrammar) {
+  const std::vector<std::string> lines = {
+      "(1436509052.249713) vcan0 123#DEADBEEF",
+      "(1436509052.249713123) can0 7FF#0011223344556677",
+      "(1436509052.249713) can0 800#00",
+      "(1436509052.249713) can0 12345678#",
+      "(1436509052.249713) can0 3FFFFFFF#00",
+      "(1436509052.249713) can0 20000080#0000000000000000",
+      "(1436509052.249713) can0 123#001122334455667788",
+      "(1436509052.249713) can0 123#0",
+      "(1436509052.249713) can0 123#ABC R",
+      "(1436509052.249713) can0 123#AB R",
+      "(1436509052.249713) can0 123#AB T",
+      "(1436509052.249713) can0 123#AB X",
+      "(1436509052.249713) can0 123#AB  R",
+      "(1436509052.249713) can0 123#R",
+      "(1436509052.249713) can0 123##1AB",
+      "(1436509052.249713) can0 123#11.22",
+      "(1436509052.249713) can0 123#1122334455667788_9",
+      "(1436509052.249713)  can0 123#11",
+      "(1436509052.249713) can0  123#11",
+      "(1436509052.249713) c/n0 123#11",
+      "(1436509052.249713) averyveryverylongname 123#11",
+      "(1436509052.24971) can0 123#11",
+      "(99999999999.249713) can0 123#11",
+      "(9223372036.000000) can0 123#11",
+      "(1436509052.249713 can0 123#11",
+      "(1436509052) can0 123#11",
+      "(.249713) can0 123#11",
+      "(1436509052.249713) can0 12#11",
+      "(1436509052.249713) can0 12G#11",
+      "(1436509052.249713) can0 123",
+      "(1436509052.249713) can0",
+      "(1436509052.249713)",
+      "(2025-12-06 05:46:40.000000) can0 123 [1] 11",
+      "(1436509052.249713) can0 123 [2] 11 22",
+  };
+  for (const auto& line : lines) expect_same_as_full_grammar(line);
+  // Every single-character change of a valid line.
+  const std::string valid = "(1436509052.249713) vcan0 1AB#00112233445566EE";
+  const char alphabet[] = "0123456789aAfFgG#. ()_/-RT\t";
+  for (std::size_t i = 0; i < valid.size(); ++i) {
+    for (const char c : std::string_view(alphabet)) {
+      std::string changed = valid;
+      changed[i] = c;
+      expect_same_as_full_grammar(changed);
+      expect_same_as_full_grammar(valid.substr(0, i) + c + valid.substr(i));
+      expect_same_as_full_grammar(valid.substr(0, i) + valid.substr(i + 1));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace toolpose::can

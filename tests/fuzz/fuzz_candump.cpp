@@ -1,8 +1,10 @@
-// libFuzzer: the candump line parser. Any line either parses or says why; a parsed frame written
-// in log format parses back to the same frame.
+// libFuzzer: the candump line parser. Any line either parses or says why; the fast path for plain
+// log lines agrees with the full grammar (reached with a leading blank); a parsed frame written in
+// log format parses back to the same frame.
 #include <array>
 #include <cstdint>
 #include <cstdlib>
+#include <string>
 #include <string_view>
 
 #include "toolpose/can/candump.hpp"
@@ -13,6 +15,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Frame f;
   const LineResult r = parse_candump_line(line, f);
   if (r.kind == LineKind::malformed && r.error.empty()) std::abort();
+  Frame full;
+  const LineResult rf = parse_candump_line(" " + std::string(line), full);
+  if (rf.kind != r.kind || rf.error != r.error || rf.has_timestamp != r.has_timestamp) std::abort();
+  if (r.kind == LineKind::frame &&
+      (full.id != f.id || full.length != f.length || full.extended != f.extended ||
+       full.remote != f.remote || full.error != f.error || full.fd != f.fd ||
+       full.raw_dlc != f.raw_dlc || full.timestamp_ns != f.timestamp_ns ||
+       full.interface != f.interface || full.data != f.data)) {
+    std::abort();
+  }
   if (r.kind != LineKind::frame || !r.has_timestamp || f.timestamp_ns < 0) return 0;
   std::array<char, kMaxLogLineLength> out;
   const std::size_t n = format_log_line(f, out);

@@ -1,5 +1,8 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "support/count_allocations.hpp"
@@ -41,6 +44,43 @@ TEST(PosePipeline, FrameToPoseAllocatesNothing) {
   EXPECT_EQ(pipeline.counters().frames, 4004u);
   EXPECT_EQ(pipeline.counters().unmapped, 1001u);
   EXPECT_GT(last_x, 0);
+}
+
+// The callback-less form (replay --format summary) forms, numbers and counts the same poses and
+// computes the last one on request, equal to the last one the callback form delivered.
+TEST(PosePipeline, UnsolvedFormCountsTheSamePosesAndComputesTheLastOnRequest) {
+  const MachineSetup setup = load_setup("");
+  PosePipeline solved(setup, {});
+  PosePipeline unsolved(setup, {});
+  EXPECT_EQ(unsolved.last_pose(), nullptr);
+  std::string last_json;
+  auto on_pose = [&](const Pose& p, const LivePoseInfo& info) {
+    last_json.clear();
+    append_live_pose_json(last_json, *setup.machine, p, info);
+  };
+  std::vector<can::Frame> frames;
+  for (int k = 0; k < 300; ++k) {
+    const std::int64_t t = 1'000'000'000 + k * 1'000'000;
+    frames.push_back(axis_frame(0x181, 400000 + 37 * k, t));
+    frames.push_back(axis_frame(0x182, -1000 * k, t + 100'000));
+    if (k % 7 != 3) frames.push_back(axis_frame(0x183, 12345 * k, t + 200'000));  // C drops out
+    frames.push_back(axis_frame(0x700, 5, t + 300'000));
+  }
+  for (const auto& f : frames) {
+    solved.on_frame(f, on_pose);
+    unsolved.on_frame(f);
+  }
+  solved.finish(on_pose);
+  unsolved.finish();
+  EXPECT_EQ(unsolved.counters().poses, solved.counters().poses);
+  EXPECT_EQ(unsolved.counters().decoded, solved.counters().decoded);
+  EXPECT_EQ(unsolved.counters().unmapped, solved.counters().unmapped);
+  EXPECT_GT(unsolved.counters().poses, 250u);
+  const Pose* last = unsolved.last_pose();
+  ASSERT_NE(last, nullptr);
+  std::string json;
+  append_live_pose_json(json, *setup.machine, *last, unsolved.last_info());
+  EXPECT_EQ(json, last_json);
 }
 
 }  // namespace

@@ -69,8 +69,8 @@ class PoseAssembler {
 
   AssemblerOptions options_;
   std::vector<AxisState> axes_;
-  std::vector<bool> seen_;
-  std::vector<bool> reported_;  // in the open cycle
+  std::vector<unsigned char> seen_;  // flags (bytes: cheaper than vector<bool> per frame)
+  std::vector<unsigned char> reported_;  // in the open cycle
   std::size_t seen_count_ = 0;
   std::size_t reported_count_ = 0;
   bool cycle_open_ = false;

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <type_traits>
 
 #include "toolpose/can/frame.hpp"
 #include "toolpose/kinematics/euler.hpp"
@@ -46,6 +47,17 @@ class PosePipeline {
   template <class OnPose>
   void on_frame(const can::Frame& frame, OnPose&& on_pose);
 
+  /// Feeds one frame for an output that shows only the last pose (`toolpose replay --format
+  /// summary`): poses are formed, numbered and counted exactly as above, but their geometry is
+  /// computed only when last_pose() asks for it.
+  void on_frame(const can::Frame& frame) { on_frame(frame, Unsolved{}); }
+  /// End of input for the callback-less form.
+  void finish() { finish(Unsolved{}); }
+  /// The last pose formed, its geometry computed now if it was formed unsolved; nullptr before
+  /// the first pose.
+  const Pose* last_pose();
+  const LivePoseInfo& last_info() const { return info_; }
+
   /// Live sources: time passes without frames (closes a timed-out cycle).
   template <class OnPose>
   void advance_to(std::int64_t t_ns, OnPose&& on_pose) {
@@ -64,9 +76,13 @@ class PosePipeline {
   const Machine& machine() const { return *setup_.machine; }
 
  private:
+  /// The callback of the callback-less forms: the pose is captured, not solved.
+  struct Unsolved {};
+
   template <class OnPose>
   void emit(const FormedPose& formed, OnPose& on_pose);
-  void solve(const FormedPose& formed);
+  void capture(const FormedPose& formed);  // values_ and info_ of the pose
+  void solve();                            // pose_ from values_
 
   MachineSetup setup_;
   PipelineOptions options_;
@@ -78,6 +94,8 @@ class PosePipeline {
   std::vector<double> values_;
   Pose pose_;
   LivePoseInfo info_;
+  bool have_pose_ = false;
+  bool pose_solved_ = false;  // pose_ matches values_
 };
 
 template <class OnPose>
@@ -104,9 +122,12 @@ void PosePipeline::on_frame(const can::Frame& frame, OnPose&& on_pose) {
 
 template <class OnPose>
 void PosePipeline::emit(const FormedPose& formed, OnPose& on_pose) {
-  solve(formed);
+  capture(formed);
   ++counters_.poses;
-  on_pose(static_cast<const Pose&>(pose_), static_cast<const LivePoseInfo&>(info_));
+  if constexpr (!std::is_same_v<std::decay_t<OnPose>, Unsolved>) {
+    solve();
+    on_pose(static_cast<const Pose&>(pose_), static_cast<const LivePoseInfo&>(info_));
+  }
 }
 
 }  // namespace toolpose::machine
