@@ -178,16 +178,26 @@ def replay(t, build, runs, recording):
     log("replay: wc -l, toolpose replay, log2long, python-can")
     wc = timed(["wc", "-l", recording], runs)  # also warms the page cache
     summary = timed([toolpose, "replay", "--format", "summary", "--no-progress", recording], runs)
+    csv = timed([toolpose, "replay", "--format", "csv", "--no-progress", recording], runs)
     jsonl = timed([toolpose, "replay", "--format", "jsonl", "--no-progress", recording], runs)
     log2long = timed(["log2long"], runs, stdin=recording)
-    py_runs = max(3, runs // 2)
-    python = timed(["/usr/bin/python3", os.path.join(ROOT, "bench", "python_can_reader.py"), recording], py_runs)
+    python = []
+    for _ in range(max(3, runs // 2)):
+        out = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "bench", "python_can_reader.py"), recording],
+                             capture_output=True, text=True, check=True).stdout
+        frames = int(out.split()[0])
+        if frames != REPLAY_LINES:
+            raise RuntimeError(f"python-can read {frames} frames, expected {REPLAY_LINES}")
+        python.append(float(re.search(r"seconds=([\d.]+)", out).group(1)))
     rate = lambda s: [REPLAY_LINES / x for x in s]
     wc_rate = t.add(sec, "wc -l (reading the bytes: the floor)", "lines/s", rate(wc))
-    tp_rate = t.add(sec, "toolpose replay --format summary", "lines/s", rate(summary))
-    t.add(sec, "toolpose replay --format jsonl > /dev/null", "lines/s", rate(jsonl), "a pose per cycle")
+    tp_rate = t.add(sec, "toolpose replay --format summary", "lines/s", rate(summary),
+                    "whole process; last pose computed")
+    t.add(sec, "toolpose replay --format csv > /dev/null", "lines/s", rate(csv), "every pose computed")
+    t.add(sec, "toolpose replay --format jsonl > /dev/null", "lines/s", rate(jsonl), "every pose computed")
     l2l_rate = t.add(sec, "can-utils log2long > /dev/null", "lines/s", rate(log2long))
-    py_rate = t.add(sec, "python-can CanutilsLogReader + unpack X, Y, C", "lines/s", rate(python))
+    py_rate = t.add(sec, "python-can CanutilsLogReader + unpack X, Y, C", "lines/s", rate(python),
+                    "its loop alone (no start-up)")
     t.target("replay_vs_python_can", "replay: toolpose / python-can >= 50", tp_rate / py_rate, tp_rate / py_rate >= 50)
     t.target("replay_slowdown_vs_wc", "replay: wc -l / toolpose <= 10 (within 10x)", wc_rate / tp_rate,
              wc_rate / tp_rate <= 10)

@@ -6,6 +6,7 @@ monitoring script would without a DBC library. Prints the frame count and the la
 that the work cannot be skipped."""
 import struct
 import sys
+import time
 
 from can.io import CanutilsLogReader
 
@@ -13,6 +14,7 @@ POSITIONS = {0x181: "X", 0x182: "Y", 0x183: "C"}
 
 
 def main(path):
+    t0 = time.perf_counter()
     unpack = struct.Struct("<i").unpack_from
     frames = 0
     last = {}
@@ -21,7 +23,9 @@ def main(path):
         axis = POSITIONS.get(msg.arbitration_id)
         if axis is not None and len(msg.data) >= 4:
             last[axis] = unpack(msg.data)[0] * 0.0001
-    print(frames, " ".join(f"{a}={last.get(a)}" for a in "XYC"))
+    seconds = time.perf_counter() - t0
+    # The loop's own time, without interpreter start-up and imports: the fairest figure for it.
+    print(frames, " ".join(f"{a}={last.get(a)}" for a in "XYC"), f"seconds={seconds:.6f}")
 
 
 if __name__ == "__main__":
