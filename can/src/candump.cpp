@@ -22,6 +22,15 @@ constexpr std::array<std::int8_t, 256> kHexValue = [] {
 
 int hex_value(char c) { return kHexValue[static_cast<unsigned char>(c)]; }
 
+// The same as unsigned nibbles, 0xFF for anything else: one test for a pair of digits.
+constexpr std::array<std::uint8_t, 256> kHexNibble = [] {
+  std::array<std::uint8_t, 256> t{};
+  for (std::size_t c = 0; c < 256; ++c) {
+    t[c] = kHexValue[c] < 0 ? std::uint8_t{0xFF} : static_cast<std::uint8_t>(kHexValue[c]);
+  }
+  return t;
+}();
+
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
 // Linux interface names: printable, no blanks, no '/'.
@@ -365,6 +374,14 @@ bool eight_digits(const char* p, std::uint32_t& out) {
   return true;
 }
 
+// The first n ≤ 8 characters at p (eight readable) as digits: the word shifted so that they become
+// the low end of an eight-digit number padded with '0's.
+bool low_digits(const char* p, int n, std::uint32_t& out) {
+  char padded[8] = {'0', '0', '0', '0', '0', '0', '0', '0'};
+  std::memcpy(padded + (8 - n), p, static_cast<std::size_t>(n));
+  return eight_digits(padded, out);
+}
+
 // The line exactly as `candump -l` writes it — `(SECONDS.FRACTION) IFACE ID#DATA`, single
 // spaces, a classic frame with whole data bytes, optionally ` R`/` T` — in one forward pass. Any
 // other line (or any error) returns false and goes through the full grammar, which accepts the
@@ -390,7 +407,16 @@ bool parse_plain_log_line(std::string_view line, Frame& f) {
   std::uint64_t sec, frac;
   const auto sec_digits = digits(sec);
   if (sec_digits < 1 || sec_digits > 10 || sec > 9'223'372'035 || p == end || *p++ != '.') return false;
-  const auto frac_digits = digits(frac);
+  // The fraction, usually six digits and ')': as "00" and those six, one word at once.
+  std::uint32_t six;
+  std::int64_t frac_digits;
+  if (end - p >= 8 && p[6] == ')' && low_digits(p, 6, six)) {
+    frac = six;
+    frac_digits = 6;
+    p += 6;
+  } else {
+    frac_digits = digits(frac);
+  }
   if ((frac_digits != 6 && frac_digits != 9) || p == end || *p++ != ')') return false;
   f.timestamp_ns = static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
   if (p == end || *p++ != ' ') return false;
@@ -406,9 +432,9 @@ bool parse_plain_log_line(std::string_view line, Frame& f) {
   ++p;  // '#'
   std::size_t n = 0;
   while (p + 1 < end && *p != ' ') {
-    const int hi = hex_value(p[0]);
-    const int lo = hex_value(p[1]);
-    if (hi < 0 || lo < 0 || n == kMaxClassicLength) return false;
+    const unsigned hi = kHexNibble[static_cast<unsigned char>(p[0])];
+    const unsigned lo = kHexNibble[static_cast<unsigned char>(p[1])];
+    if ((hi | lo) > 15 || n == kMaxClassicLength) return false;
     f.data[n++] = static_cast<std::uint8_t>(hi << 4 | lo);
     p += 2;
   }
