@@ -506,11 +506,6 @@ const std::string* Signal::label_for(std::int64_t raw) const {
   return it != values.end() && it->value == raw ? &it->label : nullptr;
 }
 
-bool Signal::out_of_range(double physical) const {
-  if (minimum == 0 && maximum == 0) return false;
-  return physical < minimum || physical > maximum;
-}
-
 const Signal* Message::find_signal(std::string_view signal_name) const {
   for (const Signal& s : signals) {
     if (s.name == signal_name) return &s;

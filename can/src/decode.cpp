@@ -7,17 +7,9 @@
 
 namespace toolpose::can {
 
-std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
+std::uint64_t extract_raw_bitwise(const Signal& s, std::span<const std::uint8_t> p) {
   std::uint64_t raw = 0;
-  const unsigned first_byte = s.start_bit / 8u;
-  const unsigned first_bit = s.start_bit % 8u;
-  if (s.byte_order == ByteOrder::intel && first_bit + s.length <= 64) {
-    // The bytes the signal touches, little-endian into one word, then shifted: the common case.
-    const unsigned bytes = (first_bit + s.length + 7u) / 8u;
-    std::uint64_t word = 0;
-    for (unsigned k = 0; k < bytes; ++k) word |= std::uint64_t{p[first_byte + k]} << (8u * k);
-    raw = word >> first_bit;
-  } else if (s.byte_order == ByteOrder::intel) {
+  if (s.byte_order == ByteOrder::intel) {
     // Take the bits byte by byte, least significant first.
     unsigned bit = s.start_bit;
     unsigned got = 0;
@@ -37,25 +29,6 @@ std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
     }
   }
   return s.length == 64 ? raw : raw & ((std::uint64_t{1} << s.length) - 1);
-}
-
-std::int64_t raw_as_integer(const Signal& s, std::uint64_t raw) {
-  if (s.value_type != ValueType::signed_integer || s.length == 64) {
-    return static_cast<std::int64_t>(raw);
-  }
-  const std::uint64_t sign = std::uint64_t{1} << (s.length - 1);
-  return static_cast<std::int64_t>((raw ^ sign) - sign);  // two's-complement sign extension
-}
-
-double physical_value(const Signal& s, std::uint64_t raw) {
-  double v = 0;
-  switch (s.value_type) {
-    case ValueType::unsigned_integer: v = static_cast<double>(raw); break;
-    case ValueType::signed_integer: v = static_cast<double>(raw_as_integer(s, raw)); break;
-    case ValueType::float32: v = std::bit_cast<float>(static_cast<std::uint32_t>(raw)); break;
-    case ValueType::float64: v = std::bit_cast<double>(raw); break;
-  }
-  return (s.factor_divisor != 0 ? v / s.factor_divisor : v * s.factor) + s.offset;
 }
 
 std::uint64_t raw_from_physical(const Signal& s, double physical) {
@@ -97,22 +70,6 @@ void insert_raw(const Signal& s, std::uint64_t raw, std::span<std::uint8_t> p) {
     p[pos / 8] = static_cast<std::uint8_t>(one ? p[pos / 8] | mask : p[pos / 8] & ~mask);
     pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
   }
-}
-
-DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,
-                           SignalValue& out) {
-  if (s.mux == MuxRole::multiplexed) {
-    const Signal& mux = m.signals[static_cast<std::size_t>(m.multiplexor)];
-    if (p.size() < mux.required_bytes) return DecodeStatus::too_short;
-    if (raw_as_integer(mux, extract_raw(mux, p)) != s.mux_value) return DecodeStatus::not_present;
-  }
-  if (p.size() < s.required_bytes) return DecodeStatus::too_short;
-  out.signal = &s;
-  out.raw = extract_raw(s, p);
-  out.value = physical_value(s, out.raw);
-  out.out_of_range = s.out_of_range(out.value);
-  out.label = s.values.empty() ? nullptr : s.label_for(raw_as_integer(s, out.raw));
-  return DecodeStatus::ok;
 }
 
 DecodeStatus decode_message(const Message& m, std::span<const std::uint8_t> p,

@@ -61,6 +61,9 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     entry->bindings.push_back({static_cast<int>(v), signal, it->scale, it->offset});
   }
   std::sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+  for (std::size_t k = 0; k < entries_.size(); ++k) {
+    if (entries_[k].key < standard_index_.size()) standard_index_[entries_[k].key] = static_cast<std::int16_t>(k);
+  }
 }
 
 FrameClass AxisDecoder::decode(const can::Frame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
@@ -68,9 +71,17 @@ FrameClass AxisDecoder::decode(const can::Frame& frame, std::span<AxisSample, kM
   count = 0;
   if (frame.error || frame.remote) return FrameClass::unmapped;
   const std::uint32_t key = key_of(frame.id, frame.extended);
-  const auto it = std::lower_bound(entries_.begin(), entries_.end(), key,
-                                   [](const Entry& e, std::uint32_t k) { return e.key < k; });
-  if (it == entries_.end() || it->key != key) return FrameClass::unmapped;
+  const Entry* it;
+  if (key < standard_index_.size()) {
+    const int k = standard_index_[key];
+    if (k < 0) return FrameClass::unmapped;
+    it = &entries_[static_cast<std::size_t>(k)];
+  } else {
+    const auto found = std::lower_bound(entries_.begin(), entries_.end(), key,
+                                        [](const Entry& e, std::uint32_t k) { return e.key < k; });
+    if (found == entries_.end() || found->key != key) return FrameClass::unmapped;
+    it = &*found;
+  }
   bool short_frame = false;
   for (const Binding& b : it->bindings) {
     can::SignalValue v;

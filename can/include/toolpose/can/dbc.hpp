@@ -67,7 +67,10 @@ struct Signal {
   /// The label for a raw value, if the signal has one.
   const std::string* label_for(std::int64_t raw) const;
   /// True when a range is given and the physical value lies outside it.
-  bool out_of_range(double physical) const;
+  bool out_of_range(double physical) const {
+    if (minimum == 0 && maximum == 0) return false;
+    return physical < minimum || physical > maximum;
+  }
 };
 
 struct Message {

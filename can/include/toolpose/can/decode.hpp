@@ -6,6 +6,7 @@
 /// bit and continue downward in DBC's sawtooth numbering: after bit 8·k (the lowest of byte k)
 /// comes bit 8·(k+1) + 7 (the highest of the next byte).
 
+#include <bit>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -20,16 +21,47 @@ enum class DecodeStatus {
   not_present,  ///< a multiplexed signal whose multiplexor value selects another group
 };
 
+// The small decoding functions are inline: they run for every signal of every frame.
+
+/// The raw bits of a Motorola signal, or of an Intel one wider than one 64-bit window.
+std::uint64_t extract_raw_bitwise(const Signal& signal, std::span<const std::uint8_t> payload);
+
 /// The raw bits of a signal (unsigned, right-aligned). The payload must hold
 /// signal.required_bytes bytes.
-std::uint64_t extract_raw(const Signal& signal, std::span<const std::uint8_t> payload);
+inline std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
+  const unsigned first_byte = s.start_bit / 8u;
+  const unsigned first_bit = s.start_bit % 8u;
+  if (s.byte_order != ByteOrder::intel || first_bit + s.length > 64) return extract_raw_bitwise(s, p);
+  // The bytes an Intel signal touches, little-endian into one word, then shifted and masked.
+  const unsigned bytes = (first_bit + s.length + 7u) / 8u;
+  std::uint64_t word = 0;
+  for (unsigned k = 0; k < bytes; ++k) word |= std::uint64_t{p[first_byte + k]} << (8u * k);
+  const std::uint64_t raw = word >> first_bit;
+  return s.length == 64 ? raw : raw & ((std::uint64_t{1} << s.length) - 1);
+}
 
 /// Raw bits as the signal's integer: sign-extended for signed signals.
-std::int64_t raw_as_integer(const Signal& signal, std::uint64_t raw);
+inline std::int64_t raw_as_integer(const Signal& s, std::uint64_t raw) {
+  if (s.value_type != ValueType::signed_integer || s.length == 64) {
+    return static_cast<std::int64_t>(raw);
+  }
+  const std::uint64_t sign = std::uint64_t{1} << (s.length - 1);
+  return static_cast<std::int64_t>((raw ^ sign) - sign);  // two's-complement sign extension
+}
 
 /// The physical value: factor · raw + offset, with raw read as unsigned, two's-complement
-/// signed, IEEE float or double.
-double physical_value(const Signal& signal, std::uint64_t raw);
+/// signed, IEEE float or double. A factor written as 1/n (0.0001) divides by n, so that
+/// 368424 · 0.0001 is 36.8424 exactly as printed.
+inline double physical_value(const Signal& s, std::uint64_t raw) {
+  double v = 0;
+  switch (s.value_type) {
+    case ValueType::unsigned_integer: v = static_cast<double>(raw); break;
+    case ValueType::signed_integer: v = static_cast<double>(raw_as_integer(s, raw)); break;
+    case ValueType::float32: v = std::bit_cast<float>(static_cast<std::uint32_t>(raw)); break;
+    case ValueType::float64: v = std::bit_cast<double>(raw); break;
+  }
+  return (s.factor_divisor != 0 ? v / s.factor_divisor : v * s.factor) + s.offset;
+}
 
 /// The inverse of physical_value: the raw bits for a physical value, rounded to the nearest
 /// step and saturated to the signal's integer range.
@@ -48,8 +80,21 @@ struct SignalValue {
 
 /// Decodes one signal of a message. Checks the length, and for multiplexed signals the
 /// multiplexor's value.
-DecodeStatus decode_signal(const Message& message, const Signal& signal,
-                           std::span<const std::uint8_t> payload, SignalValue& out);
+inline DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,
+                                  SignalValue& out) {
+  if (s.mux == MuxRole::multiplexed) {
+    const Signal& mux = m.signals[static_cast<std::size_t>(m.multiplexor)];
+    if (p.size() < mux.required_bytes) return DecodeStatus::too_short;
+    if (raw_as_integer(mux, extract_raw(mux, p)) != s.mux_value) return DecodeStatus::not_present;
+  }
+  if (p.size() < s.required_bytes) return DecodeStatus::too_short;
+  out.signal = &s;
+  out.raw = extract_raw(s, p);
+  out.value = physical_value(s, out.raw);
+  out.out_of_range = s.out_of_range(out.value);
+  out.label = s.values.empty() ? nullptr : s.label_for(raw_as_integer(s, out.raw));
+  return DecodeStatus::ok;
+}
 
 /// Decodes every signal present in the payload into `out` (cleared first). Returns too_short when
 /// any present signal needs more bytes than the payload has (the others are still decoded).

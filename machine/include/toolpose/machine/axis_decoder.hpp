@@ -64,6 +64,8 @@ class AxisDecoder {
     std::vector<Binding> bindings;
   };
   std::vector<Entry> entries_;  // sorted by key
+  /// For standard ids, the index into entries_ (−1: unmapped): one load instead of a search.
+  std::vector<std::int16_t> standard_index_ = std::vector<std::int16_t>(0x800, -1);
   std::size_t axis_count_ = 0;
 };
 
