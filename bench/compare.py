@@ -277,7 +277,8 @@ http {{
   }}
 }}
 """)
-    d = Daemon(["nginx", "-p", tmp, "-c", conf, "-g", "daemon off;"], f"http://127.0.0.1:{port}/pose.json")
+    binary = shutil.which("nginx") or "/usr/sbin/nginx"  # /usr/sbin is not on every user's PATH
+    d = Daemon([binary, "-p", tmp, "-c", conf, "-g", "daemon off;"], f"http://127.0.0.1:{port}/pose.json")
     return d, f"http://127.0.0.1:{port}/pose.json"
 
 
