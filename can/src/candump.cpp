@@ -427,10 +427,34 @@ bool parse_plain_log_line(std::string_view line, Frame& f) {
     return false;
   }
   const char* id = ++p;
-  while (p < end && *p != '#') ++p;
-  if (p == end || parse_id({id, static_cast<std::size_t>(p - id)}, f)) return false;
+  std::uint32_t id_value = 0;
+  unsigned nibbles = 0;  // OR of every digit's table value: above 15 when one is not hex
+  while (p < end && *p != '#') {
+    const unsigned v = kHexNibble[static_cast<unsigned char>(*p++)];
+    nibbles |= v;
+    id_value = id_value << 4 | (v & 0xF);
+  }
+  if (p == end || nibbles > 15) return false;
+  if (p - id == 3 && id_value <= kMaxStandardId) {
+    f.id = id_value;  // the common case; parse_id does extended ids, error flags and the checks
+  } else if (parse_id({id, static_cast<std::size_t>(p - id)}, f)) {
+    return false;
+  }
   ++p;  // '#'
   std::size_t n = 0;
+  if (end - p == 16 || (end - p > 16 && p[16] == ' ')) {
+    // Eight data bytes, the usual payload: in one straight run.
+    unsigned bad = 0;
+    for (int k = 0; k < 8; ++k) {
+      const unsigned hi = kHexNibble[static_cast<unsigned char>(p[2 * k])];
+      const unsigned lo = kHexNibble[static_cast<unsigned char>(p[2 * k + 1])];
+      bad |= hi | lo;
+      f.data[k] = static_cast<std::uint8_t>(hi << 4 | (lo & 0xF));
+    }
+    if (bad > 15) return false;
+    n = 8;
+    p += 16;
+  }
   while (p + 1 < end && *p != ' ') {
     const unsigned hi = kHexNibble[static_cast<unsigned char>(p[0])];
     const unsigned lo = kHexNibble[static_cast<unsigned char>(p[1])];
