@@ -152,6 +152,29 @@ std::vector<std::vector<double>> configurations(int count, int size, double rang
 
 constexpr int kConfigurations = 1024;  // cycled through while timing, so nothing is constant
 
+/// toolpose's per-pose evaluation, reference → tool, over the prepared configurations.
+void time_relative_path(benchmark::State& bs, const mach::Machine& m,
+                        const std::vector<std::vector<double>>& qs) {
+  const kin::RelativePath path(m.model, m.reference_index, m.tool_index);
+  std::size_t k = 0;
+  for (auto _ : bs) {
+    kin::Transform T = path.evaluate(qs[k++ % kConfigurations]);
+    benchmark::DoNotOptimize(T);
+  }
+}
+
+/// KDL's chain solver over the same configurations in its joint order.
+void time_kdl_chain(benchmark::State& bs, const KDL::Chain& chain,
+                    const std::vector<KDL::JntArray>& qs) {
+  KDL::ChainFkSolverPos_recursive fk(chain);
+  std::size_t k = 0;
+  for (auto _ : bs) {
+    KDL::Frame T;
+    fk.JntToCart(qs[k++ % kConfigurations], T);
+    benchmark::DoNotOptimize(T);
+  }
+}
+
 // ---- the default machine: tool relative to spindle ----
 
 struct MillTurn {
@@ -199,13 +222,7 @@ const MillTurn& mill_turn() {
 
 /// What PoseSolver computes per pose: the spindle → tool path alone.
 void BM_MillTurn_Toolpose(benchmark::State& bs) {
-  const MillTurn& m = mill_turn();
-  const kin::RelativePath path(m.model, m.machine.reference_index, m.machine.tool_index);
-  std::size_t k = 0;
-  for (auto _ : bs) {
-    kin::Transform T = path.evaluate(m.qs[k++ % kConfigurations]);
-    benchmark::DoNotOptimize(T);
-  }
+  time_relative_path(bs, mill_turn().machine, mill_turn().qs);
 }
 BENCHMARK(BM_MillTurn_Toolpose);
 
@@ -238,14 +255,7 @@ void BM_MillTurn_KdlTree(benchmark::State& bs) {
 BENCHMARK(BM_MillTurn_KdlTree);
 
 void BM_MillTurn_KdlChain(benchmark::State& bs) {
-  const MillTurn& m = mill_turn();
-  KDL::ChainFkSolverPos_recursive fk(m.chain);
-  std::size_t k = 0;
-  for (auto _ : bs) {
-    KDL::Frame T;
-    fk.JntToCart(m.chain_qs[k++ % kConfigurations], T);
-    benchmark::DoNotOptimize(T);
-  }
+  time_kdl_chain(bs, mill_turn().chain, mill_turn().chain_qs);
 }
 BENCHMARK(BM_MillTurn_KdlChain);
 
@@ -308,27 +318,10 @@ const Arm6R& arm() {
   return a;
 }
 
-void BM_Arm6R_Toolpose(benchmark::State& bs) {
-  const Arm6R& a = arm();
-  const kin::RelativePath path(a.model, a.machine.reference_index, a.machine.tool_index);
-  std::size_t k = 0;
-  for (auto _ : bs) {
-    kin::Transform T = path.evaluate(a.qs[k++ % kConfigurations]);
-    benchmark::DoNotOptimize(T);
-  }
-}
+void BM_Arm6R_Toolpose(benchmark::State& bs) { time_relative_path(bs, arm().machine, arm().qs); }
 BENCHMARK(BM_Arm6R_Toolpose);
 
-void BM_Arm6R_KdlChain(benchmark::State& bs) {
-  const Arm6R& a = arm();
-  KDL::ChainFkSolverPos_recursive fk(a.chain);
-  std::size_t k = 0;
-  for (auto _ : bs) {
-    KDL::Frame T;
-    fk.JntToCart(a.chain_qs[k++ % kConfigurations], T);
-    benchmark::DoNotOptimize(T);
-  }
-}
+void BM_Arm6R_KdlChain(benchmark::State& bs) { time_kdl_chain(bs, arm().chain, arm().chain_qs); }
 BENCHMARK(BM_Arm6R_KdlChain);
 
 }  // namespace
