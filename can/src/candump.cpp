@@ -10,26 +10,22 @@ namespace {
 
 constexpr std::uint32_t kErrFlag = 0x20000000;
 
-// Hex digit values by character, −1 for anything else: one load per digit.
-constexpr std::array<std::int8_t, 256> kHexValue = [] {
-  std::array<std::int8_t, 256> t{};
-  t.fill(-1);
-  for (int c = '0'; c <= '9'; ++c) t[c] = static_cast<std::int8_t>(c - '0');
-  for (int c = 'A'; c <= 'F'; ++c) t[c] = static_cast<std::int8_t>(c - 'A' + 10);
-  for (int c = 'a'; c <= 'f'; ++c) t[c] = static_cast<std::int8_t>(c - 'a' + 10);
-  return t;
-}();
-
-int hex_value(char c) { return kHexValue[static_cast<unsigned char>(c)]; }
-
-// The same as unsigned nibbles, 0xFF for anything else: one test for a pair of digits.
+// Hex digit values by character, 0xFF for anything else: one load per digit, and one test
+// (`> 15`) for the OR of several.
 constexpr std::array<std::uint8_t, 256> kHexNibble = [] {
   std::array<std::uint8_t, 256> t{};
-  for (std::size_t c = 0; c < 256; ++c) {
-    t[c] = kHexValue[c] < 0 ? std::uint8_t{0xFF} : static_cast<std::uint8_t>(kHexValue[c]);
-  }
+  t.fill(0xFF);
+  for (int c = '0'; c <= '9'; ++c) t[c] = static_cast<std::uint8_t>(c - '0');
+  for (int c = 'A'; c <= 'F'; ++c) t[c] = static_cast<std::uint8_t>(c - 'A' + 10);
+  for (int c = 'a'; c <= 'f'; ++c) t[c] = static_cast<std::uint8_t>(c - 'a' + 10);
   return t;
 }();
+
+// A hex digit's value, −1 for anything else.
+int hex_value(char c) {
+  const int v = kHexNibble[static_cast<unsigned char>(c)];
+  return v > 15 ? -1 : v;
+}
 
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 

@@ -42,7 +42,12 @@ inline double kernel_cos(double x) {
 
 }  // namespace
 
-double wrap_deg(double angle_deg) { return std::remainder(angle_deg, 360.0); }
+double wrap_deg(double angle_deg) {
+  // Within ±180° the remainder is the angle itself (also at ±180, a tie that rounds to the even
+  // quotient 0), so the library call is skipped for the common case.
+  if (std::abs(angle_deg) <= 180) return angle_deg;
+  return std::remainder(angle_deg, 360.0);
+}
 
 double wrap_rad(double angle_rad) {
   // remainder against the double 2π is not exact, but within an ulp of the true wrap.

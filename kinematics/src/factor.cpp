@@ -52,26 +52,24 @@ FkFactor constant_factor(const Transform& T) {
 }
 
 void append_joint_factors(const Joint& j, int value, std::vector<FkFactor>& out) {
-  if (!is_identity(j.origin)) out.push_back(constant_factor(j.origin));
-  FkFactor motion;
-  motion.value = value;
   const bool one_dof_about_coordinate_axis =
       j.coordinate_axis >= 0 && (j.type == JointType::revolute ||
                                  j.type == JointType::continuous || j.type == JointType::prismatic);
-  if (j.type == JointType::fixed) {
-    // no motion
-  } else if (one_dof_about_coordinate_axis) {
-    motion.kind = j.type == JointType::prismatic ? Kind::translate : Kind::rotate;
-    motion.axis = j.coordinate_axis;
-    motion.sign = j.coordinate_sign;
-    out.push_back(motion);
-  } else {
+  FkFactor motion;
+  motion.value = value;
+  if (j.type != JointType::fixed && !one_dof_about_coordinate_axis) {
     // joint_transform includes origin and tip: the whole joint is this one factor.
-    if (!is_identity(j.origin)) out.pop_back();
     motion.kind = Kind::joint;
     motion.joint = std::make_shared<const Joint>(j);
     out.push_back(motion);
     return;
+  }
+  if (!is_identity(j.origin)) out.push_back(constant_factor(j.origin));
+  if (j.type != JointType::fixed) {
+    motion.kind = j.type == JointType::prismatic ? Kind::translate : Kind::rotate;
+    motion.axis = j.coordinate_axis;
+    motion.sign = j.coordinate_sign;
+    out.push_back(motion);
   }
   if (j.has_tip && !is_identity(j.tip)) out.push_back(constant_factor(j.tip));
 }

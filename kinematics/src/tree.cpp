@@ -125,8 +125,7 @@ Transform relative_pose(const State& state, int reference, int target) {
   return state.T_root_frame[reference].inverse() * state.T_root_frame[target];
 }
 
-RelativePath::RelativePath(const Model& model, int reference, int target)
-    : reference_(reference), target_(target), value_count_(model.value_count()) {
+RelativePath::RelativePath(const Model& model, int reference, int target) {
   const int n = model.frame_count();
   if (reference < 0 || reference >= n || target < 0 || target >= n) {
     throw std::out_of_range("RelativePath: frame index out of range");

@@ -1,7 +1,5 @@
 #include "toolpose/machine/machine.hpp"
 
-#include <cmath>
-
 #include <stdexcept>
 
 #include "toolpose/kinematics/angles.hpp"
@@ -24,9 +22,7 @@ void to_configuration(const Machine& m, std::span<const double> values, std::spa
   for (std::size_t i = 0; i < values.size(); ++i) {
     const JointValue& v = m.values[i];
     double x = values[i];
-    // Exact; keeps quarter turns exact in radians. Within ±180° it is the identity, so the
-    // library call is skipped there.
-    if (v.wrap && !(std::abs(x) <= 180)) x = kinematics::wrap_deg(x);
+    if (v.wrap) x = kinematics::wrap_deg(x);  // exact; keeps quarter turns exact in radians
     q[v.q_index] = v.angle ? kinematics::deg_to_rad(x) : x;
   }
 }

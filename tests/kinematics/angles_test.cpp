@@ -66,6 +66,9 @@ TEST(Angles, WrapAndUnwrap) {
   EXPECT_EQ(wrap_deg(270), -90);
   EXPECT_EQ(wrap_deg(-190), 170);
   EXPECT_EQ(wrap_deg(720.5), 0.5);
+  for (double a : {180.0, -180.0, 0.0, 90.5, -179.999, 180.0000001, 540.0, -540.0}) {
+    EXPECT_EQ(wrap_deg(a), std::remainder(a, 360.0)) << a;
+  }
   EXPECT_NEAR(wrap_rad(3 * kPi / 2), -kHalfPi, 1e-15);
   // Continuous axes: the representative nearest the previous value, never a jump of 2π.
   EXPECT_NEAR(unwrap_near(-kPi + 0.1, kPi - 0.1), kPi + 0.1, 1e-12);

@@ -116,16 +116,10 @@ class RelativePath {
   /// this is the per-frame path). Does not allocate.
   Transform evaluate(std::span<const double> q) const { return product(factors_, q.data()); }
 
-  int reference() const { return reference_; }
-  int target() const { return target_; }
-  int value_count() const { return value_count_; }
   std::span<const FkFactor> factors() const { return factors_; }
 
  private:
   std::vector<FkFactor> factors_;
-  int reference_;
-  int target_;
-  int value_count_;
 };
 
 }  // namespace toolpose::kinematics
