@@ -22,8 +22,10 @@ void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
 }
 
 void append_decoded_frame(std::string& out, const can::Frame& f, const can::Message* m) {
-  out += "{\"timestamp_ns\":" + std::to_string(f.timestamp_ns);
-  out += ",\"time\":\"" + can::iso_time(f.timestamp_ns) + "\"";
+  out += "{\"timestamp_ns\":";
+  can::append_json_timestamp(out, f.timestamp_ns);
+  out += ",\"time\":";
+  can::append_json_time(out, f.timestamp_ns);
   out += ",\"interface\":";
   append_string(out, f.interface_name());
   out += ",\"id\":" + std::to_string(f.id);
@@ -74,6 +76,7 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), false);
   std::string out;
+  try {
   read_frames(
       file, report,
       [&](const can::Frame& f) {
@@ -87,6 +90,11 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
         }
       },
       [](std::uint64_t, std::uint64_t) {});
+  } catch (const StrictError& e) {
+    io.out << out;
+    io.err << e.what() << '\n';
+    return Exit::failure;
+  }
   io.out << out;
   return Exit::success;
 }

@@ -9,8 +9,13 @@ void MalformedReport::report(std::uint64_t line, std::string_view reason) {
   if (count_ <= kShown) err_ << message << '\n';
 }
 
-void MalformedReport::finish() {
+void MalformedReport::finish(const can::LineCounts& counts) {
   if (count_ > kShown) err_ << file_ << ": " << (count_ - kShown) << " more malformed lines\n";
+  if (counts.skipped + counts.malformed > kFew && counts.frames > 0) {
+    err_ << file_ << ": " << counts.frames << " of " << counts.lines << " lines read as frames, "
+         << counts.skipped << " skipped (blank, # comments, candump notices), " << counts.malformed
+         << " malformed\n";
+  }
 }
 
 }  // namespace toolpose::tools

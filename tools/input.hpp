@@ -1,6 +1,8 @@
 #pragma once
 /// Reading candump logs for the tools: malformed lines reported as `FILE:LINE: reason` on stderr
-/// (the first 20, then a count), or ending the run under --strict.
+/// (the first 20, then a count), or ending the run under --strict; more than a few lines not
+/// read as frames said on stderr at the end; an input without any frame refused
+/// (docs/interface.md, "candump lines").
 
 #include <cstdint>
 #include <ostream>
@@ -10,7 +12,8 @@
 
 namespace toolpose::tools {
 
-/// A malformed line under --strict: exit code 1.
+/// A malformed line under --strict, or an input without any frame: exit code 1, the message
+/// printed as it is (it starts with the file name).
 class StrictError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -23,10 +26,12 @@ class MalformedReport {
 
   /// Reports one malformed line; throws StrictError under --strict.
   void report(std::uint64_t line, std::string_view reason);
-  /// Writes the count of lines not shown.
-  void finish();
+  /// Writes the count of lines not shown, and how many lines were skipped or malformed when
+  /// there are more than kFew of them.
+  void finish(const can::LineCounts& counts);
 
   static constexpr std::uint64_t kShown = 20;
+  static constexpr std::uint64_t kFew = 3;
 
  private:
   std::ostream& err_;
@@ -55,7 +60,9 @@ void read_frames(can::CandumpFile& file, MalformedReport& report, OnFrame&& on_f
       on_progress(file.reader().position(), file.reader().size());
     }
   }
-  report.finish();
+  report.finish(file.counts());
+  const std::string empty = file.no_frame_error();
+  if (!empty.empty()) throw StrictError(empty);
 }
 
 }  // namespace toolpose::tools

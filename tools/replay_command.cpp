@@ -46,9 +46,13 @@ void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info
   char time[can::kIsoTimeLength];
   out += std::to_string(info.sequence);
   out += ',';
-  out.append(time, can::format_iso_time(info.time_ns, time));
-  out += ',';
-  out += std::to_string(info.time_ns);
+  if (info.time_ns != can::kNoTimestamp) {  // a frame without time: both fields empty
+    out.append(time, can::format_iso_time(info.time_ns, time));
+    out += ',';
+    out += std::to_string(info.time_ns);
+  } else {
+    out += ',';
+  }
   for (double v : pose.values) {
     out += ',';
     machine::append_number(out, v);
@@ -64,13 +68,7 @@ void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info
 }
 
 void append_time_or_null(std::string& out, bool has, std::int64_t ns) {
-  if (!has) {
-    out += "null";
-    return;
-  }
-  out += '"';
-  out += can::iso_time(ns);
-  out += '"';
+  can::append_json_time(out, has ? ns : can::kNoTimestamp);
 }
 
 }  // namespace
@@ -124,9 +122,11 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     read_frames(
         file, report,
         [&](const can::Frame& f) {
-          if (!have_frames) first_time = f.timestamp_ns;
-          have_frames = true;
-          last_time = f.timestamp_ns;
+          if (f.timestamp_ns != can::kNoTimestamp) {  // the times of the frames that have one
+            if (!have_frames) first_time = f.timestamp_ns;
+            have_frames = true;
+            last_time = f.timestamp_ns;
+          }
           // The summary shows only the last pose: every pose is formed and counted, and only
           // that one is computed.
           if (format == Format::summary) {

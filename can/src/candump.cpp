@@ -315,6 +315,14 @@ const char* parse_human_frame(Cursor& c, Frame& f) {
   return check_lengths(f);
 }
 
+// "(SSS.UUUUUU)": fewer than 10 digits before the '.', as candump -td and -tz print
+// (`%03lu.%06lu`; -ta prints ten).
+bool is_relative_time(std::string_view s) {
+  std::size_t k = 1;
+  while (k < s.size() && is_digit(s[k])) ++k;
+  return k < s.size() && s[k] == '.' && k - 1 < 10;
+}
+
 const char* parse_human_line(Cursor& c, Frame& f, bool& has_time) {
   if (c.peek() == '(') {
     if (const char* e = parse_time(c, f.timestamp_ns, true)) return e;
@@ -481,7 +489,9 @@ LineResult parse_candump_line(std::string_view line, Frame& frame) {
   while (!line.empty() && (line.back() == '\r' || is_blank(line.back()))) line.remove_suffix(1);
   Cursor c{line};
   c.skip_blanks();
-  if (c.done() || c.peek() == '#') return {LineKind::skipped, {}, false};
+  if (c.done() || c.peek() == '#' || c.s.substr(c.i).starts_with("DROPCOUNT:")) {
+    return {LineKind::skipped, {}, false};
+  }
   frame = Frame{};
   const bool starts_with_time = c.peek() == '(';
   bool has_time = false;
@@ -511,9 +521,11 @@ LineResult parse_candump_line(std::string_view line, Frame& frame) {
       }
     }
   }
+  const bool relative = starts_with_time && is_relative_time(c.s.substr(c.i));
   error = parse_human_line(c, frame, has_time);
-  if (error) return {LineKind::malformed, error, has_time};
-  return {LineKind::frame, {}, has_time};
+  if (!has_time) frame.timestamp_ns = kNoTimestamp;
+  if (error) return {LineKind::malformed, error, has_time, relative};
+  return {LineKind::frame, {}, has_time, relative};
 }
 
 std::size_t format_log_line(const Frame& f, std::span<char> out) {

@@ -78,6 +78,13 @@ bool LineReader::fill() {
   return true;
 }
 
+std::string_view LineReader::buffered() {
+  if (in_memory_) return memory_.substr(begin_);
+  while (!eof_ && end_ - begin_ < (64u << 10) && fill()) {
+  }
+  return {buffer_.data() + begin_, end_ - begin_};
+}
+
 bool LineReader::next(std::string_view& line) {
   if (in_memory_) {
     if (begin_ >= memory_.size()) return false;

@@ -50,6 +50,10 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
         sink.on_malformed(file.line_number(), file.error());
         continue;
       }
+      // A frame without time (a `candump vcan0` capture) plays 1 ms after the one before, and
+      // is stamped with the wall clock when it is handed over, as a live bus would be.
+      const bool untimed = f.timestamp_ns == kNoTimestamp;
+      if (untimed) f.timestamp_ns = (any ? last_ns : 0) + 1'000'000;
       if (!any) first_ns = f.timestamp_ns;
       if (any && first_gap_ns == 0) first_gap_ns = f.timestamp_ns - first_ns;
       any = true;
@@ -70,6 +74,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
           clock_.sleep_until(due);
         }
       }
+      if (untimed) f.timestamp_ns = realtime_now_ns();
       batch.push_back(f);
       ++frames_;
       if (batch.size() >= options_.batch) flush();

@@ -1,5 +1,9 @@
 #include "toolpose/can/time_format.hpp"
 
+#include <charconv>
+
+#include "toolpose/can/frame.hpp"
+
 namespace toolpose::can {
 namespace {
 
@@ -64,6 +68,27 @@ std::size_t format_iso_time(std::int64_t ns, std::span<char> out) {
 std::string iso_time(std::int64_t ns) {
   char buf[kIsoTimeLength];
   return std::string(buf, format_iso_time(ns, buf));
+}
+
+void append_json_time(std::string& out, std::int64_t ns) {
+  if (ns == kNoTimestamp) {
+    out += "null";
+    return;
+  }
+  char buf[kIsoTimeLength];
+  out += '"';
+  out.append(buf, format_iso_time(ns, buf));
+  out += '"';
+}
+
+void append_json_timestamp(std::string& out, std::int64_t ns) {
+  if (ns == kNoTimestamp) {
+    out += "null";
+    return;
+  }
+  char buf[24];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, ns);
+  out.append(buf, static_cast<std::size_t>(end - buf));
 }
 
 }  // namespace toolpose::can

@@ -1,6 +1,7 @@
 #include "toolpose/machine/pose_assembler.hpp"
 
 #include <algorithm>
+#include <limits>
 
 namespace toolpose::machine {
 
@@ -16,13 +17,15 @@ void PoseAssembler::close_cycle() {
 bool PoseAssembler::form(FormedPose& out) {
   close_cycle();
   if (!all_seen()) return false;  // no pose until every axis has been seen
-  std::int64_t newest = axes_.front().time_ns;
-  std::int64_t oldest = newest;
+  std::int64_t newest = can::kNoTimestamp;  // the smallest value: max() ignores it
+  std::int64_t oldest = std::numeric_limits<std::int64_t>::max();
+  bool untimed = false;
   for (const AxisState& a : axes_) {
+    untimed = untimed || a.time_ns == can::kNoTimestamp;
     newest = std::max(newest, a.time_ns);
     oldest = std::min(oldest, a.time_ns);
   }
-  out = {++sequence_, newest, newest - oldest, axes_};
+  out = {++sequence_, newest, untimed ? can::kNoTimestamp : newest - oldest, axes_};
   return true;
 }
 

@@ -71,10 +71,17 @@ void append_integer(std::string& out, std::int64_t v) {
   out.append(buf, static_cast<std::size_t>(end - buf));
 }
 
+// One of the fixed keys of the pose object (plain ASCII, nothing to escape).
 void append_key(std::string& out, std::string_view key) {
   out += '"';
   out += key;
   out += "\":";
+}
+
+// A key that comes from a machine file (a joint name): escaped like every string.
+void append_name_key(std::string& out, std::string_view name) {
+  append_string(out, name);
+  out += ':';
 }
 
 // "machine" ... "tool_axis", without braces.
@@ -127,7 +134,7 @@ std::string fk_pose_json(const Machine& m, const Pose& pose) {
   out += ",\"joints\":{";
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     if (i) out += ',';
-    append_key(out, m.values[i].name);
+    append_name_key(out, m.values[i].name);
     out += "{\"value\":";
     append_number(out, pose.values[i]);
     out += ",\"unit\":";
@@ -144,31 +151,30 @@ std::string fk_pose_json(const Machine& m, const Pose& pose) {
 
 void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
                            const LivePoseInfo& info) {
-  char time[can::kIsoTimeLength];
   out += "{\"sequence\":";
   append_integer(out, static_cast<std::int64_t>(info.sequence));
-  out += ",\"time\":\"";
-  out.append(time, can::format_iso_time(info.time_ns, time));
-  out += "\",\"timestamp_ns\":";
-  append_integer(out, info.time_ns);
+  out += ",\"time\":";
+  can::append_json_time(out, info.time_ns);
+  out += ",\"timestamp_ns\":";
+  can::append_json_timestamp(out, info.time_ns);
   out += ',';
   append_geometry(out, m, pose);
   out += ",\"skew_ns\":";
-  append_integer(out, info.skew_ns);
+  can::append_json_timestamp(out, info.skew_ns);
   out += ",\"joints\":{";
   bool valid = pose.within_limits;
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     const SampleInfo& s = info.samples[i];
     valid = valid && !s.stale;
     if (i) out += ',';
-    append_key(out, m.values[i].name);
+    append_name_key(out, m.values[i].name);
     out += "{\"value\":";
     append_number(out, pose.values[i]);
     out += ",\"unit\":";
     append_string(out, m.values[i].unit);
-    out += ",\"time\":\"";
-    out.append(time, can::format_iso_time(s.time_ns, time));
-    out += "\",\"age_ms\":";
+    out += ",\"time\":";
+    can::append_json_time(out, s.time_ns);
+    out += ",\"age_ms\":";
     append_number(out, s.age_ms);
     out += ",\"stale\":";
     out += s.stale ? "true" : "false";

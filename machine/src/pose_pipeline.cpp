@@ -1,6 +1,7 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace toolpose::machine {
@@ -41,8 +42,13 @@ void PosePipeline::capture(const FormedPose& formed) {
     values_[i] = a.value;
     SampleInfo& s = info_.samples[i];
     s.time_ns = a.time_ns;
-    s.age_ms = static_cast<double>(formed.time_ns - a.time_ns) / 1e6;
-    s.stale = s.age_ms > options_.stale_ms;
+    if (a.time_ns == can::kNoTimestamp || formed.time_ns == can::kNoTimestamp) {
+      s.age_ms = std::numeric_limits<double>::quiet_NaN();  // printed as null
+      s.stale = false;
+    } else {
+      s.age_ms = static_cast<double>(formed.time_ns - a.time_ns) / 1e6;
+      s.stale = s.age_ms > options_.stale_ms;
+    }
   }
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;

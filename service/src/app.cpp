@@ -11,6 +11,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/data_path.hpp"
 #include "toolpose/service/server.hpp"
@@ -52,6 +53,26 @@ int run_service(const ServiceOptions& o) {
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;
+  }
+
+  // A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now,
+  // with exit code 1, not later in /healthz.
+  if (o.can_interface.empty() && !o.demo) {
+    try {
+      can::CandumpFile file(o.replay_file);
+      can::Frame frame;
+      can::CandumpFile::Event event;
+      while ((event = file.next(frame)) != can::CandumpFile::Event::end &&
+             event != can::CandumpFile::Event::frame) {
+      }
+      if (const std::string empty = file.no_frame_error(); !empty.empty()) {
+        std::cerr << empty << '\n';
+        return 1;
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "toolposed: " << e.what() << '\n';
+      return 1;
+    }
   }
 
   SourceConfig source;

@@ -29,6 +29,11 @@ class Catalogue(unittest.TestCase):
             with self.subTest(c["name"]):
                 path = os.path.join(BAD, c["file"])
                 r = run("replay", path, "--format", "summary")
+                if "refused" in c:  # the whole input is bad: exit 1, nothing on stdout
+                    self.assertEqual(r.returncode, 1, r.stderr)
+                    self.assertEqual(r.stderr, f"{path}:{c['line']}: {c['reason']}\n{path}: {c['refused']}\n")
+                    self.assertEqual(r.stdout, "")
+                    continue
                 self.assertEqual(r.returncode, 0, r.stderr)
                 self.assertEqual(r.stderr, f"{path}:{c['line']}: {c['reason']}\n")
                 s = json.loads(r.stdout)

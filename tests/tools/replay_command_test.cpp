@@ -55,7 +55,7 @@ TEST(ReplayCommand, ContractExampleFromThreeFrames) {
 
 TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
   std::string text = "# a comment candump never writes\n";
-  text += "  vcan0  123   [1]  01\n";  // human format without time: skipped, as canplayer does
+  text += "  vcan0  123   [1]  01\n";  // terminal format without time: a frame (unmapped), no time
   text += "(1765000000.000000) can0 181#801A060027000000\n";
   text += "(1765000000.000100) can0 182#50C3\n";  // too short for Y_ActualPosition
   text += "(1765000000.000100) can0 182#50C3000027000000\n";
@@ -71,11 +71,11 @@ TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
   EXPECT_EQ(r.err, o.file + ":6: odd number of hex digits in data\n");
   const auto s = nlohmann::json::parse(r.out);
   EXPECT_EQ(s["lines"], 9);
-  EXPECT_EQ(s["skipped_lines"], 2);
+  EXPECT_EQ(s["skipped_lines"], 1);
   EXPECT_EQ(s["malformed_lines"], 1);
-  EXPECT_EQ(s["frames"], 6);
+  EXPECT_EQ(s["frames"], 7);
   EXPECT_EQ(s["decoded_frames"], 3);
-  EXPECT_EQ(s["unmapped_frames"], 2);
+  EXPECT_EQ(s["unmapped_frames"], 3);
   EXPECT_EQ(s["decode_errors"], 1);
   EXPECT_EQ(s["decode_errors_by_message"]["Y_AXIS"], 1);
   EXPECT_EQ(s["poses"], 1);
@@ -91,6 +91,7 @@ TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
 TEST(ReplayCommand, FirstTwentyMalformedLinesThenACount) {
   std::string text;
   for (int i = 0; i < 25; ++i) text += "(1.000000) can0 12#00\n";
+  text += "\n(1.000000) can0 181#00\n";
   ReplayOptions o;
   o.file = temp_file("bad.log", text);
   o.format = "summary";
@@ -99,11 +100,44 @@ TEST(ReplayCommand, FirstTwentyMalformedLinesThenACount) {
   std::istringstream lines(r.err);
   std::vector<std::string> err;
   for (std::string l; std::getline(lines, l);) err.push_back(l);
-  ASSERT_EQ(err.size(), 21u);
+  ASSERT_EQ(err.size(), 22u);
   EXPECT_EQ(err[0], o.file + ":1: CAN id must have 3 or 8 hex digits");
   EXPECT_EQ(err[19], o.file + ":20: CAN id must have 3 or 8 hex digits");
   EXPECT_EQ(err[20], o.file + ": 5 more malformed lines");
+  EXPECT_EQ(err[21], o.file + ": 1 of 27 lines read as frames, 1 skipped (blank, # comments, candump notices), 25 malformed");
   EXPECT_EQ(nlohmann::json::parse(r.out)["last_pose"], nullptr);
+}
+
+TEST(ReplayCommand, AnInputWithoutFramesIsABadInputFile) {
+  ReplayOptions o;
+  o.file = temp_file("noframes.log", "# nothing\n\nhello\n");
+  o.format = "summary";
+  const ReplayRun r = replay(o);
+  EXPECT_EQ(r.exit, Exit::failure);
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err, o.file + ":3: missing CAN id\n" + o.file + ": no candump frame in 3 lines\n");
+  o.file = temp_file("empty.log", "");
+  EXPECT_EQ(replay(o).exit, Exit::success);  // an empty input is no input, not a bad one
+}
+
+TEST(ReplayCommand, FramesWithoutTimeGivePosesWithoutTime) {
+  ReplayOptions o;
+  o.file = temp_file("untimed.log",
+                     "  can0  181   [8]  80 1A 06 00 27 00 00 00\n"
+                     "  can0  182   [8]  50 C3 00 00 27 00 00 00\n"
+                     "  can0  183   [8]  A0 BB 0D 00 27 00 00 00\n"
+                     "  can0  181   [8]  80 1A 06 00 27 00 00 00\n");
+  o.format = "jsonl";
+  const ReplayRun r = replay(o);
+  ASSERT_EQ(r.exit, Exit::success) << r.err;
+  const auto pose = nlohmann::json::parse(r.out.substr(0, r.out.find('\n')));
+  EXPECT_EQ(pose["time"], nullptr);
+  EXPECT_EQ(pose["timestamp_ns"], nullptr);
+  EXPECT_EQ(pose["skew_ns"], nullptr);
+  EXPECT_EQ(pose["joints"]["X"]["time"], nullptr);
+  EXPECT_EQ(pose["joints"]["X"]["age_ms"], nullptr);
+  EXPECT_EQ(pose["valid"], true);
+  EXPECT_EQ(pose["position"].dump(), "[5.0,-40.0,0.0]");
 }
 
 TEST(ReplayCommand, StrictStopsAtTheFirstMalformedLine) {

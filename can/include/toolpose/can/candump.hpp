@@ -4,7 +4,8 @@
 ///
 /// Grammar (whitespace inside a line is one or more blanks or tabs):
 ///
-///   line        := log-line | human-line | blank | '#' comment
+///   line        := log-line | human-line | blank | '#' comment | notice
+///   notice      := 'DROPCOUNT:' ...                  candump -d reporting kernel drops
 ///   log-line    := '(' SECONDS '.' FRACTION ')' IFACE COMPACT [ 'R' | 'T' ]
 ///                  FRACTION is 6 (candump -l) or 9 digits; the trailing R/T (received or
 ///                  transmitted, written by newer candump) is accepted and ignored.
@@ -18,8 +19,14 @@
 ///   FLAGS       := one hex digit: BRS 0x1, ESI 0x2, FDF 0x4 (redundant: ## already says FD)
 ///   FDDATA      := DATA with 0–8, 12, 16, 20, 24, 32, 48 or 64 bytes
 ///   human-line  := [ '(' TIME ')' ] IFACE [ ('RX'|'TX') BRSFLAG ESIFLAG ] ID LENFIELD PAYLOAD
-///                  the default `candump vcan0` output and its -ta/-td/-tz/-tA/-x variants
-///   TIME        := SECONDS '.' FRACTION                -ta (absolute), -td (delta), -tz (from 0)
+///                  the default `candump vcan0` output and its -ta/-td/-tz/-tA/-x/-a/-e
+///                  variants, which start with blanks. Without TIME the frame has no time
+///                  (timestamp_ns = kNoTimestamp). candump -e writes the error classes of an
+///                  error frame on the next line, after a tab: CandumpFile counts that line as
+///                  a notice (this function alone, without the previous line, cannot).
+///   TIME        := SECONDS '.' FRACTION                -ta (absolute), -td (delta), -tz (from 0);
+///                  fewer than 10 digits of SECONDS is a relative time (-td or -tz; CandumpFile
+///                  tells which from the file)
 ///                | YYYY '-' MM '-' DD HH ':' MM ':' SS '.' FRACTION    -tA, read as UTC
 ///   LENFIELD    := '[' DIGIT ']' (classic) | '[' DIGIT DIGIT ']' (FD) | '{' HEXDIGIT '}' (-8)
 ///   PAYLOAD     := 'remote request' | { HEXBYTE } [ 'ERRORFRAME' ... | "'" ascii ... ]
@@ -49,7 +56,7 @@ namespace toolpose::can {
 
 enum class LineKind {
   frame,      ///< a frame was parsed into the output
-  skipped,    ///< blank line or '#' comment
+  skipped,    ///< blank line, '#' comment or candump notice (DROPCOUNT: ...)
   malformed,  ///< not a candump line; `error` says why
 };
 
@@ -57,6 +64,7 @@ struct LineResult {
   LineKind kind = LineKind::skipped;
   std::string_view error;      ///< the reason for a malformed line (a static string)
   bool has_timestamp = false;  ///< the line carried a time (log lines always do)
+  bool relative_time = false;  ///< a human line's time of fewer than 10 digits: -td or -tz
 };
 
 /// Parses one line (without its newline; a trailing '\r' is ignored) into `frame`.

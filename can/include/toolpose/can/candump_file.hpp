@@ -1,6 +1,15 @@
 #pragma once
-/// A candump log file as a stream of frames, with every line accounted for: a line is a frame, a
-/// skipped line (it does not start with '(', as canplayer ignores those), or malformed.
+/// A candump capture as a stream of frames, with every line accounted for (docs/interface.md,
+/// "candump lines"): a line is a frame (any style candump prints: the log format and the terminal
+/// formats with or without times), a skipped line (blank, a '#' comment, a candump notice such as
+/// `DROPCOUNT: ...` or the tab-indented error classes `candump -e` prints under an error frame),
+/// or malformed.
+///
+/// Relative times (`candump -td` or `-tz`, "(000.000125)") look alike line by line: -tz counts
+/// from the first frame, -td from the frame before. At the first such line the file is read ahead
+/// (what is buffered, up to 4096 lines): if a relative time ever goes down, the times are -td
+/// deltas and are summed; otherwise they are -tz offsets and taken as given. Either way a frame's
+/// time is then nanoseconds since the capture's first frame.
 
 #include <cstdint>
 #include <string>
@@ -36,10 +45,24 @@ class CandumpFile {
   const LineCounts& counts() const { return counts_; }
   const LineReader& reader() const { return reader_; }
 
+  /// How relative times were read (none until the first relative time).
+  enum class RelativeTimes { none, offsets, deltas };
+  RelativeTimes relative_times() const { return relative_; }
+
+  /// The message for an input that is not empty but holds no frame: `FILE: no candump frame in
+  /// N lines` (an empty string when the input is empty or has frames).
+  std::string no_frame_error() const;
+
  private:
+  void relative_time(Frame& frame);
+  RelativeTimes look_ahead(std::int64_t first_ns);
+
   LineReader reader_;
   LineCounts counts_;
   std::string_view error_;
+  bool after_error_frame_ = false;
+  RelativeTimes relative_ = RelativeTimes::none;
+  std::int64_t delta_sum_ns_ = 0;
 };
 
 }  // namespace toolpose::can

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 
@@ -14,6 +15,9 @@ inline constexpr std::size_t kMaxFdLength = 64;
 inline constexpr std::size_t kInterfaceNameSize = 16;  ///< IFNAMSIZ, including the NUL
 inline constexpr std::uint32_t kMaxStandardId = 0x7FF;
 inline constexpr std::uint32_t kMaxExtendedId = 0x1FFFFFFF;
+/// The timestamp of a frame that has no time: a line of `candump vcan0`, which prints none.
+/// Poses made of such frames have no time either (docs/interface.md, "candump lines").
+inline constexpr std::int64_t kNoTimestamp = std::numeric_limits<std::int64_t>::min();
 
 struct Frame {
   /// 11-bit (standard) or 29-bit (extended) identifier; for error frames the error class bits.
@@ -29,7 +33,8 @@ struct Frame {
   bool fd = false;
   bool brs = false;  ///< FD bit-rate switch
   bool esi = false;  ///< FD error state indicator
-  std::int64_t timestamp_ns = 0;  ///< since the Unix epoch (or since the recording's zero)
+  /// Since the Unix epoch (or since the recording's zero); kNoTimestamp when the frame has none.
+  std::int64_t timestamp_ns = 0;
   std::array<char, kInterfaceNameSize> interface{};  ///< NUL-terminated
   std::array<std::uint8_t, kMaxFdLength> data{};
 

@@ -32,6 +32,11 @@ class LineReader {
   /// without a newline is still returned. Throws InputError on a read error.
   bool next(std::string_view& line);
 
+  /// The text after the line last returned that is already read (at least 64 KiB of it when the
+  /// file has that much), without consuming it: for looking ahead. Invalidates the line last
+  /// returned.
+  std::string_view buffered();
+
   /// 1-based number of the line last returned.
   std::uint64_t line_number() const { return line_number_; }
   /// Bytes of the (compressed) file consumed so far, and its size (0 when unknown, e.g. stdin).

@@ -9,12 +9,15 @@
 ///   At the end of the input the open cycle is formed.
 /// - frame: a pose on every frame that updates an axis.
 /// No pose exists until every axis has been seen. Time is the frames' own (recorded or kernel)
-/// time: nothing here reads a clock, so replay and tests are deterministic.
+/// time: nothing here reads a clock, so replay and tests are deterministic. A frame without time
+/// (can::kNoTimestamp, from a capture that printed none) never times a cycle out; a pose with
+/// such a sample has no time or skew (both kNoTimestamp) unless its other samples give one.
 
 #include <cstdint>
 #include <span>
 #include <vector>
 
+#include "toolpose/can/frame.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
 
 namespace toolpose::machine {
@@ -36,8 +39,8 @@ struct AxisState {
 /// A formed pose: its sequence number and times; the values are the assembler's axis states.
 struct FormedPose {
   std::uint64_t sequence;
-  std::int64_t time_ns;  ///< the newest sample's time
-  std::int64_t skew_ns;  ///< newest − oldest sample time
+  std::int64_t time_ns;  ///< the newest sample's time (kNoTimestamp when no sample has one)
+  std::int64_t skew_ns;  ///< newest − oldest sample time (kNoTimestamp when one has no time)
   std::span<const AxisState> axes;
 };
 
@@ -66,6 +69,11 @@ class PoseAssembler {
  private:
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
   void close_cycle();
+  // The cycle timeout has passed at t_ns (never for a frame or a cycle without time).
+  bool timed_out(std::int64_t t_ns) const {
+    return t_ns != can::kNoTimestamp && cycle_start_ns_ != can::kNoTimestamp &&
+           t_ns - cycle_start_ns_ >= options_.cycle_timeout_ns;
+  }
 
   AssemblerOptions options_;
   std::vector<AxisState> axes_;
@@ -83,7 +91,7 @@ void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> sam
                               OnPose&& on_pose) {
   FormedPose p;
   if (options_.pose_on == PoseOn::cycle && cycle_open_) {
-    bool repeat = t_ns - cycle_start_ns_ >= options_.cycle_timeout_ns;
+    bool repeat = timed_out(t_ns);
     for (const AxisSample& s : samples) repeat = repeat || reported_[s.axis];
     if (repeat && form(p)) on_pose(static_cast<const FormedPose&>(p));
   }
@@ -115,8 +123,7 @@ void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> sam
 template <class OnPose>
 void PoseAssembler::advance_to(std::int64_t t_ns, OnPose&& on_pose) {
   FormedPose p;
-  if (options_.pose_on == PoseOn::cycle && cycle_open_ &&
-      t_ns - cycle_start_ns_ >= options_.cycle_timeout_ns && form(p)) {
+  if (options_.pose_on == PoseOn::cycle && cycle_open_ && timed_out(t_ns) && form(p)) {
     on_pose(static_cast<const FormedPose&>(p));
   }
 }
