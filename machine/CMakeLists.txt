@@ -8,6 +8,7 @@ toolpose_library(machine
   src/pose_assembler.cpp
   src/pose_pipeline.cpp
   src/pose_json.cpp
+  src/units.cpp
 )
 target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json)
 toolpose_embed_text(toolpose_machine default_machine_json

@@ -12,4 +12,8 @@ std::shared_ptr<const machine::Machine> select_machine(const std::string& path) 
   return std::make_shared<const machine::Machine>(machine::load_machine_file(path));
 }
 
+void print_warnings(const std::vector<std::string>& warnings, std::ostream& err) {
+  for (const std::string& w : warnings) err << "toolpose: warning: " << w << '\n';
+}
+
 }  // namespace toolpose::tools

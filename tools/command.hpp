@@ -4,11 +4,16 @@
 #include <iosfwd>
 #include <memory>
 #include <stdexcept>
+#include <ostream>
 #include <string>
+#include <vector>
 
 #include "toolpose/machine/machine.hpp"
 
 namespace toolpose::tools {
+
+/// Writes a loaded setup's warnings to stderr, `toolpose: warning: ...` each.
+void print_warnings(const std::vector<std::string>& warnings, std::ostream& err);
 
 /// Exit codes of contract §5.
 enum class Exit : int { success = 0, failure = 1, usage = 2 };

@@ -15,10 +15,13 @@ using machine::append_number;
 using machine::append_string;
 
 void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
-  cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)")->required();
+  cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)");
   cmd.add_option("--dbc", o.dbc_path, "DBC file (default: the machine's)");
   cmd.add_option("--machine", o.machine_path, "Machine whose DBC to use (default: embedded)");
   cmd.add_flag("--all", o.all, "Also print frames of ids the DBC does not know (\"message\": null)");
+  cmd.add_flag("--check", o.check,
+               "Load the DBC (and the machine's axes) and print one JSON object: its messages, "
+               "signals and every warning; no FILE");
 }
 
 void append_decoded_frame(std::string& out, const can::Frame& f, const can::Message* m) {
@@ -66,12 +69,53 @@ void append_decoded_frame(std::string& out, const can::Frame& f, const can::Mess
   out += "}\n";
 }
 
+namespace {
+
+// decode --check: {"dbc", "messages", "signals", "warnings": [...]} (machine warnings included).
+Exit run_check(const DecodeOptions& o, const Io& io) {
+  std::string name = o.dbc_path;
+  std::shared_ptr<const can::Database> db;
+  std::vector<std::string> warnings;
+  if (!o.dbc_path.empty()) {
+    db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
+  } else {
+    machine::MachineSetup setup = machine::load_setup(o.machine_path);
+    db = setup.dbc;
+    name = setup.dbc_name;
+    for (const std::string& w : setup.decoder->warnings()) warnings.push_back(setup.machine->source + ": " + w);
+  }
+  for (const std::string& w : db->warnings) warnings.push_back(name + ":" + w);
+  std::size_t signals = 0;
+  for (const can::Message& m : db->messages) signals += m.signals.size();
+  std::string out = "{\"dbc\":";
+  append_string(out, name);
+  out += ",\"messages\":" + std::to_string(db->messages.size());
+  out += ",\"signals\":" + std::to_string(signals);
+  out += ",\"warnings\":[";
+  for (std::size_t k = 0; k < warnings.size(); ++k) {
+    if (k) out += ',';
+    append_string(out, warnings[k]);
+  }
+  out += "]}\n";
+  io.out << out;
+  return Exit::success;
+}
+
+}  // namespace
+
 Exit run_decode(const DecodeOptions& o, const Io& io) {
+  if (o.check) {
+    if (!o.file.empty()) throw UsageError("decode --check takes no FILE");
+    return run_check(o, io);
+  }
+  if (o.file.empty()) throw UsageError("decode: FILE is required (or --check)");
   std::shared_ptr<const can::Database> db;
   if (!o.dbc_path.empty()) {
     db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
   } else {
-    db = machine::load_setup(o.machine_path).dbc;
+    const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+    print_warnings(setup.warnings, io.err);
+    db = setup.dbc;
   }
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), false);

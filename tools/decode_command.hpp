@@ -1,5 +1,6 @@
 #pragma once
 /// `toolpose decode FILE [--dbc DBC] [--all]` — one JSON object per decoded frame.
+/// `toolpose decode --check [--dbc DBC | --machine FILE]` — what the DBC holds and its warnings.
 
 #include <string>
 
@@ -16,6 +17,7 @@ struct DecodeOptions {
   std::string dbc_path;
   std::string machine_path;
   bool all = false;
+  bool check = false;
 };
 
 void add_decode_options(CLI::App& cmd, DecodeOptions& options);

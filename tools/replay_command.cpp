@@ -90,6 +90,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   const machine::PipelineOptions pipeline_options =
       pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
   const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  print_warnings(setup.warnings, io.err);
   machine::PosePipeline pipeline(setup, pipeline_options);
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);

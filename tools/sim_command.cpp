@@ -191,6 +191,7 @@ Exit run_sim(const SimOptions& o, const Io& io) {
     throw UsageError("give either --out FILE or --can IFACE");
   }
   const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  print_warnings(setup.warnings, io.err);
   const machine::AxisDecoder check(*setup.machine, *setup.dbc);  // every axis mapped to a signal
   if (!o.out_path.empty()) {
     std::ofstream file;

@@ -3,7 +3,13 @@
 #include "dbc_lexer.hpp"
 
 #include <algorithm>
+#include <bitset>
+#include <cerrno>
 #include <charconv>
+#include <cstring>
+#include <optional>
+#include <tuple>
+#include <utility>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -30,19 +36,25 @@ bool is_section_keyword(std::string_view k) {
 constexpr std::uint32_t kExtendedFlag = 0x80000000u;
 constexpr std::uint64_t kIndependentSignals = 0xC0000000u;
 
-// Where each bit of a signal lies: the highest byte index it touches.
-bool signal_layout(const Signal& s, std::uint16_t& required_bytes) {
-  int last_byte = 0;
-  if (s.byte_order == ByteOrder::intel) {
-    last_byte = (s.start_bit + s.length - 1) / 8;
-  } else {
-    // Walk the sawtooth from the MSB down to the LSB.
-    int pos = s.start_bit;
-    for (int k = 1; k < s.length; ++k) {
+// Calls f(bit) for every bit of the signal, numbered as DBC numbers them (bit i is bit i % 8 of
+// byte i / 8): Intel upward from the start bit, Motorola down the sawtooth from its MSB.
+template <class F>
+void for_each_bit(const Signal& s, F&& f) {
+  int pos = s.start_bit;
+  for (int k = 0; k < s.length; ++k) {
+    f(pos);
+    if (s.byte_order == ByteOrder::intel) {
+      ++pos;
+    } else {
       pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
     }
-    last_byte = std::max(pos / 8, s.start_bit / 8);
   }
+}
+
+// The bytes a frame needs for the signal; false when it does not fit in 64.
+bool signal_layout(const Signal& s, std::uint16_t& required_bytes) {
+  int last_byte = 0;
+  for_each_bit(s, [&](int bit) { last_byte = std::max(last_byte, bit / 8); });
   if (last_byte >= 64) return false;
   required_bytes = static_cast<std::uint16_t>(last_byte + 1);
   return true;
@@ -56,6 +68,15 @@ double exact_divisor(double factor) {
 }
 
 class Parser {
+  struct ExtendedMux {  // one SG_MUL_VAL_, resolved once the whole file is read
+    Token at;
+    std::uint32_t id = 0;
+    bool extended = false;
+    std::string signal;
+    std::string selector;
+    std::vector<MuxRange> ranges;
+  };
+
  public:
   Parser(std::string_view text, const std::string& source) : lex_(text, source) { advance(); }
 
@@ -155,27 +176,36 @@ class Parser {
       return {id, true};
     }
     if (id > 0x1FFFFFFF) {
-      // Vector's VECTOR__INDEPENDENT_SIG_MSG (0xC0000000) holds signals that are in no frame.
-      if (raw == kIndependentSignals) return {id, true};
+      // Vector's VECTOR__INDEPENDENT_SIG_MSG (0xC0000000; some tools drop bit 31) holds signals
+      // that are in no frame: id 0x40000000 is above every CAN id, so no frame matches it.
+      if (raw == kIndependentSignals || raw == (kIndependentSignals & ~kExtendedFlag)) {
+        return {static_cast<std::uint32_t>(kIndependentSignals & ~kExtendedFlag), true};
+      }
       fail(at, "message id " + std::to_string(raw) + " is out of range");
     }
     return {id, extended};
   }
   void skip_to_semicolon() {
     while (tok_.kind != Tok::end && !at_punct(';')) advance();
-    if (tok_.kind == Tok::end) unexpected("';'");
-    advance();
+    end_statement();
+  }
+  // The ';' that ends a statement; a file that ends where only it is missing still loads.
+  void end_statement() {
+    if (tok_.kind == Tok::end) {
+      warn(prev_, "the file ends without the last ';'");
+      return;
+    }
+    expect_punct(';');
   }
   // Consumes the rest of the current line's tokens (for BS_ and the like).
   void skip_line(std::uint32_t line) {
     while (tok_.kind != Tok::end && tok_.line == line) advance();
   }
 
-  Message* message_by_id(const Token& at, std::uint32_t id, bool extended) {
+  Message* message_by_id(std::uint32_t id, bool extended) {
     for (Message& m : db_.messages) {
       if (m.id == id && m.extended == extended) return &m;
     }
-    (void)at;
     return nullptr;
   }
   Signal* signal_of(Message* m, std::string_view name) {
@@ -205,8 +235,9 @@ class Parser {
       skip_line(prev_.line);
     } else if (k == "BU_") {
       expect_punct(':');
-      // The node list ends with its line.
-      while (tok_.kind == Tok::ident && tok_.line == kw.line && !is_section_keyword(tok_.text)) {
+      // The node list ends with its line, or goes on over indented lines (some tools wrap it).
+      while (tok_.kind == Tok::ident && !is_section_keyword(tok_.text) &&
+             (tok_.line == prev_.line || tok_.column > 1)) {
         db_.nodes.push_back(ident("a node"));
       }
     } else if (k == "BO_") {
@@ -228,8 +259,10 @@ class Parser {
       attribute_value();
     } else if (k == "SIG_VALTYPE_") {
       signal_value_type();
+    } else if (k == "SG_MUL_VAL_") {
+      extended_multiplexing();
     } else if (is_section_keyword(k)) {
-      skip_to_semicolon();  // BO_TX_BU_, SG_MUL_VAL_, EV_, SIG_GROUP_, BA_REL_, ...
+      skip_to_semicolon();  // BO_TX_BU_, EV_, SIG_GROUP_, BA_REL_, ...
     } else {
       fail(kw, "unknown keyword '" + std::string(k) + "'");
     }
@@ -246,37 +279,42 @@ class Parser {
     m.size = static_cast<std::uint32_t>(unsigned_integer("the message size", 64));
     if (tok_.kind == Tok::ident && !is_section_keyword(tok_.text)) m.transmitter = ident("a node");
     std::vector<Token> signal_at;
+    std::vector<bool> bare;  // a bare `m`
     while (at_ident("SG_")) {
       advance();
       signal_at.push_back(tok_);
       m.signals.push_back(signal());
-      if (m.signals.back().mux == MuxRole::multiplexor) {
-        if (m.multiplexor >= 0) fail(prev_, "message '" + m.name + "' has two multiplexor signals");
+      bare.push_back(bare_m_);
+      if (m.signals.back().mux == MuxRole::multiplexor && !bare_m_ && m.multiplexor < 0) {
         m.multiplexor = static_cast<int>(m.signals.size() - 1);
       }
     }
     for (std::size_t k = 0; k < m.signals.size(); ++k) {
-      const Signal& s = m.signals[k];
-      if (s.mux == MuxRole::multiplexed && m.multiplexor < 0) {
-        fail(signal_at[k], "signal '" + s.name + "' of message '" + m.name +
-                        "' is multiplexed but the message has no multiplexor (M)");
+      if (!bare[k]) continue;
+      if (m.multiplexor >= 0) {
+        fail(signal_at[k], "signal '" + m.signals[k].name + "' of message '" + m.name +
+                               "' has a bare 'm' but the message has a multiplexor (M) already");
       }
+      m.multiplexor = static_cast<int>(k);  // a bare m: the multiplexor of a message without M
     }
-    if (message_by_id(id_at, m.id, m.extended)) {
+    if (message_by_id(m.id, m.extended)) {
       fail(id_at, "message id " + std::to_string(m.id) + " is defined twice");
     }
     db_.messages.push_back(std::move(m));
+    signal_at_.push_back(std::move(signal_at));
   }
 
   Signal signal() {
     Signal s;
-    const Token name_at = tok_;
+    bare_m_ = false;
     s.name = ident("a signal name");
     if (tok_.kind == Tok::ident) {
-      // Multiplexing: M, m<n> or m<n>M.
+      // Multiplexing: M, m<n>, m<n>M, or a bare m.
       const std::string_view t = tok_.text;
-      if (t == "M") {
+      if (t == "M" || t == "m") {
         s.mux = MuxRole::multiplexor;
+        s.selects = true;
+        bare_m_ = t == "m";
       } else if (t.size() >= 2 && t[0] == 'm' && digit(t[1])) {
         std::size_t end = 1;
         while (end < t.size() && digit(t[end])) ++end;
@@ -284,9 +322,12 @@ class Parser {
           fail(tok_, "bad multiplexer indicator '" + std::string(t) + "'");
         }
         s.mux = MuxRole::multiplexed;
-        std::from_chars(t.data() + 1, t.data() + end, s.mux_value);
+        s.selects = end != t.size();  // m<n>M: selected, and a multiplexor itself
+        if (std::from_chars(t.data() + 1, t.data() + end, s.mux_value).ec != std::errc()) {
+          fail(tok_, "multiplexer value in '" + std::string(t) + "' is out of range");
+        }
       } else {
-        unexpected("':' or a multiplexer indicator (M, m<n>)");
+        unexpected("':' or a multiplexer indicator (M, m<n>, m<n>M)");
       }
       advance();
     }
@@ -335,18 +376,16 @@ class Parser {
     if (!signal_layout(s, s.required_bytes)) {
       fail(start_at, "signal '" + s.name + "' does not fit in 64 bytes");
     }
-    (void)name_at;
     return s;
   }
 
   std::vector<ValueDescription> value_list() {
     std::vector<ValueDescription> v;
-    while (!at_punct(';')) {
-      if (tok_.kind == Tok::end) unexpected("';'");
+    while (!at_punct(';') && tok_.kind != Tok::end) {
       const std::int64_t value = signed_integer("a value");
       v.push_back({value, string_literal("a value description string")});
     }
-    advance();
+    end_statement();
     std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.value < b.value; });
     return v;
   }
@@ -365,7 +404,7 @@ class Parser {
       const auto [id, extended] = message_id();
       std::string name = sig ? ident("a signal name") : "";
       std::string text = string_literal("a comment");
-      Message* m = message_by_id(at, id, extended);
+      Message* m = message_by_id(id, extended);
       if (!m) {
         warn(at, "comment for unknown message id " + std::to_string(id) + " ignored");
       } else if (!sig) {
@@ -381,7 +420,7 @@ class Parser {
     } else {
       unexpected("a comment string or BU_, BO_, SG_, EV_");
     }
-    expect_punct(';');
+    end_statement();
   }
 
   void value_descriptions() {
@@ -393,7 +432,7 @@ class Parser {
     const auto [id, extended] = message_id();
     const std::string name = ident("a signal name");
     std::vector<ValueDescription> values = value_list();
-    Message* m = message_by_id(at, id, extended);
+    Message* m = message_by_id(id, extended);
     Signal* s = signal_of(m, name);
     if (!m) {
       warn(at, "value descriptions for unknown message id " + std::to_string(id) + " ignored");
@@ -411,13 +450,12 @@ class Parser {
     if (tok_.kind == Tok::ident) d.object = ident("an object type");
     d.name = string_literal("the attribute name");
     std::string type;
-    while (!at_punct(';')) {
-      if (tok_.kind == Tok::end) unexpected("';'");
+    while (!at_punct(';') && tok_.kind != Tok::end) {
       if (!type.empty() && !(tok_.kind == Tok::punct && tok_.text == ",")) type += ' ';
       type += tok_.kind == Tok::string ? "\"" + std::string(tok_.text) + "\"" : std::string(tok_.text);
       advance();
     }
-    advance();
+    end_statement();
     d.type = std::move(type);
     if (relation) d.object = "REL:" + d.object;
     db_.attribute_definitions.push_back(std::move(d));
@@ -436,7 +474,7 @@ class Parser {
   void attribute_default() {
     const std::string name = string_literal("the attribute name");
     const std::string value = attribute_literal();
-    expect_punct(';');
+    end_statement();
     for (AttributeDefinition& d : db_.attribute_definitions) {
       if (d.name == name) d.default_value = value;
     }
@@ -451,13 +489,17 @@ class Parser {
       const auto [id, extended] = message_id();
       const std::string signal = sig ? ident("a signal name") : "";
       const std::string value = attribute_literal();
-      expect_punct(';');
-      Message* m = message_by_id(at, id, extended);
-      if (!m) return;  // attributes of unknown messages carry no meaning for decoding
-      if (!sig) {
+      end_statement();
+      Message* m = message_by_id(id, extended);
+      if (!m) {
+        warn(at, "attribute '" + name + "' for unknown message id " + std::to_string(id) + " ignored");
+      } else if (!sig) {
         m->attributes[name] = value;
       } else if (Signal* s = signal_of(m, signal)) {
         s->attributes[name] = value;
+      } else {
+        warn(at, "attribute '" + name + "' for unknown signal '" + signal + "' of message '" + m->name +
+                     "' ignored");
       }
       return;
     }
@@ -466,7 +508,7 @@ class Parser {
       return;
     }
     db_.attributes[name] = attribute_literal();
-    expect_punct(';');
+    end_statement();
   }
 
   void signal_value_type() {
@@ -476,8 +518,8 @@ class Parser {
     if (at_punct(':')) advance();
     const Token type_at = tok_;
     const std::uint64_t type = unsigned_integer("the value type (0, 1 or 2)", 3);
-    expect_punct(';');
-    Signal* s = signal_of(message_by_id(at, id, extended), name);
+    end_statement();
+    Signal* s = signal_of(message_by_id(id, extended), name);
     if (!s) fail(at, "SIG_VALTYPE_ for unknown signal '" + name + "'");
     if (type == 1) {
       if (s->length != 32) fail(type_at, "float signal '" + name + "' must be 32 bits long");
@@ -490,12 +532,175 @@ class Parser {
     }
   }
 
-  void finish() {}
+  // SG_MUL_VAL_ MESSAGE_ID SIGNAL MULTIPLEXOR LOW-HIGH[, LOW-HIGH]... ;
+  void extended_multiplexing() {
+    ExtendedMux e;
+    e.at = tok_;
+    std::tie(e.id, e.extended) = message_id();
+    e.signal = ident("a signal name");
+    e.selector = ident("the multiplexor signal's name");
+    while (!at_punct(';') && tok_.kind != Tok::end) {
+      if (at_punct(',')) {
+        advance();
+        continue;
+      }
+      const Token range_at = tok_;
+      MuxRange r{};
+      r.low = signed_integer("a range like 2-5");
+      // `2-5` lexes as the numbers 2 and -5; `2 - 5` as 2, '-', 5.
+      if (tok_.kind == Tok::number && tok_.text.front() == '-') {
+        r.high = -signed_integer("the end of the range");
+      } else {
+        expect_punct('-');
+        r.high = signed_integer("the end of the range");
+      }
+      if (r.high < r.low) fail(range_at, "multiplexor range ends before it starts");
+      e.ranges.push_back(r);
+    }
+    end_statement();
+    if (e.ranges.empty()) fail(e.at, "SG_MUL_VAL_ for '" + e.signal + "' gives no value range");
+    extended_mux_.push_back(std::move(e));
+  }
+
+  // What the whole file says about each message: multiplexing, long names, layout checks.
+  void finish() {
+    for (const ExtendedMux& e : extended_mux_) resolve_extended(e);
+    for (std::size_t mi = 0; mi < db_.messages.size(); ++mi) {
+      Message& m = db_.messages[mi];
+      const std::vector<Token>& at = signal_at_[mi];
+      for (std::size_t k = 0; k < m.signals.size(); ++k) resolve_selector(m, k, at[k]);
+      check_chains(m, at);
+      apply_long_names(m);
+      check_names(m, at);
+      check_layout(m, at);
+    }
+  }
+
+  void resolve_extended(const ExtendedMux& e) {
+    Message* m = message_by_id(e.id, e.extended);
+    if (!m) {
+      warn(e.at, "SG_MUL_VAL_ for unknown message id " + std::to_string(e.id) + " ignored");
+      return;
+    }
+    Signal* s = signal_of(m, e.signal);
+    Signal* sel = signal_of(m, e.selector);
+    if (!s || !sel) {
+      warn(e.at, "SG_MUL_VAL_ for unknown signal '" + (s ? e.selector : e.signal) + "' of message '" +
+                     m->name + "' ignored");
+      return;
+    }
+    if (s == sel) fail(e.at, "SG_MUL_VAL_: signal '" + e.signal + "' cannot select itself");
+    if (!s->selected_on.empty()) fail(e.at, "SG_MUL_VAL_ for signal '" + e.signal + "' given twice");
+    s->mux = MuxRole::multiplexed;
+    s->selector = static_cast<int>(sel - m->signals.data());
+    s->selected_on = e.ranges;
+    sel->selects = true;
+    if (sel->mux == MuxRole::none) sel->mux = MuxRole::multiplexor;
+  }
+
+  // m<n> without SG_MUL_VAL_: selected by the message's one top-level multiplexor on n.
+  void resolve_selector(Message& m, std::size_t k, const Token& at) {
+    Signal& s = m.signals[k];
+    if (s.mux != MuxRole::multiplexed || s.selector >= 0) return;
+    int top = -1;
+    int tops = 0;
+    for (std::size_t j = 0; j < m.signals.size(); ++j) {
+      if (m.signals[j].selects && m.signals[j].mux == MuxRole::multiplexor) {
+        if (top < 0) top = static_cast<int>(j);
+        ++tops;
+      }
+    }
+    if (tops == 0) {
+      fail(at, "signal '" + s.name + "' of message '" + m.name +
+                   "' is multiplexed but the message has no multiplexor (M)");
+    }
+    if (tops > 1) {
+      fail(at, "signal '" + s.name + "' of message '" + m.name +
+                   "' is multiplexed, the message has several multiplexors, and no SG_MUL_VAL_ says which selects it");
+    }
+    s.selector = top;
+    s.selected_on = {{s.mux_value, s.mux_value}};
+  }
+
+  void check_chains(const Message& m, const std::vector<Token>& at) {
+    for (std::size_t k = 0; k < m.signals.size(); ++k) {
+      std::size_t steps = 0;
+      for (int cur = m.signals[k].selector; cur >= 0; cur = m.signals[static_cast<std::size_t>(cur)].selector) {
+        if (++steps > m.signals.size()) {
+          fail(at[k], "signal '" + m.signals[k].name + "' of message '" + m.name +
+                          "': its multiplexors select each other in a cycle");
+        }
+      }
+    }
+  }
+
+  void apply_long_names(Message& m) {
+    auto long_name = [](const auto& attributes, std::string_view key) -> std::string {
+      const auto it = attributes.find(key);
+      return it == attributes.end() ? std::string() : it->second;
+    };
+    if (std::string n = long_name(m.attributes, "SystemMessageLongSymbol"); !n.empty() && n != m.name) {
+      m.short_name = std::exchange(m.name, std::move(n));
+    }
+    for (Signal& s : m.signals) {
+      if (std::string n = long_name(s.attributes, "SystemSignalLongSymbol"); !n.empty() && n != s.name) {
+        s.short_name = std::exchange(s.name, std::move(n));
+      }
+    }
+  }
+
+  void check_names(const Message& m, const std::vector<Token>& at) {
+    for (std::size_t k = 0; k < m.signals.size(); ++k) {
+      for (std::size_t j = 0; j < k; ++j) {
+        if (m.signals[j].name == m.signals[k].name) {
+          fail(at[k], "message '" + m.name + "' has two signals named '" + m.signals[k].name + "'");
+        }
+      }
+    }
+  }
+
+  // Signals that can be in one frame at once and share bits, or that reach past the message.
+  void check_layout(const Message& m, const std::vector<Token>& at) {
+    if (m.id == (kIndependentSignals & ~kExtendedFlag)) return;  // on no bus: no layout
+    std::vector<std::bitset<512>> bits(m.signals.size());
+    for (std::size_t k = 0; k < m.signals.size(); ++k) {
+      const Signal& s = m.signals[k];
+      for_each_bit(s, [&](int b) { bits[k].set(static_cast<std::size_t>(b)); });
+      if (s.required_bytes > m.size) {
+        warn(at[k], "signal '" + s.name + "' reaches byte " + std::to_string(s.required_bytes - 1) +
+                        " of message '" + m.name + "', which is " + std::to_string(m.size) + " bytes long");
+      }
+      for (std::size_t j = 0; j < k; ++j) {
+        if ((bits[j] & bits[k]).any() && may_coexist(m, j, k)) {
+          warn(at[k], "signals '" + m.signals[j].name + "' and '" + s.name + "' of message '" + m.name +
+                          "' share bits");
+        }
+      }
+    }
+  }
+
+  // False when some multiplexor on both chains selects the two on disjoint values.
+  static bool may_coexist(const Message& m, std::size_t a, std::size_t b) {
+    for (const Signal* x = &m.signals[a]; x->selector >= 0; x = &m.signals[static_cast<std::size_t>(x->selector)]) {
+      for (const Signal* y = &m.signals[b]; y->selector >= 0; y = &m.signals[static_cast<std::size_t>(y->selector)]) {
+        if (x->selector != y->selector) continue;
+        bool overlap = false;
+        for (const MuxRange& r : x->selected_on) {
+          for (const MuxRange& q : y->selected_on) overlap = overlap || (r.low <= q.high && q.low <= r.high);
+        }
+        if (!overlap) return false;
+      }
+    }
+    return true;
+  }
 
   Lexer lex_;
   Token tok_;
   Token prev_;
   Database db_;
+  bool bare_m_ = false;  // the signal just read had a bare `m`
+  std::vector<std::vector<Token>> signal_at_;  // where each message's signals are, for messages
+  std::vector<ExtendedMux> extended_mux_;
 };
 
 }  // namespace
@@ -509,6 +714,9 @@ const std::string* Signal::label_for(std::int64_t raw) const {
 const Signal* Message::find_signal(std::string_view signal_name) const {
   for (const Signal& s : signals) {
     if (s.name == signal_name) return &s;
+  }
+  for (const Signal& s : signals) {
+    if (!s.short_name.empty() && s.short_name == signal_name) return &s;
   }
   return nullptr;
 }
@@ -524,16 +732,100 @@ const Message* Database::find_message(std::string_view message_name) const {
   for (const Message& m : messages) {
     if (m.name == message_name) return &m;
   }
+  for (const Message& m : messages) {
+    if (!m.short_name.empty() && m.short_name == message_name) return &m;
+  }
   return nullptr;
 }
 
+namespace {
+
+// The length of the valid UTF-8 sequence at s[i], 0 when there is none.
+std::size_t utf8_sequence(std::string_view s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned c = b(i);
+  std::size_t n;
+  unsigned min;
+  if (c < 0x80) return 1;
+  if (c >= 0xC2 && c <= 0xDF) {
+    n = 2, min = 0x80;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    n = 3, min = 0x800;
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    n = 4, min = 0x10000;
+  } else {
+    return 0;
+  }
+  if (i + n > s.size()) return 0;
+  unsigned cp = c & (0x7F >> n);
+  for (std::size_t k = 1; k < n; ++k) {
+    if ((b(i + k) & 0xC0) != 0x80) return 0;
+    cp = cp << 6 | (b(i + k) & 0x3F);
+  }
+  if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
+  return n;
+}
+
+// Windows-1252's 0x80–0x9F; the five bytes it leaves undefined keep their C1 code points.
+constexpr char16_t kCp1252High[32] = {
+    0x20AC, 0x0081, 0x201A, 0x0192, 0x201E, 0x2026, 0x2020, 0x2021, 0x02C6, 0x2030, 0x0160,
+    0x2039, 0x0152, 0x008D, 0x017D, 0x008F, 0x0090, 0x2018, 0x2019, 0x201C, 0x201D, 0x2022,
+    0x2013, 0x2014, 0x02DC, 0x2122, 0x0161, 0x203A, 0x0153, 0x009D, 0x017E, 0x0178};
+
+void append_utf8(std::string& out, unsigned cp) {
+  if (cp < 0x80) {
+    out += static_cast<char>(cp);
+  } else if (cp < 0x800) {
+    out += static_cast<char>(0xC0 | cp >> 6);
+    out += static_cast<char>(0x80 | (cp & 0x3F));
+  } else {
+    out += static_cast<char>(0xE0 | cp >> 12);
+    out += static_cast<char>(0x80 | (cp >> 6 & 0x3F));
+    out += static_cast<char>(0x80 | (cp & 0x3F));
+  }
+}
+
+}  // namespace
+
+std::string dbc_text_as_utf8(std::string_view text, bool& converted) {
+  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);  // a UTF-8 byte-order mark
+  converted = false;
+  for (std::size_t i = 0; i < text.size();) {
+    const std::size_t n = utf8_sequence(text, i);
+    if (n == 0) {
+      converted = true;
+      break;
+    }
+    i += n;
+  }
+  if (!converted) return std::string(text);
+  std::string out;
+  out.reserve(text.size() + text.size() / 8);
+  for (char ch : text) {
+    const unsigned c = static_cast<unsigned char>(ch);
+    append_utf8(out, c >= 0x80 && c < 0xA0 ? kCp1252High[c - 0x80] : c);
+  }
+  return out;
+}
+
 Database parse_dbc(std::string_view text, const std::string& source_name) {
+  // Most DBC files are plain ASCII or UTF-8 and are parsed where they lie; others are converted.
+  std::optional<std::string> utf8;
+  bool ascii = true;
+  for (char c : text) ascii = ascii && static_cast<unsigned char>(c) < 0x80;
+  if (!ascii) {
+    bool converted = false;
+    utf8 = dbc_text_as_utf8(text, converted);
+    Database db = Parser(*utf8, source_name).parse();
+    if (converted) db.warnings.insert(db.warnings.begin(), "1:1: the text is not UTF-8: read as Windows-1252");
+    return db;
+  }
   return Parser(text, source_name).parse();
 }
 
 Database load_dbc_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw DbcError(path + ": cannot open DBC file");
+  if (!in) throw DbcError(path + ": cannot open DBC file: " + std::strerror(errno));
   std::ostringstream text;
   text << in.rdbuf();
   return parse_dbc(text.str(), path);

@@ -1,9 +1,11 @@
 #include "toolpose/machine/axis_decoder.hpp"
 
 #include <algorithm>
+#include <charconv>
 
 #include "toolpose/can/decode.hpp"
 #include "toolpose/machine/machine_file.hpp"
+#include "toolpose/machine/units.hpp"
 
 namespace toolpose::machine {
 namespace {
@@ -14,6 +16,69 @@ std::uint32_t key_of(std::uint32_t id, bool extended) {
 
 [[noreturn]] void fail(const Machine& m, const std::string& path, const std::string& why) {
   throw InputFileError(m.source + ": " + path + ": " + why);
+}
+
+// Edit distance, case-insensitive (Levenshtein, one row).
+std::size_t distance(std::string_view a, std::string_view b) {
+  auto lower = [](char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; };
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// " (closest: A, B, C)": the three signal names of the DBC nearest to `name`.
+std::string closest_signals(const can::Database& db, std::string_view name) {
+  std::vector<std::pair<std::size_t, const std::string*>> all;
+  for (const can::Message& m : db.messages) {
+    for (const can::Signal& s : m.signals) all.push_back({distance(name, s.name), &s.name});
+  }
+  if (all.empty()) return " (the DBC has no signals)";
+  std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::string out = " (closest: ";
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, all.size()); ++k) out += (k ? ", " : "") + *all[k].second;
+  return out + ")";
+}
+
+std::string shortest(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, end);
+}
+
+// The signal's unit against the joint's: refused when both are lengths or angles that differ
+// (or one is a length and the other an angle) unless the file gave a scale; a warning when the
+// signal's unit is neither.
+void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a, const can::Signal& s,
+                 std::vector<std::string>& warnings) {
+  const auto joint_unit = length_or_angle_unit(joint.unit);
+  if (!joint_unit || s.unit.empty()) return;  // quaternion components; a unit-less signal
+  const std::string path = "axes." + joint.name;
+  const auto signal_unit = length_or_angle_unit(s.unit);
+  if (!signal_unit) {
+    warnings.push_back(path + ": signal " + s.name + " is in '" + s.unit + "', which is neither a length nor an angle (joint " +
+                       joint.name + " is in " + joint.unit + ")");
+    return;
+  }
+  if (a.scale_given) return;
+  if (signal_unit->quantity != joint_unit->quantity) {
+    fail(m, path, "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit + ": " +
+                      (signal_unit->quantity == Quantity::length ? "a length" : "an angle") + " cannot drive " +
+                      (joint_unit->quantity == Quantity::length ? "a length" : "an angle") +
+                      "; give \"scale\" if the DBC's unit is wrong");
+  }
+  if (signal_unit->to_interface != joint_unit->to_interface) {
+    fail(m, path, "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
+                      ": give \"scale\": " + shortest(signal_unit->to_interface / joint_unit->to_interface));
+  }
 }
 
 }  // namespace
@@ -34,7 +99,8 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
       if (!message) fail(m, path, "no message '" + it->message + "' in the DBC");
       signal = message->find_signal(it->signal);
       if (!signal) {
-        fail(m, path, "message '" + it->message + "' has no signal '" + it->signal + "'");
+        fail(m, path, "message '" + it->message + "' has no signal '" + it->signal + "'" +
+                          closest_signals(db, it->signal));
       }
     } else {
       for (const can::Message& candidate : db.messages) {
@@ -47,8 +113,16 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
           signal = s;
         }
       }
-      if (!signal) fail(m, path, "no signal '" + it->signal + "' in the DBC");
+      if (!signal) fail(m, path, "no signal '" + it->signal + "' in the DBC" + closest_signals(db, it->signal));
     }
+    for (std::size_t k = 0; k < bound_.size(); ++k) {
+      if (bound_[k].signal == signal) {
+        fail(m, path, "signal " + signal->name + " is bound to joint " + m.values[k].name +
+                          " already: two joints cannot be bound to one signal");
+      }
+    }
+    check_units(m, m.values[v], *it, *signal, warnings_);
+    bound_.push_back({message, signal, it->scale, it->offset});
     const std::uint32_t key = key_of(message->id, message->extended);
     auto entry = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.key == key; });
     if (entry == entries_.end()) {
@@ -117,13 +191,18 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
   if (path.empty() && machine_path.empty()) {
     s.dbc = std::shared_ptr<const can::Database>(std::shared_ptr<const can::Database>{}, &can::default_dbc());
     s.dbc_name = "<embedded mill-turn.dbc>";
-    return s;
-  }
-  if (path.empty()) {
+  } else if (path.empty()) {
     throw InputFileError(s.machine->source + ": can: missing: no can.dbc names the DBC file");
+  } else {
+    s.dbc = std::make_shared<const can::Database>(can::load_dbc_file(path));
+    s.dbc_name = path;
   }
-  s.dbc = std::make_shared<const can::Database>(can::load_dbc_file(path));
-  s.dbc_name = path;
+  s.decoder = std::make_shared<const AxisDecoder>(*s.machine, *s.dbc);
+  for (const std::string& w : s.decoder->warnings()) s.warnings.push_back(s.machine->source + ": " + w);
+  if (!s.dbc->warnings.empty()) {
+    s.warnings.push_back(s.dbc_name + ": " + std::to_string(s.dbc->warnings.size()) +
+                         " warnings (toolpose decode --check --dbc FILE lists them)");
+  }
   return s;
 }
 

@@ -216,6 +216,7 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
       a.signal = signal;
     }
     a.scale = r.number_or(spec, path, "scale", 1);
+    a.scale_given = spec.contains("scale");
     a.offset = r.number_or(spec, path, "offset", 0);
     m.axes.push_back(std::move(a));
   }

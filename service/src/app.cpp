@@ -48,6 +48,7 @@ int run_service(const ServiceOptions& o) {
   machine::PipelineOptions pipeline_options;
   try {
     setup = machine::load_setup(o.machine_path);
+    for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
   } catch (const std::exception& e) {

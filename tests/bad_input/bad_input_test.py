@@ -60,7 +60,10 @@ class Catalogue(unittest.TestCase):
         for c in (c for c in CASES if c["kind"] == "machine"):
             with self.subTest(c["name"]):
                 path = os.path.join(BAD, c["file"])
-                r = run("fk", "--machine", path, "X=1", "Y=1", "C=1")
+                if c.get("command") == "replay":  # refused once the DBC is read: its axes
+                    r = run("replay", os.devnull, "--machine", path)
+                else:
+                    r = run("fk", "--machine", path, "X=1", "Y=1", "C=1")
                 self.assertEqual(r.returncode, 1)
                 sep = ":" if c.get("located") else ": "
                 self.assertEqual(r.stderr, f"toolpose: {path}{sep}{c['reason']}\n")

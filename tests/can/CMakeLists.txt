@@ -6,3 +6,9 @@ toolpose_add_test(time_format_test LIBS toolpose::can)
 toolpose_add_test(socketcan_source_test LIBS toolpose::can)
 toolpose_add_test(replay_source_test LIBS toolpose::can)
 toolpose_add_test(candump_styles_test LIBS toolpose::can DEFINITIONS TOOLPOSE_CANDUMP_STYLES="${PROJECT_SOURCE_DIR}/tests/data/candump-styles")
+toolpose_add_test(dbc_fixtures_test LIBS toolpose::can DEFINITIONS TOOLPOSE_DBC_FIXTURES="${PROJECT_SOURCE_DIR}/tests/data/dbc-fixtures")
+# A second DBC implementation (Debian's python3-canmatrix) decoding the same frames.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME can.dbc_against_canmatrix COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dbc_canmatrix_test.py)
+set_tests_properties(can.dbc_against_canmatrix PROPERTIES
+  ENVIRONMENT "TOOLPOSE=$<TARGET_FILE:toolpose>;TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 300)

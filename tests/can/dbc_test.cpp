@@ -151,7 +151,35 @@ TEST(Dbc, ErrorsGiveLineAndColumn) {
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S : 500|32@1+ (1,0) [0|0] \"\" X\n"),
             "bad.dbc:2:10: signal 'S' does not fit in 64 bytes");
   EXPECT_EQ(error_of("BO_ 4294967296 M: 8 X\n"), "bad.dbc:1:5: a message id '4294967296' is out of range");
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\nBA_ \"A\" BO_ 1 5\n"), "bad.dbc:3:1: expected ';', got end of file");
+  // A file cut off where the meaning is not clear (a value without its description).
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\nVAL_ 1 S 0 \"a\" 1\n"),
+            "bad.dbc:3:1: expected a value description string, got end of file");
+}
+
+TEST(Dbc, AmbiguousFilesAreRefused) {
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n SG_ S : 8|8@1+ (1,0) [0|0] \"\" X\n"),
+            "bad.dbc:3:6: message 'M' has two signals named 'S'");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B M : 4|4@1+ (1,0) [0|0] \"\" X\n"
+                     " SG_ S m1 : 8|8@1+ (1,0) [0|0] \"\" X\n"),
+            "bad.dbc:4:6: signal 'S' of message 'M' is multiplexed, the message has several multiplexors, "
+            "and no SG_MUL_VAL_ says which selects it");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m : 4|4@1+ (1,0) [0|0] \"\" X\n"),
+            "bad.dbc:3:6: signal 'B' of message 'M' has a bare 'm' but the message has a multiplexor (M) already");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A m1M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m2M : 4|4@1+ (1,0) [0|0] \"\" X\n"
+                     "SG_MUL_VAL_ 1 A B 1-1;\nSG_MUL_VAL_ 1 B A 2-2;\n"),
+            "bad.dbc:2:6: signal 'A' of message 'M': its multiplexors select each other in a cycle");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m1 : 4|4@1+ (1,0) [0|0] \"\" X\n"
+                     "SG_MUL_VAL_ 1 B A 5-2;\n"),
+            "bad.dbc:4:19: multiplexor range ends before it starts");
+}
+
+TEST(Dbc, ExtendedMultiplexingOfUnknownThingsIsAWarning) {
+  const Database db = parse_dbc("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n"
+                                "SG_MUL_VAL_ 1 Nope A 1-1;\nSG_MUL_VAL_ 9 B A 1-1;\n",
+                                "w.dbc");
+  EXPECT_EQ(db.warnings, (std::vector<std::string>{
+                             "3:13: SG_MUL_VAL_ for unknown signal 'Nope' of message 'M' ignored",
+                             "4:13: SG_MUL_VAL_ for unknown message id 9 ignored"}));
 }
 
 TEST(Dbc, ReferencesToUndefinedThingsAreWarnings) {

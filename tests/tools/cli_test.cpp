@@ -92,7 +92,7 @@ TEST(Cli, CanCommandsReportBadInput) {
   EXPECT_EQ(r.exit_code, 2);
   r = test::run_command(kExe + " decode /dev/null --dbc /nonexistent.dbc");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_EQ(r.err, "toolpose: /nonexistent.dbc: cannot open DBC file\n");
+  EXPECT_EQ(r.err, "toolpose: /nonexistent.dbc: cannot open DBC file: No such file or directory\n");
   r = test::run_command(kExe + " sim flat --can nosuchcan0 --duration 0.01");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("nosuchcan0: "), std::string::npos) << r.err;

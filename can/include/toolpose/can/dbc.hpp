@@ -1,13 +1,23 @@
 #pragma once
 /// A DBC database (the CAN world's signal description format) and its importer.
 ///
-/// Supported: VERSION, NS_, BS_, BU_, BO_ (extended ids by bit 31), SG_ with multiplexor `M`,
-/// multiplexed `m<n>` (and `m<n>M`, read as multiplexed by n), CM_ for the database, nodes,
-/// messages and signals, VAL_ and VAL_TABLE_, BA_DEF_ / BA_DEF_DEF_ / BA_ (kept as text),
-/// SIG_VALTYPE_ (IEEE float and double). Other sections (BO_TX_BU_, SG_MUL_VAL_, EV_, SIG_GROUP_,
-/// ...) are skipped up to their closing ';'. Errors name the file, line and column.
+/// Supported: VERSION, NS_, BS_, BU_ (continued on indented lines), BO_ (extended ids by bit 31),
+/// SG_ with multiplexing — `M` (a multiplexor), `m<n>` (selected when the multiplexor is n),
+/// `m<n>M` (both: a cascaded multiplexor), a bare `m` (the multiplexor of a message without `M`)
+/// and extended multiplexing, SG_MUL_VAL_ (which multiplexor selects a signal, on which value
+/// ranges; several multiplexors in one message) — CM_ for the database, nodes, messages and
+/// signals, VAL_ and VAL_TABLE_, BA_DEF_ / BA_DEF_DEF_ / BA_ (kept as text; the long names
+/// SystemMessageLongSymbol and SystemSignalLongSymbol become the names), SIG_VALTYPE_ (IEEE float
+/// and double). Other sections (BO_TX_BU_, EV_, SIG_GROUP_, ...) are skipped up to their closing
+/// ';'. A file that ends where only the last ';' is missing loads (with a warning).
+/// Text that is not UTF-8 is read as Windows-1252, the code page most DBC editors write, so that
+/// every name, unit and comment is UTF-8 ("ä" stays "ä").
+/// Errors name the file, line and column; warnings (Database::warnings) say what loads but is
+/// suspect: references to undefined messages or signals, signals that overlap in a message or
+/// reach past its declared length. A signal name used twice in one message is an error.
 /// Ids above 0x7FF without the extended flag (bit 31) are taken as extended, as several tools
-/// write them; Vector's VECTOR__INDEPENDENT_SIG_MSG (0xC0000000) is kept but matches no frame.
+/// write them; Vector's VECTOR__INDEPENDENT_SIG_MSG (0xC0000000: id 0x40000000 with the extended
+/// flag; signals that are on no bus) is kept but matches no frame.
 
 #include <cstdint>
 #include <map>
@@ -34,7 +44,15 @@ enum class ByteOrder {
 
 enum class ValueType { unsigned_integer, signed_integer, float32, float64 };
 
+/// none: always present; multiplexor: selects other signals and is itself always present (`M`);
+/// multiplexed: present when its selector has one of its values (`m<n>`, `m<n>M`, SG_MUL_VAL_).
 enum class MuxRole { none, multiplexor, multiplexed };
+
+/// Selector values, inclusive: `m3` is {3, 3}; SG_MUL_VAL_ `2-5` is {2, 5}.
+struct MuxRange {
+  std::int64_t low;
+  std::int64_t high;
+};
 
 struct ValueDescription {
   std::int64_t value;
@@ -54,7 +72,12 @@ struct Signal {
   std::string unit;
   std::vector<std::string> receivers;
   MuxRole mux = MuxRole::none;
-  std::int64_t mux_value = 0;  ///< for multiplexed signals
+  std::int64_t mux_value = 0;  ///< for multiplexed signals: the n of m<n>
+  bool selects = false;        ///< a multiplexor (M, m<n>M, bare m): other signals depend on it
+  int selector = -1;           ///< multiplexed: the index in its message of the signal selecting it
+  std::vector<MuxRange> selected_on;  ///< multiplexed: the selector values that select it
+  /// The name in SG_ when a long name (BA_ "SystemSignalLongSymbol") replaced it, else empty.
+  std::string short_name;
   std::string comment;
   std::vector<ValueDescription> values;  ///< sorted by value
   std::map<std::string, std::string, std::less<>> attributes;
@@ -82,8 +105,10 @@ struct Message {
   std::vector<Signal> signals;
   std::string comment;
   std::map<std::string, std::string, std::less<>> attributes;
-  int multiplexor = -1;  ///< index of the multiplexor signal, −1 if none
+  int multiplexor = -1;  ///< index of the (first) top-level multiplexor signal, −1 if none
+  std::string short_name;  ///< the name in BO_ when a long name replaced it, else empty
 
+  /// By name, or by the short name of a signal that has a long one.
   const Signal* find_signal(std::string_view name) const;
 };
 
@@ -103,14 +128,20 @@ struct Database {
   std::map<std::string, std::vector<ValueDescription>, std::less<>> value_tables;
   std::vector<AttributeDefinition> attribute_definitions;
   std::map<std::string, std::string, std::less<>> attributes;  ///< database-level BA_
-  /// `LINE:COLUMN: what` for references the file makes to messages or signals it never
-  /// defines (comments, value descriptions): ignored, but not silently.
+  /// `LINE:COLUMN: what` for what loads but is suspect: references to messages or signals the
+  /// file never defines (ignored, but not silently), signals that overlap or reach past their
+  /// message's length, a missing last ';', text read as Windows-1252.
   std::vector<std::string> warnings;
 
   /// The message with this id, or nullptr.
   const Message* find_message(std::uint32_t id, bool extended) const;
+  /// By name, or by the short name of a message that has a long one.
   const Message* find_message(std::string_view name) const;
 };
+
+/// Text as UTF-8: valid UTF-8 as it is (without a byte-order mark), anything else read as
+/// Windows-1252. `converted` tells which.
+std::string dbc_text_as_utf8(std::string_view text, bool& converted);
 
 /// Parses DBC text; `source_name` names it in errors. Throws DbcError.
 Database parse_dbc(std::string_view text, const std::string& source_name);

@@ -78,14 +78,27 @@ struct SignalValue {
   const std::string* label = nullptr;  ///< the value description, if any
 };
 
-/// Decodes one signal of a message. Checks the length, and for multiplexed signals the
-/// multiplexor's value.
+/// Whether a multiplexed signal is present: every selector up its chain (a cascaded multiplexor
+/// is itself selected) has one of the values that select the signal below it.
+inline DecodeStatus selected(const Message& m, const Signal& s, std::span<const std::uint8_t> p) {
+  for (const Signal* cur = &s; cur->selector >= 0;) {
+    const Signal& mux = m.signals[static_cast<std::size_t>(cur->selector)];
+    if (p.size() < mux.required_bytes) return DecodeStatus::too_short;
+    const std::int64_t v = raw_as_integer(mux, extract_raw(mux, p));
+    bool in = false;
+    for (const MuxRange& r : cur->selected_on) in = in || (v >= r.low && v <= r.high);
+    if (!in) return DecodeStatus::not_present;
+    cur = &mux;
+  }
+  return DecodeStatus::ok;
+}
+
+/// Decodes one signal of a message. Checks the length, and for multiplexed signals that their
+/// multiplexors select them.
 inline DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,
                                   SignalValue& out) {
-  if (s.mux == MuxRole::multiplexed) {
-    const Signal& mux = m.signals[static_cast<std::size_t>(m.multiplexor)];
-    if (p.size() < mux.required_bytes) return DecodeStatus::too_short;
-    if (raw_as_integer(mux, extract_raw(mux, p)) != s.mux_value) return DecodeStatus::not_present;
+  if (s.selector >= 0) {
+    if (const DecodeStatus st = selected(m, s, p); st != DecodeStatus::ok) return st;
   }
   if (p.size() < s.required_bytes) return DecodeStatus::too_short;
   out.signal = &s;

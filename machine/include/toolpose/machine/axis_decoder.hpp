@@ -33,9 +33,26 @@ inline constexpr std::size_t kMaxSamplesPerFrame = 16;
 class AxisDecoder {
  public:
   /// Resolves every movable joint value of `m` to a DBC signal. Throws machine::InputFileError
-  /// naming the machine file and `axes.NAME` when a value has no mapping, the signal is unknown,
-  /// or a bare signal name is ambiguous. `db` must outlive the decoder.
+  /// naming the machine file and `axes.NAME` when a value has no mapping, the signal is unknown
+  /// (the message lists the closest names), a bare signal name is ambiguous, two joints are
+  /// bound to one signal, or the signal's unit is another length or angle unit than the joint's
+  /// and no `scale` is given (the message names the scale that converts; docs/interface.md,
+  /// "Units"). `db` must outlive the decoder.
   AxisDecoder(const Machine& m, const can::Database& db);
+
+  /// What loads but is suspect: a joint bound to a signal whose unit is neither a length nor an
+  /// angle (`%`, `rpm`, `A`, ...). `axes.NAME: ...`, without the file name.
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+  /// The signal each movable joint value is bound to (by value index), for whoever needs to
+  /// know the layout (the API, the simulator): the one resolution of the machine's axes.
+  struct Bound {
+    const can::Message* message;
+    const can::Signal* signal;
+    double scale;
+    double offset;
+  };
+  const std::vector<Bound>& bound() const { return bound_; }
 
   /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
   /// Allocates nothing.
@@ -67,6 +84,8 @@ class AxisDecoder {
   /// For standard ids, the index into entries_ (−1: unmapped): one load instead of a search.
   std::vector<std::int16_t> standard_index_ = std::vector<std::int16_t>(0x800, -1);
   std::size_t axis_count_ = 0;
+  std::vector<Bound> bound_;
+  std::vector<std::string> warnings_;
 };
 
 /// A machine together with its DBC, as the tools and the service load them.
@@ -74,6 +93,12 @@ struct MachineSetup {
   std::shared_ptr<const Machine> machine;
   std::shared_ptr<const can::Database> dbc;
   std::string dbc_name;  ///< the DBC file, or "<embedded mill-turn.dbc>"
+  /// The machine's axes resolved against the DBC (load_setup makes it; null in setups that
+  /// tests assemble by hand, where PosePipeline resolves them itself).
+  std::shared_ptr<const AxisDecoder> decoder;
+  /// For the user, one line each: the decoder's warnings (`FILE: axes.X: ...`) and the count of
+  /// the DBC's (`toolpose decode --check` lists those).
+  std::vector<std::string> warnings;
 };
 
 /// The machine of `machine_path` (embedded default when empty) and its DBC: `dbc_override` when

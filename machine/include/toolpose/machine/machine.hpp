@@ -51,6 +51,7 @@ struct AxisMapping {
   std::string signal;
   double scale = 1;
   double offset = 0;
+  bool scale_given = false;  ///< the file gave `scale` (then the DBC unit is not checked)
 };
 
 struct Machine {
