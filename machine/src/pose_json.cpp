@@ -3,6 +3,9 @@
 #include <charconv>
 #include <cmath>
 #include <initializer_list>
+#include <limits>
+
+#include "toolpose/can/frame.hpp"
 
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/kinematics/angles.hpp"
@@ -48,6 +51,19 @@ void append_string(std::string& out, std::string_view s) {
     }
   }
   out += '"';
+}
+
+SampleInfo sample_info(std::int64_t pose_time_ns, std::int64_t sample_time_ns, double stale_ms) {
+  SampleInfo s;
+  s.time_ns = sample_time_ns;
+  if (sample_time_ns == can::kNoTimestamp || pose_time_ns == can::kNoTimestamp) {
+    s.age_ms = std::numeric_limits<double>::quiet_NaN();
+    s.stale = false;
+  } else {
+    s.age_ms = static_cast<double>(pose_time_ns - sample_time_ns) / 1e6;
+    s.stale = s.age_ms > stale_ms;
+  }
+  return s;
 }
 
 namespace {

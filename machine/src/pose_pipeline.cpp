@@ -40,15 +40,7 @@ void PosePipeline::capture(const FormedPose& formed) {
   for (std::size_t i = 0; i < values_.size(); ++i) {
     const AxisState& a = formed.axes[i];
     values_[i] = a.value;
-    SampleInfo& s = info_.samples[i];
-    s.time_ns = a.time_ns;
-    if (a.time_ns == can::kNoTimestamp || formed.time_ns == can::kNoTimestamp) {
-      s.age_ms = std::numeric_limits<double>::quiet_NaN();  // printed as null
-      s.stale = false;
-    } else {
-      s.age_ms = static_cast<double>(formed.time_ns - a.time_ns) / 1e6;
-      s.stale = s.age_ms > options_.stale_ms;
-    }
+    info_.samples[i] = sample_info(formed.time_ns, a.time_ns, options_.stale_ms);
   }
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;

@@ -1,7 +1,9 @@
 #include "toolpose/service/api.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 
 #include "toolpose/can/decode.hpp"
 #include "toolpose/can/time_format.hpp"
@@ -42,13 +44,6 @@ bool percent_decode(std::string_view in, std::string& out) {
 std::int64_t steady_now() { return can::SteadyClock().now_ns(); }
 
 }  // namespace
-
-std::optional<std::string_view> Target::param(std::string_view name) const {
-  for (const auto& [k, v] : query) {
-    if (k == name) return std::string_view(v);
-  }
-  return std::nullopt;
-}
 
 bool parse_target(std::string_view target, Target& out) {
   const std::size_t q = target.find('?');
@@ -91,8 +86,7 @@ ApiResponse error_response(int status, std::string_view code, std::string_view m
 
 Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig config,
          std::string_view dashboard_html)
-    : setup_(setup), telemetry_(telemetry), config_(std::move(config)), dashboard_(dashboard_html),
-      solver_(*setup.machine) {
+    : setup_(setup), telemetry_(telemetry), config_(std::move(config)), dashboard_(dashboard_html) {
   info_.samples.resize(setup.machine->values.size());
   // The machine in the machine-file format, plus its CAN layout: which signal drives which joint.
   nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
@@ -137,49 +131,132 @@ void Api::count_response(int status) {
 bool Api::render_pose(std::uint64_t sequence, std::string& out) {
   if (!telemetry_.copy_pose(sequence, record_)) return false;
   for (std::size_t i = 0; i < record_.values.size(); ++i) {
-    machine::SampleInfo& s = info_.samples[i];
-    s.time_ns = record_.sample_times_ns[i];
-    s.age_ms = static_cast<double>(record_.time_ns - s.time_ns) / 1e6;
-    s.stale = s.age_ms > config_.stale_ms;
+    info_.samples[i] = machine::sample_info(record_.time_ns, record_.sample_times_ns[i], config_.stale_ms);
   }
   info_.sequence = record_.sequence;
   info_.time_ns = record_.time_ns;
   info_.skew_ns = record_.skew_ns;
-  solver_.solve(record_.values, config_.euler_order, pose_);
+  // The transform is the data path's: only its representations are derived here.
+  machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool, config_.euler_order, pose_);
   machine::append_live_pose_json(out, *setup_.machine, pose_, info_);
   return true;
 }
 
-ApiResponse Api::handle(const ApiRequest& request) {
+const std::vector<RouteSpec>& routes() {
+  static const std::vector<RouteSpec> table = {
+      {"/", Resource::dashboard, {}},
+      {"/api/v1/pose", Resource::pose, {}},
+      {"/api/v1/poses",
+       Resource::poses,
+       {{"from", ParamType::integer, "from must be a sequence number"},
+        {"count", ParamType::integer, "count must be a whole number", Api::kMaxCount}}},
+      {"/api/v1/axes", Resource::axes, {}},
+      {"/api/v1/machine", Resource::machine, {}},
+      {"/api/v1/stream",
+       Resource::stream,
+       {{"from", ParamType::integer, "from must be a sequence number"},
+        {"max_rate_hz", ParamType::rate, "max_rate_hz must be a number ≥ 0"}}},
+      {"/healthz", Resource::healthz, {}},
+      {"/metrics", Resource::metrics, {}},
+  };
+  return table;
+}
+
+std::optional<std::uint64_t> Routed::integer(std::string_view name) const {
+  for (const auto& [k, v] : integers) {
+    if (k == name) return v;
+  }
+  return std::nullopt;
+}
+
+std::optional<double> Routed::number(std::string_view name) const {
+  for (const auto& [k, v] : numbers) {
+    if (k == name) return v;
+  }
+  return std::nullopt;
+}
+
+Routed route_request(const ApiRequest& request) {
+  Routed out;
   Target t;
   if (!parse_target(request.target, t)) {
-    return error_response(400, "bad_request", "malformed query string");
+    out.error = error_response(400, "bad_request", "malformed query string");
+    return out;
   }
-  static constexpr std::string_view kPaths[] = {"/", "/api/v1/pose", "/api/v1/poses", "/api/v1/axes",
-                                                "/api/v1/machine", "/api/v1/stream", "/healthz",
-                                                "/metrics"};
-  bool known = false;
-  for (auto p : kPaths) known = known || t.path == p;
-  if (!known) return error_response(404, "not_found", "no such resource: " + std::string(t.path));
+  const auto& table = routes();
+  const auto it = std::find_if(table.begin(), table.end(), [&](const RouteSpec& r) { return r.path == t.path; });
+  if (it == table.end()) {
+    out.error = error_response(404, "not_found", "no such resource: " + std::string(t.path));
+    return out;
+  }
   if (request.method != "GET" && request.method != "HEAD") {
-    ApiResponse r = error_response(405, "method_not_allowed",
-                                   std::string(request.method) + " is not allowed; use GET or HEAD");
-    r.allow = "GET, HEAD";
-    return r;
+    out.error = error_response(405, "method_not_allowed", std::string(request.method) + " is not allowed; use GET or HEAD");
+    out.error->allow = "GET, HEAD";
+    return out;
   }
-  if (t.path == "/") {
-    ApiResponse r;
-    r.content_type = "text/html; charset=utf-8";
-    r.body = std::string(dashboard_);
-    r.cache_control = "no-cache";
-    return r;
+  for (std::size_t k = 0; k < t.query.size(); ++k) {
+    const std::string& name = t.query[k].first;
+    const std::string& text = t.query[k].second;
+    const auto spec = std::find_if(it->params.begin(), it->params.end(), [&](const ParamSpec& p) { return p.name == name; });
+    if (spec == it->params.end()) {
+      std::string known;
+      for (const ParamSpec& p : it->params) known += (known.empty() ? "" : ", ") + std::string(p.name);
+      out.error = error_response(400, "bad_request",
+                                 "unknown query parameter '" + name + "' (" + std::string(it->path) + " takes " +
+                                     (known.empty() ? std::string("none") : known) + ")");
+      return out;
+    }
+    for (std::size_t j = 0; j < k; ++j) {
+      if (t.query[j].first == name) {
+        out.error = error_response(400, "bad_request", "query parameter '" + name + "' is given twice");
+        return out;
+      }
+    }
+    if (spec->type == ParamType::integer) {
+      const auto v = parse_count(text);
+      if (!v) {
+        out.error = error_response(400, "bad_request", std::string(spec->error));
+        return out;
+      }
+      if (*v > spec->max) {
+        out.error = error_response(400, "bad_request", name + " must be at most " + std::to_string(spec->max));
+        return out;
+      }
+      out.integers.emplace_back(spec->name, *v);
+    } else {
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !(v >= 0) || v > 1e6) {
+        out.error = error_response(400, "bad_request", std::string(spec->error));
+        return out;
+      }
+      out.numbers.emplace_back(spec->name, v);
+    }
   }
-  if (t.path == "/api/v1/pose") return pose();
-  if (t.path == "/api/v1/poses") return poses(t);
-  if (t.path == "/api/v1/axes") return axes();
-  if (t.path == "/api/v1/machine") return machine();
-  if (t.path == "/healthz") return health();
-  if (t.path == "/metrics") return metrics();
+  out.route = &*it;
+  return out;
+}
+
+ApiResponse Api::handle(const ApiRequest& request) { return handle(route_request(request)); }
+
+ApiResponse Api::handle(const Routed& routed) {
+  if (routed.error) return *routed.error;
+  switch (routed.route->resource) {
+    case Resource::dashboard: {
+      ApiResponse r;
+      r.content_type = "text/html; charset=utf-8";
+      r.body = std::string(dashboard_);
+      r.cache_control = "no-cache";
+      return r;
+    }
+    case Resource::pose: return pose();
+    case Resource::poses: return poses(routed);
+    case Resource::axes: return axes();
+    case Resource::machine: return machine();
+    case Resource::healthz: return health();
+    case Resource::metrics: return metrics();
+    case Resource::stream: break;
+  }
   return error_response(404, "not_found", "the event stream is served by the server");
 }
 
@@ -198,24 +275,15 @@ ApiResponse Api::pose() {
   return r;
 }
 
-ApiResponse Api::poses(const Target& t) {
+ApiResponse Api::poses(const Routed& q) {
   const Telemetry::Snapshot b = telemetry_.history_bounds();
   const std::uint64_t first = b.empty ? b.last_sequence + 1 : b.first_sequence;
   const std::uint64_t last = b.last_sequence;
   const std::uint64_t next = last + 1;
   std::uint64_t from = first;
   std::uint64_t count = kDefaultCount;
-  if (auto f = t.param("from")) {
-    auto v = parse_count(*f);
-    if (!v) return error_response(400, "bad_request", "from must be a sequence number");
-    from = *v;
-  }
-  if (auto c = t.param("count")) {
-    auto v = parse_count(*c);
-    if (!v) return error_response(400, "bad_request", "count must be a whole number");
-    if (*v > kMaxCount) return error_response(400, "bad_request", "count must be at most 10000");
-    count = *v;
-  }
+  if (auto f = q.integer("from")) from = *f;
+  if (auto c = q.integer("count")) count = *c;
   if (from < first || from > next) {
     return error_response(400, "out_of_range",
                           "from=" + std::to_string(from) + " is outside the history [" +

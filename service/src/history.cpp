@@ -6,16 +6,23 @@
 namespace toolpose::service {
 
 PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count)
-    : capacity_(capacity), axes_(axis_count), times_(2 * capacity), values_(capacity * axis_count),
+    : capacity_(capacity), axes_(axis_count), times_(2 * capacity), geometry_(12 * capacity),
+      values_(capacity * axis_count),
       samples_(capacity * axis_count) {
   if (capacity == 0) throw std::invalid_argument("history capacity must be at least 1");
 }
 
 void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
-                       std::span<const double> values, std::span<const std::int64_t> sample_times_ns) {
+                       const kinematics::Transform& T, std::span<const double> values,
+                       std::span<const std::int64_t> sample_times_ns) {
   const std::size_t slot = sequence % capacity_;
   times_[2 * slot] = time_ns;
   times_[2 * slot + 1] = skew_ns;
+  double* g = geometry_.data() + 12 * slot;
+  for (int k = 0; k < 3; ++k) g[k] = T.p[k];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) g[3 + 3 * r + c] = T.R(r, c);
+  }
   std::copy(values.begin(), values.end(), values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   std::copy(sample_times_ns.begin(), sample_times_ns.end(),
             samples_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
@@ -28,6 +35,11 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
   out.sequence = sequence;
   out.time_ns = times_[2 * slot];
   out.skew_ns = times_[2 * slot + 1];
+  const double* g = geometry_.data() + 12 * slot;
+  for (int k = 0; k < 3; ++k) out.T_reference_tool.p[k] = g[k];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.T_reference_tool.R(r, c) = g[3 + 3 * r + c];
+  }
   const auto begin = static_cast<std::ptrdiff_t>(slot * axes_);
   out.values.assign(values_.begin() + begin, values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
   out.sample_times_ns.assign(samples_.begin() + begin,
@@ -35,8 +47,8 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
 }
 
 std::size_t PoseHistory::memory_bytes() const {
-  return times_.size() * sizeof(std::int64_t) + values_.size() * sizeof(double) +
-         samples_.size() * sizeof(std::int64_t);
+  return times_.size() * sizeof(std::int64_t) + geometry_.size() * sizeof(double) +
+         values_.size() * sizeof(double) + samples_.size() * sizeof(std::int64_t);
 }
 
 }  // namespace toolpose::service

@@ -286,32 +286,39 @@ void Session::on_read(beast::error_code ec) {
 
   const std::string_view method = sv(req.method_string());
   const std::string_view target = sv(req.target());
-  Target t;
-  if (parse_target(target, t) && t.path == "/api/v1/stream" && (method == "GET")) {
+  const Routed routed = route_request({method, target});
+  if (!routed.error && routed.route->resource == Resource::stream && method == "HEAD") {
+    // The stream's headers, no events: a HEAD has no body, and this one has no length either.
+    server_->api.count_response(200);
+    auto res = std::make_shared<http::response<http::empty_body>>(http::status::ok, req.version());
+    res->set(http::field::server, bsv(kServerName));
+    res->set(http::field::content_type, "text/event-stream");
+    res->set(http::field::cache_control, "no-cache");
+    res->keep_alive(false);
+    auto sr = std::make_shared<http::response_serializer<http::empty_body>>(*res);
+    busy_ = true;
+    stream_.expires_after(server_->options.write_timeout);
+    http::async_write_header(stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code, std::size_t) {
+      self->busy_ = false;
+      self->close();
+    });
+    return;
+  }
+  if (!routed.error && routed.route->resource == Resource::stream) {
     // Where the stream starts: after Last-Event-ID / ?from= while history holds it, else live.
     const Telemetry::Snapshot b = server_->telemetry.history_bounds();
     std::uint64_t next = b.last_sequence + 1;
     bool catching_up = false;
     std::optional<std::uint64_t> resume;
     if (auto it = req.find("Last-Event-ID"); it != req.end()) resume = parse_count(sv(it->value()));
-    if (auto f = t.param("from")) {
-      resume = parse_count(*f);
-      if (!resume) return respond(error_response(400, "bad_request", "from must be a sequence number"), true);
-      resume = *resume - (*resume > 0 ? 1 : 0);  // ?from= is the first to send; Last-Event-ID the last seen
+    if (auto f = routed.integer("from")) {
+      resume = *f - (*f > 0 ? 1 : 0);  // ?from= is the first to send; Last-Event-ID the last seen
     }
     if (resume) {
       next = std::max<std::uint64_t>(*resume + 1, b.first_sequence);
       catching_up = next <= b.last_sequence;
     }
-    double rate = 50;
-    if (auto r = t.param("max_rate_hz")) {
-      char* end = nullptr;
-      const std::string s(*r);
-      rate = std::strtod(s.c_str(), &end);
-      if (s.empty() || *end != '\0' || !(rate >= 0) || rate > 1e6) {
-        return respond(error_response(400, "bad_request", "max_rate_hz must be a number ≥ 0"), true);
-      }
-    }
+    const double rate = routed.number("max_rate_hz").value_or(50);
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate, req.version());
     server_->streams.push_back(s);
@@ -319,7 +326,7 @@ void Session::on_read(beast::error_code ec) {
     s->start();
     return;
   }
-  const ApiResponse r = server_->api.handle({method, target});
+  const ApiResponse r = server_->api.handle(routed);
   respond(r, req.keep_alive() && !stopping_);
 }
 

@@ -71,6 +71,31 @@ class ReplayedValues(unittest.TestCase):
         status, page = self.svc.json("/api/v1/poses?count=10000")
         self.assertEqual(len(page["poses"]), len(self.expected))
 
+    def test_unknown_and_repeated_query_parameters_are_bad_requests(self):
+        cases = {
+            "/api/v1/poses?frm=3": "unknown query parameter 'frm' (/api/v1/poses takes from, count)",
+            "/api/v1/pose?count=3": "unknown query parameter 'count' (/api/v1/pose takes none)",
+            "/api/v1/poses?from=1&from=2": "query parameter 'from' is given twice",
+            "/api/v1/stream?max_rate_hz=1&max_rate_hz=2": "query parameter 'max_rate_hz' is given twice",
+            "/api/v1/stream?rate=5": "unknown query parameter 'rate' (/api/v1/stream takes from, max_rate_hz)",
+            "/healthz?verbose": "unknown query parameter 'verbose' (/healthz takes none)",
+        }
+        for path, message in cases.items():
+            status, body = self.svc.json(path)
+            self.assertEqual(status, 400, path)
+            self.assertEqual(body, {"error": {"code": "bad_request", "message": message}}, path)
+
+    def test_history_bytes_are_what_the_readme_says(self):
+        r, body = self.svc.get("/metrics")
+        line = next(l for l in body.decode().splitlines() if l.startswith("toolpose_history_bytes "))
+        self.assertEqual(float(line.split()[1]), 100000 * 8 * (14 + 2 * 3))  # 8·(14 + 2·axes) per pose
+
+    def test_head_of_the_stream_gives_its_headers(self):
+        r, body = self.svc.get("/api/v1/stream", method="HEAD")
+        self.assertEqual(r.status, 200)
+        self.assertEqual(r.getheader("Content-Type"), "text/event-stream")
+        self.assertEqual(body, b"")
+
     def test_axes_machine_health_metrics_schemas(self):
         status, axes = self.svc.json("/api/v1/axes")
         self.assertEqual(status, 200)

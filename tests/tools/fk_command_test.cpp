@@ -1,5 +1,6 @@
 #include "fk_command.hpp"
 
+#include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -77,6 +78,30 @@ TEST(FkCommand, UsageErrorsNameTheJoint) {
   o.assignments = {"X=40", "Y=5", "C=90"};
   o.euler_order = "XXY";
   EXPECT_EQ(usage_error(o), "--euler: unknown order 'XXY'");
+}
+
+}  // namespace
+}  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+// Joint names come from machine files: every one written into JSON is escaped.
+TEST(FkCommand, JointNamesAreEscapedInJson) {
+  const std::string path = ::testing::TempDir() + "quoted-joint.json";
+  {
+    std::ofstream f(path);
+    f << R"({"format": "toolpose-machine/1", "name": "odd \"names\"", "reference_frame": "base",
+             "tool_frame": "tool", "joints": [
+               {"name": "Y\"q\\", "type": "prismatic", "parent": "base", "child": "tool", "axis": [0, 1, 0]}]})";
+  }
+  FkOptions o;
+  o.machine_path = path;
+  o.assignments = {"Y\"q\\=2"};
+  const auto j = nlohmann::json::parse(fk(o));  // throws on invalid JSON
+  EXPECT_EQ(j["machine"], "odd \"names\"");
+  EXPECT_EQ(j["joints"]["Y\"q\\"]["value"], 2.0);
+  EXPECT_EQ(j["position"].dump(), "[0.0,2.0,0.0]");
 }
 
 }  // namespace

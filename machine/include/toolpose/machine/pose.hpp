@@ -32,7 +32,8 @@ class PoseSolver {
  public:
   explicit PoseSolver(const Machine& machine);
 
-  /// The pose for joint values in interface units (one per Machine::values entry).
+  /// The pose for joint values in interface units (one per Machine::values entry): the
+  /// kinematics (the reference → tool transform), then complete_pose.
   void solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose);
 
   const Machine& machine() const { return machine_; }
@@ -42,5 +43,11 @@ class PoseSolver {
   kinematics::RelativePath path_;
   std::vector<double> q_;
 };
+
+/// Fills every representation of a pose whose transform is already known — the quaternion, the
+/// Euler angles, axis–angle, the values and their limits — exactly as solve() does. Readers of a
+/// stored pose use it, so that the kinematics run once per pose.
+void complete_pose(const Machine& machine, std::span<const double> values,
+                   const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order, Pose& pose);
 
 }  // namespace toolpose::machine

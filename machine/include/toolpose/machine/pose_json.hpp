@@ -33,6 +33,10 @@ struct SampleInfo {
   bool stale = false;
 };
 
+/// A sample's age and staleness relative to its pose's time; neither is known (age NaN, printed
+/// as null; not stale) when either time is can::kNoTimestamp.
+SampleInfo sample_info(std::int64_t pose_time_ns, std::int64_t sample_time_ns, double stale_ms);
+
 /// What a pose formed from CAN data adds to the geometry.
 struct LivePoseInfo {
   std::uint64_t sequence = 0;

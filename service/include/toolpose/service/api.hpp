@@ -1,7 +1,9 @@
 #pragma once
-/// The HTTP API of contract §7 as a pure function of the request: method, target and the
-/// headers it needs in, status, headers and body out. No sockets here: the server calls it, and
-/// so do the tests and fuzzers. The event stream is served by the server on top of it.
+/// The HTTP API (docs/interface.md and the README's HTTP section) as a pure function of the
+/// request: method, target and the headers it needs in, status, headers and body out. No sockets
+/// here: the server calls it, and so do the tests and fuzzers. One route table names every path,
+/// the methods it takes and its typed query parameters; the event stream is served by the server
+/// on top of it.
 
 #include <cstdint>
 #include <optional>
@@ -32,9 +34,44 @@ struct ApiResponse {
 struct Target {
   std::string_view path;
   std::vector<std::pair<std::string, std::string>> query;
-  std::optional<std::string_view> param(std::string_view name) const;
 };
 bool parse_target(std::string_view target, Target& out);
+
+/// The resources, as the route table names them.
+enum class Resource { dashboard, pose, poses, axes, machine, stream, healthz, metrics };
+
+/// How a query parameter's text is read: `integer` a decimal ≥ 0 (no sign, no blanks), at most
+/// `max`; `rate` a number ≥ 0, at most 1e6.
+enum class ParamType { integer, rate };
+
+struct ParamSpec {
+  std::string_view name;
+  ParamType type;
+  std::string_view error;  ///< the bad_request message for a value that does not read
+  std::uint64_t max = UINT64_MAX;
+};
+
+struct RouteSpec {
+  std::string_view path;
+  Resource resource;
+  std::vector<ParamSpec> params;
+};
+
+/// The table of every route (GET and HEAD only).
+const std::vector<RouteSpec>& routes();
+
+/// A request matched to its route, its query read and checked: a parameter the route does not
+/// take, one given twice, or a value that does not read is a bad_request naming it.
+struct Routed {
+  const RouteSpec* route = nullptr;  ///< null when `error` is set
+  std::optional<ApiResponse> error;  ///< 400, 404 or 405, ready to send
+  /// The given parameters' values, by name (integers exactly; rates as doubles).
+  std::vector<std::pair<std::string_view, double>> numbers;
+  std::vector<std::pair<std::string_view, std::uint64_t>> integers;
+  std::optional<std::uint64_t> integer(std::string_view name) const;
+  std::optional<double> number(std::string_view name) const;
+};
+Routed route_request(const ApiRequest& request);
 
 /// A JSON error body `{"error": {"code", "message"}}` with its status.
 ApiResponse error_response(int status, std::string_view code, std::string_view message);
@@ -54,11 +91,14 @@ class Api {
   Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig config,
       std::string_view dashboard_html);
 
-  /// Everything but the stream. Unknown paths 404, other methods 405 (with Allow).
+  /// Everything but the stream. Unknown paths 404, other methods 405 (with Allow), bad queries
+  /// 400 (route_request).
   ApiResponse handle(const ApiRequest& request);
+  /// The same for a request already routed (the server routes once).
+  ApiResponse handle(const Routed& routed);
 
-  /// The pose object of history entry `sequence`, rendered again from its joint values; false
-  /// when the history no longer holds it.
+  /// The pose object of history entry `sequence`, from the transform and values the data path
+  /// stored (no kinematics here); false when the history no longer holds it.
   bool render_pose(std::uint64_t sequence, std::string& out);
 
   static constexpr std::uint64_t kDefaultCount = 100;
@@ -66,7 +106,7 @@ class Api {
 
  private:
   ApiResponse pose();
-  ApiResponse poses(const Target& t);
+  ApiResponse poses(const Routed& r);
   ApiResponse axes();
   ApiResponse machine();
   ApiResponse health();
@@ -76,7 +116,6 @@ class Api {
   Telemetry& telemetry_;
   ApiConfig config_;
   std::string_view dashboard_;
-  machine::PoseSolver solver_;
   machine::Pose pose_;
   machine::LivePoseInfo info_;
   PoseHistory::Record record_;

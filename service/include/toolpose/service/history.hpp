@@ -1,11 +1,15 @@
 #pragma once
-/// The pose history: a ring buffer of the last N poses, stored compactly (the joint values and
-/// sample times, not JSON) and rendered again on request — 100000 poses of a 3-axis machine take
-/// 100000 × (24 + 3 × 16) bytes ≈ 7 MB.
+/// The pose history: a ring buffer of the last N poses, stored compactly and rendered on request.
+/// Each pose keeps its time and skew, the reference → tool transform the data path computed
+/// (position and rotation matrix: the kinematics run once per pose), and per axis its value and
+/// sample time: 8 · (14 + 2 · axes) bytes — 100000 poses of a 3-axis machine take 16 MB.
+/// memory_bytes() and /metrics' toolpose_history_bytes report exactly this.
 
 #include <cstdint>
 #include <span>
 #include <vector>
+
+#include "toolpose/kinematics/transform.hpp"
 
 namespace toolpose::service {
 
@@ -15,7 +19,11 @@ class PoseHistory {
 
   /// Appends a pose. Sequences must be consecutive (each one more than the last).
   void push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
-            std::span<const double> values, std::span<const std::int64_t> sample_times_ns);
+            const kinematics::Transform& T_reference_tool, std::span<const double> values,
+            std::span<const std::int64_t> sample_times_ns);
+
+  /// Bytes per pose: 8 · (kFixedWords + 2 · axes).
+  static constexpr std::size_t kFixedWords = 2 + 12;  // time, skew; position, rotation
 
   bool empty() const { return count_ == 0; }
   std::size_t size() const { return count_; }
@@ -31,6 +39,7 @@ class PoseHistory {
     std::uint64_t sequence = 0;
     std::int64_t time_ns = 0;
     std::int64_t skew_ns = 0;
+    kinematics::Transform T_reference_tool;
     std::vector<double> values;
     std::vector<std::int64_t> sample_times_ns;
   };
@@ -46,6 +55,7 @@ class PoseHistory {
   std::size_t count_ = 0;
   std::uint64_t last_ = 0;
   std::vector<std::int64_t> times_;   // time, skew per slot
+  std::vector<double> geometry_;      // position (3), rotation row-major (9) per slot
   std::vector<double> values_;        // axes per slot
   std::vector<std::int64_t> samples_; // axes per slot
 };
