@@ -124,23 +124,14 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   }
   const kin::MillTurnGeometry g = geometry_of(m, x, y, z, c);
 
-  // Which message carries which axis (the decoder has already checked the mapping).
+  // Which message carries which axis: the decoder's resolution, the one answer to that.
+  const machine::AxisDecoder decoder = setup.decoder ? *setup.decoder : machine::AxisDecoder(m, *setup.dbc);
   std::vector<Message> messages;
-  for (const machine::AxisMapping& a : m.axes) {
-    const int v = *m.find_value(a.joint);
-    const can::Message* msg = nullptr;
-    const can::Signal* sig = nullptr;
-    for (const can::Message& candidate : setup.dbc->messages) {
-      if (!a.message.empty() && candidate.name != a.message) continue;
-      if (const can::Signal* s = candidate.find_signal(a.signal)) {
-        msg = &candidate;
-        sig = s;
-        break;
-      }
-    }
-    auto it = std::find_if(messages.begin(), messages.end(), [&](const Message& e) { return e.message == msg; });
-    if (it == messages.end()) it = messages.insert(messages.end(), {msg, {}});
-    it->channels.push_back({v, sig, a.scale, a.offset});
+  for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
+    const machine::AxisDecoder::Bound& b = decoder.bound()[v];
+    auto it = std::find_if(messages.begin(), messages.end(), [&](const Message& e) { return e.message == b.message; });
+    if (it == messages.end()) it = messages.insert(messages.end(), {b.message, {}});
+    it->channels.push_back({static_cast<int>(v), b.signal, b.scale, b.offset});
   }
   std::sort(messages.begin(), messages.end(),
             [](const Message& a, const Message& b) { return a.message->id < b.message->id; });
@@ -192,7 +183,6 @@ Exit run_sim(const SimOptions& o, const Io& io) {
   }
   const machine::MachineSetup setup = machine::load_setup(o.machine_path);
   print_warnings(setup.warnings, io.err);
-  const machine::AxisDecoder check(*setup.machine, *setup.dbc);  // every axis mapped to a signal
   if (!o.out_path.empty()) {
     std::ofstream file;
     std::ostream* out = &io.out;

@@ -91,28 +91,26 @@ Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig con
   // The machine in the machine-file format, plus its CAN layout: which signal drives which joint.
   nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
   nlohmann::ordered_json layout = nlohmann::ordered_json::array();
-  const machine::AxisDecoder decoder(*setup.machine, *setup.dbc);
-  for (const machine::AxisMapping& a : setup.machine->axes) {
-    for (const can::Message& m : setup.dbc->messages) {
-      if (!a.message.empty() && m.name != a.message) continue;
-      const can::Signal* s = m.find_signal(a.signal);
-      if (!s) continue;
-      layout.push_back({{"joint", a.joint},
-                        {"message", m.name},
-                        {"id", m.id},
-                        {"extended", m.extended},
-                        {"signal", s->name},
-                        {"start_bit", s->start_bit},
-                        {"length", s->length},
-                        {"byte_order", s->byte_order == can::ByteOrder::intel ? "little_endian" : "big_endian"},
-                        {"signed", s->value_type == can::ValueType::signed_integer},
-                        {"factor", s->factor},
-                        {"offset", s->offset},
-                        {"unit", s->unit},
-                        {"scale", a.scale},
-                        {"joint_offset", a.offset}});
-      break;
-    }
+  // Which signal drives which joint: the decoder's resolution, the one answer to that.
+  const machine::AxisDecoder decoder = setup.decoder ? *setup.decoder : machine::AxisDecoder(*setup.machine, *setup.dbc);
+  for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
+    const machine::AxisDecoder::Bound& b = decoder.bound()[v];
+    const can::Message& m = *b.message;
+    const can::Signal* s = b.signal;
+    layout.push_back({{"joint", setup.machine->values[v].name},
+                      {"message", m.name},
+                      {"id", m.id},
+                      {"extended", m.extended},
+                      {"signal", s->name},
+                      {"start_bit", s->start_bit},
+                      {"length", s->length},
+                      {"byte_order", s->byte_order == can::ByteOrder::intel ? "little_endian" : "big_endian"},
+                      {"signed", s->value_type == can::ValueType::signed_integer},
+                      {"factor", s->factor},
+                      {"offset", s->offset},
+                      {"unit", s->unit},
+                      {"scale", b.scale},
+                      {"joint_offset", b.offset}});
   }
   j["can_layout"] = {{"dbc", setup.dbc_name}, {"axes", std::move(layout)}};
   machine_json_ = j.dump();

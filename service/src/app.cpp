@@ -96,7 +96,7 @@ int run_service(const ServiceOptions& o) {
     Telemetry telemetry(o.history, setup.machine->values.size());
     DataPath data(setup, pipeline_options, telemetry,
                   source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
-    const machine::AxisDecoder decoder(*setup.machine, *setup.dbc);
+    const machine::AxisDecoder& decoder = *setup.decoder;  // load_setup resolved the axes
     ApiConfig api_config;
     api_config.stale_ms = o.stale_ms;
     api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";

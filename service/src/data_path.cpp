@@ -1,7 +1,6 @@
 #include "toolpose/service/data_path.hpp"
 
 #include <condition_variable>
-#include <functional>
 #include <mutex>
 
 #include <boost/asio/io_context.hpp>
@@ -37,9 +36,17 @@ void DataPath::on_frames(std::span<const can::Frame> frames) {
     pipeline_.on_frame(f, on_pose);
   }
   publish_counts();
+  if (formed > 0) telemetry_.announce_poses();  // wakes the readers: no one polls
   const std::int64_t published = steady_ns();
   for (std::uint64_t i = 0; i < formed; ++i) telemetry_.latency.record(published - receipt_steady_ns_);
-  telemetry_.note_frame_time(frames.back().timestamp_ns, receipt_steady_ns_, rate_);
+  if (frames.back().timestamp_ns != can::kNoTimestamp) last_frame_source_ns_ = frames.back().timestamp_ns;
+  telemetry_.note_frame_time(last_frame_source_ns_, receipt_steady_ns_, rate_);
+}
+
+std::optional<std::int64_t> DataPath::cycle_deadline_steady_ns() const {
+  const auto deadline = pipeline_.assembler().cycle_deadline_ns();  // source clock
+  if (!deadline) return std::nullopt;
+  return receipt_steady_ns_ + (*deadline - last_frame_source_ns_);
 }
 
 void DataPath::publish_counts() {
@@ -72,12 +79,15 @@ void DataPath::on_malformed(std::uint64_t line, std::string_view reason) {
   spdlog::debug("replay line {}: {}", line, reason);
 }
 
-void DataPath::tick(std::int64_t source_now_ns) {
-  receipt_steady_ns_ = steady_ns();
-  pipeline_.advance_to(source_now_ns, [this](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+void DataPath::tick(std::int64_t steady_now_ns) {
+  bool formed = false;
+  pipeline_.advance_to(source_clock_ns(steady_now_ns), [&](const machine::Pose& pose, const machine::LivePoseInfo& info) {
     telemetry_.publish_pose(pose, info);
+    formed = true;
   });
+  if (!formed) return;
   publish_counts();
+  telemetry_.announce_poses();
 }
 
 void DataPath::finish() {
@@ -85,6 +95,7 @@ void DataPath::finish() {
     telemetry_.publish_pose(pose, info);
   });
   publish_counts();
+  telemetry_.announce_poses();
 }
 
 // The steady clock, but a sleep ends early when the runner stops.
@@ -127,24 +138,42 @@ struct SourceRunner::Impl {
     }
   }
 
+  // Drives that send only on change leave cycles open: a timer closes them at their deadline.
+  // It is armed only while a cycle is open, so an idle bus costs nothing.
+  struct CycleTimer : can::FrameSink {
+    CycleTimer(DataPath& d, boost::asio::io_context& io) : data(d), timer(io) {}
+    void on_frames(std::span<const can::Frame> frames) override {
+      data.on_frames(frames);
+      arm();
+    }
+    void on_state(can::SourceState state, std::string_view detail) override { data.on_state(state, detail); }
+    void on_dropped(std::uint64_t frames) override { data.on_dropped(frames); }
+    void arm() {
+      if (armed) return;
+      const auto deadline = data.cycle_deadline_steady_ns();
+      if (!deadline) return;
+      armed = true;
+      timer.expires_at(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(*deadline)));
+      timer.async_wait([this](const boost::system::error_code& ec) {
+        armed = false;
+        if (ec) return;
+        data.tick(steady_ns());
+        arm();  // the next open cycle's deadline, if any
+      });
+    }
+    DataPath& data;
+    boost::asio::steady_timer timer;
+    bool armed = false;
+  };
+
   void run_socketcan() {
     can::SocketCanOptions o;
     o.interface = config.name;
     o.filters = filters;
     o.receive_buffer_bytes = config.receive_buffer_bytes;
-    can::SocketCanSource source(io, o, data);
-    boost::asio::steady_timer timer(io);
-    // Drives that send only on change leave cycles open: close them on time, not on frames.
-    std::function<void()> arm = [&] {
-      timer.expires_after(std::chrono::milliseconds(5));
-      timer.async_wait([&](const boost::system::error_code& ec) {
-        if (ec) return;
-        data.tick(can::realtime_now_ns());
-        arm();
-      });
-    };
+    CycleTimer sink(data, io);
+    can::SocketCanSource source(io, o, sink);
     source.start();
-    arm();
     io.run();
   }
 };

@@ -48,22 +48,21 @@ class StreamSession;
 
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   Impl(net::io_context& io_, Api& api_, Telemetry& t, ServerOptions o)
-      : io(io_), api(api_), telemetry(t), options(o), acceptor(io_), tick(io_) {}
+      : io(io_), api(api_), telemetry(t), options(o), acceptor(io_) {}
 
   net::io_context& io;
   Api& api;
   Telemetry& telemetry;
   ServerOptions options;
   tcp::acceptor acceptor;
-  net::steady_timer tick;  // wakes the streams when new poses are in the history
   bool stopping = false;
-  bool ticking = false;  // the stream tick runs only while there are streams
   std::list<std::weak_ptr<class Session>> sessions;
   std::list<std::weak_ptr<StreamSession>> streams;
   std::uint64_t seen_sequence = 0;
 
   void accept();
-  void start_tick();
+  // The data path announced new poses (posted here, coalesced): wake the streams.
+  void new_poses();
 };
 
 // One HTTP connection: read a request, answer it, repeat (keep-alive) — Beast's server shape.
@@ -111,7 +110,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                 std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version)
       : stream_(std::move(stream)), server_(std::move(server)), next_(next_sequence),
         catching_up_(catching_up), max_rate_hz_(max_rate_hz), version_(version),
-        keep_alive_timer_(stream_.get_executor()) {}
+        keep_alive_timer_(stream_.get_executor()), defer_timer_(stream_.get_executor()) {}
 
   void start() {
     ++server_->telemetry.counters.stream_clients;
@@ -185,8 +184,20 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     const auto now = std::chrono::steady_clock::now();
     if (!catching_up_ && max_rate_hz_ > 0) {
       // Decimated: at most max_rate_hz events per second, always the newest pose.
-      const auto interval = std::chrono::duration<double>(1.0 / max_rate_hz_);
-      if (sent_any_ && now - last_sent_ < interval) return;  // the tick comes back
+      const auto interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(1.0 / max_rate_hz_));
+      if (sent_any_ && now - last_sent_ < interval) {
+        // Too soon: come back when the interval is over, for the newest pose by then.
+        if (!deferred_) {
+          deferred_ = true;
+          defer_timer_.expires_at(last_sent_ + interval);
+          defer_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+            self->deferred_ = false;
+            if (!ec) self->pump();
+          });
+        }
+        return;
+      }
       server_->telemetry.counters.stream_events_decimated += b.last_sequence - next_;
       next_ = b.last_sequence;
     }
@@ -229,6 +240,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     closed_ = true;
     if (!why.empty()) spdlog::info("stream client: {}", why);
     keep_alive_timer_.cancel();
+    defer_timer_.cancel();
     beast::error_code ec;
     stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
     stream_.close();
@@ -243,6 +255,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   double max_rate_hz_;
   unsigned version_;
   net::steady_timer keep_alive_timer_;
+  net::steady_timer defer_timer_;  // a decimated stream's next send
+  bool deferred_ = false;
   std::string out_;
   std::string pending_;
   std::array<char, 256> discard_{};
@@ -322,7 +336,6 @@ void Session::on_read(beast::error_code ec) {
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate, req.version());
     server_->streams.push_back(s);
-    if (!server_->ticking) server_->start_tick();
     s->start();
     return;
   }
@@ -366,28 +379,30 @@ void HttpServer::Impl::accept() {
   });
 }
 
-void HttpServer::Impl::start_tick() {
-  ticking = true;
-  tick.expires_after(std::chrono::milliseconds(5));
-  tick.async_wait([self = shared_from_this()](beast::error_code ec) {
-    if (ec || self->stopping) {
-      self->ticking = false;
-      return;
-    }
-    self->streams.remove_if([](const auto& w) { return w.expired(); });
-    if (self->streams.empty()) {
-      self->ticking = false;
-      return;
-    }
-    for (auto& w : self->streams) {
-      if (auto s = w.lock()) s->notify();
-    }
-    self->start_tick();
-  });
+void HttpServer::Impl::new_poses() {
+  telemetry.poses_taken();  // first: a pose published from now on announces again
+  if (stopping) return;
+  streams.remove_if([](const auto& w) { return w.expired(); });
+  for (auto& w : streams) {
+    if (auto s = w.lock()) s->notify();
+  }
 }
 
 HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, ServerOptions options)
-    : impl_(std::make_shared<Impl>(io, api, telemetry, options)) {}
+    : impl_(std::make_shared<Impl>(io, api, telemetry, options)) {
+  // Called on the data path's thread: hand the news to the io_context, only while someone
+  // streams (no stream, no work).
+  std::weak_ptr<Impl> weak = impl_;
+  telemetry.set_pose_listener([weak, &io, &telemetry] {
+    if (telemetry.counters.stream_clients.load(std::memory_order_relaxed) == 0) {
+      telemetry.poses_taken();
+      return;
+    }
+    net::post(io, [weak] {
+      if (auto impl = weak.lock()) impl->new_poses();
+    });
+  });
+}
 
 HttpServer::~HttpServer() = default;
 
@@ -406,7 +421,6 @@ void HttpServer::shutdown() {
     impl->stopping = true;
     beast::error_code ec;
     impl->acceptor.close(ec);
-    impl->tick.cancel();
     for (auto& w : impl->streams) {
       if (auto s = w.lock()) s->stop();
     }

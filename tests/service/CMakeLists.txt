@@ -1,4 +1,6 @@
-# Service tests against a real toolposed (Python standard library only), one CTest entry per class.
+# The data path in C++, and tests against a real toolposed (Python standard library only), one
+# CTest entry per class.
+toolpose_add_test(data_path_test LIBS toolpose::service)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(service_env
   TOOLPOSED=$<TARGET_FILE:toolposed>

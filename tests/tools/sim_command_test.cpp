@@ -139,3 +139,30 @@ TEST(Sim, UnreachablePathIsRefused) {
 
 }  // namespace
 }  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+// A machine that names its messages by the short names of a DBC with long names: the simulator
+// resolves the axes exactly as the decoder does (it once looked them up itself and found none).
+TEST(Sim, ResolvesAxesAsTheDecoderDoes) {
+  SimOptions o;
+  o.program = "flat";
+  o.duration_s = 0.01;
+  o.machine_path = std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/machines/long-names.json";
+  o.out_path = "-";
+  std::ostringstream out, err;
+  ASSERT_EQ(run_sim(o, {out, err}), Exit::success) << err.str();
+  std::istringstream lines(out.str());
+  std::string line;
+  std::vector<std::uint32_t> ids;
+  while (std::getline(lines, line) && ids.size() < 3) {
+    can::Frame f;
+    ASSERT_EQ(can::parse_candump_line(line, f).kind, can::LineKind::frame) << line;
+    ids.push_back(f.id);
+  }
+  EXPECT_EQ(ids, (std::vector<std::uint32_t>{0x181, 0x182, 0x183}));
+}
+
+}  // namespace
+}  // namespace toolpose::tools

@@ -14,6 +14,7 @@
 /// such a sample has no time or skew (both kNoTimestamp) unless its other samples give one.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -61,6 +62,15 @@ class PoseAssembler {
   /// End of input: forms the open cycle.
   template <class OnPose>
   void finish(OnPose&& on_pose);
+
+  /// The frame time at which the open cycle times out; nullopt when no cycle is open, poses are
+  /// formed per frame, or the cycle has no time.
+  std::optional<std::int64_t> cycle_deadline_ns() const {
+    if (options_.pose_on != PoseOn::cycle || !cycle_open_ || cycle_start_ns_ == can::kNoTimestamp) {
+      return std::nullopt;
+    }
+    return cycle_start_ns_ + options_.cycle_timeout_ns;
+  }
 
   std::span<const AxisState> axes() const { return axes_; }
   bool all_seen() const { return seen_count_ == axes_.size(); }

@@ -24,8 +24,17 @@ class DataPath : public can::FrameSink {
   void on_dropped(std::uint64_t frames) override;
   void on_malformed(std::uint64_t line, std::string_view reason) override;
 
-  /// Time passes without frames (live sources): closes a timed-out cycle.
-  void tick(std::int64_t source_now_ns);
+  /// Time passes without frames (live sources): closes a timed-out cycle. The time is judged on
+  /// the source's clock — the frames' own timestamps (kernel or hardware), extrapolated from the
+  /// newest frame by the steady clock — never the wall clock against hardware stamps.
+  void tick(std::int64_t steady_now_ns);
+  /// When (steady clock ns) the open cycle times out, for a timer; nullopt when none is open.
+  std::optional<std::int64_t> cycle_deadline_steady_ns() const;
+  /// The source's clock at a steady-clock time: the newest frame's time plus the steady time
+  /// since it arrived.
+  std::int64_t source_clock_ns(std::int64_t steady_now_ns) const {
+    return last_frame_source_ns_ + (steady_now_ns - receipt_steady_ns_);
+  }
   /// The end of a replay: forms the open cycle.
   void finish();
 
@@ -35,7 +44,8 @@ class DataPath : public can::FrameSink {
   machine::PosePipeline pipeline_;
   Telemetry& telemetry_;
   double rate_;
-  std::int64_t receipt_steady_ns_ = 0;
+  std::int64_t receipt_steady_ns_ = 0;     // steady clock: when the newest batch arrived
+  std::int64_t last_frame_source_ns_ = 0;  // source clock: the newest timed frame's stamp
 };
 
 /// What to read frames from.

@@ -5,6 +5,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -70,8 +71,19 @@ class Telemetry {
   /// source time runs against the steady clock (1 live; the replay rate; 0 frozen).
   void note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate);
   void set_source_state(can::SourceState state, std::string detail);
+  /// New poses are in the history: calls the listener, coalesced — once until the listener's
+  /// side calls poses_taken(). The listener must only hand the news over (post it), not block.
+  void announce_poses() {
+    if (listener_ && !announced_.exchange(true, std::memory_order_acq_rel)) listener_();
+  }
 
   // --- readers ---
+  /// Who is told of new poses (the HTTP server posts "new poses" to its io_context). Set before
+  /// the data path starts.
+  void set_pose_listener(std::function<void()> listener) { listener_ = std::move(listener); }
+  /// The listener has taken the news: the next new pose announces again.
+  void poses_taken() { announced_.store(false, std::memory_order_release); }
+
   struct Snapshot {
     std::uint64_t first_sequence = 0;
     std::uint64_t last_sequence = 0;
@@ -93,6 +105,8 @@ class Telemetry {
   LatencyHistogram latency;
 
  private:
+  std::function<void()> listener_;
+  std::atomic<bool> announced_{false};
   mutable std::mutex mu_;
   PoseHistory history_;
   std::vector<AxisSnapshot> axes_;
