@@ -1,5 +1,6 @@
 #include "replay_command.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <ostream>
 
@@ -173,7 +174,11 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     }
     s += ",\"decode_errors_by_message\":{";
     bool first = true;
-    for (const auto& [name, count] : fc.decode_errors_by_message) {
+    auto by_name = fc.decode_errors_by_message;
+    std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) { return a.message->name < b.message->name; });
+    for (const auto& [message, count] : by_name) {
+      if (count == 0) continue;
+      const std::string& name = message->name;
       if (!first) s += ',';
       first = false;
       machine::append_string(s, name);

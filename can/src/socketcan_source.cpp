@@ -97,40 +97,45 @@ void SocketCanSource::stop() {
   socket_.cancel(ignored);
 }
 
-void SocketCanSource::configure(int fd) {
+std::vector<std::string> configure_can_socket(int fd, const SocketCanOptions& options) {
+  std::vector<std::string> failed;
+  auto set = [&](int level, int name, const void* value, socklen_t size, const char* what) {
+    if (setsockopt(fd, level, name, value, size) < 0) failed.push_back(std::string(what) + ": " + std::strerror(errno));
+  };
   const int on = 1;
-  if (!options_.filters.empty()) {
+  if (!options.filters.empty()) {
     std::vector<can_filter> filters;
-    for (const CanFilter& f : options_.filters) {
+    for (const CanFilter& f : options.filters) {
       // Exact match on the id and the EFF flag; the RTR bit in the mask keeps remote frames out.
       can_filter k{};
       k.can_id = f.extended ? (f.id | CAN_EFF_FLAG) : f.id;
       k.can_mask = (f.extended ? CAN_EFF_MASK : CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG;
       filters.push_back(k);
     }
-    setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
-               static_cast<socklen_t>(filters.size() * sizeof(can_filter)));
+    set(SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(), static_cast<socklen_t>(filters.size() * sizeof(can_filter)),
+        "CAN_RAW_FILTER (kernel filters: every frame reaches toolposed)");
   }
   const can_err_mask_t errors = CAN_ERR_MASK;  // every class of error frame
-  setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors);
-  setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
+  set(SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors, "CAN_RAW_ERR_FILTER (no error frames)");
+  set(SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on, "SO_TIMESTAMPNS");
   const int stamping = SOF_TIMESTAMPING_RX_HARDWARE | SOF_TIMESTAMPING_RAW_HARDWARE |
                        SOF_TIMESTAMPING_RX_SOFTWARE | SOF_TIMESTAMPING_SOFTWARE;
-  setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping);
-  setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
-  if (options_.receive_buffer_bytes > 0) {
+  set(SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping, "SO_TIMESTAMPING (no hardware timestamps)");
+  set(SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on, "SO_RXQ_OVFL (kernel drops are not counted)");
+  if (options.receive_buffer_bytes > 0) {
     // SO_RCVBUF is capped at net.core.rmem_max; SO_RCVBUFFORCE passes the cap with CAP_NET_ADMIN.
-    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &options_.receive_buffer_bytes, sizeof(int)) < 0) {
-      setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int));
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &options.receive_buffer_bytes, sizeof(int)) < 0) {
+      set(SOL_SOCKET, SO_RCVBUF, &options.receive_buffer_bytes, sizeof(int), "SO_RCVBUF");
     }
   }
+  return failed;
 }
 
 void SocketCanSource::open_socket() {
   if (stopped_) return;
   try {
     const int fd = open_can_socket(options_.interface);
-    configure(fd);
+    const std::vector<std::string> failed = configure_can_socket(fd, options_);
     socket_.assign(fd);
     has_drop_base_ = false;
     backoff_ = options_.min_backoff;
@@ -138,7 +143,9 @@ void SocketCanSource::open_socket() {
     socklen_t len = sizeof rcvbuf;
     getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, &len);
     receive_buffer_ = rcvbuf;
-    set_state(SourceState::up, options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes)");
+    std::string detail = options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes";
+    for (const std::string& f : failed) detail += "; failed: " + f;  // shown in /healthz and the log
+    set_state(SourceState::up, detail + ")");
     wait_readable();
   } catch (const SocketCanError& e) {
     set_state(SourceState::missing, e.what());

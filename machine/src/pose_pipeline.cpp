@@ -32,6 +32,11 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
       solver_(*setup_.machine),
       values_(setup.machine->values.size()) {
   info_.samples.resize(values_.size());
+  for (const AxisDecoder::Bound& b : decoder_.bound()) {
+    bool known = false;
+    for (const auto& e : counters_.decode_errors_by_message) known = known || e.message == b.message;
+    if (!known) counters_.decode_errors_by_message.push_back({b.message, 0});
+  }
   pose_.values.reserve(values_.size());
   pose_.values_in_limits.reserve(values_.size());
 }

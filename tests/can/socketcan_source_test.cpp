@@ -246,3 +246,24 @@ TEST(SocketCan, MissingInterfaceIsWaitedFor) {
 
 }  // namespace
 }  // namespace toolpose::can
+
+namespace toolpose::can {
+namespace {
+
+// A refused option is said, not ignored: on a socket that is no CAN socket (a socketpair) every
+// CAN_RAW option fails, and each failure names the option, what it costs, and why.
+TEST(SocketCanSource, RefusedSocketOptionsAreReported) {
+  int fds[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_DGRAM, 0, fds), 0);
+  SocketCanOptions o;
+  o.filters = {{0x181, false}};
+  const std::vector<std::string> failed = configure_can_socket(fds[0], o);
+  ASSERT_GE(failed.size(), 2u);
+  EXPECT_EQ(failed[0].rfind("CAN_RAW_FILTER (kernel filters: every frame reaches toolposed): ", 0), 0u) << failed[0];
+  EXPECT_EQ(failed[1].rfind("CAN_RAW_ERR_FILTER (no error frames): ", 0), 0u) << failed[1];
+  close(fds[0]);
+  close(fds[1]);
+}
+
+}  // namespace
+}  // namespace toolpose::can

@@ -35,14 +35,21 @@ TEST(PosePipeline, FrameToPoseAllocatesNothing) {
     pipeline.on_frame(axis_frame(0x182, 0, t + 100'000), on_pose);
     pipeline.on_frame(axis_frame(0x183, 10 * k, t + 200'000), on_pose);
     pipeline.on_frame(axis_frame(0x700, 5, t + 300'000), on_pose);  // unmapped, e.g. a heartbeat
+    can::Frame short_y = axis_frame(0x182, 0, t + 400'000);
+    short_y.length = 2;  // too short for Y_ActualPosition: a decode error, counted per message
+    pipeline.on_frame(short_y, on_pose);
   };
   cycle(0);  // the first pose sizes the pose's vectors
   const long before = test::allocations();
   for (int k = 1; k <= 1000; ++k) cycle(k);
   EXPECT_EQ(test::allocations() - before, 0);
   EXPECT_EQ(poses, 1001u);
-  EXPECT_EQ(pipeline.counters().frames, 4004u);
+  EXPECT_EQ(pipeline.counters().frames, 5005u);
   EXPECT_EQ(pipeline.counters().unmapped, 1001u);
+  EXPECT_EQ(pipeline.counters().decode_errors, 1001u);
+  for (const auto& e : pipeline.counters().decode_errors_by_message) {
+    EXPECT_EQ(e.count, e.message->name == "Y_AXIS" ? 1001u : 0u) << e.message->name;
+  }
   EXPECT_GT(last_x, 0);
 }
 

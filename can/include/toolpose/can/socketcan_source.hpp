@@ -56,6 +56,11 @@ struct ReceivedMessage {
 bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& frame,
                      bool& has_drop_counter, std::uint32_t& drop_counter);
 
+/// Sets the socket options a source needs — kernel filters for `options.filters` (plus error
+/// frames), nanosecond and hardware timestamps, drop counts, the receive buffer — and returns one
+/// line per option the kernel refused (`NAME (consequence): strerror`), for the log and /healthz.
+std::vector<std::string> configure_can_socket(int fd, const SocketCanOptions& options);
+
 class SocketCanSource {
  public:
   /// The system call that receives a batch: recvmmsg by default; tests substitute their own.
@@ -85,7 +90,6 @@ class SocketCanSource {
 
  private:
   void open_socket();
-  void configure(int fd);
   void schedule_reopen();
   void watch_link();
   void wait_readable();

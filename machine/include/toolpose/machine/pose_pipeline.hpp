@@ -1,13 +1,14 @@
 #pragma once
-/// The frame → pose path shared by `toolpose replay` and `toolposed`: decode the machine's axes,
-/// form poses per §4a, compute the kinematics. Every frame is counted as decoded, unmapped or a
-/// decode error. Nothing on this path allocates once the first pose has been formed, and there
-/// is no virtual call: the pose callback is a template parameter.
+/// The CAN frame → pose path shared by `toolpose replay` and `toolposed`: decode the machine's
+/// axes, form poses (docs/interface.md, "When a pose is formed"), compute the kinematics. Every
+/// frame is counted as decoded, unmapped or a decode error (per message, in counters made up
+/// front). Nothing on this path allocates once the first pose has been formed — decode errors
+/// included — and there is no virtual call: the pose callback is a template parameter.
 
 #include <array>
 #include <cstdint>
-#include <map>
 #include <string>
+#include <vector>
 #include <type_traits>
 
 #include "toolpose/can/frame.hpp"
@@ -25,7 +26,13 @@ struct FrameCounters {
   std::uint64_t unmapped = 0;
   std::uint64_t decode_errors = 0;
   std::uint64_t poses = 0;
-  std::map<std::string, std::uint64_t> decode_errors_by_message;
+  /// One counter per message that carries axes (only those can fail to decode), made when the
+  /// pipeline is built.
+  struct MessageErrors {
+    const can::Message* message;
+    std::uint64_t count;
+  };
+  std::vector<MessageErrors> decode_errors_by_message;
 };
 
 struct PipelineOptions {
@@ -107,8 +114,9 @@ void PosePipeline::on_frame(const can::Frame& frame, OnPose&& on_pose) {
     case FrameClass::unmapped: ++counters_.unmapped; break;
     case FrameClass::decode_error: {
       ++counters_.decode_errors;
-      const can::Message* m = setup_.dbc->find_message(frame.id, frame.extended);
-      ++counters_.decode_errors_by_message[m ? m->name : std::to_string(frame.id)];
+      for (auto& e : counters_.decode_errors_by_message) {
+        if (e.message->id == frame.id && e.message->extended == frame.extended) ++e.count;
+      }
       break;
     }
   }
