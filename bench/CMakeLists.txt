@@ -1,4 +1,4 @@
-# Benchmarks (issue 6). Built only with -DTOOLPOSE_BUILD_BENCH=ON, in Release, by bench/run; CI does
+# Benchmarks (docs/performance.md). Built only with -DTOOLPOSE_BUILD_BENCH=ON, in Release, by bench/run; CI does
 # not build or run them (timings on shared machines are noisy).
 find_package(benchmark REQUIRED)
 find_package(orocos_kdl REQUIRED)

@@ -1,4 +1,4 @@
-// Forward kinematics against Orocos KDL on the same kinematics (issue 6, comparison 1).
+// Forward kinematics against Orocos KDL on the same kinematics (docs/performance.md, comparison 1).
 //
 // The default machine's tool pose relative to the spindle:
 //   toolpose   forward_kinematics over the tree + relative_pose(spindle, tool)
@@ -291,8 +291,8 @@ struct Arm6R {
         std::exit(2);
       }
       chain.addSegment(KDL::Segment(j.child, KDL::Joint(j.name, KDL::Joint::RotZ),
-                                    KDL::Frame::DH(j.dh_deg.a_mm, j.dh_deg.alpha_rad * deg,
-                                                   j.dh_deg.d_mm, j.dh_deg.theta_rad * deg)));
+                                    KDL::Frame::DH(j.dh.a_mm, j.dh.alpha_deg * deg,
+                                                   j.dh.d_mm, j.dh.theta_deg * deg)));
     }
     chain_qs = to_kdl(qs, kdl_to_toolpose(model, chain_joint_names(chain)));
     verify();

@@ -54,7 +54,7 @@ void BM_CandumpParse(benchmark::State& bs) {
 }
 BENCHMARK(BM_CandumpParse)->Unit(benchmark::kMicrosecond);
 
-/// Frames through decoding, pose formation (§4a, per cycle) and the full pose.
+/// Frames through decoding, pose formation (per cycle) and the full pose.
 void BM_PosePipeline(benchmark::State& bs) {
   const mach::MachineSetup setup = mach::load_setup("");
   const auto& input = frames();
@@ -72,7 +72,7 @@ void BM_PosePipeline(benchmark::State& bs) {
 }
 BENCHMARK(BM_PosePipeline)->Unit(benchmark::kMicrosecond);
 
-/// The contract §4 pose object written into a reused buffer (what GET /api/v1/pose and the
+/// The pose object written into a reused buffer (what GET /api/v1/pose and the
 /// stream send).
 void BM_LivePoseJson(benchmark::State& bs) {
   const mach::MachineSetup setup = mach::load_setup("");

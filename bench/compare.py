@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Runs every comparison of issue 6 and prints one table and a RESULT line. Called by bench/run
+"""Runs every comparison of docs/performance.md and prints one table and a RESULT line. Called by bench/run
 after the Release build; see docs/performance.md.
 
 Each figure is the median of several runs, with min and max. Targets are reported as met or
@@ -149,7 +149,7 @@ def frame_path(t, build, runs):
     sec = "Frame → pose path (in memory, one core)"
     t.add(sec, "candump parse", "lines/s", [r["items_per_second"] for r in res["BM_CandumpParse"]])
     t.add(sec, "decode + form poses + kinematics", "frames/s", [r["items_per_second"] for r in res["BM_PosePipeline"]])
-    t.add(sec, "pose JSON (contract §4) into a buffer", "ns", [r["real_ns"] for r in res["BM_LivePoseJson"]])
+    t.add(sec, "pose JSON into a buffer", "ns", [r["real_ns"] for r in res["BM_LivePoseJson"]])
 
 
 # ---- 2. replay throughput ----

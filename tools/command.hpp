@@ -15,7 +15,7 @@ namespace toolpose::tools {
 /// Writes a loaded setup's warnings to stderr, `toolpose: warning: ...` each.
 void print_warnings(const std::vector<std::string>& warnings, std::ostream& err);
 
-/// Exit codes of contract §5.
+/// Exit codes (docs/interface.md): 0 success, 1 failure, 2 usage error.
 enum class Exit : int { success = 0, failure = 1, usage = 2 };
 
 /// A mistake in the command line (unknown joint, missing value, bad number): exit code 2.

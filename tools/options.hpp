@@ -1,5 +1,6 @@
 #pragma once
-/// Command-line options shared by replay and the service: how poses are formed.
+/// Command-line options of `toolpose replay`: how poses are formed (toolposed reads the same
+/// options with its own parser, service/options.hpp).
 
 #include <string>
 

@@ -390,6 +390,37 @@ class Parser {
     return v;
   }
 
+  // `BO_ ID` or `SG_ ID NAME` after CM_ or BA_ "name".
+  struct ObjectRef {
+    Token at;
+    bool signal = false;
+    std::uint32_t id = 0;
+    bool extended = false;
+    std::string name;
+  };
+  ObjectRef object_ref() {
+    ObjectRef r;
+    r.signal = at_ident("SG_");
+    advance();
+    r.at = tok_;
+    std::tie(r.id, r.extended) = message_id();
+    if (r.signal) r.name = ident("a signal name");
+    return r;
+  }
+  // The message (and signal) a reference names; a warning, naming `what`, when the file never
+  // defines it.
+  std::pair<Message*, Signal*> resolve(const ObjectRef& r, const std::string& what) {
+    Message* m = message_by_id(r.id, r.extended);
+    if (!m) {
+      warn(r.at, what + " for unknown message id " + std::to_string(r.id) + " ignored");
+      return {nullptr, nullptr};
+    }
+    if (!r.signal) return {m, nullptr};
+    Signal* s = signal_of(m, r.name);
+    if (!s) warn(r.at, what + " for unknown signal '" + r.name + "' of message '" + m->name + "' ignored");
+    return {m, s};
+  }
+
   void comment() {
     if (tok_.kind == Tok::string) {
       db_.comment = string_literal("a comment");
@@ -398,21 +429,12 @@ class Parser {
       const std::string node = ident("a node name");
       db_.node_comments[node] = string_literal("a comment");
     } else if (at_ident("BO_") || at_ident("SG_")) {
-      const bool sig = at_ident("SG_");
-      advance();
-      const Token at = tok_;
-      const auto [id, extended] = message_id();
-      std::string name = sig ? ident("a signal name") : "";
+      const ObjectRef ref = object_ref();
       std::string text = string_literal("a comment");
-      Message* m = message_by_id(id, extended);
-      if (!m) {
-        warn(at, "comment for unknown message id " + std::to_string(id) + " ignored");
-      } else if (!sig) {
-        m->comment = std::move(text);
-      } else if (Signal* s = signal_of(m, name)) {
+      if (auto [m, s] = resolve(ref, "comment"); s) {
         s->comment = std::move(text);
-      } else {
-        warn(at, "comment for unknown signal '" + name + "' of message '" + m->name + "' ignored");
+      } else if (m && !ref.signal) {
+        m->comment = std::move(text);
       }
     } else if (at_ident("EV_")) {
       skip_to_semicolon();
@@ -483,23 +505,13 @@ class Parser {
   void attribute_value() {
     const std::string name = string_literal("the attribute name");
     if (at_ident("BO_") || at_ident("SG_")) {
-      const bool sig = at_ident("SG_");
-      advance();
-      const Token at = tok_;
-      const auto [id, extended] = message_id();
-      const std::string signal = sig ? ident("a signal name") : "";
+      const ObjectRef ref = object_ref();
       const std::string value = attribute_literal();
       end_statement();
-      Message* m = message_by_id(id, extended);
-      if (!m) {
-        warn(at, "attribute '" + name + "' for unknown message id " + std::to_string(id) + " ignored");
-      } else if (!sig) {
-        m->attributes[name] = value;
-      } else if (Signal* s = signal_of(m, signal)) {
+      if (auto [m, s] = resolve(ref, "attribute '" + name + "'"); s) {
         s->attributes[name] = value;
-      } else {
-        warn(at, "attribute '" + name + "' for unknown signal '" + signal + "' of message '" + m->name +
-                     "' ignored");
+      } else if (m && !ref.signal) {
+        m->attributes[name] = value;
       }
       return;
     }

@@ -25,7 +25,7 @@ inline bool digit(char c) { return c >= '0' && c <= '9'; }
 
 class Lexer {
  public:
-  Lexer(std::string_view text, const std::string& source) : s_(text), source_(source) {}
+  Lexer(std::string_view text, std::string source) : s_(text), source_(std::move(source)) {}
 
   [[noreturn]] void fail(std::uint32_t line, std::uint32_t column, const std::string& why) const {
     throw DbcError(source_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + why);
@@ -94,7 +94,7 @@ class Lexer {
   }
 
   std::string_view s_;
-  const std::string& source_;
+  std::string source_;  // a copy: a temporary name must not dangle
   std::size_t i_ = 0;
   std::uint32_t line_ = 1;
   std::size_t line_start_ = 0;

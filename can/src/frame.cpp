@@ -22,8 +22,7 @@ bool is_fd_length(std::size_t length) {
 }
 
 std::uint8_t fd_dlc(std::size_t length) {
-  constexpr std::uint8_t kDlcOf[] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
-  if (length <= 8) return kDlcOf[length];
+  if (length <= 8) return static_cast<std::uint8_t>(length);
   switch (length) {
     case 12: return 9;
     case 16: return 10;

@@ -70,10 +70,10 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
     } else {
       r.fail(conv_path, "unknown convention '" + conv + "' (expected classic or modified)");
     }
-    d.dh_deg.a_mm = r.number_or(*it, dh_path, "a", 0);
-    d.dh_deg.alpha_rad = r.number_or(*it, dh_path, "alpha", 0);
-    d.dh_deg.d_mm = r.number_or(*it, dh_path, "d", 0);
-    d.dh_deg.theta_rad = r.number_or(*it, dh_path, "theta", 0);
+    d.dh.a_mm = r.number_or(*it, dh_path, "a", 0);
+    d.dh.alpha_deg = r.number_or(*it, dh_path, "alpha", 0);
+    d.dh.d_mm = r.number_or(*it, dh_path, "d", 0);
+    d.dh.theta_deg = r.number_or(*it, dh_path, "theta", 0);
     d.axis = Eigen::Vector3d::UnitZ();
   }
 
@@ -136,8 +136,8 @@ kin::Joint to_kinematics(const JointDescription& d) {
   if (!d.dh_convention) {
     return kin::make_joint(d.type, origin, d.axis, d.pitch_mm_per_turn / (2 * kin::kPi));
   }
-  const kin::DhParams p{kin::deg_to_rad(d.dh_deg.theta_rad), d.dh_deg.d_mm, d.dh_deg.a_mm,
-                        kin::deg_to_rad(d.dh_deg.alpha_rad)};
+  const kin::DhParams p{kin::deg_to_rad(d.dh.theta_deg), d.dh.d_mm, d.dh.a_mm,
+                        kin::deg_to_rad(d.dh.alpha_deg)};
   const kin::Transform dh = kin::dh_transform(*d.dh_convention, p);
   if (*d.dh_convention == kin::DhConvention::modified) {
     return kin::make_joint(d.type, dh, Eigen::Vector3d::UnitZ());  // origin · motion about z
@@ -298,10 +298,10 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
     j["child"] = d.child;
     if (d.dh_convention) {
       j["dh"] = {{"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
-                 {"a", json_number(d.dh_deg.a_mm)},
-                 {"alpha", json_number(d.dh_deg.alpha_rad)},
-                 {"d", json_number(d.dh_deg.d_mm)},
-                 {"theta", json_number(d.dh_deg.theta_rad)}};
+                 {"a", json_number(d.dh.a_mm)},
+                 {"alpha", json_number(d.dh.alpha_deg)},
+                 {"d", json_number(d.dh.d_mm)},
+                 {"theta", json_number(d.dh.theta_deg)}};
     } else {
       j["origin"] = {{"xyz", json_vector(d.origin_xyz_mm)}, {"rpy", json_vector(d.origin_rpy_deg)}};
       if (d.type != kin::JointType::fixed) j["axis"] = json_vector(d.axis);

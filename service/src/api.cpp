@@ -18,21 +18,15 @@ using machine::append_string;
 
 namespace {
 
-int hex_digit(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
-
 bool percent_decode(std::string_view in, std::string& out) {
   out.clear();
   for (std::size_t i = 0; i < in.size(); ++i) {
     if (in[i] == '%') {
-      if (i + 2 >= in.size()) return false;
-      const int hi = hex_digit(in[i + 1]), lo = hex_digit(in[i + 2]);
-      if (hi < 0 || lo < 0) return false;
-      out += static_cast<char>(hi * 16 + lo);
+      // Exactly two hex digits (from_chars takes no sign for an unsigned type).
+      unsigned byte = 0;
+      const char* first = in.data() + i + 1;
+      if (i + 2 >= in.size() || std::from_chars(first, first + 2, byte, 16).ptr != first + 2) return false;
+      out += static_cast<char>(byte);
       i += 2;
     } else {
       out += in[i] == '+' ? ' ' : in[i];

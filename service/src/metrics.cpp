@@ -59,7 +59,7 @@ std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, 
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
   counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.", c.malformed_lines.load());
   counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
-  header(out, "toolpose_http_requests_total", "HTTP responses by status code.", "counter");
+  header(out, "toolpose_http_requests_total", "HTTP requests answered, by the status code of the response (an event stream counts once, when it starts).", "counter");
   auto sorted = responses;
   std::sort(sorted.begin(), sorted.end());
   for (const auto& [code, n] : sorted) {

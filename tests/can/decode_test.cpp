@@ -61,7 +61,7 @@ TEST(Decode, SignedTwosComplementOfAnyLength) {
   EXPECT_EQ(raw_as_integer(s1, 1), -1);
   const Signal s64 = sig(0, 64, ByteOrder::intel, ValueType::signed_integer);
   EXPECT_EQ(raw_as_integer(s64, 0xFFFFFFFFFFFFFFFFu), -1);
-  // The contract's axis: int32 LE, factor 0.0001. −40 mm is −400000 = 0xFFF9E580.
+  // The default layout's axis: int32 LE, factor 0.0001. −40 mm is −400000 = 0xFFF9E580.
   const Signal x = sig(0, 32, ByteOrder::intel, ValueType::signed_integer, 0.0001);
   EXPECT_DOUBLE_EQ(physical_value(x, extract_raw(x, Bytes{0x80, 0xE5, 0xF9, 0xFF, 0x27, 0, 0, 0})), -40.0);
   // Motorola signed: 7|8@0- with 0xFE is −2.

@@ -74,7 +74,7 @@ TEST(Euler, LectureExpanded123MatrixIsTheTransposeOfActiveXYZ) {
 }
 
 TEST(Euler, ContractExampleInGimbalLock) {
-  // Contract §3: rotation [[0, 1, 0], [0, 0, 1], [1, 0, 0]] is ZYX [−90, −90, 0].
+  // docs/interface.md's example: rotation [[0, 1, 0], [0, 0, 1], [1, 0, 0]] is ZYX [−90, −90, 0].
   Eigen::Matrix3d R;
   R << 0, 1, 0, 0, 0, 1, 1, 0, 0;
   const Eigen::Vector3d a = matrix_to_euler(EulerOrder::ZYX, R);

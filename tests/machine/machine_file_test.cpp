@@ -1,5 +1,7 @@
 #include "toolpose/machine/machine_file.hpp"
 
+#include "toolpose/machine/json_reader.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -193,6 +195,24 @@ TEST(MachineFile, MultiValueJointsAreNamedByComponent) {
                                               "S.qz[]", "P.x[mm]", "P.y[mm]", "P.angle[deg]",
                                               "Cy.angle[deg]", "Cy.offset[mm]"}));
   EXPECT_EQ(m.model.value_count(), 16);
+}
+
+}  // namespace
+}  // namespace toolpose::machine
+
+namespace toolpose::machine {
+namespace {
+
+// The reader keeps its own copy of the source name: built from a temporary, it still names it
+// (it once kept a reference that the temporary left dangling; ASan sees that).
+TEST(JsonReader, KeepsItsSourceNameFromATemporary) {
+  const JsonReader r(std::string("temporary-") + "name.json");
+  try {
+    r.fail("joints[0]", "reason");
+    FAIL();
+  } catch (const InputFileError& e) {
+    EXPECT_STREQ(e.what(), "temporary-name.json: joints[0]: reason");
+  }
 }
 
 }  // namespace

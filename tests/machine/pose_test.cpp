@@ -48,7 +48,7 @@ Pose solve(const Machine& m, const std::vector<double>& values,
 }
 
 TEST(Pose, ContractExampleIsExact) {
-  // Contract §3: X = 40, Y = 5, C = 90 (values in machine order C, X, Y).
+  // docs/interface.md's example: X = 40, Y = 5, C = 90 (values in machine order C, X, Y).
   const Pose p = solve(default_machine(), {90, 40, 5});
   EXPECT_EQ(p.T_reference_tool.p, Eigen::Vector3d(5, -40, 0));
   Eigen::Matrix3d R;

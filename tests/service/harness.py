@@ -19,7 +19,7 @@ def data(name):
 
 
 class Service:
-    """A toolposed process; reads the contract's `listening on` line to learn its port."""
+    """A toolposed process; reads its `listening on` line to learn its port."""
 
     def __init__(self, *args, timeout=10):
         self.proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", *args],

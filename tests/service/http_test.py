@@ -1,4 +1,4 @@
-"""HTTP tests against a real toolposed (contract §6, §7)."""
+"""HTTP tests against a real toolposed (the README's toolposed and HTTP API sections)."""
 import json
 import re
 import os

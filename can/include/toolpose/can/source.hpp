@@ -43,7 +43,8 @@ class Clock {
   virtual ~Clock() = default;
   /// Monotonic nanoseconds.
   virtual std::int64_t now_ns() = 0;
-  /// Waits until now_ns() ≥ t_ns (or returns early when woken by stop).
+  /// Waits until now_ns() ≥ t_ns. An implementation may return early: the service's clock does
+  /// when its source runner stops; SteadyClock never does.
   virtual void sleep_until(std::int64_t t_ns) = 0;
 };
 

@@ -4,7 +4,7 @@
 /// Every interface of toolpose speaks degrees; the kinematics library works in radians. The
 /// helpers here keep the numbers users see exact where they can be: a joint at 90° gives a
 /// rotation matrix of exact zeros and ones, not 6.1e-17, so `toolpose fk X=40 Y=5 C=90` prints
-/// the contract's example digit for digit.
+/// docs/interface.md's example pose digit for digit.
 
 namespace toolpose::kinematics {
 

@@ -28,7 +28,7 @@ std::string read_text_file(const std::string& path, std::string_view what);
 /// and fails with `source: path: reason`.
 class JsonReader {
  public:
-  explicit JsonReader(const std::string& source) : source_(source) {}
+  explicit JsonReader(std::string source) : source_(std::move(source)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& reason) const;
 
@@ -51,7 +51,7 @@ class JsonReader {
   Eigen::Vector3d vec3(const nlohmann::ordered_json& j, const std::string& path) const;
 
  private:
-  const std::string& source_;
+  std::string source_;  // a copy: a temporary name must not dangle
 };
 
 }  // namespace toolpose::machine

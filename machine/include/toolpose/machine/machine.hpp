@@ -17,6 +17,15 @@ struct Limits {
   double upper;
 };
 
+/// DH parameters as a machine file writes them: millimetres and degrees (the kinematics take
+/// kinematics::DhParams, in radians).
+struct DhDegrees {
+  double theta_deg = 0;
+  double d_mm = 0;
+  double a_mm = 0;
+  double alpha_deg = 0;
+};
+
 /// A joint as the machine file describes it (units of the file: mm and degrees).
 struct JointDescription {
   std::string name;
@@ -30,7 +39,7 @@ struct JointDescription {
   double pitch_mm_per_turn = 0;  ///< screw joints
   /// DH parameters in mm and degrees, when the joint is given by `dh` instead of origin/axis.
   std::optional<kinematics::DhConvention> dh_convention;
-  kinematics::DhParams dh_deg;  ///< theta_rad and alpha_rad hold degrees here
+  DhDegrees dh;  ///< as the file gives them
 };
 
 /// One joint value at the interface: "X" for a 1-DoF joint, "J.angle" for multi-value joints.

@@ -1,5 +1,6 @@
 #pragma once
-/// Reading and writing machine files (contract §2) and the embedded default machine (§3).
+/// Reading and writing machine files and the embedded default machine (docs/interface.md,
+/// "Machine file").
 
 #include <filesystem>
 #include <stdexcept>
@@ -25,7 +26,7 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
 /// Reads and parses a machine file. Throws MachineFileError (also when it cannot be read).
 Machine load_machine_file(const std::filesystem::path& path);
 
-/// The embedded default machine `mill-turn-xyc` (contract §3).
+/// The embedded default machine `mill-turn-xyc` (docs/interface.md, "Machine file").
 const Machine& default_machine();
 
 /// The text of the embedded default machine file.

@@ -1,5 +1,5 @@
 #pragma once
-/// When a pose is formed (contract §4a): axis samples arrive in separate frames; a pose must not
+/// When a pose is formed (docs/interface.md, "When a pose is formed"): axis samples arrive in separate frames; a pose must not
 /// mix a new X with a C from an older sampling cycle.
 ///
 /// - cycle (default): a pose is formed when every axis has reported again since the previous

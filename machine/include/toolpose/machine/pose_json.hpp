@@ -1,5 +1,5 @@
 #pragma once
-/// The pose object of contract §4, written straight into a string buffer (no DOM, no allocation
+/// The pose object (docs/interface.md, "Pose object"), written straight into a string buffer (no DOM, no allocation
 /// once the buffer has grown): poses are the hot output of replay and the service.
 ///
 /// Numbers print in shortest round-trip form (std::to_chars), integral values with a trailing
@@ -49,7 +49,7 @@ struct LivePoseInfo {
 /// within_limits).
 std::string fk_pose_json(const Machine& m, const Pose& pose);
 
-/// Appends the full pose object of contract §4 for a pose formed from CAN data.
+/// Appends the full pose object for a pose formed from CAN data (docs/interface.md).
 void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
                            const LivePoseInfo& info);
 
