@@ -28,11 +28,11 @@ const std::string& recording() {
   return text;
 }
 
-const std::vector<can::Frame>& frames() {
-  static const std::vector<can::Frame> all = [] {
-    std::vector<can::Frame> out;
+const std::vector<can::CanFrame>& frames() {
+  static const std::vector<can::CanFrame> all = [] {
+    std::vector<can::CanFrame> out;
     can::CandumpFile file("circle.log", recording());
-    can::Frame f;
+    can::CanFrame f;
     while (file.next(f) == can::CandumpFile::Event::frame) out.push_back(f);
     return out;
   }();
@@ -45,7 +45,7 @@ void BM_CandumpParse(benchmark::State& bs) {
   std::uint64_t lines = 0;
   for (auto _ : bs) {
     can::CandumpFile file("circle.log", text);
-    can::Frame f;
+    can::CanFrame f;
     while (file.next(f) == can::CandumpFile::Event::frame) benchmark::DoNotOptimize(f);
     lines += file.counts().lines;
   }

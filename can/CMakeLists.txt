@@ -1,5 +1,6 @@
-# toolpose::can — CAN frames, candump text formats, DBC import and signal decoding, frame sources.
-# Depends on no other project library. <linux/can.h> appears only in the SocketCAN source.
+# toolpose::can — CAN frames, the candump text formats, DBC import and signal decoding: pure code
+# (parsers and decoders take text and bytes, give values), no Boost, no sockets. Depends on no
+# other project library. The frame sources are in io/, a library of their own.
 toolpose_library(can
   src/candump.cpp
   src/candump_file.cpp
@@ -7,11 +8,9 @@ toolpose_library(can
   src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp
-  src/replay_source.cpp
-  src/socketcan.cpp
-  src/socketcan_source.cpp
-  src/source.cpp
   src/time_format.cpp
 )
-target_link_libraries(toolpose_can PUBLIC Boost::headers PRIVATE ZLIB::ZLIB Threads::Threads)
+target_link_libraries(toolpose_can PRIVATE ZLIB::ZLIB)
 toolpose_embed_text(toolpose_can default_dbc ${PROJECT_SOURCE_DIR}/examples/mill-turn.dbc)
+
+add_subdirectory(io)

@@ -12,7 +12,7 @@ toolpose_library(service
   src/telemetry.cpp
 )
 target_link_libraries(toolpose_service
-  PUBLIC toolpose::machine toolpose::can Boost::headers
+  PUBLIC toolpose::machine toolpose::can_io
   PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads)
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)

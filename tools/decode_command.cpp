@@ -24,7 +24,7 @@ void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
                "signals and every warning; no FILE");
 }
 
-void append_decoded_frame(std::string& out, const can::Frame& f, const can::Message* m) {
+void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::Message* m) {
   out += "{\"timestamp_ns\":";
   can::append_json_timestamp(out, f.timestamp_ns);
   out += ",\"time\":";
@@ -123,7 +123,7 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
   try {
   read_frames(
       file, report,
-      [&](const can::Frame& f) {
+      [&](const can::CanFrame& f) {
         const can::Message* m = f.error ? nullptr : db->find_message(f.id, f.extended);
         if (!m && !o.all) return;
         if (f.remote && !o.all) return;

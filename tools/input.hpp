@@ -40,12 +40,12 @@ class MalformedReport {
   std::uint64_t count_ = 0;
 };
 
-/// Reads every frame of `file`, reporting malformed lines; `on_frame(const can::Frame&)` per frame
+/// Reads every frame of `file`, reporting malformed lines; `on_frame(const can::CanFrame&)` per frame
 /// and `on_progress(bytes done, bytes total)` every 2^20 lines.
 template <class OnFrame, class OnProgress>
 void read_frames(can::CandumpFile& file, MalformedReport& report, OnFrame&& on_frame,
                  OnProgress&& on_progress) {
-  can::Frame frame;
+  can::CanFrame frame;
   std::uint64_t next_progress = 1 << 20;
   for (;;) {
     const auto event = file.next(frame);
@@ -53,7 +53,7 @@ void read_frames(can::CandumpFile& file, MalformedReport& report, OnFrame&& on_f
     if (event == can::CandumpFile::Event::malformed) {
       report.report(file.line_number(), file.error());
     } else {
-      on_frame(static_cast<const can::Frame&>(frame));
+      on_frame(static_cast<const can::CanFrame&>(frame));
     }
     if (file.counts().lines >= next_progress) {
       next_progress += 1 << 20;

@@ -123,7 +123,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   try {
     read_frames(
         file, report,
-        [&](const can::Frame& f) {
+        [&](const can::CanFrame& f) {
           if (f.timestamp_ns != can::kNoTimestamp) {  // the times of the frames that have one
             if (!have_frames) first_time = f.timestamp_ns;
             have_frames = true;

@@ -104,14 +104,14 @@ int value_index(const machine::Machine& m, const char* name) {
 }  // namespace
 
 void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup,
-                         const std::function<void(const can::Frame&)>& on_frame) {
+                         const std::function<void(const can::CanFrame&)>& on_frame) {
   const auto program = parse_sim_program(o.program);
   if (!program) throw UsageError("unknown program '" + o.program + "'");
   if (!(o.rate_hz > 0) || o.rate_hz > 1e6) throw UsageError("--rate: must be in (0, 1000000]");
   if (!(o.duration_s >= 0) || o.duration_s > 1e7) throw UsageError("--duration: must be ≥ 0");
   if (o.params.holes < 1) throw UsageError("--holes: must be at least 1");
   if (!(o.start_s >= 0) || o.start_s > 9e9) throw UsageError("--start: must be ≥ 0");
-  can::Frame probe;
+  can::CanFrame probe;
   if (!probe.set_interface(o.interface)) throw UsageError("--interface: longer than 15 characters");
 
   const machine::Machine& m = *setup.machine;
@@ -145,7 +145,7 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
 
   std::vector<double> values(m.values.size(), 0.0);
   double previous_c = 0;
-  can::Frame f;
+  can::CanFrame f;
   f.set_interface(o.interface);
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
@@ -193,7 +193,7 @@ Exit run_sim(const SimOptions& o, const Io& io) {
     }
     std::string buf;
     std::array<char, can::kMaxLogLineLength> line;
-    generate_sim_frames(o, setup, [&](const can::Frame& f) {
+    generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
       buf.append(line.data(), can::format_log_line(f, line));
       if (buf.size() > (1u << 20)) {
         out->write(buf.data(), static_cast<std::streamsize>(buf.size()));
@@ -209,7 +209,7 @@ Exit run_sim(const SimOptions& o, const Io& io) {
   can::SocketCanWriter writer(o.can_interface);
   std::int64_t first = -1;
   const auto t0 = std::chrono::steady_clock::now();
-  generate_sim_frames(o, setup, [&](const can::Frame& f) {
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
     if (first < 0) first = f.timestamp_ns;
     std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(f.timestamp_ns - first));
     writer.send(f);

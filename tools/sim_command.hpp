@@ -32,7 +32,7 @@ void add_sim_options(CLI::App& cmd, SimOptions& options);
 /// Generates the program's frames in time order (pure: no clock, no IO). Throws UsageError for
 /// options that make no program, machine::InputFileError for a machine sim cannot drive.
 void generate_sim_frames(const SimOptions& options, const machine::MachineSetup& setup,
-                         const std::function<void(const can::Frame&)>& on_frame);
+                         const std::function<void(const can::CanFrame&)>& on_frame);
 
 Exit run_sim(const SimOptions& options, const Io& io);
 

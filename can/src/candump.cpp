@@ -30,7 +30,7 @@ int hex_value(char c) {
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
 // Linux interface names: printable, no blanks, no '/'.
-const char* check_interface(std::string_view name, Frame& f) {
+const char* check_interface(std::string_view name, CanFrame& f) {
   for (char c : name) {
     if (c < 0x21 || c > 0x7E || c == '/') return "interface name has a character that is not allowed";
   }
@@ -136,7 +136,7 @@ const char* parse_time(Cursor& c, std::int64_t& ns, bool allow_date) {
 }
 
 // 3 or 8 hex digits: sets id, extended and error.
-const char* parse_id(std::string_view digits, Frame& f) {
+const char* parse_id(std::string_view digits, CanFrame& f) {
   if (digits.size() != 3 && digits.size() != 8) return "CAN id must have 3 or 8 hex digits";
   std::uint32_t id = 0;
   for (char ch : digits) {
@@ -160,7 +160,7 @@ const char* parse_id(std::string_view digits, Frame& f) {
   return nullptr;
 }
 
-const char* check_lengths(Frame& f) {
+const char* check_lengths(CanFrame& f) {
   if (f.fd) {
     if (f.length > kMaxFdLength) return "more than 64 data bytes in a CAN FD frame";
     if (!is_fd_length(f.length)) {
@@ -174,7 +174,7 @@ const char* check_lengths(Frame& f) {
 }
 
 // `_` RAWDLC after 8 bytes.
-const char* parse_raw_dlc(std::string_view rest, Frame& f) {
+const char* parse_raw_dlc(std::string_view rest, CanFrame& f) {
   if (rest.size() != 2 || rest[0] != '_') return "unexpected text after data";
   const int v = hex_value(rest[1]);
   if (f.length != 8 || v < 9) return "raw DLC _X needs 8 data bytes and a DLC of 9 to F";
@@ -183,7 +183,7 @@ const char* parse_raw_dlc(std::string_view rest, Frame& f) {
 }
 
 // COMPACT: ID '#' ... as in log files and cansend.
-const char* parse_compact(std::string_view s, Frame& f) {
+const char* parse_compact(std::string_view s, CanFrame& f) {
   const std::size_t hash = s.find('#');
   if (hash == std::string_view::npos) return "missing '#' after CAN id";
   if (const char* e = parse_id(s.substr(0, hash), f)) return e;
@@ -241,7 +241,7 @@ const char* parse_compact(std::string_view s, Frame& f) {
   return check_lengths(f);
 }
 
-const char* parse_log_line(Cursor& c, Frame& f) {
+const char* parse_log_line(Cursor& c, CanFrame& f) {
   if (const char* e = parse_time(c, f.timestamp_ns, false)) return e;
   c.skip_blanks();
   const std::string_view iface = c.token();
@@ -260,7 +260,7 @@ const char* parse_log_line(Cursor& c, Frame& f) {
 }
 
 // After the interface (and optional -x fields): ID LENFIELD PAYLOAD.
-const char* parse_human_frame(Cursor& c, Frame& f) {
+const char* parse_human_frame(Cursor& c, CanFrame& f) {
   const std::string_view id = c.token();
   if (id.empty()) return "missing CAN id";
   if (const char* e = parse_id(id, f)) return e;
@@ -323,7 +323,7 @@ bool is_relative_time(std::string_view s) {
   return k < s.size() && s[k] == '.' && k - 1 < 10;
 }
 
-const char* parse_human_line(Cursor& c, Frame& f, bool& has_time) {
+const char* parse_human_line(Cursor& c, CanFrame& f, bool& has_time) {
   if (c.peek() == '(') {
     if (const char* e = parse_time(c, f.timestamp_ns, true)) return e;
     has_time = true;
@@ -391,7 +391,7 @@ bool low_digits(const char* p, int n, std::uint32_t& out) {
 // other line (or any error) returns false and goes through the full grammar, which accepts the
 // same lines with the same result and words the errors; this only skips the general machinery
 // for the common case.
-bool parse_plain_log_line(std::string_view line, Frame& f) {
+bool parse_plain_log_line(std::string_view line, CanFrame& f) {
   const char* p = line.data();
   const char* const end = p + line.size();
   // A run of decimal digits; returns how many. Unsigned, so that an absurdly long run wraps
@@ -485,21 +485,21 @@ char* put_decimal(char* p, std::uint64_t v, int width) {
 
 }  // namespace
 
-LineResult parse_candump_line(std::string_view line, Frame& frame) {
+LineResult parse_candump_line(std::string_view line, CanFrame& frame) {
   while (!line.empty() && (line.back() == '\r' || is_blank(line.back()))) line.remove_suffix(1);
   Cursor c{line};
   c.skip_blanks();
   if (c.done() || c.peek() == '#' || c.s.substr(c.i).starts_with("DROPCOUNT:")) {
     return {LineKind::skipped, {}, false};
   }
-  frame = Frame{};
+  frame = CanFrame{};
   const bool starts_with_time = c.peek() == '(';
   bool has_time = false;
   const char* error = nullptr;
   if (starts_with_time) {
     // Fast path: most lines are exactly what candump -l writes.
     if (c.i == 0 && parse_plain_log_line(line, frame)) return {LineKind::frame, {}, true};
-    frame = Frame{};
+    frame = CanFrame{};
     // A log line has the compact `ID#...` right after the interface; a timestamped human line
     // has an id and a [len] there. Look at what follows the interface to tell them apart.
     Cursor probe = c;
@@ -528,7 +528,7 @@ LineResult parse_candump_line(std::string_view line, Frame& frame) {
   return {LineKind::frame, {}, has_time, relative};
 }
 
-std::size_t format_log_line(const Frame& f, std::span<char> out) {
+std::size_t format_log_line(const CanFrame& f, std::span<char> out) {
   char* p = out.data();
   std::int64_t sec = f.timestamp_ns / 1'000'000'000;
   std::int64_t rem = f.timestamp_ns % 1'000'000'000;

@@ -2,7 +2,7 @@
 
 namespace toolpose::can {
 
-CandumpFile::Event CandumpFile::next(Frame& frame) {
+CandumpFile::Event CandumpFile::next(CanFrame& frame) {
   std::string_view line;
   while (reader_.next(line)) {
     ++counts_.lines;
@@ -31,7 +31,7 @@ CandumpFile::Event CandumpFile::next(Frame& frame) {
   return Event::end;
 }
 
-void CandumpFile::relative_time(Frame& frame) {
+void CandumpFile::relative_time(CanFrame& frame) {
   if (relative_ == RelativeTimes::none) relative_ = look_ahead(frame.timestamp_ns);
   if (relative_ == RelativeTimes::deltas) {
     delta_sum_ns_ += frame.timestamp_ns;
@@ -42,7 +42,7 @@ void CandumpFile::relative_time(Frame& frame) {
 CandumpFile::RelativeTimes CandumpFile::look_ahead(std::int64_t first_ns) {
   std::string_view rest = reader_.buffered();
   std::int64_t previous = first_ns;
-  Frame f;
+  CanFrame f;
   for (int n = 0; n < 4096 && !rest.empty(); ++n) {
     const std::size_t nl = rest.find('\n');
     const std::string_view line = rest.substr(0, nl);

@@ -5,14 +5,14 @@
 
 namespace toolpose::can {
 
-bool Frame::set_interface(std::string_view name) {
+bool CanFrame::set_interface(std::string_view name) {
   if (name.size() >= kInterfaceNameSize) return false;
   interface.fill('\0');
   std::copy(name.begin(), name.end(), interface.begin());
   return true;
 }
 
-std::size_t Frame::name_length() const { return strnlen(interface.data(), interface.size()); }
+std::size_t CanFrame::name_length() const { return strnlen(interface.data(), interface.size()); }
 
 bool is_fd_length(std::size_t length) {
   switch (length) {

@@ -140,7 +140,7 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
   }
 }
 
-FrameClass AxisDecoder::decode(const can::Frame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
+FrameClass AxisDecoder::decode(const can::CanFrame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
                                std::size_t& count) const {
   count = 0;
   if (frame.error || frame.remote) return FrameClass::unmapped;

@@ -61,7 +61,7 @@ int run_service(const ServiceOptions& o) {
   if (o.can_interface.empty() && !o.demo) {
     try {
       can::CandumpFile file(o.replay_file);
-      can::Frame frame;
+      can::CanFrame frame;
       can::CandumpFile::Event event;
       while ((event = file.next(frame)) != can::CandumpFile::Event::end &&
              event != can::CandumpFile::Event::frame) {

@@ -21,7 +21,7 @@ DataPath::DataPath(const machine::MachineSetup& setup, machine::PipelineOptions 
                    Telemetry& telemetry, double rate)
     : pipeline_(setup, options), telemetry_(telemetry), rate_(rate) {}
 
-void DataPath::on_frames(std::span<const can::Frame> frames) {
+void DataPath::on_frames(std::span<const can::CanFrame> frames) {
   // Two clock reads per batch, not per pose: where a system call is dear (a VM, user-mode Linux)
   // they would cost more than the kinematics. Every pose of the batch is charged the latency of
   // the batch's last one, an upper bound.
@@ -31,7 +31,7 @@ void DataPath::on_frames(std::span<const can::Frame> frames) {
     telemetry_.publish_pose(pose, info);
     ++formed;
   };
-  for (const can::Frame& f : frames) {
+  for (const can::CanFrame& f : frames) {
     if (f.error) telemetry_.counters.error_frames.fetch_add(1, std::memory_order_relaxed);
     pipeline_.on_frame(f, on_pose);
   }
@@ -142,7 +142,7 @@ struct SourceRunner::Impl {
   // It is armed only while a cycle is open, so an idle bus costs nothing.
   struct CycleTimer : can::FrameSink {
     CycleTimer(DataPath& d, boost::asio::io_context& io) : data(d), timer(io) {}
-    void on_frames(std::span<const can::Frame> frames) override {
+    void on_frames(std::span<const can::CanFrame> frames) override {
       data.on_frames(frames);
       arm();
     }

@@ -22,7 +22,7 @@ std::string slurp(const std::string& name) {
 }
 
 struct Read {
-  std::vector<Frame> frames;
+  std::vector<CanFrame> frames;
   LineCounts counts;
   CandumpFile::RelativeTimes relative;
 };
@@ -31,7 +31,7 @@ Read read(const std::string& name) {
   const std::string text = slurp(name);
   CandumpFile file(name, text);
   Read r;
-  Frame f;
+  CanFrame f;
   for (;;) {
     const auto e = file.next(f);
     if (e == CandumpFile::Event::end) break;
@@ -55,8 +55,8 @@ void expect_same_frames(const std::string& name, Times times, bool shows_brs) {
   EXPECT_EQ(got.counts.lines, got.counts.frames + got.counts.skipped);
   const std::int64_t t0 = log.frames.front().timestamp_ns;
   for (std::size_t i = 0; i < log.frames.size(); ++i) {
-    const Frame& a = log.frames[i];
-    const Frame& b = got.frames[i];
+    const CanFrame& a = log.frames[i];
+    const CanFrame& b = got.frames[i];
     SCOPED_TRACE("frame " + std::to_string(i));
     EXPECT_EQ(b.id, a.id);
     EXPECT_EQ(b.extended, a.extended);
@@ -80,7 +80,7 @@ void expect_same_frames(const std::string& name, Times times, bool shows_brs) {
 TEST(CandumpStyles, TheCaptureHoldsFramesOfEveryKind) {
   const Read log = read("log.txt");
   bool ext = false, remote = false, fd = false, brs = false, error = false, empty = false;
-  for (const Frame& f : log.frames) {
+  for (const CanFrame& f : log.frames) {
     ext |= f.extended, remote |= f.remote, fd |= f.fd, brs |= f.brs, error |= f.error;
     empty |= !f.remote && f.length == 0;
   }
@@ -115,7 +115,7 @@ TEST(CandumpStyles, ErrorDetailsAreSkippedLines) {
 TEST(CandumpFile, NoticesCommentsAndBlankLinesAreSkipped) {
   CandumpFile file("t", "# a comment\n\n   \t\nDROPCOUNT: dropped 3 CAN frames on 'can0' socket (total drops 3)\n"
                         "  can0  181   [1]  01\n");
-  Frame f;
+  CanFrame f;
   ASSERT_EQ(file.next(f), CandumpFile::Event::frame);
   EXPECT_EQ(f.timestamp_ns, kNoTimestamp);
   EXPECT_EQ(file.next(f), CandumpFile::Event::end);
@@ -125,14 +125,14 @@ TEST(CandumpFile, NoticesCommentsAndBlankLinesAreSkipped) {
 
 TEST(CandumpFile, TabLinesAreErrorDetailsOnlyAfterAnErrorFrame) {
   CandumpFile file("t", "  can0  181   [1]  01\n\tcontroller-problem\n");
-  Frame f;
+  CanFrame f;
   ASSERT_EQ(file.next(f), CandumpFile::Event::frame);
   EXPECT_EQ(file.next(f), CandumpFile::Event::malformed);
 }
 
 TEST(CandumpFile, AnInputWithoutFramesSaysSo) {
   CandumpFile file("capture.txt", "# only\n\nnot a frame\n");
-  Frame f;
+  CanFrame f;
   while (file.next(f) != CandumpFile::Event::end) {
   }
   EXPECT_EQ(file.no_frame_error(), "capture.txt: no candump frame in 3 lines");
@@ -145,7 +145,7 @@ TEST(CandumpFile, IncreasingDeltasBeforeTheFirstDecreaseAreSummedToo) {
   // 0, 1, 2, 3, then 1: deltas; read ahead, the first lines are summed as well.
   CandumpFile file("t", " (000.000000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n"
                         " (000.002000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n");
-  Frame f;
+  CanFrame f;
   std::vector<std::int64_t> t;
   while (file.next(f) == CandumpFile::Event::frame) t.push_back(f.timestamp_ns);
   EXPECT_EQ(t, (std::vector<std::int64_t>{0, 1'000'000, 3'000'000, 4'000'000}));

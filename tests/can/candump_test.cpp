@@ -10,20 +10,20 @@
 namespace toolpose::can {
 namespace {
 
-Frame parse_ok(std::string_view line, bool expect_time = true) {
-  Frame f;
+CanFrame parse_ok(std::string_view line, bool expect_time = true) {
+  CanFrame f;
   const LineResult r = parse_candump_line(line, f);
   EXPECT_EQ(r.kind, LineKind::frame) << line << ": " << r.error;
   EXPECT_EQ(r.has_timestamp, expect_time) << line;
   return f;
 }
 
-std::vector<int> bytes(const Frame& f) {
+std::vector<int> bytes(const CanFrame& f) {
   return std::vector<int>(f.payload().begin(), f.payload().end());
 }
 
 TEST(Candump, LogLineStandard) {
-  const Frame f = parse_ok("(1436509052.249713) vcan0 123#DEADBEEF");
+  const CanFrame f = parse_ok("(1436509052.249713) vcan0 123#DEADBEEF");
   EXPECT_EQ(f.timestamp_ns, 1436509052249713000);
   EXPECT_EQ(f.interface_name(), "vcan0");
   EXPECT_EQ(f.id, 0x123u);
@@ -34,7 +34,7 @@ TEST(Candump, LogLineStandard) {
 }
 
 TEST(Candump, LogLineVariants) {
-  Frame f = parse_ok("(1436509052.249713123) can0 12345678#11.22.33 R");
+  CanFrame f = parse_ok("(1436509052.249713123) can0 12345678#11.22.33 R");
   EXPECT_EQ(f.timestamp_ns, 1436509052249713123);
   EXPECT_TRUE(f.extended);
   EXPECT_EQ(f.id, 0x12345678u);
@@ -50,7 +50,7 @@ TEST(Candump, LogLineVariants) {
 }
 
 TEST(Candump, RemoteFrames) {
-  Frame f = parse_ok("(1.000000) vcan0 123#R");
+  CanFrame f = parse_ok("(1.000000) vcan0 123#R");
   EXPECT_TRUE(f.remote);
   EXPECT_EQ(f.length, 0);
   EXPECT_TRUE(f.payload().empty());
@@ -63,13 +63,13 @@ TEST(Candump, RemoteFrames) {
 }
 
 TEST(Candump, RawDlcOnEightBytes) {
-  const Frame f = parse_ok("(1.000000) vcan0 123#1122334455667788_E");
+  const CanFrame f = parse_ok("(1.000000) vcan0 123#1122334455667788_E");
   EXPECT_EQ(f.length, 8);
   EXPECT_EQ(f.raw_dlc, 14);
 }
 
 TEST(Candump, FdFramesWithAnyFlagNibble) {
-  Frame f = parse_ok("(1.000000) vcan0 123##1112233");
+  CanFrame f = parse_ok("(1.000000) vcan0 123##1112233");
   EXPECT_TRUE(f.fd);
   EXPECT_TRUE(f.brs);
   EXPECT_FALSE(f.esi);
@@ -90,7 +90,7 @@ TEST(Candump, FdFramesWithAnyFlagNibble) {
 }
 
 TEST(Candump, ErrorFramesByTheFlagAlone) {
-  const Frame f = parse_ok("(1.000000) vcan0 20000080#0000000000000000");
+  const CanFrame f = parse_ok("(1.000000) vcan0 20000080#0000000000000000");
   EXPECT_TRUE(f.error);
   EXPECT_FALSE(f.extended);
   EXPECT_EQ(f.id, 0x80u);
@@ -98,7 +98,7 @@ TEST(Candump, ErrorFramesByTheFlagAlone) {
 }
 
 TEST(Candump, HumanDefaultFormat) {
-  Frame f = parse_ok("  vcan0  123   [4]  DE AD BE EF", false);
+  CanFrame f = parse_ok("  vcan0  123   [4]  DE AD BE EF", false);
   EXPECT_EQ(f.interface_name(), "vcan0");
   EXPECT_EQ(f.id, 0x123u);
   EXPECT_EQ(bytes(f), (std::vector<int>{0xDE, 0xAD, 0xBE, 0xEF}));
@@ -126,7 +126,7 @@ TEST(Candump, HumanDefaultFormat) {
 }
 
 TEST(Candump, HumanTimestampPrefixes) {
-  Frame f = parse_ok(" (1436509052.249713)  vcan0  123   [1]  01");  // -ta
+  CanFrame f = parse_ok(" (1436509052.249713)  vcan0  123   [1]  01");  // -ta
   EXPECT_EQ(f.timestamp_ns, 1436509052249713000);
   f = parse_ok(" (000.000125)  vcan0  123   [1]  01");  // -td / -tz
   EXPECT_EQ(f.timestamp_ns, 125000);
@@ -136,7 +136,7 @@ TEST(Candump, HumanTimestampPrefixes) {
 }
 
 TEST(Candump, BlankAndCommentLinesAreSkipped) {
-  Frame f;
+  CanFrame f;
   EXPECT_EQ(parse_candump_line("", f).kind, LineKind::skipped);
   EXPECT_EQ(parse_candump_line("   \t\r", f).kind, LineKind::skipped);
   EXPECT_EQ(parse_candump_line("# recorded on the lathe", f).kind, LineKind::skipped);
@@ -148,7 +148,7 @@ struct Bad {
 };
 
 TEST(Candump, NulInTheInterfaceNameIsRefused) {  // found by fuzzing
-  Frame f;
+  CanFrame f;
   const LineResult r = parse_candump_line(std::string_view(" (2015-07-10 08:17:32.249713)  \0\0vcan0  123   [2]  remote request", 66), f);
   EXPECT_EQ(r.kind, LineKind::malformed);
   EXPECT_EQ(r.error, "interface name has a character that is not allowed");
@@ -197,20 +197,20 @@ TEST(Candump, MalformedLinesSayWhy) {
       {" (1969-12-31 23:59:59.000000)  vcan0  123   [0]", "date timestamp out of range"},
   };
   for (const Bad& b : cases) {
-    Frame f;
+    CanFrame f;
     const LineResult r = parse_candump_line(b.line, f);
     EXPECT_EQ(r.kind, LineKind::malformed) << b.line;
     EXPECT_EQ(r.error, b.reason) << b.line;
   }
 }
 
-std::string log_line(const Frame& f) {
+std::string log_line(const CanFrame& f) {
   std::array<char, kMaxLogLineLength> buf;
   return std::string(buf.data(), format_log_line(f, buf));
 }
 
 TEST(Candump, WritesTheLogFormatExactly) {
-  Frame f;
+  CanFrame f;
   f.set_interface("can0");
   f.timestamp_ns = 1765000000000125999;  // microseconds are truncated, as candump's tv_usec
   f.id = 0x181;
@@ -235,7 +235,7 @@ TEST(Candump, WriteThenParseRoundTrips) {
       "(1436509052.249713) vcan0 20000080#0000000000000000\n",
   };
   for (const char* line : lines) {
-    Frame f;
+    CanFrame f;
     ASSERT_EQ(parse_candump_line(std::string_view(line).substr(0, std::strlen(line) - 1), f).kind,
               LineKind::frame)
         << line;
@@ -246,7 +246,7 @@ TEST(Candump, WriteThenParseRoundTrips) {
 // Lines exactly as candump -l writes them take a fast path; a leading blank sends the same line
 // through the full grammar. Both must agree on every line, valid or not, to the last field.
 void expect_same_as_full_grammar(const std::string& line) {
-  Frame fast, full;
+  CanFrame fast, full;
   const LineResult a = parse_candump_line(line, fast);
   const LineResult b = parse_candump_line(" " + line, full);
   ASSERT_EQ(a.kind, b.kind) << line << " | " << a.error << " | " << b.error;

@@ -25,8 +25,8 @@ struct Sink : FrameSink {
   std::vector<std::int64_t> delivered_at;
   std::vector<SourceState> states;
   std::vector<std::uint64_t> malformed;
-  void on_frames(std::span<const Frame> f) override {
-    for (const Frame& x : f) {
+  void on_frames(std::span<const CanFrame> f) override {
+    for (const CanFrame& x : f) {
       stamps.push_back(x.timestamp_ns);
       delivered_at.push_back(clock->now);
     }
@@ -87,7 +87,7 @@ TEST(ReplaySource, LoopingKeepsTimeIncreasing) {
   FakeClock clock;
   struct StopAfter : Sink {
     std::atomic<bool>* stop;
-    void on_frames(std::span<const Frame> f) override {
+    void on_frames(std::span<const CanFrame> f) override {
       Sink::on_frames(f);
       if (stamps.size() >= 10) stop->store(true);
     }

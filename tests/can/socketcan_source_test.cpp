@@ -16,10 +16,10 @@ namespace toolpose::can {
 namespace {
 
 struct RecordingSink : FrameSink {
-  std::vector<Frame> frames;
+  std::vector<CanFrame> frames;
   std::vector<std::pair<SourceState, std::string>> states;
   std::uint64_t dropped = 0;
-  void on_frames(std::span<const Frame> f) override { frames.insert(frames.end(), f.begin(), f.end()); }
+  void on_frames(std::span<const CanFrame> f) override { frames.insert(frames.end(), f.begin(), f.end()); }
   void on_state(SourceState s, std::string_view d) override { states.emplace_back(s, std::string(d)); }
   void on_dropped(std::uint64_t n) override { dropped += n; }
 };
@@ -188,7 +188,7 @@ TEST_F(SocketPair, NetworkDownReportsDownUntilFramesFlowAgain) {
 }
 
 TEST(SocketCan, KernelStructRoundTrip) {
-  Frame f;
+  CanFrame f;
   f.id = 0x1ABCDEF0;
   f.extended = true;
   f.fd = true;
@@ -197,13 +197,13 @@ TEST(SocketCan, KernelStructRoundTrip) {
   for (int i = 0; i < 16; ++i) f.data[i] = static_cast<std::uint8_t>(0xA0 + i);
   std::array<std::uint8_t, kFdFrameSize> buf;
   ASSERT_EQ(frame_to_kernel(f, buf), kFdFrameSize);
-  Frame back;
+  CanFrame back;
   ASSERT_TRUE(frame_from_kernel(buf, back));
   EXPECT_EQ(back.id, f.id);
   EXPECT_TRUE(back.extended && back.fd && back.esi && !back.brs);
   EXPECT_EQ(back.length, 16);
   EXPECT_EQ(back.data[15], 0xAF);
-  Frame raw_dlc;
+  CanFrame raw_dlc;
   raw_dlc.id = 0x123;
   raw_dlc.length = 8;
   raw_dlc.raw_dlc = 12;

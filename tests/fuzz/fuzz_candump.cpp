@@ -12,10 +12,10 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace toolpose::can;
   const std::string_view line(reinterpret_cast<const char*>(data), size);
-  Frame f;
+  CanFrame f;
   const LineResult r = parse_candump_line(line, f);
   if (r.kind == LineKind::malformed && r.error.empty()) std::abort();
-  Frame full;
+  CanFrame full;
   const LineResult rf = parse_candump_line(" " + std::string(line), full);
   if (rf.kind != r.kind || rf.error != r.error || rf.has_timestamp != r.has_timestamp) std::abort();
   if (r.kind == LineKind::frame &&
@@ -29,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::array<char, kMaxLogLineLength> out;
   const std::size_t n = format_log_line(f, out);
   if (n > out.size()) std::abort();
-  Frame back;
+  CanFrame back;
   if (parse_candump_line(std::string_view(out.data(), n - 1), back).kind != LineKind::frame) std::abort();
   // Log lines keep microseconds; everything else must survive.
   if (back.id != f.id || back.length != f.length || back.extended != f.extended ||

@@ -21,7 +21,7 @@ struct World {
     toolpose::machine::PosePipeline pipeline(setup, {});
     for (int k = 0; k < 100; ++k) {
       for (std::uint32_t id = 0x181; id <= 0x183; ++id) {
-        toolpose::can::Frame f;
+        toolpose::can::CanFrame f;
         f.id = id;
         f.length = 8;
         f.data[0] = static_cast<std::uint8_t>(k);

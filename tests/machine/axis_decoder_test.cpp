@@ -7,8 +7,8 @@
 namespace toolpose::machine {
 namespace {
 
-can::Frame axis_frame(std::uint32_t id, std::int32_t counts, std::uint8_t length = 8) {
-  can::Frame f;
+can::CanFrame axis_frame(std::uint32_t id, std::int32_t counts, std::uint8_t length = 8) {
+  can::CanFrame f;
   f.id = id;
   f.length = length;
   const auto u = static_cast<std::uint32_t>(counts);
@@ -33,10 +33,10 @@ TEST(AxisDecoder, DefaultMachineDecodesTheContractLayout) {
   EXPECT_EQ(n, 0u);
   EXPECT_EQ(d.decode(axis_frame(0x182, 1, 3), out, n), FrameClass::decode_error);
   EXPECT_EQ(n, 0u);
-  can::Frame remote = axis_frame(0x181, 0);
+  can::CanFrame remote = axis_frame(0x181, 0);
   remote.remote = true;
   EXPECT_EQ(d.decode(remote, out, n), FrameClass::unmapped);
-  can::Frame extended = axis_frame(0x181, 0);
+  can::CanFrame extended = axis_frame(0x181, 0);
   extended.extended = true;
   EXPECT_EQ(d.decode(extended, out, n), FrameClass::unmapped);
   ASSERT_EQ(d.mapped_ids().size(), 3u);

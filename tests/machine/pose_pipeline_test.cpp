@@ -10,8 +10,8 @@
 namespace toolpose::machine {
 namespace {
 
-can::Frame axis_frame(std::uint32_t id, std::int32_t counts, std::int64_t t) {
-  can::Frame f;
+can::CanFrame axis_frame(std::uint32_t id, std::int32_t counts, std::int64_t t) {
+  can::CanFrame f;
   f.id = id;
   f.length = 8;
   f.timestamp_ns = t;
@@ -35,7 +35,7 @@ TEST(PosePipeline, FrameToPoseAllocatesNothing) {
     pipeline.on_frame(axis_frame(0x182, 0, t + 100'000), on_pose);
     pipeline.on_frame(axis_frame(0x183, 10 * k, t + 200'000), on_pose);
     pipeline.on_frame(axis_frame(0x700, 5, t + 300'000), on_pose);  // unmapped, e.g. a heartbeat
-    can::Frame short_y = axis_frame(0x182, 0, t + 400'000);
+    can::CanFrame short_y = axis_frame(0x182, 0, t + 400'000);
     short_y.length = 2;  // too short for Y_ActualPosition: a decode error, counted per message
     pipeline.on_frame(short_y, on_pose);
   };
@@ -65,7 +65,7 @@ TEST(PosePipeline, UnsolvedFormCountsTheSamePosesAndComputesTheLastOnRequest) {
     last_json.clear();
     append_live_pose_json(last_json, *setup.machine, p, info);
   };
-  std::vector<can::Frame> frames;
+  std::vector<can::CanFrame> frames;
   for (int k = 0; k < 300; ++k) {
     const std::int64_t t = 1'000'000'000 + k * 1'000'000;
     frames.push_back(axis_frame(0x181, 400000 + 37 * k, t));

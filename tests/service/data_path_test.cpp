@@ -8,8 +8,8 @@
 namespace toolpose::service {
 namespace {
 
-can::Frame axis_frame(std::uint32_t id, std::int64_t t_ns) {
-  can::Frame f;
+can::CanFrame axis_frame(std::uint32_t id, std::int64_t t_ns) {
+  can::CanFrame f;
   f.id = id;
   f.length = 8;
   f.timestamp_ns = t_ns;
@@ -26,13 +26,13 @@ TEST(DataPath, CycleTimeoutIsJudgedOnTheSourcesClock) {
     telemetry.poses_taken();
   });
   const std::int64_t t0 = 1'000'000'000'000;  // a hardware clock: 1000 s since the card started
-  const can::Frame first[] = {axis_frame(0x181, t0), axis_frame(0x182, t0 + 120'000), axis_frame(0x183, t0 + 240'000)};
+  const can::CanFrame first[] = {axis_frame(0x181, t0), axis_frame(0x182, t0 + 120'000), axis_frame(0x183, t0 + 240'000)};
   data.on_frames(first);
   EXPECT_EQ(telemetry.counters.poses.load(), 1u);
   EXPECT_EQ(announced, 1);
   EXPECT_FALSE(data.cycle_deadline_steady_ns());  // every axis reported: no cycle open
 
-  const can::Frame x_only[] = {axis_frame(0x181, t0 + 1'000'000)};  // Y and C send only on change
+  const can::CanFrame x_only[] = {axis_frame(0x181, t0 + 1'000'000)};  // Y and C send only on change
   data.on_frames(x_only);
   const auto deadline = data.cycle_deadline_steady_ns();
   ASSERT_TRUE(deadline);

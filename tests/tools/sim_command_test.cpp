@@ -34,7 +34,7 @@ Replayed simulate(SimOptions o) {
     r.values.push_back(p.values);
     r.times.push_back(info.time_ns);
   };
-  generate_sim_frames(o, setup, [&](const can::Frame& f) { pipeline.on_frame(f, on_pose); });
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) { pipeline.on_frame(f, on_pose); });
   pipeline.finish(on_pose);
   r.counters = pipeline.counters();
   return r;
@@ -117,7 +117,7 @@ std::string log_of(const SimOptions& o) {
   const machine::MachineSetup setup = machine::load_setup("");
   std::string text;
   std::array<char, can::kMaxLogLineLength> line;
-  generate_sim_frames(o, setup, [&](const can::Frame& f) { text.append(line.data(), can::format_log_line(f, line)); });
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) { text.append(line.data(), can::format_log_line(f, line)); });
   return text;
 }
 
@@ -157,7 +157,7 @@ TEST(Sim, ResolvesAxesAsTheDecoderDoes) {
   std::string line;
   std::vector<std::uint32_t> ids;
   while (std::getline(lines, line) && ids.size() < 3) {
-    can::Frame f;
+    can::CanFrame f;
     ASSERT_EQ(can::parse_candump_line(line, f).kind, can::LineKind::frame) << line;
     ids.push_back(f.id);
   }

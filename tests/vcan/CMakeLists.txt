@@ -1,6 +1,6 @@
 # Real SocketCAN tests: vcan inside a user-mode Linux guest (the host kernel has no CAN).
 add_executable(vcan_probe vcan_probe.cpp)
-target_link_libraries(vcan_probe PRIVATE toolpose::can)
+target_link_libraries(vcan_probe PRIVATE toolpose::can_io)
 toolpose_set_warnings(vcan_probe)
 
 add_test(NAME vcan.guest COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-guest.sh)

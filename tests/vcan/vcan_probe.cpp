@@ -18,7 +18,7 @@ struct PrintingSink : toolpose::can::FrameSink {
   long wanted = 0;
   long received = 0;
   boost::asio::io_context* io = nullptr;
-  void on_frames(std::span<const toolpose::can::Frame> frames) override {
+  void on_frames(std::span<const toolpose::can::CanFrame> frames) override {
     std::array<char, toolpose::can::kMaxLogLineLength> line;
     for (const auto& f : frames) {
       std::fwrite(line.data(), 1, toolpose::can::format_log_line(f, line), stdout);

@@ -68,7 +68,7 @@ struct LineResult {
 };
 
 /// Parses one line (without its newline; a trailing '\r' is ignored) into `frame`.
-LineResult parse_candump_line(std::string_view line, Frame& frame);
+LineResult parse_candump_line(std::string_view line, CanFrame& frame);
 
 /// Longest line format_log_line writes: time, a 15-character interface, 8-digit id, 64 bytes.
 inline constexpr std::size_t kMaxLogLineLength = 24 + 16 + 10 + 2 + 128 + 2;
@@ -76,6 +76,6 @@ inline constexpr std::size_t kMaxLogLineLength = 24 + 16 + 10 + 2 + 128 + 2;
 /// Writes `frame` as `candump -l` does — `(SSSSSSSSSS.UUUUUU) IFACE COMPACT\n`, microseconds,
 /// uppercase hex, no separators — into `out` (at least kMaxLogLineLength bytes). Returns the
 /// number of bytes written.
-std::size_t format_log_line(const Frame& frame, std::span<char> out);
+std::size_t format_log_line(const CanFrame& frame, std::span<char> out);
 
 }  // namespace toolpose::can

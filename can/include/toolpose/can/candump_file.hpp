@@ -38,7 +38,7 @@ class CandumpFile {
 
   /// Advances to the next frame or malformed line (skipped lines are only counted). For a
   /// malformed line, error() and line_number() describe it.
-  Event next(Frame& frame);
+  Event next(CanFrame& frame);
 
   std::string_view error() const { return error_; }
   std::uint64_t line_number() const { return reader_.line_number(); }
@@ -54,7 +54,7 @@ class CandumpFile {
   std::string no_frame_error() const;
 
  private:
-  void relative_time(Frame& frame);
+  void relative_time(CanFrame& frame);
   RelativeTimes look_ahead(std::int64_t first_ns);
 
   LineReader reader_;

@@ -19,7 +19,7 @@ inline constexpr std::uint32_t kMaxExtendedId = 0x1FFFFFFF;
 /// Poses made of such frames have no time either (docs/interface.md, "candump lines").
 inline constexpr std::int64_t kNoTimestamp = std::numeric_limits<std::int64_t>::min();
 
-struct Frame {
+struct CanFrame {
   /// 11-bit (standard) or 29-bit (extended) identifier; for error frames the error class bits.
   std::uint32_t id = 0;
   /// Payload length in bytes: 0–8 classic, 0–64 FD (one of the FD lengths); for a remote frame

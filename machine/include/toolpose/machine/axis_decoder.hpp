@@ -56,7 +56,7 @@ class AxisDecoder {
 
   /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
   /// Allocates nothing.
-  FrameClass decode(const can::Frame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
+  FrameClass decode(const can::CanFrame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
                     std::size_t& count) const;
 
   /// The (id, extended) pairs that carry axes, for kernel receive filters.

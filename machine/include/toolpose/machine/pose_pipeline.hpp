@@ -52,12 +52,12 @@ class PosePipeline {
 
   /// Feeds one frame. `on_pose(const Pose&, const LivePoseInfo&)` is called for each pose formed.
   template <class OnPose>
-  void on_frame(const can::Frame& frame, OnPose&& on_pose);
+  void on_frame(const can::CanFrame& frame, OnPose&& on_pose);
 
   /// Feeds one frame for an output that shows only the last pose (`toolpose replay --format
   /// summary`): poses are formed, numbered and counted exactly as above, but their geometry is
   /// computed only when last_pose() asks for it.
-  void on_frame(const can::Frame& frame) { on_frame(frame, Unsolved{}); }
+  void on_frame(const can::CanFrame& frame) { on_frame(frame, Unsolved{}); }
   /// End of input for the callback-less form.
   void finish() { finish(Unsolved{}); }
   /// The last pose formed, its geometry computed now if it was formed unsolved; nullptr before
@@ -106,7 +106,7 @@ class PosePipeline {
 };
 
 template <class OnPose>
-void PosePipeline::on_frame(const can::Frame& frame, OnPose&& on_pose) {
+void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
   ++counters_.frames;
   std::size_t n = 0;
   switch (decoder_.decode(frame, samples_, n)) {

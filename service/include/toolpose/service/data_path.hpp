@@ -19,7 +19,7 @@ class DataPath : public can::FrameSink {
   DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options, Telemetry& telemetry,
            double rate);
 
-  void on_frames(std::span<const can::Frame> frames) override;
+  void on_frames(std::span<const can::CanFrame> frames) override;
   void on_state(can::SourceState state, std::string_view detail) override;
   void on_dropped(std::uint64_t frames) override;
   void on_malformed(std::uint64_t line, std::string_view reason) override;

@@ -25,7 +25,7 @@ class FrameSink {
  public:
   virtual ~FrameSink() = default;
   /// A batch of frames in arrival order.
-  virtual void on_frames(std::span<const Frame> frames) = 0;
+  virtual void on_frames(std::span<const CanFrame> frames) = 0;
   /// The source's state changed; `detail` says why (for logs and /healthz).
   virtual void on_state(SourceState state, std::string_view detail) = 0;
   /// Frames lost before they reached the source (kernel receive queue overflow): a delta.

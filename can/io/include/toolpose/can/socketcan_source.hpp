@@ -53,7 +53,7 @@ struct ReceivedMessage {
 /// Decodes one received message: the frame from its bytes, its time from the control messages
 /// (hardware, else software kernel stamp, else `fallback_ns`) and the cumulative drop counter if
 /// present. False when the bytes are not a frame struct.
-bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& frame,
+bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFrame& frame,
                      bool& has_drop_counter, std::uint32_t& drop_counter);
 
 /// Sets the socket options a source needs — kernel filters for `options.filters` (plus error
@@ -122,7 +122,7 @@ class SocketCanSource {
   std::vector<iovec> iovecs_;
   std::vector<std::array<std::uint8_t, kFdFrameSize>> buffers_;
   std::vector<std::array<std::uint8_t, 256>> controls_;
-  std::vector<Frame> batch_;
+  std::vector<CanFrame> batch_;
 };
 
 }  // namespace toolpose::can

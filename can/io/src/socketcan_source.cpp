@@ -24,7 +24,7 @@ std::string errno_text(int e) { return std::strerror(e); }
 
 }  // namespace
 
-bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, Frame& frame,
+bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFrame& frame,
                      bool& has_drop_counter, std::uint32_t& drop_counter) {
   if (!frame_from_kernel(m.bytes, frame)) return false;
   std::int64_t software = 0, hardware = 0;
@@ -237,7 +237,7 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
   std::int64_t now = 0;  // the wall clock, read only if a frame has no kernel timestamp
   batch_.clear();
   for (int i = 0; i < n; ++i) {
-    Frame f;
+    CanFrame f;
     bool has_drops = false;
     std::uint32_t counter = 0;
     const ReceivedMessage m{{buffers_[i].data(), headers_[i].msg_len}, &headers_[i].msg_hdr};

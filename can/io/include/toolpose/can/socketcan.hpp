@@ -30,10 +30,10 @@ inline constexpr std::size_t kClassicFrameSize = 16;
 inline constexpr std::size_t kFdFrameSize = 72;
 
 /// Decodes a kernel frame struct (16 or 72 bytes) into `out`; false for any other size.
-bool frame_from_kernel(std::span<const std::uint8_t> bytes, Frame& out);
+bool frame_from_kernel(std::span<const std::uint8_t> bytes, CanFrame& out);
 
 /// Encodes a frame as the kernel struct; returns its size (16 or 72).
-std::size_t frame_to_kernel(const Frame& f, std::span<std::uint8_t, kFdFrameSize> out);
+std::size_t frame_to_kernel(const CanFrame& f, std::span<std::uint8_t, kFdFrameSize> out);
 
 /// Opens a CAN_RAW socket bound to `interface` with FD frames enabled. Throws SocketCanError
 /// naming the interface: no AF_CAN in the kernel, no such interface, permission denied.
@@ -52,7 +52,7 @@ class SocketCanWriter {
   SocketCanWriter& operator=(const SocketCanWriter&) = delete;
 
   /// Sends one frame; waits while the interface's queue is full. Throws SocketCanError.
-  void send(const Frame& f);
+  void send(const CanFrame& f);
 
  private:
   std::string interface_;

@@ -15,7 +15,7 @@ ReplaySource::ReplaySource(std::string name, std::string_view text, ReplayOption
 
 void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   sink.on_state(SourceState::up, path_);
-  std::vector<Frame> batch;
+  std::vector<CanFrame> batch;
   batch.reserve(options_.batch);
   const bool paced = options_.rate > 0;
   std::int64_t shift_ns = 0;         // added to recorded times in later passes
@@ -36,7 +36,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
       opened.emplace(path_);
     }
     CandumpFile& file = *opened;
-    Frame f;
+    CanFrame f;
     std::int64_t first_ns = 0, last_ns = 0, first_gap_ns = 0;
     bool any = false;
     for (;;) {

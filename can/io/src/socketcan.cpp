@@ -14,7 +14,7 @@
 
 namespace toolpose::can {
 
-bool frame_from_kernel(std::span<const std::uint8_t> bytes, Frame& out) {
+bool frame_from_kernel(std::span<const std::uint8_t> bytes, CanFrame& out) {
   if (bytes.size() != CAN_MTU && bytes.size() != CANFD_MTU) return false;
   canfd_frame k{};
   std::memcpy(&k, bytes.data(), bytes.size());
@@ -36,7 +36,7 @@ bool frame_from_kernel(std::span<const std::uint8_t> bytes, Frame& out) {
   return true;
 }
 
-std::size_t frame_to_kernel(const Frame& f, std::span<std::uint8_t, kFdFrameSize> out) {
+std::size_t frame_to_kernel(const CanFrame& f, std::span<std::uint8_t, kFdFrameSize> out) {
   canfd_frame k{};
   if (f.error) {
     k.can_id = (f.id & CAN_ERR_MASK) | CAN_ERR_FLAG;
@@ -102,7 +102,7 @@ SocketCanWriter::~SocketCanWriter() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-void SocketCanWriter::send(const Frame& f) {
+void SocketCanWriter::send(const CanFrame& f) {
   std::array<std::uint8_t, kFdFrameSize> buf;
   const std::size_t size = frame_to_kernel(f, buf);
   for (;;) {
