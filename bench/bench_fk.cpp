@@ -63,7 +63,8 @@ KDL::Segment to_kdl_segment(const kin::Model& model, int i) {
     case kin::JointType::prismatic:
       return KDL::Segment(model.frame_name(i),
                           KDL::Joint(name, origin, kdl_axis, KDL::Joint::TransAxis), at_zero);
-    default: break;
+    default:
+      break;
   }
   std::fprintf(stderr, "bench_fk: joint %s: type not mapped to KDL\n", name.c_str());
   std::exit(2);
@@ -98,7 +99,8 @@ std::vector<std::string> tree_joint_names(const KDL::Tree& tree) {
   std::vector<std::string> names(tree.getNrOfJoints());
   for (const auto& [name, element] : tree.getSegments()) {
     const KDL::Segment& s = GetTreeElementSegment(element);
-    if (s.getJoint().getType() != KDL::Joint::None) names[GetTreeElementQNr(element)] = s.getJoint().getName();
+    if (s.getJoint().getType() != KDL::Joint::None)
+      names[GetTreeElementQNr(element)] = s.getJoint().getName();
   }
   return names;
 }
@@ -203,7 +205,8 @@ struct MillTurn {
     const kin::RelativePath path(model, machine.reference_index, machine.tool_index);
     for (int k = 0; k < kConfigurations; ++k) {
       kin::forward_kinematics(model, qs[k], state);
-      const kin::Transform T = kin::relative_pose(state, machine.reference_index, machine.tool_index);
+      const kin::Transform T =
+          kin::relative_pose(state, machine.reference_index, machine.tool_index);
       check("toolpose RelativePath (mill-turn)", difference(path.evaluate(qs[k]), to_kdl(T)));
       KDL::Frame ref, tip, T_chain;
       tree_fk.JntToCart(tree_qs[k], ref, reference);
@@ -259,12 +262,14 @@ void BM_MillTurn_KdlChain(benchmark::State& bs) {
 }
 BENCHMARK(BM_MillTurn_KdlChain);
 
-/// The whole pose as the service publishes it: FK plus quaternion, Euler angles, axis–angle, limits.
+/// The whole pose as the service publishes it: FK plus quaternion, Euler angles, axis–angle,
+/// limits.
 void BM_MillTurn_ToolposeFullPose(benchmark::State& bs) {
   const MillTurn& m = mill_turn();
   mach::PoseSolver solver(m.machine);
   mach::Pose pose;
-  const auto values = configurations(kConfigurations, static_cast<int>(m.machine.values.size()), 100.0);
+  const auto values =
+      configurations(kConfigurations, static_cast<int>(m.machine.values.size()), 100.0);
   std::size_t k = 0;
   for (auto _ : bs) {
     solver.solve(values[k++ % kConfigurations], kin::EulerOrder::ZYX, pose);
@@ -276,7 +281,8 @@ BENCHMARK(BM_MillTurn_ToolposeFullPose);
 // ---- a 6R arm by classic DH parameters ----
 
 struct Arm6R {
-  mach::Machine machine = mach::load_machine_file(TOOLPOSE_SOURCE_DIR "/examples/machines/arm-6r-dh.json");
+  mach::Machine machine =
+      mach::load_machine_file(TOOLPOSE_SOURCE_DIR "/examples/machines/arm-6r-dh.json");
   const kin::Model& model = machine.model;
   KDL::Chain chain;
   std::vector<std::vector<double>> qs = configurations(kConfigurations, model.value_count(), 3.0);
@@ -290,9 +296,9 @@ struct Arm6R {
         std::fprintf(stderr, "bench_fk: %s is not a classic DH joint\n", j.name.c_str());
         std::exit(2);
       }
-      chain.addSegment(KDL::Segment(j.child, KDL::Joint(j.name, KDL::Joint::RotZ),
-                                    KDL::Frame::DH(j.dh.a_mm, j.dh.alpha_deg * deg,
-                                                   j.dh.d_mm, j.dh.theta_deg * deg)));
+      chain.addSegment(KDL::Segment(
+          j.child, KDL::Joint(j.name, KDL::Joint::RotZ),
+          KDL::Frame::DH(j.dh.a_mm, j.dh.alpha_deg * deg, j.dh.d_mm, j.dh.theta_deg * deg)));
     }
     chain_qs = to_kdl(qs, kdl_to_toolpose(model, chain_joint_names(chain)));
     verify();
@@ -318,10 +324,14 @@ const Arm6R& arm() {
   return a;
 }
 
-void BM_Arm6R_Toolpose(benchmark::State& bs) { time_relative_path(bs, arm().machine, arm().qs); }
+void BM_Arm6R_Toolpose(benchmark::State& bs) {
+  time_relative_path(bs, arm().machine, arm().qs);
+}
 BENCHMARK(BM_Arm6R_Toolpose);
 
-void BM_Arm6R_KdlChain(benchmark::State& bs) { time_kdl_chain(bs, arm().chain, arm().chain_qs); }
+void BM_Arm6R_KdlChain(benchmark::State& bs) {
+  time_kdl_chain(bs, arm().chain, arm().chain_qs);
+}
 BENCHMARK(BM_Arm6R_KdlChain);
 
 }  // namespace

@@ -68,7 +68,8 @@ void BM_PosePipeline(benchmark::State& bs) {
       });
   }
   bs.SetItemsProcessed(static_cast<std::int64_t>(bs.iterations() * input.size()));
-  bs.counters["poses"] = benchmark::Counter(static_cast<double>(poses), benchmark::Counter::kIsRate);
+  bs.counters["poses"] =
+      benchmark::Counter(static_cast<double>(poses), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_PosePipeline)->Unit(benchmark::kMicrosecond);
 

@@ -3,8 +3,8 @@
 
 #include <iosfwd>
 #include <memory>
-#include <stdexcept>
 #include <ostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 

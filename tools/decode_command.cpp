@@ -18,7 +18,8 @@ void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
   cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)");
   cmd.add_option("--dbc", o.dbc_path, "DBC file (default: the machine's)");
   cmd.add_option("--machine", o.machine_path, "Machine whose DBC to use (default: embedded)");
-  cmd.add_flag("--all", o.all, "Also print frames of ids the DBC does not know (\"message\": null)");
+  cmd.add_flag("--all", o.all,
+               "Also print frames of ids the DBC does not know (\"message\": null)");
   cmd.add_flag("--check", o.check,
                "Load the DBC (and the machine's axes) and print one JSON object: its messages, "
                "signals and every warning; no FILE");
@@ -82,7 +83,8 @@ Exit run_check(const DecodeOptions& o, const Io& io) {
     machine::MachineSetup setup = machine::load_setup(o.machine_path);
     db = setup.dbc;
     name = setup.dbc_name;
-    for (const std::string& w : setup.decoder->warnings()) warnings.push_back(setup.machine->source + ": " + w);
+    for (const std::string& w : setup.decoder->warnings())
+      warnings.push_back(setup.machine->source + ": " + w);
   }
   for (const std::string& w : db->warnings) warnings.push_back(name + ":" + w);
   std::size_t signals = 0;
@@ -121,19 +123,19 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
   MalformedReport report(io.err, file.reader().name(), false);
   std::string out;
   try {
-  read_frames(
-      file, report,
-      [&](const can::CanFrame& f) {
-        const can::Message* m = f.error ? nullptr : db->find_message(f.id, f.extended);
-        if (!m && !o.all) return;
-        if (f.remote && !o.all) return;
-        append_decoded_frame(out, f, m);
-        if (out.size() > (1u << 20)) {
-          io.out << out;
-          out.clear();
-        }
-      },
-      [](std::uint64_t, std::uint64_t) {});
+    read_frames(
+        file, report,
+        [&](const can::CanFrame& f) {
+          const can::Message* m = f.error ? nullptr : db->find_message(f.id, f.extended);
+          if (!m && !o.all) return;
+          if (f.remote && !o.all) return;
+          append_decoded_frame(out, f, m);
+          if (out.size() > (1u << 20)) {
+            io.out << out;
+            out.clear();
+          }
+        },
+        [](std::uint64_t, std::uint64_t) {});
   } catch (const StrictError& e) {
     io.out << out;
     io.err << e.what() << '\n';

@@ -23,7 +23,8 @@ struct DecodeOptions {
 void add_decode_options(CLI::App& cmd, DecodeOptions& options);
 
 /// Appends the JSON object of one frame (`message` may be null for unknown ids).
-void append_decoded_frame(std::string& out, const can::CanFrame& frame, const can::Message* message);
+void append_decoded_frame(std::string& out, const can::CanFrame& frame,
+                          const can::Message* message);
 
 Exit run_decode(const DecodeOptions& options, const Io& io);
 

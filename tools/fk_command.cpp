@@ -50,15 +50,18 @@ std::vector<double> parse_assignments(const machine::Machine& m,
   }
   for (std::size_t i = 0; i < given.size(); ++i) {
     if (!given[i]) {
-      throw UsageError("missing joint '" + m.values[i].name + "' (every movable joint needs a "
-                       "value: " + value_list(m) + ")");
+      throw UsageError("missing joint '" + m.values[i].name +
+                       "' (every movable joint needs a "
+                       "value: " +
+                       value_list(m) + ")");
     }
   }
   // Quaternion-valued joints must not be all zero: they would be no rotation at all.
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     const auto& name = m.values[i].name;
     if (name.size() > 3 && name.compare(name.size() - 3, 3, ".qw") == 0) {
-      const double n = std::hypot(values[i], values[i + 1], values[i + 2]) + std::abs(values[i + 3]);
+      const double n =
+          std::hypot(values[i], values[i + 1], values[i + 2]) + std::abs(values[i + 3]);
       if (n == 0) {
         throw UsageError("quaternion of joint '" + name.substr(0, name.size() - 3) + "' is zero");
       }
@@ -70,7 +73,8 @@ std::vector<double> parse_assignments(const machine::Machine& m,
 }  // namespace
 
 void add_fk_options(CLI::App& cmd, FkOptions& options) {
-  cmd.add_option("--machine", options.machine_path, "Machine file (default: embedded mill-turn-xyc)");
+  cmd.add_option("--machine", options.machine_path,
+                 "Machine file (default: embedded mill-turn-xyc)");
   cmd.add_option("--euler", options.euler_order,
                  "Euler order of the output: ZYX, XYZ, ZXZ or any of the 12 (also 321, 123, 313)")
       ->capture_default_str();

@@ -40,8 +40,8 @@ class MalformedReport {
   std::uint64_t count_ = 0;
 };
 
-/// Reads every frame of `file`, reporting malformed lines; `on_frame(const can::CanFrame&)` per frame
-/// and `on_progress(bytes done, bytes total)` every 2^20 lines.
+/// Reads every frame of `file`, reporting malformed lines; `on_frame(const can::CanFrame&)` per
+/// frame and `on_progress(bytes done, bytes total)` every 2^20 lines.
 template <class OnFrame, class OnProgress>
 void read_frames(can::CandumpFile& file, MalformedReport& report, OnFrame&& on_frame,
                  OnProgress&& on_progress) {

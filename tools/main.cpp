@@ -15,7 +15,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   FkOptions fk;
-  CLI::App* fk_cmd = app.add_subcommand("fk", "Forward kinematics: the pose for given joint values");
+  CLI::App* fk_cmd =
+      app.add_subcommand("fk", "Forward kinematics: the pose for given joint values");
   add_fk_options(*fk_cmd, fk);
 
   DhOptions dh;

@@ -1,6 +1,5 @@
 #include "options.hpp"
 
-
 #include "command.hpp"
 
 namespace toolpose::tools {
@@ -11,8 +10,9 @@ void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle
                  "timed out); frame: a pose on every frame that updates an axis")
       ->check(CLI::IsMember({"cycle", "frame"}))
       ->capture_default_str();
-  cmd.add_option("--cycle-timeout", cycle_timeout_ms,
-                 "Frame time (ms) after which an open cycle is formed with silent axes' last values")
+  cmd.add_option(
+         "--cycle-timeout", cycle_timeout_ms,
+         "Frame time (ms) after which an open cycle is formed with silent axes' last values")
       ->capture_default_str();
 }
 

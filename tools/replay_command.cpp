@@ -59,8 +59,13 @@ void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info
     machine::append_number(out, v);
   }
   const Eigen::Vector3d& p = pose.T_reference_tool.p;
-  const double numbers[] = {p.x(), p.y(), p.z(), pose.quaternion.w(), pose.quaternion.x(),
-                            pose.quaternion.y(), pose.quaternion.z()};
+  const double numbers[] = {p.x(),
+                            p.y(),
+                            p.z(),
+                            pose.quaternion.w(),
+                            pose.quaternion.x(),
+                            pose.quaternion.y(),
+                            pose.quaternion.z()};
   for (double v : numbers) {
     out += ',';
     machine::append_number(out, v);
@@ -98,17 +103,21 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   Output out(io.out);
   const machine::Machine& m = *setup.machine;
 
-  const bool show_progress = o.progress && isatty(STDERR_FILENO) && file.reader().size() > (64u << 20);
+  const bool show_progress =
+      o.progress && isatty(STDERR_FILENO) && file.reader().size() > (64u << 20);
   auto progress = [&](std::uint64_t done, std::uint64_t total) {
     if (!show_progress || total == 0) return;
-    const int pct = static_cast<int>(100.0 * static_cast<double>(done) / static_cast<double>(total));
+    const int pct =
+        static_cast<int>(100.0 * static_cast<double>(done) / static_cast<double>(total));
     io.err << "\rreplay: " << pct << "% (" << file.counts().lines << " lines)" << std::flush;
   };
 
   bool have_frames = false;
   std::int64_t first_time = 0, last_time = 0;
   enum class Format { jsonl, csv, summary };
-  const Format format = o.format == "jsonl" ? Format::jsonl : o.format == "csv" ? Format::csv : Format::summary;
+  const Format format = o.format == "jsonl" ? Format::jsonl
+                        : o.format == "csv" ? Format::csv
+                                            : Format::summary;
   auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
     if (format == Format::jsonl) {
       machine::append_live_pose_json(out.buffer(), m, pose, info);
@@ -175,7 +184,8 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"decode_errors_by_message\":{";
     bool first = true;
     auto by_name = fc.decode_errors_by_message;
-    std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) { return a.message->name < b.message->name; });
+    std::sort(by_name.begin(), by_name.end(),
+              [](const auto& a, const auto& b) { return a.message->name < b.message->name; });
     for (const auto& [message, count] : by_name) {
       if (count == 0) continue;
       const std::string& name = message->name;

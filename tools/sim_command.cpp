@@ -1,9 +1,9 @@
 #include "sim_command.hpp"
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <fstream>
-#include <chrono>
 #include <ostream>
 #include <thread>
 
@@ -24,16 +24,19 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
       ->check(CLI::IsMember({"flat", "circle", "radial-drill", "y-drill", "turn"}));
   cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   cmd.add_option("--rate", o.rate_hz, "Updates per axis per second")->capture_default_str();
-  cmd.add_option("--duration", o.duration_s, "Length of the program in seconds")->capture_default_str();
+  cmd.add_option("--duration", o.duration_s, "Length of the program in seconds")
+      ->capture_default_str();
   cmd.add_option("--start", o.start_s, "Time of the first frame (s since the Unix epoch)")
       ->capture_default_str();
-  cmd.add_option("--interface", o.interface, "Interface name written in the log")->capture_default_str();
+  cmd.add_option("--interface", o.interface, "Interface name written in the log")
+      ->capture_default_str();
   auto* out = cmd.add_option("--out", o.out_path, "Write a candump log here (- for stdout)");
   auto* live = cmd.add_option("--can", o.can_interface, "Send live to this SocketCAN interface");
   out->excludes(live);
   live->excludes(out);
   ProgramParams& p = o.params;
-  cmd.add_option("--distance", p.distance_mm, "flat: distance of the flat from the spindle axis (mm)")
+  cmd.add_option("--distance", p.distance_mm,
+                 "flat: distance of the flat from the spindle axis (mm)")
       ->capture_default_str();
   cmd.add_option("--length", p.length_mm, "flat: length of the flat (mm)")->capture_default_str();
   cmd.add_option("--radius", p.radius_mm, "circle: radius (mm)")->capture_default_str();
@@ -43,7 +46,8 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
       ->capture_default_str();
   cmd.add_option("--holes", p.holes, "radial-drill, y-drill: number of holes around the part")
       ->capture_default_str();
-  cmd.add_option("--start-x", p.start_x_mm, "drills: X above each hole (mm)")->capture_default_str();
+  cmd.add_option("--start-x", p.start_x_mm, "drills: X above each hole (mm)")
+      ->capture_default_str();
   cmd.add_option("--depth-x", p.depth_x_mm, "drills: X at the bottom of each hole (mm)")
       ->capture_default_str();
   cmd.add_option("--offset-y", p.offset_y_mm, "y-drill: Y offset of the holes (mm)")
@@ -85,12 +89,13 @@ kin::MillTurnGeometry geometry_of(const machine::Machine& m, int x, int y, int z
     if (z >= 0) values[z] = s[2];
     values[c] = s[3];
     solver.solve(values, kin::EulerOrder::ZYX, pose);
-    const Eigen::Vector3d expected = kin::tool_tip_in_spindle(
-        g, {s[0], s[1], z >= 0 ? s[2] : 0.0, kin::deg_to_rad(s[3])});
+    const Eigen::Vector3d expected =
+        kin::tool_tip_in_spindle(g, {s[0], s[1], z >= 0 ? s[2] : 0.0, kin::deg_to_rad(s[3])});
     if ((pose.T_reference_tool.p - expected).norm() > 1e-6) {
-      throw machine::InputFileError(m.source + ": machine '" + m.name +
-                                    "' is not an X/Y/(Z)/C mill-turn with the spindle turning about "
-                                    "base z and slides along base x, y, z: sim cannot drive it");
+      throw machine::InputFileError(
+          m.source + ": machine '" + m.name +
+          "' is not an X/Y/(Z)/C mill-turn with the spindle turning about "
+          "base z and slides along base x, y, z: sim cannot drive it");
     }
   }
   return g;
@@ -125,11 +130,13 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   const kin::MillTurnGeometry g = geometry_of(m, x, y, z, c);
 
   // Which message carries which axis: the decoder's resolution, the one answer to that.
-  const machine::AxisDecoder decoder = setup.decoder ? *setup.decoder : machine::AxisDecoder(m, *setup.dbc);
+  const machine::AxisDecoder decoder =
+      setup.decoder ? *setup.decoder : machine::AxisDecoder(m, *setup.dbc);
   std::vector<Message> messages;
   for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
     const machine::AxisDecoder::Bound& b = decoder.bound()[v];
-    auto it = std::find_if(messages.begin(), messages.end(), [&](const Message& e) { return e.message == b.message; });
+    auto it = std::find_if(messages.begin(), messages.end(),
+                           [&](const Message& e) { return e.message == b.message; });
     if (it == messages.end()) it = messages.insert(messages.end(), {b.message, {}});
     it->channels.push_back({static_cast<int>(v), b.signal, b.scale, b.offset});
   }
@@ -164,7 +171,8 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
       f.data.fill(0);
       for (const can::Signal& s : msg.signals) {  // drive status: "Operation enabled" if known
         for (const can::ValueDescription& vd : s.values) {
-          if (vd.label == "Operation enabled") can::insert_raw(s, static_cast<std::uint64_t>(vd.value), f.data);
+          if (vd.label == "Operation enabled")
+            can::insert_raw(s, static_cast<std::uint64_t>(vd.value), f.data);
         }
       }
       for (const Channel& ch : messages[n].channels) {

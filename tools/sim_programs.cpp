@@ -32,7 +32,7 @@ DrillPhase drill_phase(const ProgramParams& p, double duration_s, double t_s) {
   const double per_hole = duration_s / holes;
   const int hole = std::min(holes - 1, static_cast<int>(t_s / per_hole));
   const double u = std::clamp((t_s - hole * per_hole) / per_hole, 0.0, 1.0);  // 0..1 in the hole
-  const double depth = u < 0.5 ? 2 * u : 2 * (1 - u);                       // in, then out
+  const double depth = u < 0.5 ? 2 * u : 2 * (1 - u);                         // in, then out
   return {hole, p.start_x_mm + (p.depth_x_mm - p.start_x_mm) * depth};
 }
 
@@ -51,7 +51,8 @@ Eigen::Vector3d program_tip(SimProgram program, const ProgramParams& p,
       return {p.distance_mm, -p.length_mm / 2 + p.length_mm * u, z};
     case SimProgram::circle: {
       const double phi = 2 * kin::kPi * u;
-      return {p.center_x_mm + p.radius_mm * std::cos(phi), p.center_y_mm + p.radius_mm * std::sin(phi), z};
+      return {p.center_x_mm + p.radius_mm * std::cos(phi),
+              p.center_y_mm + p.radius_mm * std::sin(phi), z};
     }
     case SimProgram::radial_drill:
     case SimProgram::y_drill: {

@@ -31,12 +31,12 @@ struct ProgramParams {
   double radius_mm = 10;    ///< circle
   double center_x_mm = 25;  ///< circle: centre in the spindle frame
   double center_y_mm = 0;
-  int holes = 4;             ///< drills
-  double start_x_mm = 40;    ///< drills: X before and after each hole
-  double depth_x_mm = 15;    ///< drills: X at the bottom of each hole
-  double offset_y_mm = 10;   ///< y-drill
-  double rpm = 600;          ///< turn
-  double turn_x_mm = 30;     ///< turn: X at the start
+  int holes = 4;               ///< drills
+  double start_x_mm = 40;      ///< drills: X before and after each hole
+  double depth_x_mm = 15;      ///< drills: X at the bottom of each hole
+  double offset_y_mm = 10;     ///< y-drill
+  double rpm = 600;            ///< turn
+  double turn_x_mm = 30;       ///< turn: X at the start
   double feed_mm_per_rev = 0;  ///< turn: X change per revolution
 };
 

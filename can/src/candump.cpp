@@ -27,17 +27,22 @@ int hex_value(char c) {
   return v > 15 ? -1 : v;
 }
 
-bool is_blank(char c) { return c == ' ' || c == '\t'; }
+bool is_blank(char c) {
+  return c == ' ' || c == '\t';
+}
 
 // Linux interface names: printable, no blanks, no '/'.
 const char* check_interface(std::string_view name, CanFrame& f) {
   for (char c : name) {
-    if (c < 0x21 || c > 0x7E || c == '/') return "interface name has a character that is not allowed";
+    if (c < 0x21 || c > 0x7E || c == '/')
+      return "interface name has a character that is not allowed";
   }
   if (!f.set_interface(name)) return "interface name longer than 15 characters";
   return nullptr;
 }
-bool is_digit(char c) { return c >= '0' && c <= '9'; }
+bool is_digit(char c) {
+  return c >= '0' && c <= '9';
+}
 
 // A cursor over one line. Every parse step returns an error string or nullptr.
 struct Cursor {
@@ -106,20 +111,20 @@ const char* parse_seconds(std::string_view t, std::int64_t& ns) {
 // YYYY-MM-DD HH:MM:SS.FRACTION (candump -tA), taken as UTC.
 const char* parse_date_time(std::string_view t, std::int64_t& ns) {
   std::int64_t y, mo, d, h, mi, sec;
-  if (t.size() < 20 || t[4] != '-' || t[7] != '-' || t[10] != ' ' || t[13] != ':' ||
-      t[16] != ':' || t[19] != '.' || !fixed_digits(t, 0, 4, y) || !fixed_digits(t, 5, 2, mo) ||
+  if (t.size() < 20 || t[4] != '-' || t[7] != '-' || t[10] != ' ' || t[13] != ':' || t[16] != ':' ||
+      t[19] != '.' || !fixed_digits(t, 0, 4, y) || !fixed_digits(t, 5, 2, mo) ||
       !fixed_digits(t, 8, 2, d) || !fixed_digits(t, 11, 2, h) || !fixed_digits(t, 14, 2, mi) ||
       !fixed_digits(t, 17, 2, sec)) {
     return "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION";
   }
   // Nanoseconds since 1970 must fit in 64 bits: years 1970 to 2261.
-  if (y < 1970 || y > 2261 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) {
+  if (y < 1970 || y > 2261 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 ||
+      sec > 60) {
     return "date timestamp out of range";
   }
   std::int64_t frac_ns;
   if (const char* e = parse_fraction(t.substr(20), frac_ns)) return e;
-  const std::int64_t days =
-      days_from_civil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d));
+  const std::int64_t days = days_from_civil(y, static_cast<unsigned>(mo), static_cast<unsigned>(d));
   ns = ((days * 24 + h) * 60 + mi) * 60 * 1'000'000'000 + sec * 1'000'000'000 + frac_ns;
   return nullptr;
 }
@@ -267,7 +272,8 @@ const char* parse_human_frame(Cursor& c, CanFrame& f) {
   c.skip_blanks();
   const std::string_view len_field = c.token();
   std::size_t length = 0;
-  if (len_field.size() == 3 && len_field[0] == '[' && len_field[2] == ']' && is_digit(len_field[1])) {
+  if (len_field.size() == 3 && len_field[0] == '[' && len_field[2] == ']' &&
+      is_digit(len_field[1])) {
     length = static_cast<std::size_t>(len_field[1] - '0');
   } else if (len_field.size() == 4 && len_field[0] == '[' && len_field[3] == ']' &&
              is_digit(len_field[1]) && is_digit(len_field[2])) {
@@ -372,8 +378,8 @@ bool eight_digits(const char* p, std::uint32_t& out) {
       0x3333333333333333) {
     return false;
   }
-  w = (w & 0x0F0F0F0F0F0F0F0F) * 2561 >> 8;                   // 10·a + b in every 16 bits
-  w = (w & 0x00FF00FF00FF00FF) * 6553601 >> 16;               // 100·ab + cd in every 32 bits
+  w = (w & 0x0F0F0F0F0F0F0F0F) * 2561 >> 8;      // 10·a + b in every 16 bits
+  w = (w & 0x00FF00FF00FF00FF) * 6553601 >> 16;  // 100·ab + cd in every 32 bits
   out = static_cast<std::uint32_t>((w & 0x0000FFFF0000FFFF) * 42949672960001 >> 32);
   return true;
 }
@@ -404,13 +410,15 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
       v = v * 100'000'000 + eight;
       p += 8;
     }
-    while (p < end && static_cast<unsigned>(*p - '0') <= 9) v = v * 10 + static_cast<unsigned>(*p++ - '0');
+    while (p < end && static_cast<unsigned>(*p - '0') <= 9)
+      v = v * 10 + static_cast<unsigned>(*p++ - '0');
     return p - start;
   };
   if (p == end || *p++ != '(') return false;
   std::uint64_t sec, frac;
   const auto sec_digits = digits(sec);
-  if (sec_digits < 1 || sec_digits > 10 || sec > 9'223'372'035 || p == end || *p++ != '.') return false;
+  if (sec_digits < 1 || sec_digits > 10 || sec > 9'223'372'035 || p == end || *p++ != '.')
+    return false;
   // The fraction, usually six digits and ')': as "00" and those six, one word at once.
   std::uint32_t six;
   std::int64_t frac_digits;
@@ -422,10 +430,11 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
     frac_digits = digits(frac);
   }
   if ((frac_digits != 6 && frac_digits != 9) || p == end || *p++ != ')') return false;
-  f.timestamp_ns = static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
+  f.timestamp_ns =
+      static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
   if (p == end || *p++ != ' ') return false;
   const char* iface = p;
-  while (p < end && *p > 0x20 && *p < 0x7F && *p != '/') ++p;
+  while (p<end&& * p> 0x20 && *p < 0x7F && *p != '/') ++p;
   if (p == iface || p == end || *p != ' ' ||
       !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
     return false;

@@ -6,13 +6,13 @@
 #include <bitset>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstring>
+#include <fstream>
 #include <optional>
+#include <sstream>
 #include <tuple>
 #include <utility>
-#include <cmath>
-#include <fstream>
-#include <sstream>
 
 namespace toolpose::embedded {
 extern const std::string_view default_dbc;
@@ -24,12 +24,41 @@ namespace {
 using namespace dbc_detail;
 
 bool is_section_keyword(std::string_view k) {
-  static constexpr std::string_view kKeywords[] = {
-      "VERSION", "NS_", "BS_", "BU_", "BO_", "SG_", "CM_", "VAL_", "VAL_TABLE_", "BA_DEF_",
-      "BA_DEF_DEF_", "BA_", "SIG_VALTYPE_", "BO_TX_BU_", "SG_MUL_VAL_", "EV_", "ENVVAR_DATA_",
-      "SGTYPE_", "SGTYPE_VAL_", "BA_DEF_SGTYPE_", "BA_SGTYPE_", "SIG_TYPE_REF_", "SIG_GROUP_",
-      "SIGTYPE_VALTYPE_", "BA_DEF_REL_", "BA_REL_", "BA_DEF_DEF_REL_", "BU_SG_REL_",
-      "BU_EV_REL_", "BU_BO_REL_", "CAT_DEF_", "CAT_", "FILTER", "NS_DESC_", "EV_DATA_"};
+  static constexpr std::string_view kKeywords[] = {"VERSION",
+                                                   "NS_",
+                                                   "BS_",
+                                                   "BU_",
+                                                   "BO_",
+                                                   "SG_",
+                                                   "CM_",
+                                                   "VAL_",
+                                                   "VAL_TABLE_",
+                                                   "BA_DEF_",
+                                                   "BA_DEF_DEF_",
+                                                   "BA_",
+                                                   "SIG_VALTYPE_",
+                                                   "BO_TX_BU_",
+                                                   "SG_MUL_VAL_",
+                                                   "EV_",
+                                                   "ENVVAR_DATA_",
+                                                   "SGTYPE_",
+                                                   "SGTYPE_VAL_",
+                                                   "BA_DEF_SGTYPE_",
+                                                   "BA_SGTYPE_",
+                                                   "SIG_TYPE_REF_",
+                                                   "SIG_GROUP_",
+                                                   "SIGTYPE_VALTYPE_",
+                                                   "BA_DEF_REL_",
+                                                   "BA_REL_",
+                                                   "BA_DEF_DEF_REL_",
+                                                   "BU_SG_REL_",
+                                                   "BU_EV_REL_",
+                                                   "BU_BO_REL_",
+                                                   "CAT_DEF_",
+                                                   "CAT_",
+                                                   "FILTER",
+                                                   "NS_DESC_",
+                                                   "EV_DATA_"};
   return std::find(std::begin(kKeywords), std::end(kKeywords), k) != std::end(kKeywords);
 }
 
@@ -417,7 +446,9 @@ class Parser {
     }
     if (!r.signal) return {m, nullptr};
     Signal* s = signal_of(m, r.name);
-    if (!s) warn(r.at, what + " for unknown signal '" + r.name + "' of message '" + m->name + "' ignored");
+    if (!s)
+      warn(r.at,
+           what + " for unknown signal '" + r.name + "' of message '" + m->name + "' ignored");
     return {m, s};
   }
 
@@ -474,7 +505,8 @@ class Parser {
     std::string type;
     while (!at_punct(';') && tok_.kind != Tok::end) {
       if (!type.empty() && !(tok_.kind == Tok::punct && tok_.text == ",")) type += ' ';
-      type += tok_.kind == Tok::string ? "\"" + std::string(tok_.text) + "\"" : std::string(tok_.text);
+      type +=
+          tok_.kind == Tok::string ? "\"" + std::string(tok_.text) + "\"" : std::string(tok_.text);
       advance();
     }
     end_statement();
@@ -597,12 +629,13 @@ class Parser {
     Signal* s = signal_of(m, e.signal);
     Signal* sel = signal_of(m, e.selector);
     if (!s || !sel) {
-      warn(e.at, "SG_MUL_VAL_ for unknown signal '" + (s ? e.selector : e.signal) + "' of message '" +
-                     m->name + "' ignored");
+      warn(e.at, "SG_MUL_VAL_ for unknown signal '" + (s ? e.selector : e.signal) +
+                     "' of message '" + m->name + "' ignored");
       return;
     }
     if (s == sel) fail(e.at, "SG_MUL_VAL_: signal '" + e.signal + "' cannot select itself");
-    if (!s->selected_on.empty()) fail(e.at, "SG_MUL_VAL_ for signal '" + e.signal + "' given twice");
+    if (!s->selected_on.empty())
+      fail(e.at, "SG_MUL_VAL_ for signal '" + e.signal + "' given twice");
     s->mux = MuxRole::multiplexed;
     s->selector = static_cast<int>(sel - m->signals.data());
     s->selected_on = e.ranges;
@@ -628,7 +661,8 @@ class Parser {
     }
     if (tops > 1) {
       fail(at, "signal '" + s.name + "' of message '" + m.name +
-                   "' is multiplexed, the message has several multiplexors, and no SG_MUL_VAL_ says which selects it");
+                   "' is multiplexed, the message has several multiplexors, and no SG_MUL_VAL_ "
+                   "says which selects it");
     }
     s.selector = top;
     s.selected_on = {{s.mux_value, s.mux_value}};
@@ -637,7 +671,8 @@ class Parser {
   void check_chains(const Message& m, const std::vector<Token>& at) {
     for (std::size_t k = 0; k < m.signals.size(); ++k) {
       std::size_t steps = 0;
-      for (int cur = m.signals[k].selector; cur >= 0; cur = m.signals[static_cast<std::size_t>(cur)].selector) {
+      for (int cur = m.signals[k].selector; cur >= 0;
+           cur = m.signals[static_cast<std::size_t>(cur)].selector) {
         if (++steps > m.signals.size()) {
           fail(at[k], "signal '" + m.signals[k].name + "' of message '" + m.name +
                           "': its multiplexors select each other in a cycle");
@@ -651,11 +686,13 @@ class Parser {
       const auto it = attributes.find(key);
       return it == attributes.end() ? std::string() : it->second;
     };
-    if (std::string n = long_name(m.attributes, "SystemMessageLongSymbol"); !n.empty() && n != m.name) {
+    if (std::string n = long_name(m.attributes, "SystemMessageLongSymbol");
+        !n.empty() && n != m.name) {
       m.short_name = std::exchange(m.name, std::move(n));
     }
     for (Signal& s : m.signals) {
-      if (std::string n = long_name(s.attributes, "SystemSignalLongSymbol"); !n.empty() && n != s.name) {
+      if (std::string n = long_name(s.attributes, "SystemSignalLongSymbol");
+          !n.empty() && n != s.name) {
         s.short_name = std::exchange(s.name, std::move(n));
       }
     }
@@ -680,12 +717,13 @@ class Parser {
       for_each_bit(s, [&](int b) { bits[k].set(static_cast<std::size_t>(b)); });
       if (s.required_bytes > m.size) {
         warn(at[k], "signal '" + s.name + "' reaches byte " + std::to_string(s.required_bytes - 1) +
-                        " of message '" + m.name + "', which is " + std::to_string(m.size) + " bytes long");
+                        " of message '" + m.name + "', which is " + std::to_string(m.size) +
+                        " bytes long");
       }
       for (std::size_t j = 0; j < k; ++j) {
         if ((bits[j] & bits[k]).any() && may_coexist(m, j, k)) {
-          warn(at[k], "signals '" + m.signals[j].name + "' and '" + s.name + "' of message '" + m.name +
-                          "' share bits");
+          warn(at[k], "signals '" + m.signals[j].name + "' and '" + s.name + "' of message '" +
+                          m.name + "' share bits");
         }
       }
     }
@@ -693,12 +731,15 @@ class Parser {
 
   // False when some multiplexor on both chains selects the two on disjoint values.
   static bool may_coexist(const Message& m, std::size_t a, std::size_t b) {
-    for (const Signal* x = &m.signals[a]; x->selector >= 0; x = &m.signals[static_cast<std::size_t>(x->selector)]) {
-      for (const Signal* y = &m.signals[b]; y->selector >= 0; y = &m.signals[static_cast<std::size_t>(y->selector)]) {
+    for (const Signal* x = &m.signals[a]; x->selector >= 0;
+         x = &m.signals[static_cast<std::size_t>(x->selector)]) {
+      for (const Signal* y = &m.signals[b]; y->selector >= 0;
+           y = &m.signals[static_cast<std::size_t>(y->selector)]) {
         if (x->selector != y->selector) continue;
         bool overlap = false;
         for (const MuxRange& r : x->selected_on) {
-          for (const MuxRange& q : y->selected_on) overlap = overlap || (r.low <= q.high && q.low <= r.high);
+          for (const MuxRange& q : y->selected_on)
+            overlap = overlap || (r.low <= q.high && q.low <= r.high);
         }
         if (!overlap) return false;
       }
@@ -710,7 +751,7 @@ class Parser {
   Token tok_;
   Token prev_;
   Database db_;
-  bool bare_m_ = false;  // the signal just read had a bare `m`
+  bool bare_m_ = false;                        // the signal just read had a bare `m`
   std::vector<std::vector<Token>> signal_at_;  // where each message's signals are, for messages
   std::vector<ExtendedMux> extended_mux_;
 };
@@ -829,7 +870,8 @@ Database parse_dbc(std::string_view text, const std::string& source_name) {
     bool converted = false;
     utf8 = dbc_text_as_utf8(text, converted);
     Database db = Parser(*utf8, source_name).parse();
-    if (converted) db.warnings.insert(db.warnings.begin(), "1:1: the text is not UTF-8: read as Windows-1252");
+    if (converted)
+      db.warnings.insert(db.warnings.begin(), "1:1: the text is not UTF-8: read as Windows-1252");
     return db;
   }
   return Parser(text, source_name).parse();
@@ -843,7 +885,9 @@ Database load_dbc_file(const std::string& path) {
   return parse_dbc(text.str(), path);
 }
 
-std::string_view default_dbc_text() { return embedded::default_dbc; }
+std::string_view default_dbc_text() {
+  return embedded::default_dbc;
+}
 
 const Database& default_dbc() {
   static const Database db = parse_dbc(default_dbc_text(), "<embedded mill-turn.dbc>");

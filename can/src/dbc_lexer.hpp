@@ -19,16 +19,23 @@ struct Token {
   std::uint32_t column = 0;
 };
 
-inline bool ident_start(char c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_'; }
-inline bool ident_char(char c) { return ident_start(c) || (c >= '0' && c <= '9'); }
-inline bool digit(char c) { return c >= '0' && c <= '9'; }
+inline bool ident_start(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_';
+}
+inline bool ident_char(char c) {
+  return ident_start(c) || (c >= '0' && c <= '9');
+}
+inline bool digit(char c) {
+  return c >= '0' && c <= '9';
+}
 
 class Lexer {
  public:
   Lexer(std::string_view text, std::string source) : s_(text), source_(std::move(source)) {}
 
   [[noreturn]] void fail(std::uint32_t line, std::uint32_t column, const std::string& why) const {
-    throw DbcError(source_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + why);
+    throw DbcError(source_ + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
+                   why);
   }
 
   Token next() {
@@ -109,6 +116,5 @@ inline std::string unescape(std::string_view raw) {
   }
   return out;
 }
-
 
 }  // namespace toolpose::can::dbc_detail

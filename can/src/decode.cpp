@@ -46,7 +46,8 @@ std::uint64_t raw_from_physical(const Signal& s, double physical) {
     }
     case ValueType::signed_integer: {
       const double half = std::ldexp(1.0, s.length - 1);
-      const double r = std::clamp(std::nearbyint(scaled), -half, half - 1 > 9.2e18 ? 9.2e18 : half - 1);
+      const double r =
+          std::clamp(std::nearbyint(scaled), -half, half - 1 > 9.2e18 ? 9.2e18 : half - 1);
       const auto v = static_cast<std::uint64_t>(static_cast<std::int64_t>(r));
       return s.length == 64 ? v : v & ((std::uint64_t{1} << s.length) - 1);
     }
@@ -59,7 +60,8 @@ void insert_raw(const Signal& s, std::uint64_t raw, std::span<std::uint8_t> p) {
     unsigned bit = s.start_bit;
     for (unsigned k = 0; k < s.length; ++k, ++bit) {
       const std::uint8_t mask = static_cast<std::uint8_t>(1u << (bit % 8));
-      p[bit / 8] = static_cast<std::uint8_t>((raw >> k) & 1u ? p[bit / 8] | mask : p[bit / 8] & ~mask);
+      p[bit / 8] =
+          static_cast<std::uint8_t>((raw >> k) & 1u ? p[bit / 8] | mask : p[bit / 8] & ~mask);
     }
     return;
   }

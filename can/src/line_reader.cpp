@@ -64,7 +64,8 @@ bool LineReader::fill() {
     begin_ = 0;
   }
   if (end_ == buffer_.size()) buffer_.resize(buffer_.size() * 2);  // a line longer than a block
-  const int n = gzread(gz_->file, buffer_.data() + end_, static_cast<unsigned>(buffer_.size() - end_));
+  const int n =
+      gzread(gz_->file, buffer_.data() + end_, static_cast<unsigned>(buffer_.size() - end_));
   if (n < 0) {
     int err = 0;
     const char* msg = gzerror(gz_->file, &err);

@@ -76,10 +76,14 @@ SinCos sin_cos(double angle_rad) {
   const double s = kernel_sin(r);
   const double c = kernel_cos(r);
   switch (q & 3) {
-    case 0: return {s, c};
-    case 1: return {c, -s};
-    case 2: return {-s, -c};
-    default: return {-c, s};
+    case 0:
+      return {s, c};
+    case 1:
+      return {c, -s};
+    case 2:
+      return {-s, -c};
+    default:
+      return {-c, s};
   }
 }
 

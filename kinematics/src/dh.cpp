@@ -44,10 +44,14 @@ Transform dh_transform(DhConvention convention, const DhParams& p) {
 
 std::string_view to_string(DhCase c) {
   switch (c) {
-    case DhCase::skew: return "skew";
-    case DhCase::intersecting: return "intersecting";
-    case DhCase::parallel: return "parallel";
-    case DhCase::coincident: return "coincident";
+    case DhCase::skew:
+      return "skew";
+    case DhCase::intersecting:
+      return "intersecting";
+    case DhCase::parallel:
+      return "parallel";
+    case DhCase::coincident:
+      return "coincident";
   }
   return "unknown";
 }

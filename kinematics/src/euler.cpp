@@ -17,22 +17,32 @@ struct OrderInfo {
 };
 
 constexpr std::array<OrderInfo, 12> kOrders{{
-    {"XYZ", "123", {0, 1, 2}}, {"XZY", "132", {0, 2, 1}}, {"YXZ", "213", {1, 0, 2}},
-    {"YZX", "231", {1, 2, 0}}, {"ZXY", "312", {2, 0, 1}}, {"ZYX", "321", {2, 1, 0}},
-    {"XYX", "121", {0, 1, 0}}, {"XZX", "131", {0, 2, 0}}, {"YXY", "212", {1, 0, 1}},
-    {"YZY", "232", {1, 2, 1}}, {"ZXZ", "313", {2, 0, 2}}, {"ZYZ", "323", {2, 1, 2}},
+    {"XYZ", "123", {0, 1, 2}},
+    {"XZY", "132", {0, 2, 1}},
+    {"YXZ", "213", {1, 0, 2}},
+    {"YZX", "231", {1, 2, 0}},
+    {"ZXY", "312", {2, 0, 1}},
+    {"ZYX", "321", {2, 1, 0}},
+    {"XYX", "121", {0, 1, 0}},
+    {"XZX", "131", {0, 2, 0}},
+    {"YXY", "212", {1, 0, 1}},
+    {"YZY", "232", {1, 2, 1}},
+    {"ZXZ", "313", {2, 0, 2}},
+    {"ZYZ", "323", {2, 1, 2}},
 }};
 
-const OrderInfo& info(EulerOrder order) { return kOrders[static_cast<std::size_t>(order)]; }
+const OrderInfo& info(EulerOrder order) {
+  return kOrders[static_cast<std::size_t>(order)];
+}
 
 // Shoemake's singularity threshold, for doubles.
 constexpr double kGimbalEpsilon = 16 * DBL_EPSILON;
 
 // The coordinate permutation that maps the generic decompositions (XYZ and XYX) onto an order:
 // generic axis 0 → first axis i, 1 → second axis j, 2 → the remaining axis k. With P the matrix
-// whose columns are e_i, e_j, e_k, an order's matrix satisfies Pᵀ·R·P = R_x(s·a1)·R_y(s·a2)·R_{z|x}(s·a3)
-// where s = det P = +1 for cyclic (i, j, k) and −1 otherwise: a reflection turns every rotation
-// the other way.
+// whose columns are e_i, e_j, e_k, an order's matrix satisfies Pᵀ·R·P =
+// R_x(s·a1)·R_y(s·a2)·R_{z|x}(s·a3) where s = det P = +1 for cyclic (i, j, k) and −1 otherwise: a
+// reflection turns every rotation the other way.
 struct Permutation {
   std::array<int, 3> idx;
   double parity;
@@ -85,7 +95,9 @@ Eigen::Vector3d decompose_xyx(const Eigen::Matrix3d& M) {
 }
 
 // atan2 returns (−π, π]; negating may give −π, which is in range as well, but keep +π.
-double tidy(double a) { return a == -kPi ? kPi : a; }
+double tidy(double a) {
+  return a == -kPi ? kPi : a;
+}
 
 }  // namespace
 
@@ -103,7 +115,9 @@ std::optional<EulerOrder> parse_euler_order(std::string_view name) {
   return std::nullopt;
 }
 
-std::string_view to_string(EulerOrder order) { return info(order).name; }
+std::string_view to_string(EulerOrder order) {
+  return info(order).name;
+}
 
 bool is_proper_euler(EulerOrder order) {
   const auto& a = info(order).axes;

@@ -53,8 +53,8 @@ FkFactor constant_factor(const Transform& T) {
 
 void append_joint_factors(const Joint& j, int value, std::vector<FkFactor>& out) {
   const bool one_dof_about_coordinate_axis =
-      j.coordinate_axis >= 0 && (j.type == JointType::revolute ||
-                                 j.type == JointType::continuous || j.type == JointType::prismatic);
+      j.coordinate_axis >= 0 && (j.type == JointType::revolute || j.type == JointType::continuous ||
+                                 j.type == JointType::prismatic);
   FkFactor motion;
   motion.value = value;
   if (j.type != JointType::fixed && !one_dof_about_coordinate_axis) {
@@ -77,11 +77,18 @@ void append_joint_factors(const Joint& j, int value, std::vector<FkFactor>& out)
 FkFactor inverse(const FkFactor& f) {
   FkFactor inv = f;
   switch (f.kind) {
-    case Kind::constant: return constant_factor(f.T.inverse());
+    case Kind::constant:
+      return constant_factor(f.T.inverse());
     case Kind::rotate:
-    case Kind::translate: inv.sign = -f.sign; break;
-    case Kind::joint: inv.kind = Kind::joint_inverse; break;
-    case Kind::joint_inverse: inv.kind = Kind::joint; break;
+    case Kind::translate:
+      inv.sign = -f.sign;
+      break;
+    case Kind::joint:
+      inv.kind = Kind::joint_inverse;
+      break;
+    case Kind::joint_inverse:
+      inv.kind = Kind::joint;
+      break;
   }
   return inv;
 }
@@ -115,10 +122,18 @@ namespace {
         T.R = T.R * f.T.R;
       }
       return;
-    case Kind::rotate: rotate_columns(T.R, f.axis, f.sign * q[f.value]); return;
-    case Kind::translate: T.p += T.R.col(f.axis) * (f.sign * q[f.value]); return;
-    case Kind::joint: T = T * joint_transform(*f.joint, q + f.value); return;
-    case Kind::joint_inverse: T = T * joint_transform(*f.joint, q + f.value).inverse(); return;
+    case Kind::rotate:
+      rotate_columns(T.R, f.axis, f.sign * q[f.value]);
+      return;
+    case Kind::translate:
+      T.p += T.R.col(f.axis) * (f.sign * q[f.value]);
+      return;
+    case Kind::joint:
+      T = T * joint_transform(*f.joint, q + f.value);
+      return;
+    case Kind::joint_inverse:
+      T = T * joint_transform(*f.joint, q + f.value).inverse();
+      return;
   }
 }
 
@@ -136,7 +151,9 @@ inline void set_rotation(Eigen::Matrix3d& R, int k, double angle_rad) {
 
 }  // namespace
 
-void apply(const FkFactor& f, const double* q, Transform& T) { apply_inline(f, q, T); }
+void apply(const FkFactor& f, const double* q, Transform& T) {
+  apply_inline(f, q, T);
+}
 
 void apply(std::span<const FkFactor> factors, const double* q, Transform& T) {
   for (const FkFactor& f : factors) apply_inline(f, q, T);
@@ -148,10 +165,18 @@ Transform product(std::span<const FkFactor> factors, const double* q) {
   // The first factor is the product so far: set, not multiplied into the identity.
   const FkFactor& first = factors.front();
   switch (first.kind) {
-    case Kind::constant: T = first.T; break;
-    case Kind::rotate: set_rotation(T.R, first.axis, first.sign * q[first.value]); break;
-    case Kind::translate: T.p[first.axis] = first.sign * q[first.value]; break;
-    default: apply_inline(first, q, T); break;
+    case Kind::constant:
+      T = first.T;
+      break;
+    case Kind::rotate:
+      set_rotation(T.R, first.axis, first.sign * q[first.value]);
+      break;
+    case Kind::translate:
+      T.p[first.axis] = first.sign * q[first.value];
+      break;
+    default:
+      apply_inline(first, q, T);
+      break;
   }
   for (std::size_t i = 1; i < factors.size(); ++i) apply_inline(factors[i], q, T);
   return T;

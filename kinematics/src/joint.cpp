@@ -38,35 +38,53 @@ Eigen::Matrix3d quat_values_rotation(const double* q) {
 
 std::string_view to_string(JointType type) {
   switch (type) {
-    case JointType::fixed: return "fixed";
-    case JointType::revolute: return "revolute";
-    case JointType::continuous: return "continuous";
-    case JointType::prismatic: return "prismatic";
-    case JointType::screw: return "screw";
-    case JointType::cylindrical: return "cylindrical";
-    case JointType::planar: return "planar";
-    case JointType::spherical: return "spherical";
-    case JointType::floating: return "floating";
+    case JointType::fixed:
+      return "fixed";
+    case JointType::revolute:
+      return "revolute";
+    case JointType::continuous:
+      return "continuous";
+    case JointType::prismatic:
+      return "prismatic";
+    case JointType::screw:
+      return "screw";
+    case JointType::cylindrical:
+      return "cylindrical";
+    case JointType::planar:
+      return "planar";
+    case JointType::spherical:
+      return "spherical";
+    case JointType::floating:
+      return "floating";
   }
   return "unknown";
 }
 
 std::span<const std::string_view> joint_value_names(JointType type) {
   switch (type) {
-    case JointType::fixed: return {kNoValues, 0};
+    case JointType::fixed:
+      return {kNoValues, 0};
     case JointType::revolute:
     case JointType::continuous:
-    case JointType::screw: return kAngle;
-    case JointType::prismatic: return kOffset;
-    case JointType::cylindrical: return kCylindrical;
-    case JointType::planar: return kPlanar;
-    case JointType::spherical: return kSpherical;
-    case JointType::floating: return kFloating;
+    case JointType::screw:
+      return kAngle;
+    case JointType::prismatic:
+      return kOffset;
+    case JointType::cylindrical:
+      return kCylindrical;
+    case JointType::planar:
+      return kPlanar;
+    case JointType::spherical:
+      return kSpherical;
+    case JointType::floating:
+      return kFloating;
   }
   return {kNoValues, 0};
 }
 
-int joint_value_count(JointType type) { return static_cast<int>(joint_value_names(type).size()); }
+int joint_value_count(JointType type) {
+  return static_cast<int>(joint_value_names(type).size());
+}
 
 bool joint_value_is_angle(JointType type, int value) {
   const auto names = joint_value_names(type);
@@ -103,16 +121,21 @@ Joint make_joint(JointType type, const Transform& origin, const Eigen::Vector3d&
 
 Transform joint_motion(const Joint& j, const double* q) {
   switch (j.type) {
-    case JointType::fixed: return {};
+    case JointType::fixed:
+      return {};
     case JointType::revolute:
-    case JointType::continuous: return Transform::rotation(axis_rotation(j, q[0]));
-    case JointType::prismatic: return Transform::translation(j.axis * q[0]);
+    case JointType::continuous:
+      return Transform::rotation(axis_rotation(j, q[0]));
+    case JointType::prismatic:
+      return Transform::translation(j.axis * q[0]);
     case JointType::screw:
       return {axis_rotation(j, q[0]), j.axis * (j.pitch_mm_per_rad * q[0])};
-    case JointType::cylindrical: return {axis_rotation(j, q[0]), j.axis * q[1]};
+    case JointType::cylindrical:
+      return {axis_rotation(j, q[0]), j.axis * q[1]};
     case JointType::planar:
       return {axis_rotation(j, q[2]), j.plane_u * q[0] + j.plane_v * q[1]};
-    case JointType::spherical: return Transform::rotation(quat_values_rotation(q));
+    case JointType::spherical:
+      return Transform::rotation(quat_values_rotation(q));
     case JointType::floating:
       return {quat_values_rotation(q + 3), Eigen::Vector3d(q[0], q[1], q[2])};
   }

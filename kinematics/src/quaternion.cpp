@@ -8,7 +8,9 @@
 namespace toolpose::kinematics {
 namespace {
 
-Quaternion make(double w, const Eigen::Vector3d& v) { return {w, v.x(), v.y(), v.z()}; }
+Quaternion make(double w, const Eigen::Vector3d& v) {
+  return {w, v.x(), v.y(), v.z()};
+}
 
 void require_nonzero(double norm, const char* what) {
   if (!(norm > 0) || !std::isfinite(norm)) {
@@ -24,9 +26,13 @@ Quaternion quat_multiply(const Quaternion& a, const Quaternion& b) {
   return make(a.w() * b.w() - va.dot(vb), a.w() * vb + b.w() * va + va.cross(vb));
 }
 
-Quaternion quat_conjugate(const Quaternion& q) { return make(q.w(), -q.vec()); }
+Quaternion quat_conjugate(const Quaternion& q) {
+  return make(q.w(), -q.vec());
+}
 
-double quat_norm(const Quaternion& q) { return std::sqrt(q.coeffs().squaredNorm()); }
+double quat_norm(const Quaternion& q) {
+  return std::sqrt(q.coeffs().squaredNorm());
+}
 
 Quaternion quat_inverse(const Quaternion& q) {
   const double n2 = q.coeffs().squaredNorm();

@@ -32,9 +32,12 @@ Eigen::Matrix3d rot_z(double angle_rad) {
 
 Eigen::Matrix3d rot_axis(int axis, double angle_rad) {
   switch (axis) {
-    case 0: return rot_x(angle_rad);
-    case 1: return rot_y(angle_rad);
-    default: return rot_z(angle_rad);
+    case 0:
+      return rot_x(angle_rad);
+    case 1:
+      return rot_y(angle_rad);
+    default:
+      return rot_z(angle_rad);
   }
 }
 
@@ -55,10 +58,14 @@ RotationCheck check_rotation(const Eigen::Matrix3d& R, double tolerance) {
 
 const char* to_string(RotationCheck check) {
   switch (check) {
-    case RotationCheck::valid: return "valid";
-    case RotationCheck::not_finite: return "not finite";
-    case RotationCheck::not_orthogonal: return "not orthogonal (RᵀR ≠ I)";
-    case RotationCheck::reflection: return "a reflection (det = −1)";
+    case RotationCheck::valid:
+      return "valid";
+    case RotationCheck::not_finite:
+      return "not finite";
+    case RotationCheck::not_orthogonal:
+      return "not orthogonal (RᵀR ≠ I)";
+    case RotationCheck::reflection:
+      return "a reflection (det = −1)";
   }
   return "unknown";
 }

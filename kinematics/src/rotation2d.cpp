@@ -18,7 +18,9 @@ std::complex<double> rotation2d_complex(double angle_rad) {
   return {c, s};
 }
 
-std::complex<double> complex_from_rotation2d(const Eigen::Matrix2d& R) { return {R(0, 0), R(1, 0)}; }
+std::complex<double> complex_from_rotation2d(const Eigen::Matrix2d& R) {
+  return {R(0, 0), R(1, 0)};
+}
 
 Eigen::Matrix2d rotation2d_from_complex(std::complex<double> z) {
   Eigen::Matrix2d R;
@@ -31,6 +33,8 @@ Eigen::Vector2d rotate2d(std::complex<double> z, const Eigen::Vector2d& p) {
   return {w.real(), w.imag()};
 }
 
-double rotation2d_angle(const Eigen::Matrix2d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+double rotation2d_angle(const Eigen::Matrix2d& R) {
+  return std::atan2(R(1, 0), R(0, 0));
+}
 
 }  // namespace toolpose::kinematics

@@ -20,9 +20,9 @@ Model Model::build(const std::vector<JointSpec>& joints) {
       throw TreeError(i, "child", "frame '" + js.child + "' is its own parent");
     }
     if (auto [it, inserted] = joint_by_child.emplace(js.child, i); !inserted) {
-      throw TreeError(i, "child",
-                      "frame '" + js.child + "' already has a parent joint '" +
-                          joints[it->second].name + "'");
+      throw TreeError(
+          i, "child",
+          "frame '" + js.child + "' already has a parent joint '" + joints[it->second].name + "'");
     }
   }
   if (joints.empty()) throw TreeError(-1, "", "the tree has no joints");
@@ -82,8 +82,8 @@ Model Model::build(const std::vector<JointSpec>& joints) {
     for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
       if (!m.find_frame(joints[i].child)) {
         throw TreeError(i, "parent",
-                        "joint '" + joints[i].name + "' is part of a cycle not connected to root '" +
-                            root + "'");
+                        "joint '" + joints[i].name +
+                            "' is part of a cycle not connected to root '" + root + "'");
       }
     }
   }

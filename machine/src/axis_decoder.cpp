@@ -28,7 +28,8 @@ std::size_t distance(std::string_view a, std::string_view b) {
     row[0] = i;
     for (std::size_t j = 1; j <= b.size(); ++j) {
       const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1)});
+      row[j] = std::min(
+          {row[j] + 1, row[j - 1] + 1, diagonal + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1)});
       diagonal = up;
     }
   }
@@ -42,9 +43,11 @@ std::string closest_signals(const can::Database& db, std::string_view name) {
     for (const can::Signal& s : m.signals) all.push_back({distance(name, s.name), &s.name});
   }
   if (all.empty()) return " (the DBC has no signals)";
-  std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(all.begin(), all.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
   std::string out = " (closest: ";
-  for (std::size_t k = 0; k < std::min<std::size_t>(3, all.size()); ++k) out += (k ? ", " : "") + *all[k].second;
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, all.size()); ++k)
+    out += (k ? ", " : "") + *all[k].second;
   return out + ")";
 }
 
@@ -57,27 +60,31 @@ std::string shortest(double v) {
 // The signal's unit against the joint's: refused when both are lengths or angles that differ
 // (or one is a length and the other an angle) unless the file gave a scale; a warning when the
 // signal's unit is neither.
-void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a, const can::Signal& s,
-                 std::vector<std::string>& warnings) {
+void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a,
+                 const can::Signal& s, std::vector<std::string>& warnings) {
   const auto joint_unit = length_or_angle_unit(joint.unit);
   if (!joint_unit || s.unit.empty()) return;  // quaternion components; a unit-less signal
   const std::string path = "axes." + joint.name;
   const auto signal_unit = length_or_angle_unit(s.unit);
   if (!signal_unit) {
-    warnings.push_back(path + ": signal " + s.name + " is in '" + s.unit + "', which is neither a length nor an angle (joint " +
-                       joint.name + " is in " + joint.unit + ")");
+    warnings.push_back(path + ": signal " + s.name + " is in '" + s.unit +
+                       "', which is neither a length nor an angle (joint " + joint.name +
+                       " is in " + joint.unit + ")");
     return;
   }
   if (a.scale_given) return;
   if (signal_unit->quantity != joint_unit->quantity) {
-    fail(m, path, "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit + ": " +
-                      (signal_unit->quantity == Quantity::length ? "a length" : "an angle") + " cannot drive " +
-                      (joint_unit->quantity == Quantity::length ? "a length" : "an angle") +
-                      "; give \"scale\" if the DBC's unit is wrong");
+    fail(m, path,
+         "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
+             ": " + (signal_unit->quantity == Quantity::length ? "a length" : "an angle") +
+             " cannot drive " +
+             (joint_unit->quantity == Quantity::length ? "a length" : "an angle") +
+             "; give \"scale\" if the DBC's unit is wrong");
   }
   if (signal_unit->to_interface != joint_unit->to_interface) {
-    fail(m, path, "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
-                      ": give \"scale\": " + shortest(signal_unit->to_interface / joint_unit->to_interface));
+    fail(m, path,
+         "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
+             ": give \"scale\": " + shortest(signal_unit->to_interface / joint_unit->to_interface));
   }
 }
 
@@ -99,32 +106,38 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
       if (!message) fail(m, path, "no message '" + it->message + "' in the DBC");
       signal = message->find_signal(it->signal);
       if (!signal) {
-        fail(m, path, "message '" + it->message + "' has no signal '" + it->signal + "'" +
-                          closest_signals(db, it->signal));
+        fail(m, path,
+             "message '" + it->message + "' has no signal '" + it->signal + "'" +
+                 closest_signals(db, it->signal));
       }
     } else {
       for (const can::Message& candidate : db.messages) {
         if (const can::Signal* s = candidate.find_signal(it->signal)) {
           if (signal) {
-            fail(m, path, "signal '" + it->signal + "' is in messages '" + message->name +
-                              "' and '" + candidate.name + "': write it as Message.Signal");
+            fail(m, path,
+                 "signal '" + it->signal + "' is in messages '" + message->name + "' and '" +
+                     candidate.name + "': write it as Message.Signal");
           }
           message = &candidate;
           signal = s;
         }
       }
-      if (!signal) fail(m, path, "no signal '" + it->signal + "' in the DBC" + closest_signals(db, it->signal));
+      if (!signal)
+        fail(m, path,
+             "no signal '" + it->signal + "' in the DBC" + closest_signals(db, it->signal));
     }
     for (std::size_t k = 0; k < bound_.size(); ++k) {
       if (bound_[k].signal == signal) {
-        fail(m, path, "signal " + signal->name + " is bound to joint " + m.values[k].name +
-                          " already: two joints cannot be bound to one signal");
+        fail(m, path,
+             "signal " + signal->name + " is bound to joint " + m.values[k].name +
+                 " already: two joints cannot be bound to one signal");
       }
     }
     check_units(m, m.values[v], *it, *signal, warnings_);
     bound_.push_back({message, signal, it->scale, it->offset});
     const std::uint32_t key = key_of(message->id, message->extended);
-    auto entry = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.key == key; });
+    auto entry = std::find_if(entries_.begin(), entries_.end(),
+                              [&](const Entry& e) { return e.key == key; });
     if (entry == entries_.end()) {
       entries_.push_back({key, message, {}});
       entry = entries_.end() - 1;
@@ -134,13 +147,16 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     }
     entry->bindings.push_back({static_cast<int>(v), signal, it->scale, it->offset});
   }
-  std::sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+  std::sort(entries_.begin(), entries_.end(),
+            [](const Entry& a, const Entry& b) { return a.key < b.key; });
   for (std::size_t k = 0; k < entries_.size(); ++k) {
-    if (entries_[k].key < standard_index_.size()) standard_index_[entries_[k].key] = static_cast<std::int16_t>(k);
+    if (entries_[k].key < standard_index_.size())
+      standard_index_[entries_[k].key] = static_cast<std::int16_t>(k);
   }
 }
 
-FrameClass AxisDecoder::decode(const can::CanFrame& frame, std::span<AxisSample, kMaxSamplesPerFrame> out,
+FrameClass AxisDecoder::decode(const can::CanFrame& frame,
+                               std::span<AxisSample, kMaxSamplesPerFrame> out,
                                std::size_t& count) const {
   count = 0;
   if (frame.error || frame.remote) return FrameClass::unmapped;
@@ -163,8 +179,11 @@ FrameClass AxisDecoder::decode(const can::CanFrame& frame, std::span<AxisSample,
       case can::DecodeStatus::ok:
         out[count++] = {b.axis, b.scale * v.value + b.offset, v.out_of_range};
         break;
-      case can::DecodeStatus::too_short: short_frame = true; break;
-      case can::DecodeStatus::not_present: break;
+      case can::DecodeStatus::too_short:
+        short_frame = true;
+        break;
+      case can::DecodeStatus::not_present:
+        break;
     }
   }
   if (short_frame) {
@@ -183,13 +202,15 @@ std::vector<AxisDecoder::MappedId> AxisDecoder::mapped_ids() const {
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override) {
   MachineSetup s;
   if (machine_path.empty()) {
-    s.machine = std::shared_ptr<const Machine>(std::shared_ptr<const Machine>{}, &default_machine());
+    s.machine =
+        std::shared_ptr<const Machine>(std::shared_ptr<const Machine>{}, &default_machine());
   } else {
     s.machine = std::make_shared<const Machine>(load_machine_file(machine_path));
   }
   std::string path = dbc_override.empty() ? s.machine->dbc_path : dbc_override;
   if (path.empty() && machine_path.empty()) {
-    s.dbc = std::shared_ptr<const can::Database>(std::shared_ptr<const can::Database>{}, &can::default_dbc());
+    s.dbc = std::shared_ptr<const can::Database>(std::shared_ptr<const can::Database>{},
+                                                 &can::default_dbc());
     s.dbc_name = "<embedded mill-turn.dbc>";
   } else if (path.empty()) {
     throw InputFileError(s.machine->source + ": can: missing: no can.dbc names the DBC file");
@@ -198,7 +219,8 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
     s.dbc_name = path;
   }
   s.decoder = std::make_shared<const AxisDecoder>(*s.machine, *s.dbc);
-  for (const std::string& w : s.decoder->warnings()) s.warnings.push_back(s.machine->source + ": " + w);
+  for (const std::string& w : s.decoder->warnings())
+    s.warnings.push_back(s.machine->source + ": " + w);
   if (!s.dbc->warnings.empty()) {
     s.warnings.push_back(s.dbc_name + ": " + std::to_string(s.dbc->warnings.size()) +
                          " warnings (toolpose decode --check --dbc FILE lists them)");

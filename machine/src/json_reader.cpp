@@ -14,7 +14,7 @@ namespace {
 
 // Line and column (1-based) of the first number token equal to `token` outside strings.
 std::optional<std::pair<std::size_t, std::size_t>> find_number_token(std::string_view text,
-                                                                      std::string_view token) {
+                                                                     std::string_view token) {
   std::size_t line = 1, column = 1;
   bool in_string = false;
   for (std::size_t i = 0; i < text.size(); ++i) {
@@ -29,7 +29,8 @@ std::optional<std::pair<std::size_t, std::size_t>> find_number_token(std::string
     } else if (c == '"') {
       in_string = true;
     } else if (text.compare(i, token.size(), token) == 0 &&
-               (i == 0 || std::string_view(" \t\r\n,:[").find(text[i - 1]) != std::string_view::npos)) {
+               (i == 0 ||
+                std::string_view(" \t\r\n,:[").find(text[i - 1]) != std::string_view::npos)) {
       return std::pair{line, column};
     }
     if (c == '\n') {
@@ -62,7 +63,7 @@ json parse_json_text(std::string_view text, const std::string& source_name) {
     std::string reason = e.what();
     if (auto pos = reason.find(": "); pos != std::string::npos) reason = reason.substr(pos + 2);
     throw InputFileError(source_name + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                           ": invalid JSON: " + reason);
+                         ": invalid JSON: " + reason);
   } catch (const json::out_of_range& e) {
     // A number too large for a double (e.g. 1e999): nlohmann names the token but not where it is.
     std::string reason = e.what();

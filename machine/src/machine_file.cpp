@@ -34,7 +34,8 @@ std::optional<kin::JointType> parse_joint_type(std::string_view s) {
 
 JointDescription read_joint(const Reader& r, const json& j, const std::string& path) {
   r.expect_object(j, path);
-  r.only_keys(j, path, {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh"});
+  r.only_keys(j, path,
+              {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh"});
   JointDescription d;
   d.name = r.string(r.required(j, path, "name"), Reader::member(path, "name"));
   const std::string type_path = Reader::member(path, "type");
@@ -129,10 +130,10 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
 }
 
 kin::Joint to_kinematics(const JointDescription& d) {
-  const kin::Transform origin{
-      kin::rpy_to_matrix(kin::deg_to_rad(d.origin_rpy_deg.x()), kin::deg_to_rad(d.origin_rpy_deg.y()),
-                         kin::deg_to_rad(d.origin_rpy_deg.z())),
-      d.origin_xyz_mm};
+  const kin::Transform origin{kin::rpy_to_matrix(kin::deg_to_rad(d.origin_rpy_deg.x()),
+                                                 kin::deg_to_rad(d.origin_rpy_deg.y()),
+                                                 kin::deg_to_rad(d.origin_rpy_deg.z())),
+                              d.origin_xyz_mm};
   if (!d.dh_convention) {
     return kin::make_joint(d.type, origin, d.axis, d.pitch_mm_per_turn / (2 * kin::kPi));
   }
@@ -240,7 +241,8 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
   m.name = r.string(r.required(doc, "", "name"), "name");
 
   const json& joints = r.required(doc, "", "joints");
-  if (!joints.is_array() || joints.empty()) r.fail("joints", "expected a non-empty array of joints");
+  if (!joints.is_array() || joints.empty())
+    r.fail("joints", "expected a non-empty array of joints");
   std::vector<kin::JointSpec> specs;
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const std::string path = "joints[" + std::to_string(i) + "]";
@@ -252,9 +254,9 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
     m.model = kin::Model::build(specs);
   } catch (const kin::TreeError& e) {
     const std::string path =
-        e.joint_index() < 0 ? "joints"
-                            : Reader::member("joints[" + std::to_string(e.joint_index()) + "]",
-                                             e.field());
+        e.joint_index() < 0
+            ? "joints"
+            : Reader::member("joints[" + std::to_string(e.joint_index()) + "]", e.field());
     r.fail(path, e.what());
   }
   m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
@@ -271,7 +273,9 @@ Machine load_machine_file(const std::filesystem::path& path) {
   return parse_machine(text, path.string(), path.parent_path());
 }
 
-std::string_view default_machine_text() { return embedded::default_machine_json; }
+std::string_view default_machine_text() {
+  return embedded::default_machine_json;
+}
 
 const Machine& default_machine() {
   static const Machine m = [] {
@@ -297,17 +301,19 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
     j["parent"] = d.parent;
     j["child"] = d.child;
     if (d.dh_convention) {
-      j["dh"] = {{"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
-                 {"a", json_number(d.dh.a_mm)},
-                 {"alpha", json_number(d.dh.alpha_deg)},
-                 {"d", json_number(d.dh.d_mm)},
-                 {"theta", json_number(d.dh.theta_deg)}};
+      j["dh"] = {
+          {"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
+          {"a", json_number(d.dh.a_mm)},
+          {"alpha", json_number(d.dh.alpha_deg)},
+          {"d", json_number(d.dh.d_mm)},
+          {"theta", json_number(d.dh.theta_deg)}};
     } else {
       j["origin"] = {{"xyz", json_vector(d.origin_xyz_mm)}, {"rpy", json_vector(d.origin_rpy_deg)}};
       if (d.type != kin::JointType::fixed) j["axis"] = json_vector(d.axis);
     }
     if (d.limits) {
-      j["limits"] = {{"lower", json_number(d.limits->lower)}, {"upper", json_number(d.limits->upper)}};
+      j["limits"] = {{"lower", json_number(d.limits->lower)},
+                     {"upper", json_number(d.limits->upper)}};
     }
     if (d.type == kin::JointType::screw) j["pitch"] = json_number(d.pitch_mm_per_turn);
     joints.push_back(std::move(j));

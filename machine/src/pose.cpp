@@ -13,7 +13,8 @@ void PoseSolver::solve(std::span<const double> values, kinematics::EulerOrder or
 }
 
 void complete_pose(const Machine& machine, std::span<const double> values,
-                   const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order, Pose& pose) {
+                   const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order,
+                   Pose& pose) {
   pose.T_reference_tool = T_reference_tool;
   const Eigen::Matrix3d& R = pose.T_reference_tool.R;
   pose.quaternion = kinematics::quat_from_matrix(R);

@@ -16,7 +16,7 @@ void PoseAssembler::close_cycle() {
 
 bool PoseAssembler::form(FormedPose& out) {
   close_cycle();
-  if (!all_seen()) return false;  // no pose until every axis has been seen
+  if (!all_seen()) return false;            // no pose until every axis has been seen
   std::int64_t newest = can::kNoTimestamp;  // the smallest value: max() ignores it
   std::int64_t oldest = std::numeric_limits<std::int64_t>::max();
   bool untimed = false;

@@ -15,7 +15,8 @@ namespace toolpose::machine {
 namespace kin = toolpose::kinematics;
 
 nlohmann::ordered_json json_vector(const Eigen::Vector3d& v) {
-  return nlohmann::ordered_json::array({json_number(v.x()), json_number(v.y()), json_number(v.z())});
+  return nlohmann::ordered_json::array(
+      {json_number(v.x()), json_number(v.y()), json_number(v.z())});
 }
 
 void append_number(std::string& out, double v) {
@@ -34,11 +35,21 @@ void append_string(std::string& out, std::string_view s) {
   out += '"';
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           static constexpr char kHex[] = "0123456789abcdef";
@@ -79,7 +90,9 @@ void append_numbers(std::string& out, std::initializer_list<double> numbers) {
   out += ']';
 }
 
-void append_vector(std::string& out, const Eigen::Vector3d& v) { append_numbers(out, {v.x(), v.y(), v.z()}); }
+void append_vector(std::string& out, const Eigen::Vector3d& v) {
+  append_numbers(out, {v.x(), v.y(), v.z()});
+}
 
 void append_integer(std::string& out, std::int64_t v) {
   char buf[24];

@@ -12,14 +12,16 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
   if (pose_on == "frame") {
     p.assembler.pose_on = PoseOn::frame;
   } else if (pose_on != "cycle") {
-    throw std::invalid_argument("--pose-on: expected cycle or frame, got '" + std::string(pose_on) + "'");
+    throw std::invalid_argument("--pose-on: expected cycle or frame, got '" + std::string(pose_on) +
+                                "'");
   }
   if (!(cycle_timeout_ms > 0) || !std::isfinite(cycle_timeout_ms) || cycle_timeout_ms > 1e9) {
     throw std::invalid_argument("--cycle-timeout: must be a positive number of milliseconds");
   }
   p.assembler.cycle_timeout_ns = static_cast<std::int64_t>(std::llround(cycle_timeout_ms * 1e6));
   auto order = kinematics::parse_euler_order(euler_order);
-  if (!order) throw std::invalid_argument("--euler: unknown order '" + std::string(euler_order) + "'");
+  if (!order)
+    throw std::invalid_argument("--euler: unknown order '" + std::string(euler_order) + "'");
   p.euler_order = *order;
   return p;
 }
@@ -34,7 +36,8 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
   info_.samples.resize(values_.size());
   for (const AxisDecoder::Bound& b : decoder_.bound()) {
     bool known = false;
-    for (const auto& e : counters_.decode_errors_by_message) known = known || e.message == b.message;
+    for (const auto& e : counters_.decode_errors_by_message)
+      known = known || e.message == b.message;
     if (!known) counters_.decode_errors_by_message.push_back({b.message, 0});
   }
   pose_.values.reserve(values_.size());

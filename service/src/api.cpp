@@ -25,7 +25,8 @@ bool percent_decode(std::string_view in, std::string& out) {
       // Exactly two hex digits (from_chars takes no sign for an unsigned type).
       unsigned byte = 0;
       const char* first = in.data() + i + 1;
-      if (i + 2 >= in.size() || std::from_chars(first, first + 2, byte, 16).ptr != first + 2) return false;
+      if (i + 2 >= in.size() || std::from_chars(first, first + 2, byte, 16).ptr != first + 2)
+        return false;
       out += static_cast<char>(byte);
       i += 2;
     } else {
@@ -35,7 +36,9 @@ bool percent_decode(std::string_view in, std::string& out) {
   return true;
 }
 
-std::int64_t steady_now() { return can::SteadyClock().now_ns(); }
+std::int64_t steady_now() {
+  return can::SteadyClock().now_ns();
+}
 
 }  // namespace
 
@@ -86,25 +89,27 @@ Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig con
   nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
   nlohmann::ordered_json layout = nlohmann::ordered_json::array();
   // Which signal drives which joint: the decoder's resolution, the one answer to that.
-  const machine::AxisDecoder decoder = setup.decoder ? *setup.decoder : machine::AxisDecoder(*setup.machine, *setup.dbc);
+  const machine::AxisDecoder decoder =
+      setup.decoder ? *setup.decoder : machine::AxisDecoder(*setup.machine, *setup.dbc);
   for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
     const machine::AxisDecoder::Bound& b = decoder.bound()[v];
     const can::Message& m = *b.message;
     const can::Signal* s = b.signal;
-    layout.push_back({{"joint", setup.machine->values[v].name},
-                      {"message", m.name},
-                      {"id", m.id},
-                      {"extended", m.extended},
-                      {"signal", s->name},
-                      {"start_bit", s->start_bit},
-                      {"length", s->length},
-                      {"byte_order", s->byte_order == can::ByteOrder::intel ? "little_endian" : "big_endian"},
-                      {"signed", s->value_type == can::ValueType::signed_integer},
-                      {"factor", s->factor},
-                      {"offset", s->offset},
-                      {"unit", s->unit},
-                      {"scale", b.scale},
-                      {"joint_offset", b.offset}});
+    layout.push_back(
+        {{"joint", setup.machine->values[v].name},
+         {"message", m.name},
+         {"id", m.id},
+         {"extended", m.extended},
+         {"signal", s->name},
+         {"start_bit", s->start_bit},
+         {"length", s->length},
+         {"byte_order", s->byte_order == can::ByteOrder::intel ? "little_endian" : "big_endian"},
+         {"signed", s->value_type == can::ValueType::signed_integer},
+         {"factor", s->factor},
+         {"offset", s->offset},
+         {"unit", s->unit},
+         {"scale", b.scale},
+         {"joint_offset", b.offset}});
   }
   j["can_layout"] = {{"dbc", setup.dbc_name}, {"axes", std::move(layout)}};
   machine_json_ = j.dump();
@@ -123,13 +128,15 @@ void Api::count_response(int status) {
 bool Api::render_pose(std::uint64_t sequence, std::string& out) {
   if (!telemetry_.copy_pose(sequence, record_)) return false;
   for (std::size_t i = 0; i < record_.values.size(); ++i) {
-    info_.samples[i] = machine::sample_info(record_.time_ns, record_.sample_times_ns[i], config_.stale_ms);
+    info_.samples[i] =
+        machine::sample_info(record_.time_ns, record_.sample_times_ns[i], config_.stale_ms);
   }
   info_.sequence = record_.sequence;
   info_.time_ns = record_.time_ns;
   info_.skew_ns = record_.skew_ns;
   // The transform is the data path's: only its representations are derived here.
-  machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool, config_.euler_order, pose_);
+  machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool,
+                         config_.euler_order, pose_);
   machine::append_live_pose_json(out, *setup_.machine, pose_, info_);
   return true;
 }
@@ -176,31 +183,37 @@ Routed route_request(const ApiRequest& request) {
     return out;
   }
   const auto& table = routes();
-  const auto it = std::find_if(table.begin(), table.end(), [&](const RouteSpec& r) { return r.path == t.path; });
+  const auto it = std::find_if(table.begin(), table.end(),
+                               [&](const RouteSpec& r) { return r.path == t.path; });
   if (it == table.end()) {
     out.error = error_response(404, "not_found", "no such resource: " + std::string(t.path));
     return out;
   }
   if (request.method != "GET" && request.method != "HEAD") {
-    out.error = error_response(405, "method_not_allowed", std::string(request.method) + " is not allowed; use GET or HEAD");
+    out.error = error_response(405, "method_not_allowed",
+                               std::string(request.method) + " is not allowed; use GET or HEAD");
     out.error->allow = "GET, HEAD";
     return out;
   }
   for (std::size_t k = 0; k < t.query.size(); ++k) {
     const std::string& name = t.query[k].first;
     const std::string& text = t.query[k].second;
-    const auto spec = std::find_if(it->params.begin(), it->params.end(), [&](const ParamSpec& p) { return p.name == name; });
+    const auto spec = std::find_if(it->params.begin(), it->params.end(),
+                                   [&](const ParamSpec& p) { return p.name == name; });
     if (spec == it->params.end()) {
       std::string known;
-      for (const ParamSpec& p : it->params) known += (known.empty() ? "" : ", ") + std::string(p.name);
-      out.error = error_response(400, "bad_request",
-                                 "unknown query parameter '" + name + "' (" + std::string(it->path) + " takes " +
-                                     (known.empty() ? std::string("none") : known) + ")");
+      for (const ParamSpec& p : it->params)
+        known += (known.empty() ? "" : ", ") + std::string(p.name);
+      out.error =
+          error_response(400, "bad_request",
+                         "unknown query parameter '" + name + "' (" + std::string(it->path) +
+                             " takes " + (known.empty() ? std::string("none") : known) + ")");
       return out;
     }
     for (std::size_t j = 0; j < k; ++j) {
       if (t.query[j].first == name) {
-        out.error = error_response(400, "bad_request", "query parameter '" + name + "' is given twice");
+        out.error =
+            error_response(400, "bad_request", "query parameter '" + name + "' is given twice");
         return out;
       }
     }
@@ -211,7 +224,8 @@ Routed route_request(const ApiRequest& request) {
         return out;
       }
       if (*v > spec->max) {
-        out.error = error_response(400, "bad_request", name + " must be at most " + std::to_string(spec->max));
+        out.error = error_response(400, "bad_request",
+                                   name + " must be at most " + std::to_string(spec->max));
         return out;
       }
       out.integers.emplace_back(spec->name, *v);
@@ -229,7 +243,9 @@ Routed route_request(const ApiRequest& request) {
   return out;
 }
 
-ApiResponse Api::handle(const ApiRequest& request) { return handle(route_request(request)); }
+ApiResponse Api::handle(const ApiRequest& request) {
+  return handle(route_request(request));
+}
 
 ApiResponse Api::handle(const Routed& routed) {
   if (routed.error) return *routed.error;
@@ -241,13 +257,20 @@ ApiResponse Api::handle(const Routed& routed) {
       r.cache_control = "no-cache";
       return r;
     }
-    case Resource::pose: return pose();
-    case Resource::poses: return poses(routed);
-    case Resource::axes: return axes();
-    case Resource::machine: return machine();
-    case Resource::healthz: return health();
-    case Resource::metrics: return metrics();
-    case Resource::stream: break;
+    case Resource::pose:
+      return pose();
+    case Resource::poses:
+      return poses(routed);
+    case Resource::axes:
+      return axes();
+    case Resource::machine:
+      return machine();
+    case Resource::healthz:
+      return health();
+    case Resource::metrics:
+      return metrics();
+    case Resource::stream:
+      break;
   }
   return error_response(404, "not_found", "the event stream is served by the server");
 }
@@ -282,8 +305,9 @@ ApiResponse Api::poses(const Routed& q) {
                               std::to_string(first) + ", " + std::to_string(next) + "]");
   }
   ApiResponse r;
-  r.body = "{\"first_sequence\":" + std::to_string(first) + ",\"last_sequence\":" +
-           std::to_string(last) + ",\"next_sequence\":" + std::to_string(next) + ",\"poses\":[";
+  r.body = "{\"first_sequence\":" + std::to_string(first) +
+           ",\"last_sequence\":" + std::to_string(last) +
+           ",\"next_sequence\":" + std::to_string(next) + ",\"poses\":[";
   bool first_pose = true;
   for (std::uint64_t s = from; s <= last && s < from + count; ++s) {
     if (!first_pose) r.body += ',';
@@ -312,13 +336,15 @@ ApiResponse Api::axes() {
     if (a.updates == 0) {
       r.body += "null,\"unit\":";
       append_string(r.body, m.values[i].unit);
-      r.body += ",\"time\":null,\"timestamp_ns\":null,\"age_ms\":null,\"stale\":true,\"updates\":0}";
+      r.body +=
+          ",\"time\":null,\"timestamp_ns\":null,\"age_ms\":null,\"stale\":true,\"updates\":0}";
       continue;
     }
     append_number(r.body, a.value);
     r.body += ",\"unit\":";
     append_string(r.body, m.values[i].unit);
-    r.body += ",\"time\":\"" + can::iso_time(a.time_ns) + "\",\"timestamp_ns\":" + std::to_string(a.time_ns);
+    r.body += ",\"time\":\"" + can::iso_time(a.time_ns) +
+              "\",\"timestamp_ns\":" + std::to_string(a.time_ns);
     const double age_ms = std::max(0.0, static_cast<double>(now - a.time_ns) / 1e6);
     r.body += ",\"age_ms\":";
     append_number(r.body, age_ms);
@@ -357,7 +383,9 @@ ApiResponse Api::health() {
   }
   axes_json += '}';
   const bool down = state == can::SourceState::down || state == can::SourceState::missing;
-  const char* status = down ? "down" : (all_fresh && state == can::SourceState::up) ? "ok" : "degraded";
+  const char* status = down                                           ? "down"
+                       : (all_fresh && state == can::SourceState::up) ? "ok"
+                                                                      : "degraded";
   ApiResponse r;
   r.status = down ? 503 : 200;
   r.body = "{\"status\":\"" + std::string(status) + "\",\"source\":{\"kind\":";

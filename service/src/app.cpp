@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <iostream>
 
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/signal_set.hpp>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
@@ -124,11 +124,13 @@ int run_service(const ServiceOptions& o) {
       return 1;
     }
     const auto bound = server.local_endpoint();
-    const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]" : bound.address().to_string();
+    const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
+                                                      : bound.address().to_string();
     spdlog::info("machine {} ({}), {} joints; DBC {}", setup.machine->name, setup.machine->source,
                  setup.machine->values.size(), setup.dbc_name);
-    spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind, source.name,
-                 source.loop ? " (looped)" : "", o.history, static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
+    spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind,
+                 source.name, source.loop ? " (looped)" : "", o.history,
+                 static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
     std::printf("toolposed: listening on http://%s:%u\n", shown.c_str(), bound.port());
     std::fflush(stdout);
 

@@ -3,9 +3,9 @@
 #include <condition_variable>
 #include <mutex>
 
+#include <spdlog/spdlog.h>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
-#include <spdlog/spdlog.h>
 
 #include "toolpose/can/replay_source.hpp"
 #include "toolpose/can/socketcan_source.hpp"
@@ -13,7 +13,9 @@
 namespace toolpose::service {
 namespace {
 
-std::int64_t steady_ns() { return can::SteadyClock().now_ns(); }
+std::int64_t steady_ns() {
+  return can::SteadyClock().now_ns();
+}
 
 }  // namespace
 
@@ -38,8 +40,10 @@ void DataPath::on_frames(std::span<const can::CanFrame> frames) {
   publish_counts();
   if (formed > 0) telemetry_.announce_poses();  // wakes the readers: no one polls
   const std::int64_t published = steady_ns();
-  for (std::uint64_t i = 0; i < formed; ++i) telemetry_.latency.record(published - receipt_steady_ns_);
-  if (frames.back().timestamp_ns != can::kNoTimestamp) last_frame_source_ns_ = frames.back().timestamp_ns;
+  for (std::uint64_t i = 0; i < formed; ++i)
+    telemetry_.latency.record(published - receipt_steady_ns_);
+  if (frames.back().timestamp_ns != can::kNoTimestamp)
+    last_frame_source_ns_ = frames.back().timestamp_ns;
   telemetry_.note_frame_time(last_frame_source_ns_, receipt_steady_ns_, rate_);
 }
 
@@ -81,10 +85,11 @@ void DataPath::on_malformed(std::uint64_t line, std::string_view reason) {
 
 void DataPath::tick(std::int64_t steady_now_ns) {
   bool formed = false;
-  pipeline_.advance_to(source_clock_ns(steady_now_ns), [&](const machine::Pose& pose, const machine::LivePoseInfo& info) {
-    telemetry_.publish_pose(pose, info);
-    formed = true;
-  });
+  pipeline_.advance_to(source_clock_ns(steady_now_ns),
+                       [&](const machine::Pose& pose, const machine::LivePoseInfo& info) {
+                         telemetry_.publish_pose(pose, info);
+                         formed = true;
+                       });
   if (!formed) return;
   publish_counts();
   telemetry_.announce_poses();
@@ -146,7 +151,9 @@ struct SourceRunner::Impl {
       data.on_frames(frames);
       arm();
     }
-    void on_state(can::SourceState state, std::string_view detail) override { data.on_state(state, detail); }
+    void on_state(can::SourceState state, std::string_view detail) override {
+      data.on_state(state, detail);
+    }
     void on_dropped(std::uint64_t frames) override { data.on_dropped(frames); }
     void arm() {
       if (armed) return;
@@ -183,7 +190,9 @@ SourceRunner::SourceRunner(SourceConfig config, DataPath& data, const machine::A
   for (const auto& id : decoder.mapped_ids()) impl_->filters.push_back({id.id, id.extended});
 }
 
-SourceRunner::~SourceRunner() { stop(); }
+SourceRunner::~SourceRunner() {
+  stop();
+}
 
 void SourceRunner::start() {
   impl_->thread = std::thread([this] {

@@ -6,7 +6,10 @@
 namespace toolpose::service {
 
 PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count)
-    : capacity_(capacity), axes_(axis_count), times_(2 * capacity), geometry_(12 * capacity),
+    : capacity_(capacity),
+      axes_(axis_count),
+      times_(2 * capacity),
+      geometry_(12 * capacity),
       values_(capacity * axis_count),
       samples_(capacity * axis_count) {
   if (capacity == 0) throw std::invalid_argument("history capacity must be at least 1");
@@ -23,7 +26,8 @@ void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) g[3 + 3 * r + c] = T.R(r, c);
   }
-  std::copy(values.begin(), values.end(), values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
+  std::copy(values.begin(), values.end(),
+            values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   std::copy(sample_times_ns.begin(), sample_times_ns.end(),
             samples_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   last_ = sequence;
@@ -41,7 +45,8 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
     for (int c = 0; c < 3; ++c) out.T_reference_tool.R(r, c) = g[3 + 3 * r + c];
   }
   const auto begin = static_cast<std::ptrdiff_t>(slot * axes_);
-  out.values.assign(values_.begin() + begin, values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
+  out.values.assign(values_.begin() + begin,
+                    values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
   out.sample_times_ns.assign(samples_.begin() + begin,
                              samples_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
 }

@@ -44,40 +44,53 @@ std::string seconds(double v) {
 
 }  // namespace
 
-std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, std::uint64_t>>& responses) {
+std::string render_metrics(const Telemetry& t,
+                           const std::vector<std::pair<int, std::uint64_t>>& responses) {
   const Counters& c = t.counters;
   std::string out;
   out.reserve(4096);
-  counter(out, "toolpose_frames_received_total", "CAN frames received from the source.", c.frames_received.load());
-  counter(out, "toolpose_frames_decoded_total", "Frames that carried a mapped axis signal.", c.frames_decoded.load());
-  counter(out, "toolpose_frames_unmapped_total", "Frames with no mapped signal (other ids, error and remote frames).",
+  counter(out, "toolpose_frames_received_total", "CAN frames received from the source.",
+          c.frames_received.load());
+  counter(out, "toolpose_frames_decoded_total", "Frames that carried a mapped axis signal.",
+          c.frames_decoded.load());
+  counter(out, "toolpose_frames_unmapped_total",
+          "Frames with no mapped signal (other ids, error and remote frames).",
           c.frames_unmapped.load());
-  counter(out, "toolpose_frames_dropped_total", "Frames the kernel dropped before they were read (SO_RXQ_OVFL).",
+  counter(out, "toolpose_frames_dropped_total",
+          "Frames the kernel dropped before they were read (SO_RXQ_OVFL).",
           c.frames_dropped.load());
-  counter(out, "toolpose_decode_errors_total", "Frames of mapped messages too short for their signals.",
-          c.decode_errors.load());
+  counter(out, "toolpose_decode_errors_total",
+          "Frames of mapped messages too short for their signals.", c.decode_errors.load());
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
-  counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.", c.malformed_lines.load());
+  counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.",
+          c.malformed_lines.load());
   counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
-  header(out, "toolpose_http_requests_total", "HTTP requests answered, by the status code of the response (an event stream counts once, when it starts).", "counter");
+  header(out, "toolpose_http_requests_total",
+         "HTTP requests answered, by the status code of the response (an event stream counts once, "
+         "when it starts).",
+         "counter");
   auto sorted = responses;
   std::sort(sorted.begin(), sorted.end());
   for (const auto& [code, n] : sorted) {
-    out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " + std::to_string(n) + '\n';
+    out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " +
+           std::to_string(n) + '\n';
   }
-  gauge(out, "toolpose_stream_clients", "Connected event-stream clients.", static_cast<double>(c.stream_clients.load()));
-  counter(out, "toolpose_stream_clients_dropped_total", "Stream clients disconnected for falling behind.",
-          c.stream_clients_dropped.load());
-  counter(out, "toolpose_stream_events_decimated_total", "Poses not sent to rate-limited stream clients.",
-          c.stream_events_decimated.load());
-  gauge(out, "toolpose_history_bytes", "Memory held by the pose history.", static_cast<double>(t.history_memory_bytes()));
+  gauge(out, "toolpose_stream_clients", "Connected event-stream clients.",
+        static_cast<double>(c.stream_clients.load()));
+  counter(out, "toolpose_stream_clients_dropped_total",
+          "Stream clients disconnected for falling behind.", c.stream_clients_dropped.load());
+  counter(out, "toolpose_stream_events_decimated_total",
+          "Poses not sent to rate-limited stream clients.", c.stream_events_decimated.load());
+  gauge(out, "toolpose_history_bytes", "Memory held by the pose history.",
+        static_cast<double>(t.history_memory_bytes()));
   header(out, "toolpose_pose_latency_seconds", "Frame receipt to pose published.", "histogram");
   const auto cumulative = t.latency.cumulative();
   for (std::size_t i = 0; i < LatencyHistogram::kBounds.size(); ++i) {
-    out += "toolpose_pose_latency_seconds_bucket{le=\"" + seconds(LatencyHistogram::kBounds[i]) + "\"} " +
-           std::to_string(cumulative[i]) + '\n';
+    out += "toolpose_pose_latency_seconds_bucket{le=\"" + seconds(LatencyHistogram::kBounds[i]) +
+           "\"} " + std::to_string(cumulative[i]) + '\n';
   }
-  out += "toolpose_pose_latency_seconds_bucket{le=\"+Inf\"} " + std::to_string(cumulative.back()) + '\n';
+  out += "toolpose_pose_latency_seconds_bucket{le=\"+Inf\"} " + std::to_string(cumulative.back()) +
+         '\n';
   out += "toolpose_pose_latency_seconds_sum " + seconds(t.latency.sum_seconds()) + '\n';
   out += "toolpose_pose_latency_seconds_count " + std::to_string(t.latency.count()) + '\n';
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",

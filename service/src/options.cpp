@@ -11,7 +11,8 @@ bool split_host_port(const std::string& listen, std::string& host, unsigned shor
   std::size_t colon;
   if (!listen.empty() && listen.front() == '[') {
     const std::size_t close = listen.find(']');
-    if (close == std::string::npos || close + 1 >= listen.size() || listen[close + 1] != ':') return false;
+    if (close == std::string::npos || close + 1 >= listen.size() || listen[close + 1] != ':')
+      return false;
     host = listen.substr(1, close - 1);
     colon = close + 1;
   } else {
@@ -22,7 +23,8 @@ bool split_host_port(const std::string& listen, std::string& host, unsigned shor
   const std::string p = listen.substr(colon + 1);
   unsigned value = 0;
   const auto [end, ec] = std::from_chars(p.data(), p.data() + p.size(), value);
-  if (p.empty() || ec != std::errc() || end != p.data() + p.size() || value > 65535 || host.empty()) return false;
+  if (p.empty() || ec != std::errc() || end != p.data() + p.size() || value > 65535 || host.empty())
+    return false;
   port = static_cast<unsigned short>(value);
   return true;
 }
@@ -32,23 +34,34 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   auto* can = app.add_option("--can", o.can_interface, "Read frames from this SocketCAN interface");
   auto* replay = app.add_option("--replay", o.replay_file, "Replay this candump log (- for stdin)");
-  auto* demo = app.add_flag("--demo", o.demo, "Replay the bundled recording of the default machine, looped");
+  auto* demo =
+      app.add_flag("--demo", o.demo, "Replay the bundled recording of the default machine, looped");
   can->excludes(replay)->excludes(demo);
   replay->excludes(demo);
-  auto* rate = app.add_option("--rate", o.rate, "Replay speed factor (1 real time, 0 as fast as possible)")
-                   ->capture_default_str();
+  auto* rate =
+      app.add_option("--rate", o.rate, "Replay speed factor (1 real time, 0 as fast as possible)")
+          ->capture_default_str();
   auto* loop = app.add_flag("--loop", o.loop, "Replay the file again and again");
   rate->needs(replay);
   loop->needs(replay);
-  app.add_option("--rcvbuf", o.receive_buffer_bytes,
-                 "SO_RCVBUF of the CAN socket in bytes (default: the system's; the kernel doubles it)")
+  app.add_option(
+         "--rcvbuf", o.receive_buffer_bytes,
+         "SO_RCVBUF of the CAN socket in bytes (default: the system's; the kernel doubles it)")
       ->check(CLI::Range(0, 1 << 30))
       ->needs(can);
-  app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")->capture_default_str();
-  app.add_option("--history", o.history, "Poses kept in the history")->capture_default_str()->check(CLI::Range(1, 100000000));
-  app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--pose-on", o.pose_on, "cycle or frame")->check(CLI::IsMember({"cycle", "frame"}))->capture_default_str();
-  app.add_option("--cycle-timeout", o.cycle_timeout_ms, "ms of frame time before an open cycle is formed")
+  app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")
+      ->capture_default_str();
+  app.add_option("--history", o.history, "Poses kept in the history")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000000));
+  app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--pose-on", o.pose_on, "cycle or frame")
+      ->check(CLI::IsMember({"cycle", "frame"}))
+      ->capture_default_str();
+  app.add_option("--cycle-timeout", o.cycle_timeout_ms,
+                 "ms of frame time before an open cycle is formed")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical or off")
@@ -63,7 +76,8 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
     return 2;
   }
   if (o.can_interface.empty() && o.replay_file.empty() && !o.demo) {
-    std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help for more information.\n";
+    std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help "
+                 "for more information.\n";
     return 2;
   }
   if (!(o.rate >= 0)) {

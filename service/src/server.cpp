@@ -2,13 +2,13 @@
 
 #include <list>
 
+#include <spdlog/spdlog.h>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/asio/write.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
-#include <spdlog/spdlog.h>
 
 namespace toolpose::service {
 
@@ -22,8 +22,12 @@ namespace {
 constexpr std::string_view kServerName = "toolposed";
 
 // Boost 1.74's string_view is not std::string_view.
-std::string_view sv(beast::string_view s) { return {s.data(), s.size()}; }
-beast::string_view bsv(std::string_view s) { return {s.data(), s.size()}; }
+std::string_view sv(beast::string_view s) {
+  return {s.data(), s.size()};
+}
+beast::string_view bsv(std::string_view s) {
+  return {s.data(), s.size()};
+}
 
 http::response<http::string_body> to_http(const ApiResponse& r, unsigned version, bool keep_alive,
                                           bool head) {
@@ -108,9 +112,14 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, std::shared_ptr<HttpServer::Impl> server,
                 std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version)
-      : stream_(std::move(stream)), server_(std::move(server)), next_(next_sequence),
-        catching_up_(catching_up), max_rate_hz_(max_rate_hz), version_(version),
-        keep_alive_timer_(stream_.get_executor()), defer_timer_(stream_.get_executor()) {}
+      : stream_(std::move(stream)),
+        server_(std::move(server)),
+        next_(next_sequence),
+        catching_up_(catching_up),
+        max_rate_hz_(max_rate_hz),
+        version_(version),
+        keep_alive_timer_(stream_.get_executor()),
+        defer_timer_(stream_.get_executor()) {}
 
   void start() {
     ++server_->telemetry.counters.stream_clients;
@@ -124,13 +133,14 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     auto sr = std::make_shared<http::response_serializer<http::empty_body>>(*res);
     writing_ = true;
     stream_.expires_after(server_->options.write_timeout);
-    http::async_write_header(stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code ec, std::size_t) {
-      self->writing_ = false;
-      if (ec) return self->finish("writing headers: " + ec.message());
-      self->watch_for_close();
-      self->arm_keep_alive();
-      self->pump();
-    });
+    http::async_write_header(
+        stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code ec, std::size_t) {
+          self->writing_ = false;
+          if (ec) return self->finish("writing headers: " + ec.message());
+          self->watch_for_close();
+          self->arm_keep_alive();
+          self->pump();
+        });
   }
 
   // New poses may be in the history.
@@ -148,14 +158,15 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
 
   // Reads nothing the client says, but notices when it goes away.
   void watch_for_close() {
-    stream_.socket().async_read_some(net::buffer(discard_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) {
-        self->client_gone_ = true;
-        if (!self->writing_) self->finish("");
-        return;
-      }
-      self->watch_for_close();
-    });
+    stream_.socket().async_read_some(
+        net::buffer(discard_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+          if (ec) {
+            self->client_gone_ = true;
+            if (!self->writing_) self->finish("");
+            return;
+          }
+          self->watch_for_close();
+        });
   }
 
   void arm_keep_alive() {
@@ -224,15 +235,16 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     writing_ = true;
     pending_ = std::move(text);
     stream_.expires_after(server_->options.write_timeout);
-    net::async_write(stream_, net::buffer(pending_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      self->writing_ = false;
-      if (ec == beast::error::timeout) {
-        ++self->server_->telemetry.counters.stream_clients_dropped;
-        return self->finish("a write took too long; disconnected");
-      }
-      if (ec) return self->finish("");
-      self->pump();
-    });
+    net::async_write(stream_, net::buffer(pending_),
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       self->writing_ = false;
+                       if (ec == beast::error::timeout) {
+                         ++self->server_->telemetry.counters.stream_clients_dropped;
+                         return self->finish("a write took too long; disconnected");
+                       }
+                       if (ec) return self->finish("");
+                       self->pump();
+                     });
   }
 
   void finish(const std::string& why) {
@@ -276,9 +288,9 @@ void Session::do_read() {
   parser_->body_limit(0);  // no request bodies
   // The first request of a connection must come quickly; a kept-alive one may idle longer.
   stream_.expires_after(first_ ? server_->options.read_timeout : server_->options.idle_timeout);
-  http::async_read_header(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-    self->on_read(ec);
-  });
+  http::async_read_header(
+      stream_, buffer_, *parser_,
+      [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
 }
 
 void Session::on_read(beast::error_code ec) {
@@ -295,8 +307,10 @@ void Session::on_read(beast::error_code ec) {
   }
   first_ = false;
   auto& req = parser_->get();
-  const bool has_body = (req.has_content_length() && sv(req[http::field::content_length]) != "0") || req.chunked();
-  if (has_body) return respond(error_response(400, "bad_request", "requests must not have a body"), false);
+  const bool has_body =
+      (req.has_content_length() && sv(req[http::field::content_length]) != "0") || req.chunked();
+  if (has_body)
+    return respond(error_response(400, "bad_request", "requests must not have a body"), false);
 
   const std::string_view method = sv(req.method_string());
   const std::string_view target = sv(req.target());
@@ -312,10 +326,11 @@ void Session::on_read(beast::error_code ec) {
     auto sr = std::make_shared<http::response_serializer<http::empty_body>>(*res);
     busy_ = true;
     stream_.expires_after(server_->options.write_timeout);
-    http::async_write_header(stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code, std::size_t) {
-      self->busy_ = false;
-      self->close();
-    });
+    http::async_write_header(stream_, *sr,
+                             [self = shared_from_this(), res, sr](beast::error_code, std::size_t) {
+                               self->busy_ = false;
+                               self->close();
+                             });
     return;
   }
   if (!routed.error && routed.route->resource == Resource::stream) {
@@ -334,7 +349,8 @@ void Session::on_read(beast::error_code ec) {
     }
     const double rate = routed.number("max_rate_hz").value_or(50);
     server_->api.count_response(200);
-    auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate, req.version());
+    auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate,
+                                             req.version());
     server_->streams.push_back(s);
     s->start();
     return;
@@ -345,26 +361,30 @@ void Session::on_read(beast::error_code ec) {
 
 void Session::respond(const ApiResponse& r, bool keep_alive) {
   server_->api.count_response(r.status);
-  const bool head = parser_ && parser_->is_header_done() && parser_->get().method() == http::verb::head;
+  const bool head =
+      parser_ && parser_->is_header_done() && parser_->get().method() == http::verb::head;
   const unsigned version = parser_ && parser_->is_header_done() ? parser_->get().version() : 11;
   response_ = to_http(r, version, keep_alive, head);
   busy_ = true;
   stream_.expires_after(server_->options.write_timeout);
-  http::async_write(stream_, response_, [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
-    self->busy_ = false;
-    if (ec) return;
-    if (!keep_alive || self->stopping_) return self->close();
-    self->do_read();
-  });
+  http::async_write(stream_, response_,
+                    [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+                      self->busy_ = false;
+                      if (ec) return;
+                      if (!keep_alive || self->stopping_) return self->close();
+                      self->do_read();
+                    });
 }
 
 void HttpServer::Impl::accept() {
-  acceptor.async_accept(net::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+  acceptor.async_accept(net::make_strand(io), [self = shared_from_this()](beast::error_code ec,
+                                                                          tcp::socket socket) {
     if (self->stopping) return;
     if (!ec) {
       auto s = std::make_shared<Session>(std::move(socket), self);
       self->sessions.push_back(s);
-      if (self->sessions.size() > 4096) self->sessions.remove_if([](const auto& w) { return w.expired(); });
+      if (self->sessions.size() > 4096)
+        self->sessions.remove_if([](const auto& w) { return w.expired(); });
       s->start();
     } else if (ec != net::error::operation_aborted) {
       // Out of file descriptors, say: wait a moment instead of spinning on the error.
@@ -414,7 +434,9 @@ void HttpServer::listen(const tcp::endpoint& endpoint) {
   impl_->accept();
 }
 
-tcp::endpoint HttpServer::local_endpoint() const { return impl_->acceptor.local_endpoint(); }
+tcp::endpoint HttpServer::local_endpoint() const {
+  return impl_->acceptor.local_endpoint();
+}
 
 void HttpServer::shutdown() {
   net::dispatch(impl_->io, [impl = impl_] {

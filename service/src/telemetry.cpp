@@ -16,7 +16,8 @@ void LatencyHistogram::record(std::int64_t ns) {
   }
 }
 
-std::array<std::uint64_t, LatencyHistogram::kBounds.size() + 1> LatencyHistogram::cumulative() const {
+std::array<std::uint64_t, LatencyHistogram::kBounds.size() + 1> LatencyHistogram::cumulative()
+    const {
   std::array<std::uint64_t, kBounds.size() + 1> c{};
   std::uint64_t total = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
@@ -41,12 +42,14 @@ Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count)
 void Telemetry::publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info) {
   std::lock_guard lock(mu_);
   for (std::size_t i = 0; i < info.samples.size(); ++i) times_scratch_[i] = info.samples[i].time_ns;
-  history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.values, times_scratch_);
+  history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.values,
+                times_scratch_);
 }
 
 void Telemetry::update_axes(std::span<const machine::AxisState> axes) {
   std::lock_guard lock(mu_);
-  for (std::size_t i = 0; i < axes.size(); ++i) axes_[i] = {axes[i].value, axes[i].time_ns, axes[i].updates};
+  for (std::size_t i = 0; i < axes.size(); ++i)
+    axes_[i] = {axes[i].value, axes[i].time_ns, axes[i].updates};
 }
 
 void Telemetry::note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate) {

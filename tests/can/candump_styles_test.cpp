@@ -35,7 +35,8 @@ Read read(const std::string& name) {
   for (;;) {
     const auto e = file.next(f);
     if (e == CandumpFile::Event::end) break;
-    EXPECT_EQ(e, CandumpFile::Event::frame) << name << ":" << file.line_number() << ": " << file.error();
+    EXPECT_EQ(e, CandumpFile::Event::frame)
+        << name << ":" << file.line_number() << ": " << file.error();
     if (e == CandumpFile::Event::frame) r.frames.push_back(f);
   }
   r.counts = file.counts();
@@ -70,9 +71,15 @@ void expect_same_frames(const std::string& name, Times times, bool shows_brs) {
     ASSERT_EQ(b.length, a.length);
     EXPECT_TRUE(std::equal(a.payload().begin(), a.payload().end(), b.payload().begin()));
     switch (times) {
-      case Times::same: EXPECT_EQ(b.timestamp_ns, a.timestamp_ns); break;
-      case Times::from_first: EXPECT_EQ(b.timestamp_ns, a.timestamp_ns - t0); break;
-      case Times::none: EXPECT_EQ(b.timestamp_ns, kNoTimestamp); break;
+      case Times::same:
+        EXPECT_EQ(b.timestamp_ns, a.timestamp_ns);
+        break;
+      case Times::from_first:
+        EXPECT_EQ(b.timestamp_ns, a.timestamp_ns - t0);
+        break;
+      case Times::none:
+        EXPECT_EQ(b.timestamp_ns, kNoTimestamp);
+        break;
     }
   }
 }
@@ -88,12 +95,24 @@ TEST(CandumpStyles, TheCaptureHoldsFramesOfEveryKind) {
   EXPECT_EQ(log.counts.skipped, 0u);
 }
 
-TEST(CandumpStyles, DefaultTerminalFormatHasNoTimes) { expect_same_frames("default.txt", Times::none, false); }
-TEST(CandumpStyles, AbsoluteTimes) { expect_same_frames("ta.txt", Times::same, false); }
-TEST(CandumpStyles, DateTimes) { expect_same_frames("tA.txt", Times::same, false); }
-TEST(CandumpStyles, ExtraColumns) { expect_same_frames("x.txt", Times::none, true); }
-TEST(CandumpStyles, AsciiColumns) { expect_same_frames("a.txt", Times::none, false); }
-TEST(CandumpStyles, AllAtOnce) { expect_same_frames("ta-x-e-a.txt", Times::same, true); }
+TEST(CandumpStyles, DefaultTerminalFormatHasNoTimes) {
+  expect_same_frames("default.txt", Times::none, false);
+}
+TEST(CandumpStyles, AbsoluteTimes) {
+  expect_same_frames("ta.txt", Times::same, false);
+}
+TEST(CandumpStyles, DateTimes) {
+  expect_same_frames("tA.txt", Times::same, false);
+}
+TEST(CandumpStyles, ExtraColumns) {
+  expect_same_frames("x.txt", Times::none, true);
+}
+TEST(CandumpStyles, AsciiColumns) {
+  expect_same_frames("a.txt", Times::none, false);
+}
+TEST(CandumpStyles, AllAtOnce) {
+  expect_same_frames("ta-x-e-a.txt", Times::same, true);
+}
 
 TEST(CandumpStyles, ZeroBasedTimesAreOffsets) {
   expect_same_frames("tz.txt", Times::from_first, false);
@@ -113,8 +132,10 @@ TEST(CandumpStyles, ErrorDetailsAreSkippedLines) {
 }
 
 TEST(CandumpFile, NoticesCommentsAndBlankLinesAreSkipped) {
-  CandumpFile file("t", "# a comment\n\n   \t\nDROPCOUNT: dropped 3 CAN frames on 'can0' socket (total drops 3)\n"
-                        "  can0  181   [1]  01\n");
+  CandumpFile file(
+      "t",
+      "# a comment\n\n   \t\nDROPCOUNT: dropped 3 CAN frames on 'can0' socket (total drops 3)\n"
+      "  can0  181   [1]  01\n");
   CanFrame f;
   ASSERT_EQ(file.next(f), CandumpFile::Event::frame);
   EXPECT_EQ(f.timestamp_ns, kNoTimestamp);
@@ -143,8 +164,9 @@ TEST(CandumpFile, AnInputWithoutFramesSaysSo) {
 
 TEST(CandumpFile, IncreasingDeltasBeforeTheFirstDecreaseAreSummedToo) {
   // 0, 1, 2, 3, then 1: deltas; read ahead, the first lines are summed as well.
-  CandumpFile file("t", " (000.000000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n"
-                        " (000.002000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n");
+  CandumpFile file("t",
+                   " (000.000000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n"
+                   " (000.002000)  can0  181   [0] \n (000.001000)  can0  181   [0] \n");
   CanFrame f;
   std::vector<std::int64_t> t;
   while (file.next(f) == CandumpFile::Event::frame) t.push_back(f.timestamp_ns);

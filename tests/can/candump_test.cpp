@@ -149,7 +149,9 @@ struct Bad {
 
 TEST(Candump, NulInTheInterfaceNameIsRefused) {  // found by fuzzing
   CanFrame f;
-  const LineResult r = parse_candump_line(std::string_view(" (2015-07-10 08:17:32.249713)  \0\0vcan0  123   [2]  remote request", 66), f);
+  const LineResult r = parse_candump_line(
+      std::string_view(" (2015-07-10 08:17:32.249713)  \0\0vcan0  123   [2]  remote request", 66),
+      f);
   EXPECT_EQ(r.kind, LineKind::malformed);
   EXPECT_EQ(r.error, "interface name has a character that is not allowed");
 }
@@ -172,11 +174,13 @@ TEST(Candump, MalformedLinesSayWhy) {
       {"(1.000000) vcan0", "missing frame after interface name"},
       {"(1.000000) averyveryverylongname 123#00", "interface name longer than 15 characters"},
       {"(1.000000) vcan0 123#112233445566778899", "more than 8 data bytes in a classic frame"},
-      {"(1.000000) vcan0 123##01122334455667788AA", "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes"},
+      {"(1.000000) vcan0 123##01122334455667788AA",
+       "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes"},
       {"(1.000000) vcan0 123##", "CAN FD frame needs a flags digit after ##"},
       {"(1.000000) vcan0 123#R9", "remote frame length must be 0 to 8"},
       {"(1.000000) vcan0 123#11223344_9", "raw DLC _X needs 8 data bytes and a DLC of 9 to F"},
-      {"(1.000000) vcan0 123#1122334455667788_7", "raw DLC _X needs 8 data bytes and a DLC of 9 to F"},
+      {"(1.000000) vcan0 123#1122334455667788_7",
+       "raw DLC _X needs 8 data bytes and a DLC of 9 to F"},
       {"(1.000000) vcan0 123#ZZ", "data is not hexadecimal"},
       {"(1.000000) vcan0 123#AA extra", "unexpected text after frame"},
       {"(1.000000) vcan0 20000000#R", "error frames cannot be remote frames"},
@@ -186,9 +190,11 @@ TEST(Candump, MalformedLinesSayWhy) {
       {"  vcan0  123   [2]  DE A", "odd number of hex digits in data"},
       {"  vcan0  123   4  DE AD", "expected a length like [4], [12] or {9} after the CAN id"},
       {"  vcan0  123   [9]  00", "more than 8 data bytes in a classic frame"},
-      {"  vcan0  123  [13]  00", "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes"},
+      {"  vcan0  123  [13]  00",
+       "CAN FD frame length must be 0-8, 12, 16, 20, 24, 32, 48 or 64 bytes"},
       {" (2015-13-10 08:17:32.249713)  vcan0  123   [0]", "date timestamp out of range"},
-      {" (2015-07-10 08:17.249713)  vcan0  123   [0]", "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION"},
+      {" (2015-07-10 08:17.249713)  vcan0  123   [0]",
+       "date timestamp must be YYYY-MM-DD HH:MM:SS.FRACTION"},
       {"garbage", "missing CAN id"},
       {"(9999999999.000000) vcan0 123#00", "timestamp out of range"},  // found by fuzzing
       {"(1.000000) \x01vcan0 123#00", "interface name has a character that is not allowed"},

@@ -40,8 +40,9 @@ TEST(DbcFixtures, ExtendedMultiplexingSelectsByTheWholeChain) {
   // Page 1 selects Group; Group 0 selects Temperature; Channel 0 (the second multiplexor) selects
   // ChannelGain.
   using V = std::map<std::string, double>;
-  EXPECT_EQ(decode(m, {0x01, 0x00, 0x85, 0xFF, 0x00, 0x00, 0x07, 0x00}),
-            (V{{"Page", 1}, {"Channel", 0}, {"Group", 0}, {"Temperature", -12.3}, {"ChannelGain", 3.5}}));
+  EXPECT_EQ(
+      decode(m, {0x01, 0x00, 0x85, 0xFF, 0x00, 0x00, 0x07, 0x00}),
+      (V{{"Page", 1}, {"Channel", 0}, {"Group", 0}, {"Temperature", -12.3}, {"ChannelGain", 3.5}}));
   // Group 11 lies in Current's second range 10-12.
   EXPECT_EQ(decode(m, {0x21, 0x0B, 0xD2, 0x04, 0x00, 0x00, 0x00, 0x00}),
             (V{{"Page", 1}, {"Channel", 2}, {"Group", 11}, {"Current", 12.34}}));
@@ -51,14 +52,16 @@ TEST(DbcFixtures, ExtendedMultiplexingSelectsByTheWholeChain) {
   // Page 6 is inside Voltage's range 5 - 7 (written with blanks).
   EXPECT_EQ(decode(m, {0x16, 0x00, 0xFC, 0x08, 0x00, 0x00, 0x00, 0x00}),
             (V{{"Page", 6}, {"Channel", 1}, {"Voltage", 230.0}}));
-  EXPECT_EQ(decode(m, {0x14, 0x00, 0xFC, 0x08, 0x00, 0x00, 0x00, 0x00}), (V{{"Page", 4}, {"Channel", 1}}));
+  EXPECT_EQ(decode(m, {0x14, 0x00, 0xFC, 0x08, 0x00, 0x00, 0x00, 0x00}),
+            (V{{"Page", 4}, {"Channel", 1}}));
 }
 
 TEST(DbcFixtures, FieldHabits) {
   const Database db = fixture("field-habits.dbc");
   // A node list wrapped onto an indented line.
-  EXPECT_EQ(db.nodes, (std::vector<std::string>{"Spindle_Drive_Controller_Main", "X_Axis_Servo_Drive_Left",
-                                                "Y_Axis_Servo_Drive_Right", "Monitor"}));
+  EXPECT_EQ(db.nodes,
+            (std::vector<std::string>{"Spindle_Drive_Controller_Main", "X_Axis_Servo_Drive_Left",
+                                      "Y_Axis_Servo_Drive_Right", "Monitor"}));
   // Long names are the names; the short ones still find them.
   const Message* x = db.find_message(0x181, false);
   ASSERT_NE(x, nullptr);
@@ -92,7 +95,8 @@ TEST(DbcFixtures, Windows1252TextBecomesUtf8) {
   const Signal& s = db.messages.at(0).signals.at(0);
   EXPECT_EQ(s.comment, "Istwert der Längsachse (Schlüssel € 5)");
   EXPECT_EQ(s.values.at(0).label, "Nullpunkt – Referenz");
-  EXPECT_EQ(db.warnings, (std::vector<std::string>{"1:1: the text is not UTF-8: read as Windows-1252"}));
+  EXPECT_EQ(db.warnings,
+            (std::vector<std::string>{"1:1: the text is not UTF-8: read as Windows-1252"}));
   bool converted = true;
   EXPECT_EQ(dbc_text_as_utf8("\xEF\xBB\xBFVERSION \"ä\"", converted), "VERSION \"ä\"");
   EXPECT_FALSE(converted);

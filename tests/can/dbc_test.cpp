@@ -142,50 +142,64 @@ TEST(Dbc, ErrorsGiveLineAndColumn) {
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"unterminated X\n"),
             "bad.dbc:2:29: unterminated string");
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S m1 : 0|8@1+ (1,0) [0|0] \"\" X\n"),
-            "bad.dbc:2:6: signal 'S' of message 'M' is multiplexed but the message has no multiplexor (M)");
+            "bad.dbc:2:6: signal 'S' of message 'M' is multiplexed but the message has no "
+            "multiplexor (M)");
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\nBO_ 1 N: 8 X\n"), "bad.dbc:2:5: message id 1 is defined twice");
   EXPECT_EQ(error_of("FOO_ 1;\n"), "bad.dbc:1:1: unknown keyword 'FOO_'");
-  EXPECT_EQ(error_of("  SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n"), "bad.dbc:1:3: SG_ outside a message (no BO_ before it)");
+  EXPECT_EQ(error_of("  SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n"),
+            "bad.dbc:1:3: SG_ outside a message (no BO_ before it)");
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ F : 0|16@1+ (1,0) [0|0] \"\" X\nSIG_VALTYPE_ 1 F : 1;\n"),
             "bad.dbc:3:20: float signal 'F' must be 32 bits long");
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S : 500|32@1+ (1,0) [0|0] \"\" X\n"),
             "bad.dbc:2:10: signal 'S' does not fit in 64 bytes");
-  EXPECT_EQ(error_of("BO_ 4294967296 M: 8 X\n"), "bad.dbc:1:5: a message id '4294967296' is out of range");
+  EXPECT_EQ(error_of("BO_ 4294967296 M: 8 X\n"),
+            "bad.dbc:1:5: a message id '4294967296' is out of range");
   // A file cut off where the meaning is not clear (a value without its description).
   EXPECT_EQ(error_of("BO_ 1 M: 8 X\nVAL_ 1 S 0 \"a\" 1\n"),
             "bad.dbc:3:1: expected a value description string, got end of file");
 }
 
 TEST(Dbc, AmbiguousFilesAreRefused) {
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n SG_ S : 8|8@1+ (1,0) [0|0] \"\" X\n"),
-            "bad.dbc:3:6: message 'M' has two signals named 'S'");
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B M : 4|4@1+ (1,0) [0|0] \"\" X\n"
+  EXPECT_EQ(
+      error_of(
+          "BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n SG_ S : 8|8@1+ (1,0) [0|0] \"\" X\n"),
+      "bad.dbc:3:6: message 'M' has two signals named 'S'");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B M : 4|4@1+ (1,0) "
+                     "[0|0] \"\" X\n"
                      " SG_ S m1 : 8|8@1+ (1,0) [0|0] \"\" X\n"),
-            "bad.dbc:4:6: signal 'S' of message 'M' is multiplexed, the message has several multiplexors, "
+            "bad.dbc:4:6: signal 'S' of message 'M' is multiplexed, the message has several "
+            "multiplexors, "
             "and no SG_MUL_VAL_ says which selects it");
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m : 4|4@1+ (1,0) [0|0] \"\" X\n"),
-            "bad.dbc:3:6: signal 'B' of message 'M' has a bare 'm' but the message has a multiplexor (M) already");
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A m1M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m2M : 4|4@1+ (1,0) [0|0] \"\" X\n"
-                     "SG_MUL_VAL_ 1 A B 1-1;\nSG_MUL_VAL_ 1 B A 2-2;\n"),
-            "bad.dbc:2:6: signal 'A' of message 'M': its multiplexors select each other in a cycle");
-  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m1 : 4|4@1+ (1,0) [0|0] \"\" X\n"
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m : 4|4@1+ (1,0) "
+                     "[0|0] \"\" X\n"),
+            "bad.dbc:3:6: signal 'B' of message 'M' has a bare 'm' but the message has a "
+            "multiplexor (M) already");
+  EXPECT_EQ(
+      error_of("BO_ 1 M: 8 X\n SG_ A m1M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m2M : 4|4@1+ (1,0) "
+               "[0|0] \"\" X\n"
+               "SG_MUL_VAL_ 1 A B 1-1;\nSG_MUL_VAL_ 1 B A 2-2;\n"),
+      "bad.dbc:2:6: signal 'A' of message 'M': its multiplexors select each other in a cycle");
+  EXPECT_EQ(error_of("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n SG_ B m1 : 4|4@1+ (1,0) "
+                     "[0|0] \"\" X\n"
                      "SG_MUL_VAL_ 1 B A 5-2;\n"),
             "bad.dbc:4:19: multiplexor range ends before it starts");
 }
 
 TEST(Dbc, ExtendedMultiplexingOfUnknownThingsIsAWarning) {
-  const Database db = parse_dbc("BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n"
-                                "SG_MUL_VAL_ 1 Nope A 1-1;\nSG_MUL_VAL_ 9 B A 1-1;\n",
-                                "w.dbc");
+  const Database db = parse_dbc(
+      "BO_ 1 M: 8 X\n SG_ A M : 0|4@1+ (1,0) [0|0] \"\" X\n"
+      "SG_MUL_VAL_ 1 Nope A 1-1;\nSG_MUL_VAL_ 9 B A 1-1;\n",
+      "w.dbc");
   EXPECT_EQ(db.warnings, (std::vector<std::string>{
                              "3:13: SG_MUL_VAL_ for unknown signal 'Nope' of message 'M' ignored",
                              "4:13: SG_MUL_VAL_ for unknown message id 9 ignored"}));
 }
 
 TEST(Dbc, ReferencesToUndefinedThingsAreWarnings) {
-  const Database db = parse_dbc("BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n"
-                                "VAL_ 7 S 1 \"a\" ;\nCM_ SG_ 1 Nope \"x\";\n",
-                                "w.dbc");
+  const Database db = parse_dbc(
+      "BO_ 1 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|0] \"\" X\n"
+      "VAL_ 7 S 1 \"a\" ;\nCM_ SG_ 1 Nope \"x\";\n",
+      "w.dbc");
   EXPECT_EQ(db.warnings, (std::vector<std::string>{
                              "3:6: value descriptions for unknown message id 7 ignored",
                              "4:9: comment for unknown signal 'Nope' of message 'M' ignored"}));
@@ -242,7 +256,8 @@ TEST(Dbc, LoadsTheRealWorldCorpus) {
 }
 
 TEST(Dbc, CorpusSpotChecks) {
-  const Database prius = load_dbc_file(std::string(TOOLPOSE_DBC_CORPUS) + "/toyota_prius_2010_pt.dbc");
+  const Database prius =
+      load_dbc_file(std::string(TOOLPOSE_DBC_CORPUS) + "/toyota_prius_2010_pt.dbc");
   const Signal* fr = prius.find_message("WHEEL_SPEEDS")->find_signal("WHEEL_SPEED_FR");
   ASSERT_NE(fr, nullptr);
   EXPECT_EQ(fr->start_bit, 7);

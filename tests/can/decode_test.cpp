@@ -49,7 +49,8 @@ TEST(Decode, MotorolaVectorsWorkedByHand) {
   EXPECT_EQ(extract_raw(sig(3, 8, ByteOrder::motorola), Bytes{0x05, 0xC0}), 0x5Cu);
   // The Prius wheel speed: 7|16@0+ (0.0062,-67.67), raw 0x2A30 = 10800 → 0.53 mph.
   const Signal wheel = sig(7, 16, ByteOrder::motorola, ValueType::unsigned_integer, 0.0062, -67.67);
-  EXPECT_NEAR(physical_value(wheel, extract_raw(wheel, Bytes{0x2A, 0x30})), 10800 * 0.0062 - 67.67, 1e-12);
+  EXPECT_NEAR(physical_value(wheel, extract_raw(wheel, Bytes{0x2A, 0x30})), 10800 * 0.0062 - 67.67,
+              1e-12);
 }
 
 TEST(Decode, SignedTwosComplementOfAnyLength) {
@@ -63,7 +64,8 @@ TEST(Decode, SignedTwosComplementOfAnyLength) {
   EXPECT_EQ(raw_as_integer(s64, 0xFFFFFFFFFFFFFFFFu), -1);
   // The default layout's axis: int32 LE, factor 0.0001. −40 mm is −400000 = 0xFFF9E580.
   const Signal x = sig(0, 32, ByteOrder::intel, ValueType::signed_integer, 0.0001);
-  EXPECT_DOUBLE_EQ(physical_value(x, extract_raw(x, Bytes{0x80, 0xE5, 0xF9, 0xFF, 0x27, 0, 0, 0})), -40.0);
+  EXPECT_DOUBLE_EQ(physical_value(x, extract_raw(x, Bytes{0x80, 0xE5, 0xF9, 0xFF, 0x27, 0, 0, 0})),
+                   -40.0);
   // Motorola signed: 7|8@0- with 0xFE is −2.
   const Signal m = sig(7, 8, ByteOrder::motorola, ValueType::signed_integer, 0.5, 10);
   EXPECT_EQ(physical_value(m, extract_raw(m, Bytes{0xFE})), 9.0);
@@ -99,7 +101,8 @@ VAL_ 291 Mode 1 "Torque" 2 "Pressure" ;
 TEST(Decode, MultiplexedSignalsFollowTheMultiplexor) {
   const Message m = muxed_message();
   std::vector<SignalValue> out;
-  EXPECT_EQ(decode_message(m, Bytes{1, 0x18, 0xFC, 7}, out), DecodeStatus::ok);  // Torque = −1000·0.1
+  EXPECT_EQ(decode_message(m, Bytes{1, 0x18, 0xFC, 7}, out),
+            DecodeStatus::ok);  // Torque = −1000·0.1
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(out[0].signal->name, "Mode");
   EXPECT_EQ(*out[0].label, "Torque");
@@ -118,7 +121,8 @@ TEST(Decode, MultiplexedSignalsFollowTheMultiplexor) {
 TEST(Decode, OutOfRangeIsFlagged) {
   const Message m = muxed_message();
   SignalValue v;
-  ASSERT_EQ(decode_signal(m, m.signals[1], Bytes{1, 0xD0, 0x07, 0}, v), DecodeStatus::ok);  // 200 Nm
+  ASSERT_EQ(decode_signal(m, m.signals[1], Bytes{1, 0xD0, 0x07, 0}, v),
+            DecodeStatus::ok);  // 200 Nm
   EXPECT_DOUBLE_EQ(v.value, 200.0);
   EXPECT_TRUE(v.out_of_range);
 }
@@ -148,7 +152,8 @@ TEST(Encode, InsertThenExtractRoundTrips) {
     // Skip layouts that leave the 16-byte buffer.
     int pos = start;
     for (int k = 1; k < length; ++k) pos = (pos % 8 == 0) ? pos + 15 : pos - 1;
-    const int last = order == ByteOrder::intel ? (start + length - 1) / 8 : std::max(pos / 8, start / 8);
+    const int last =
+        order == ByteOrder::intel ? (start + length - 1) / 8 : std::max(pos / 8, start / 8);
     if (last >= 16) continue;
     Bytes buf(16, 0);
     const std::uint64_t value = length == 64 ? rng() : rng() & ((std::uint64_t{1} << length) - 1);

@@ -41,7 +41,8 @@ TEST(LineReader, ReadsGzipTransparently) {
   gzFile gz = gzopen(path.c_str(), "wb");
   ASSERT_NE(gz, nullptr);
   std::string text;
-  for (int i = 0; i < 10000; ++i) text += "(1.000000) vcan0 123#" + std::to_string(i % 100 + 100) + "\n";
+  for (int i = 0; i < 10000; ++i)
+    text += "(1.000000) vcan0 123#" + std::to_string(i % 100 + 100) + "\n";
   gzwrite(gz, text.data(), static_cast<unsigned>(text.size()));
   gzclose(gz);
   const auto lines = read_all(path, 4096);

@@ -102,7 +102,8 @@ TEST(ReplaySource, LoopingKeepsTimeIncreasing) {
   ReplaySource src(write_log("loop.log"), o, clock);
   src.run(sink, stop);
   ASSERT_GE(sink.stamps.size(), 10u);
-  for (std::size_t i = 1; i < sink.stamps.size(); ++i) EXPECT_GT(sink.stamps[i], sink.stamps[i - 1]);
+  for (std::size_t i = 1; i < sink.stamps.size(); ++i)
+    EXPECT_GT(sink.stamps[i], sink.stamps[i - 1]);
   // Pass 2 starts one first-gap (10 ms) after pass 1 ended.
   EXPECT_EQ(sink.stamps[4], 130'040'000'000 + 10'000'000);
   EXPECT_GE(src.passes(), 2u);

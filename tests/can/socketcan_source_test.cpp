@@ -9,8 +9,8 @@
 
 #include <unistd.h>
 
-#include <boost/asio/io_context.hpp>
 #include <gtest/gtest.h>
+#include <boost/asio/io_context.hpp>
 
 namespace toolpose::can {
 namespace {
@@ -19,8 +19,12 @@ struct RecordingSink : FrameSink {
   std::vector<CanFrame> frames;
   std::vector<std::pair<SourceState, std::string>> states;
   std::uint64_t dropped = 0;
-  void on_frames(std::span<const CanFrame> f) override { frames.insert(frames.end(), f.begin(), f.end()); }
-  void on_state(SourceState s, std::string_view d) override { states.emplace_back(s, std::string(d)); }
+  void on_frames(std::span<const CanFrame> f) override {
+    frames.insert(frames.end(), f.begin(), f.end());
+  }
+  void on_state(SourceState s, std::string_view d) override {
+    states.emplace_back(s, std::string(d));
+  }
   void on_dropped(std::uint64_t n) override { dropped += n; }
 };
 
@@ -35,7 +39,8 @@ std::vector<std::uint8_t> classic_struct(std::uint32_t can_id, std::vector<std::
 }
 
 // struct canfd_frame: can_id, len, flags, res0, res1, 64 data bytes.
-std::vector<std::uint8_t> fd_struct(std::uint32_t can_id, std::uint8_t flags, std::vector<std::uint8_t> data) {
+std::vector<std::uint8_t> fd_struct(std::uint32_t can_id, std::uint8_t flags,
+                                    std::vector<std::uint8_t> data) {
   std::vector<std::uint8_t> b(72, 0);
   std::memcpy(b.data(), &can_id, 4);
   b[4] = static_cast<std::uint8_t>(data.size());
@@ -46,7 +51,9 @@ std::vector<std::uint8_t> fd_struct(std::uint32_t can_id, std::uint8_t flags, st
 
 class SocketPair : public ::testing::Test {
  protected:
-  void SetUp() override { ASSERT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, fds_), 0); }
+  void SetUp() override {
+    ASSERT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, fds_), 0);
+  }
   void TearDown() override {
     if (fds_[1] >= 0) close(fds_[1]);
   }
@@ -67,7 +74,7 @@ TEST_F(SocketPair, DeliversClassicAndFdFrames) {
   SocketCanSource source(io, fds_[0], "vcan0", sink);
   source.start();
   send(classic_struct(0x181, {0x80, 0x1A, 0x06, 0x00}));
-  send(classic_struct(0x12345678u | 0x80000000u, {1, 2, 3}));  // CAN_EFF_FLAG
+  send(classic_struct(0x12345678u | 0x80000000u, {1, 2, 3}));   // CAN_EFF_FLAG
   send(classic_struct(0x123u | 0x40000000u, {}));               // CAN_RTR_FLAG
   send(classic_struct(0x20000004u, {0, 4, 0, 0, 0, 0, 0, 0}));  // CAN_ERR_FLAG
   std::vector<std::uint8_t> twelve(12);
@@ -147,7 +154,8 @@ TEST_F(SocketPair, KernelTimestampsHardwareFirst) {
   auto inject = std::make_shared<InjectingReceive>();
   inject->software_ns = {1765000000000125000, 1765000000000200000};
   inject->hardware_ns = {0, 1765000000000199000};
-  SocketCanSource source(io, fds_[0], "can0", sink, [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
+  SocketCanSource source(io, fds_[0], "can0", sink,
+                         [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
   source.start();
   send(classic_struct(0x181, {1}));
   send(classic_struct(0x182, {2}));
@@ -162,7 +170,8 @@ TEST_F(SocketPair, DropCounterIsCumulativeSoDeltasAreReported) {
   RecordingSink sink;
   auto inject = std::make_shared<InjectingReceive>();
   inject->drop_counter = {0, 0, 3, 3, 10};
-  SocketCanSource source(io, fds_[0], "can0", sink, [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
+  SocketCanSource source(io, fds_[0], "can0", sink,
+                         [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
   source.start();
   for (int i = 0; i < 5; ++i) send(classic_struct(0x181, {static_cast<std::uint8_t>(i)}));
   run_until(io, [&] { return sink.frames.size() == 5; });
@@ -175,7 +184,8 @@ TEST_F(SocketPair, NetworkDownReportsDownUntilFramesFlowAgain) {
   RecordingSink sink;
   auto inject = std::make_shared<InjectingReceive>();
   inject->fail_with = ENETDOWN;
-  SocketCanSource source(io, fds_[0], "can0", sink, [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
+  SocketCanSource source(io, fds_[0], "can0", sink,
+                         [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
   source.start();
   send(classic_struct(0x181, {1}));  // makes the socket readable; the first receive fails
   run_until(io, [&] { return sink.frames.size() == 1; });
@@ -208,7 +218,8 @@ TEST(SocketCan, KernelStructRoundTrip) {
   raw_dlc.length = 8;
   raw_dlc.raw_dlc = 12;
   ASSERT_EQ(frame_to_kernel(raw_dlc, buf), kClassicFrameSize);
-  ASSERT_TRUE(frame_from_kernel(std::span<const std::uint8_t>(buf.data(), kClassicFrameSize), back));
+  ASSERT_TRUE(
+      frame_from_kernel(std::span<const std::uint8_t>(buf.data(), kClassicFrameSize), back));
   EXPECT_EQ(back.raw_dlc, 12);
   EXPECT_FALSE(frame_from_kernel(std::span<const std::uint8_t>(buf.data(), 20), back));
 }
@@ -259,7 +270,9 @@ TEST(SocketCanSource, RefusedSocketOptionsAreReported) {
   o.filters = {{0x181, false}};
   const std::vector<std::string> failed = configure_can_socket(fds[0], o);
   ASSERT_GE(failed.size(), 2u);
-  EXPECT_EQ(failed[0].rfind("CAN_RAW_FILTER (kernel filters: every frame reaches toolposed): ", 0), 0u) << failed[0];
+  EXPECT_EQ(failed[0].rfind("CAN_RAW_FILTER (kernel filters: every frame reaches toolposed): ", 0),
+            0u)
+      << failed[0];
   EXPECT_EQ(failed[1].rfind("CAN_RAW_ERR_FILTER (no error frames): ", 0), 0u) << failed[1];
   close(fds[0]);
   close(fds[1]);

@@ -30,11 +30,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::size_t n = format_log_line(f, out);
   if (n > out.size()) std::abort();
   CanFrame back;
-  if (parse_candump_line(std::string_view(out.data(), n - 1), back).kind != LineKind::frame) std::abort();
+  if (parse_candump_line(std::string_view(out.data(), n - 1), back).kind != LineKind::frame)
+    std::abort();
   // Log lines keep microseconds; everything else must survive.
   if (back.id != f.id || back.length != f.length || back.extended != f.extended ||
       back.remote != f.remote || back.error != f.error || back.fd != f.fd || back.brs != f.brs ||
-      back.esi != f.esi || back.raw_dlc != f.raw_dlc || back.interface_name() != f.interface_name() ||
+      back.esi != f.esi || back.raw_dlc != f.raw_dlc ||
+      back.interface_name() != f.interface_name() ||
       back.timestamp_ns / 1000 != f.timestamp_ns / 1000) {
     std::abort();
   }

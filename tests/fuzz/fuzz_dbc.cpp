@@ -9,11 +9,13 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace toolpose::can;
   try {
-    const Database db = parse_dbc(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.dbc");
+    const Database db =
+        parse_dbc(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.dbc");
     for (const Message& m : db.messages) {
       if (m.multiplexor >= static_cast<int>(m.signals.size())) std::abort();
       for (const Signal& s : m.signals) {
-        if (s.length < 1 || s.length > 64 || s.required_bytes < 1 || s.required_bytes > 64) std::abort();
+        if (s.length < 1 || s.length > 64 || s.required_bytes < 1 || s.required_bytes > 64)
+          std::abort();
       }
     }
   } catch (const DbcError& e) {

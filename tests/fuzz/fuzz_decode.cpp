@@ -13,7 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace toolpose::can;
   const auto* nul = static_cast<const std::uint8_t*>(std::memchr(data, 0, size));
   if (!nul) return 0;
-  const std::string_view text(reinterpret_cast<const char*>(data), static_cast<std::size_t>(nul - data));
+  const std::string_view text(reinterpret_cast<const char*>(data),
+                              static_cast<std::size_t>(nul - data));
   std::size_t n = size - static_cast<std::size_t>(nul - data) - 1;
   if (n > 64) n = 64;
   // An exact-size heap copy, so that any read past the payload is caught.

@@ -26,12 +26,14 @@ struct World {
         f.length = 8;
         f.data[0] = static_cast<std::uint8_t>(k);
         f.timestamp_ns = 1'000'000'000 + k * 1'000'000 + (id - 0x181) * 100'000;
-        pipeline.on_frame(f, [&](const toolpose::machine::Pose& p, const toolpose::machine::LivePoseInfo& i) {
-          telemetry.publish_pose(p, i);
-        });
+        pipeline.on_frame(
+            f, [&](const toolpose::machine::Pose& p, const toolpose::machine::LivePoseInfo& i) {
+              telemetry.publish_pose(p, i);
+            });
       }
     }
-    api = std::make_unique<toolpose::service::Api>(setup, telemetry, toolpose::service::ApiConfig{}, "<html></html>");
+    api = std::make_unique<toolpose::service::Api>(setup, telemetry, toolpose::service::ApiConfig{},
+                                                   "<html></html>");
   }
 };
 
@@ -48,9 +50,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   parser.put(boost::asio::buffer(data, size), ec);
   if (ec || !parser.is_header_done()) return 0;
   const auto& req = parser.get();
-  const toolpose::service::ApiResponse r = world.api->handle(
-      {std::string_view(req.method_string().data(), req.method_string().size()),
-       std::string_view(req.target().data(), req.target().size())});
+  const toolpose::service::ApiResponse r =
+      world.api->handle({std::string_view(req.method_string().data(), req.method_string().size()),
+                         std::string_view(req.target().data(), req.target().size())});
   if (r.status < 200 || r.status > 599 || r.body.empty()) std::abort();
   return 0;
 }

@@ -11,7 +11,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace toolpose::machine;
   try {
-    const Machine m = parse_machine(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.json", "/");
+    const Machine m = parse_machine(std::string_view(reinterpret_cast<const char*>(data), size),
+                                    "fuzz.json", "/");
     PoseSolver solver(m);
     Pose pose;
     std::vector<double> values(m.values.size(), 1.0);

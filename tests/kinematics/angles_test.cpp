@@ -45,7 +45,8 @@ TEST(Angles, SinCosIsWithinOneUlpOfTheLibraryOnTheKernelInterval) {
   auto ulps = [](double a, double b) {
     return std::abs(a - b) / (std::nextafter(std::abs(b), INFINITY) - std::abs(b));
   };
-  std::vector<double> angles = {0.0, 1e-300, 1e-20, 1e-8, 0.1, 0.5, kPi / 4, std::nextafter(kPi / 4, 0)};
+  std::vector<double> angles = {0.0, 1e-300, 1e-20,   1e-8,
+                                0.1, 0.5,    kPi / 4, std::nextafter(kPi / 4, 0)};
   for (int i = 0; i < 200000; ++i) angles.push_back(test::uniform(0, kPi / 4));
   for (int e = -60; e <= 0; ++e) angles.push_back(std::ldexp(test::uniform(0.5, 0.78), e));
   for (double a : angles) {

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
+#include <Eigen/LU>
 
 #include "support/test_support.hpp"
 #include "toolpose/kinematics/angles.hpp"

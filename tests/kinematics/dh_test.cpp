@@ -11,7 +11,9 @@
 namespace toolpose::kinematics {
 namespace {
 
-Transform trans(double x, double y, double z) { return Transform::translation({x, y, z}); }
+Transform trans(double x, double y, double z) {
+  return Transform::translation({x, y, z});
+}
 
 TEST(Dh, ClassicAndModifiedAreTheirProducts) {
   const DhParams p{0.3, 12, 40, -1.1};
@@ -37,23 +39,27 @@ std::vector<AxisLine> axes_of(const std::vector<Transform>& frames, double slide
 
 std::vector<Transform> chain_frames(const Transform& base, const std::vector<DhParams>& rows) {
   std::vector<Transform> frames{base};
-  for (const DhParams& p : rows) frames.push_back(frames.back() * dh_transform(DhConvention::classic, p));
+  for (const DhParams& p : rows)
+    frames.push_back(frames.back() * dh_transform(DhConvention::classic, p));
   return frames;
 }
 
 TEST(Dh, ExtractionRecoversARandomSkewChain) {
   for (int trial = 0; trial < 200; ++trial) {
-    const Transform base{rot_z(test::uniform(-3, 3)) * rot_x(test::uniform(-3, 3)),
-                         {test::uniform(-100, 100), test::uniform(-100, 100), test::uniform(-100, 100)}};
+    const Transform base{
+        rot_z(test::uniform(-3, 3)) * rot_x(test::uniform(-3, 3)),
+        {test::uniform(-100, 100), test::uniform(-100, 100), test::uniform(-100, 100)}};
     std::vector<DhParams> rows;
     for (int i = 0; i < 6; ++i) {
       rows.push_back({test::uniform(-3.1, 3.1), test::uniform(-200, 200), test::uniform(5, 300),
                       test::uniform(0.2, 2.9) * (i % 2 ? 1 : -1)});
     }
     const std::vector<Transform> frames = chain_frames(base, rows);
-    // Frame 0's origin is where the first axis line's point is; later points anywhere on their line.
+    // Frame 0's origin is where the first axis line's point is; later points anywhere on their
+    // line.
     std::vector<AxisLine> lines = axes_of(frames, 0);
-    for (std::size_t i = 1; i < lines.size(); ++i) lines[i].point += test::uniform(-50, 50) * lines[i].direction;
+    for (std::size_t i = 1; i < lines.size(); ++i)
+      lines[i].point += test::uniform(-50, 50) * lines[i].direction;
     const DhExtraction dh = extract_dh(lines, base.R.col(0));
     ASSERT_EQ(dh.joints.size(), rows.size());
     for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -63,19 +69,20 @@ TEST(Dh, ExtractionRecoversARandomSkewChain) {
       EXPECT_NEAR(dh.joints[i].a_mm, rows[i].a_mm, 1e-8);
       EXPECT_NEAR(dh.joints[i].alpha_rad, rows[i].alpha_rad, 1e-9);
     }
-    for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_TRUE(dh.frames[i].is_approx(frames[i], 1e-8));
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      EXPECT_TRUE(dh.frames[i].is_approx(frames[i], 1e-8));
   }
 }
 
 TEST(Dh, FramesAreRebuiltByTheirParameters) {
   // Whatever the case, frames[i] = frames[i−1]·DH(θ, d, a, α), each z on its axis line, a ≥ 0.
   const std::vector<AxisLine> lines = {
-      {{0, 0, 0}, {0, 0, 1}},     // base
-      {{0, 0, 300}, {0, 1, 0}},   // intersects the base axis
-      {{400, 0, 300}, {0, 1, 0}}, // parallel to the previous
-      {{400, 0, 300}, {0, 2, 0}}, // coincident with the previous
-      {{400, 50, 600}, {1, 0, 0}},// skew
-      {{0, 0, 0}, {0, 0, -1}},    // parallel again, anti-parallel direction
+      {{0, 0, 0}, {0, 0, 1}},       // base
+      {{0, 0, 300}, {0, 1, 0}},     // intersects the base axis
+      {{400, 0, 300}, {0, 1, 0}},   // parallel to the previous
+      {{400, 0, 300}, {0, 2, 0}},   // coincident with the previous
+      {{400, 50, 600}, {1, 0, 0}},  // skew
+      {{0, 0, 0}, {0, 0, -1}},      // parallel again, anti-parallel direction
   };
   const DhExtraction dh = extract_dh(lines, {1, 0, 0});
   ASSERT_EQ(dh.frames.size(), lines.size());
@@ -87,7 +94,9 @@ TEST(Dh, FramesAreRebuiltByTheirParameters) {
     EXPECT_NEAR(F.R.determinant(), 1, 1e-12);
     if (i > 0) {
       EXPECT_GE(dh.joints[i - 1].a_mm, 0);
-      EXPECT_TRUE(dh.frames[i].is_approx(dh.frames[i - 1] * dh_transform(DhConvention::classic, dh.joints[i - 1]), 1e-9)) << i;
+      EXPECT_TRUE(dh.frames[i].is_approx(
+          dh.frames[i - 1] * dh_transform(DhConvention::classic, dh.joints[i - 1]), 1e-9))
+          << i;
     }
   }
   EXPECT_EQ(dh.cases[0], DhCase::intersecting);
@@ -113,8 +122,8 @@ TEST(Dh, FramesAreRebuiltByTheirParameters) {
 
 TEST(Dh, PlanarArmHasParallelAxes) {
   // Three parallel z axes at x = 0, 300, 550: the classic planar 3R arm.
-  const DhExtraction dh = extract_dh({{{0, 0, 0}, {0, 0, 1}}, {{300, 0, 0}, {0, 0, 1}}, {{550, 0, 0}, {0, 0, 1}}},
-                                     {1, 0, 0});
+  const DhExtraction dh = extract_dh(
+      {{{0, 0, 0}, {0, 0, 1}}, {{300, 0, 0}, {0, 0, 1}}, {{550, 0, 0}, {0, 0, 1}}}, {1, 0, 0});
   EXPECT_EQ(dh.cases[0], DhCase::parallel);
   EXPECT_NEAR(dh.joints[0].a_mm, 300, 1e-12);
   EXPECT_NEAR(dh.joints[1].a_mm, 250, 1e-12);
@@ -126,7 +135,8 @@ TEST(Dh, BadInputIsRefused) {
   EXPECT_THROW(extract_dh({}, {1, 0, 0}), std::invalid_argument);
   EXPECT_THROW(extract_dh({{{0, 0, 0}, {0, 0, 0}}}, {1, 0, 0}), std::invalid_argument);
   EXPECT_THROW(extract_dh({{{0, 0, 0}, {1, 0, 0}}}, {2, 0, 0}), std::invalid_argument);
-  EXPECT_THROW(extract_dh({{{0, 0, 0}, {0, 0, 1}}, {{1, 0, 0}, {0, 0, 0}}}, {1, 0, 0}), std::invalid_argument);
+  EXPECT_THROW(extract_dh({{{0, 0, 0}, {0, 0, 1}}, {{1, 0, 0}, {0, 0, 0}}}, {1, 0, 0}),
+               std::invalid_argument);
 }
 
 }  // namespace

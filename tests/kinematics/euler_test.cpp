@@ -50,10 +50,14 @@ TEST(Euler, NamesAndParsing) {
 
 TEST(Euler, MatrixIsTheProductOfElementaryRotations) {
   const Eigen::Vector3d a(0.3, -0.7, 1.1);
-  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::ZYX, a), rot_z(a[0]) * rot_y(a[1]) * rot_x(a[2]), 1e-16));
-  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::XYZ, a), rot_x(a[0]) * rot_y(a[1]) * rot_z(a[2]), 1e-16));
-  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::ZXZ, a), rot_z(a[0]) * rot_x(a[1]) * rot_z(a[2]), 1e-16));
-  EXPECT_TRUE(test::near(rpy_to_matrix(a[2], a[1], a[0]), euler_to_matrix(EulerOrder::ZYX, a), 1e-16));
+  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::ZYX, a),
+                         rot_z(a[0]) * rot_y(a[1]) * rot_x(a[2]), 1e-16));
+  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::XYZ, a),
+                         rot_x(a[0]) * rot_y(a[1]) * rot_z(a[2]), 1e-16));
+  EXPECT_TRUE(test::near(euler_to_matrix(EulerOrder::ZXZ, a),
+                         rot_z(a[0]) * rot_x(a[1]) * rot_z(a[2]), 1e-16));
+  EXPECT_TRUE(
+      test::near(rpy_to_matrix(a[2], a[1], a[0]), euler_to_matrix(EulerOrder::ZYX, a), 1e-16));
 }
 
 // The lecture's 123 convention, written with frame (passive) matrices and expanded by hand:
@@ -63,8 +67,8 @@ TEST(Euler, LectureExpanded123MatrixIsTheTransposeOfActiveXYZ) {
   const double cf = std::cos(phi), sf = std::sin(phi), ct = std::cos(theta), st = std::sin(theta),
                cp = std::cos(psi), sp = std::sin(psi);
   Eigen::Matrix3d M;
-  M << ct * cp, cf * sp + sf * st * cp, sf * sp - cf * st * cp,   //
-      -ct * sp, cf * cp - sf * st * sp, sf * cp + cf * st * sp,   //
+  M << ct * cp, cf * sp + sf * st * cp, sf * sp - cf * st * cp,  //
+      -ct * sp, cf * cp - sf * st * sp, sf * cp + cf * st * sp,  //
       st, -sf * ct, cf * ct;
   const Eigen::Matrix3d R = euler_to_matrix(EulerOrder::XYZ, {phi, theta, psi});
   EXPECT_TRUE(test::near(M, R.transpose(), 1e-15));
@@ -97,7 +101,8 @@ TEST(Euler, RandomRoundTripsInAllOrders) {
 TEST(Euler, AnglesInsideTheRangeComeBackUnchanged) {
   for (EulerOrder order : kAll) {
     for (int i = 0; i < 2000; ++i) {
-      Eigen::Vector3d a(test::uniform(-3.1, 3.1), test::uniform(-1.5, 1.5), test::uniform(-3.1, 3.1));
+      Eigen::Vector3d a(test::uniform(-3.1, 3.1), test::uniform(-1.5, 1.5),
+                        test::uniform(-3.1, 3.1));
       if (is_proper_euler(order)) a[1] = test::uniform(0.05, 3.1);
       const Eigen::Vector3d back = matrix_to_euler(order, euler_to_matrix(order, a));
       ASSERT_TRUE(test::near(back, a, 1e-12)) << to_string(order);
@@ -107,7 +112,8 @@ TEST(Euler, AnglesInsideTheRangeComeBackUnchanged) {
 
 TEST(Euler, GimbalLockPutsEverythingIntoTheFirstAngle) {
   for (EulerOrder order : kAll) {
-    const double locks[] = {is_proper_euler(order) ? 0.0 : kHalfPi, is_proper_euler(order) ? kPi : -kHalfPi};
+    const double locks[] = {is_proper_euler(order) ? 0.0 : kHalfPi,
+                            is_proper_euler(order) ? kPi : -kHalfPi};
     for (double lock : locks) {
       for (int i = 0; i < 200; ++i) {
         const Eigen::Vector3d a(test::uniform(-3, 3), lock, test::uniform(-3, 3));

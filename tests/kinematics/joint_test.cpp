@@ -61,7 +61,8 @@ TEST(Joint, PrismaticTranslatesAlongTheAxis) {
   const Joint j = make_joint(JointType::prismatic, kOrigin, {0, 3, 4});
   const double q = 10;
   // The motion happens in the joint frame, i.e. along the origin-rotated axis in the parent.
-  EXPECT_TRUE(test::near(joint_transform(j, &q).p, kOrigin.p + kOrigin.R * Eigen::Vector3d(0, 6, 8), 1e-14));
+  EXPECT_TRUE(test::near(joint_transform(j, &q).p, kOrigin.p + kOrigin.R * Eigen::Vector3d(0, 6, 8),
+                         1e-14));
   EXPECT_TRUE(test::near(joint_transform(j, &q).R, kOrigin.R, 0));
 }
 
@@ -103,8 +104,10 @@ TEST(Joint, SphericalIsTheNormalisedQuaternion) {
   const Joint j = make_joint(JointType::spherical, kOrigin, {1, 0, 0});
   const Quaternion q = quat_from_axis_angle(Eigen::Vector3d(1, 1, 0), 1.0);
   const double unnormalised[] = {2 * q.w(), 2 * q.x(), 2 * q.y(), 2 * q.z()};
-  EXPECT_TRUE(joint_transform(j, unnormalised)
-                  .is_approx(kOrigin * Transform::rotation(rodrigues(Eigen::Vector3d(1, 1, 0), 1.0)), 1e-15));
+  EXPECT_TRUE(
+      joint_transform(j, unnormalised)
+          .is_approx(kOrigin * Transform::rotation(rodrigues(Eigen::Vector3d(1, 1, 0), 1.0)),
+                     1e-15));
 }
 
 TEST(Joint, FloatingTranslatesThenRotates) {

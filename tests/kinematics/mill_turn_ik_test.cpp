@@ -34,7 +34,8 @@ TEST(MillTurnIk, YAxisSolutionForAGivenC) {
   g.tip_offset = {5, -2, 30};
   g.has_z = true;
   for (int i = 0; i < 500; ++i) {
-    const Eigen::Vector3d p(test::uniform(-200, 200), test::uniform(-200, 200), test::uniform(0, 100));
+    const Eigen::Vector3d p(test::uniform(-200, 200), test::uniform(-200, 200),
+                            test::uniform(0, 100));
     const double c = test::uniform(-7, 7);
     const MillTurnSolution s = solve_for_c(g, p, c);
     ASSERT_EQ(s.status, IkStatus::ok);

@@ -14,10 +14,13 @@ namespace {
 
 Quaternion random_quat() {
   std::normal_distribution<> n;
-  return quat_normalized(Quaternion(n(test::rng()), n(test::rng()), n(test::rng()), n(test::rng())));
+  return quat_normalized(
+      Quaternion(n(test::rng()), n(test::rng()), n(test::rng()), n(test::rng())));
 }
 
-Eigen::Vector4d wxyz(const Quaternion& q) { return {q.w(), q.x(), q.y(), q.z()}; }
+Eigen::Vector4d wxyz(const Quaternion& q) {
+  return {q.w(), q.x(), q.y(), q.z()};
+}
 
 TEST(Quaternion, HamiltonBasisProducts) {
   const Quaternion i(0, 1, 0, 0), j(0, 0, 1, 0), k(0, 0, 0, 1), minus_one(-1, 0, 0, 0);
@@ -31,8 +34,10 @@ TEST(Quaternion, HamiltonBasisProducts) {
 
 TEST(Quaternion, ScalarVectorProductAgreesWithEigen) {
   for (int n = 0; n < 1000; ++n) {
-    const Quaternion a(test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2));
-    const Quaternion b(test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2));
+    const Quaternion a(test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2),
+                       test::uniform(-2, 2));
+    const Quaternion b(test::uniform(-2, 2), test::uniform(-2, 2), test::uniform(-2, 2),
+                       test::uniform(-2, 2));
     EXPECT_TRUE(test::near(wxyz(quat_multiply(a, b)), wxyz(a * b), 1e-14));
   }
 }
@@ -55,8 +60,10 @@ TEST(Quaternion, ConjugateNormInverse) {
   const Quaternion q(1, 2, -3, 4);
   EXPECT_EQ(wxyz(quat_conjugate(q)), Eigen::Vector4d(1, -2, 3, -4));
   EXPECT_DOUBLE_EQ(quat_norm(q), std::sqrt(30.0));
-  EXPECT_TRUE(test::near(wxyz(quat_multiply(q, quat_inverse(q))), Eigen::Vector4d(1, 0, 0, 0), 1e-15));
-  EXPECT_TRUE(test::near(wxyz(quat_multiply(quat_inverse(q), q)), Eigen::Vector4d(1, 0, 0, 0), 1e-15));
+  EXPECT_TRUE(
+      test::near(wxyz(quat_multiply(q, quat_inverse(q))), Eigen::Vector4d(1, 0, 0, 0), 1e-15));
+  EXPECT_TRUE(
+      test::near(wxyz(quat_multiply(quat_inverse(q), q)), Eigen::Vector4d(1, 0, 0, 0), 1e-15));
   EXPECT_NEAR(quat_norm(quat_normalized(q)), 1.0, 1e-15);
   EXPECT_THROW(quat_inverse(Quaternion(0, 0, 0, 0)), std::invalid_argument);
   EXPECT_THROW(quat_normalized(Quaternion(0, 0, 0, 0)), std::invalid_argument);
@@ -65,7 +72,8 @@ TEST(Quaternion, ConjugateNormInverse) {
 TEST(Quaternion, RotatingAPointEqualsTheMatrix) {
   for (int n = 0; n < 1000; ++n) {
     const Quaternion q = random_quat();
-    const Eigen::Vector3d p(test::uniform(-100, 100), test::uniform(-100, 100), test::uniform(-100, 100));
+    const Eigen::Vector3d p(test::uniform(-100, 100), test::uniform(-100, 100),
+                            test::uniform(-100, 100));
     EXPECT_TRUE(test::near(quat_rotate(q, p), matrix_from_quat(q) * p, 1e-12));
     EXPECT_TRUE(test::near(quat_rotate(q, p), q.toRotationMatrix() * p, 1e-12));
   }
@@ -83,7 +91,8 @@ TEST(Quaternion, MatrixFormulaMatchesRodrigues) {
   for (int n = 0; n < 500; ++n) {
     const Eigen::Vector3d axis = test::random_unit();
     const double angle = test::uniform(-kPi, kPi);
-    EXPECT_TRUE(test::near(matrix_from_quat(quat_from_axis_angle(axis, angle)), rodrigues(axis, angle), 1e-15));
+    EXPECT_TRUE(test::near(matrix_from_quat(quat_from_axis_angle(axis, angle)),
+                           rodrigues(axis, angle), 1e-15));
   }
 }
 
@@ -115,7 +124,8 @@ TEST(Quaternion, DoubleCoverAndCanonicalSign) {
   const Quaternion minus_q(-q.w(), -q.x(), -q.y(), -q.z());
   EXPECT_TRUE(quat_same_rotation(q, minus_q));
   EXPECT_TRUE(test::near(matrix_from_quat(q), matrix_from_quat(minus_q), 1e-15));
-  EXPECT_FALSE(quat_same_rotation(q, quat_multiply(q, quat_from_axis_angle(Eigen::Vector3d::UnitX(), 0.01))));
+  EXPECT_FALSE(quat_same_rotation(
+      q, quat_multiply(q, quat_from_axis_angle(Eigen::Vector3d::UnitX(), 0.01))));
   EXPECT_GT(quat_canonical(minus_q).w(), 0);
   EXPECT_EQ(wxyz(quat_canonical(Quaternion(0, -1, 2, 0))), Eigen::Vector4d(0, 1, -2, 0));
   EXPECT_EQ(wxyz(quat_canonical(Quaternion(0, 0, -1, 0))), Eigen::Vector4d(0, 0, 1, 0));

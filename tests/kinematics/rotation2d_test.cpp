@@ -30,7 +30,8 @@ TEST(Rotation2d, ComplexMultiplicationEqualsTheMatrix) {
 
 TEST(Rotation2d, CompositionAddsAngles) {
   const double a = 0.3, b = -1.9;
-  EXPECT_TRUE(test::near(rotation2d_matrix(a) * rotation2d_matrix(b), rotation2d_matrix(a + b), 1e-15));
+  EXPECT_TRUE(
+      test::near(rotation2d_matrix(a) * rotation2d_matrix(b), rotation2d_matrix(a + b), 1e-15));
   const std::complex<double> z = rotation2d_complex(a) * rotation2d_complex(b);
   EXPECT_NEAR(std::arg(z), a + b, 1e-15);
   EXPECT_NEAR(rotation2d_angle(rotation2d_matrix(a + b)), a + b, 1e-15);

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
+#include <Eigen/LU>
 
 #include "support/test_support.hpp"
 #include "toolpose/kinematics/axis_angle.hpp"
@@ -27,10 +27,11 @@ TEST(Rotation, ElementaryRotationsMatchTheirClosedForms) {
 
 TEST(Rotation, SkewIsTheCrossProduct) {
   const Eigen::Vector3d v(1, -2, 3), w(0.5, 4, -1);
-  EXPECT_TRUE(test::near(skew(v) * w, Eigen::Vector3d(v.y() * w.z() - v.z() * w.y(),
-                                                       v.z() * w.x() - v.x() * w.z(),
-                                                       v.x() * w.y() - v.y() * w.x()),
-                         1e-15));
+  EXPECT_TRUE(
+      test::near(skew(v) * w,
+                 Eigen::Vector3d(v.y() * w.z() - v.z() * w.y(), v.z() * w.x() - v.x() * w.z(),
+                                 v.x() * w.y() - v.y() * w.x()),
+                 1e-15));
   EXPECT_TRUE(test::near(skew(v).transpose(), -skew(v), 0));
 }
 

@@ -10,7 +10,8 @@ namespace {
 
 Transform random_transform() {
   return {rodrigues(test::random_unit(), test::uniform(-3, 3)),
-          Eigen::Vector3d(test::uniform(-500, 500), test::uniform(-500, 500), test::uniform(-500, 500))};
+          Eigen::Vector3d(test::uniform(-500, 500), test::uniform(-500, 500),
+                          test::uniform(-500, 500))};
 }
 
 TEST(Transform, ComposeMatchesHomogeneousMatrices) {
@@ -34,14 +35,16 @@ TEST(Transform, PointsMoveVectorsOnlyTurn) {
   EXPECT_TRUE(test::near(T.apply_vector({1, 0, 0}), Eigen::Vector3d(0, 1, 0), 1e-15));
   const Eigen::Vector4d h = T.matrix() * Eigen::Vector4d(1, 0, 0, 1);
   EXPECT_TRUE(test::near(h.head<3>(), T.apply_point({1, 0, 0}), 1e-15));
-  EXPECT_TRUE(test::near(T.inverse().apply_point(T.apply_point({3, -4, 5})), Eigen::Vector3d(3, -4, 5), 1e-14));
+  EXPECT_TRUE(test::near(T.inverse().apply_point(T.apply_point({3, -4, 5})),
+                         Eigen::Vector3d(3, -4, 5), 1e-14));
 }
 
 TEST(Transform, FramesChain) {
   // T_a_c = T_a_b · T_b_c: a point given in c reaches a through b.
   const Transform T_a_b = random_transform(), T_b_c = random_transform();
   const Eigen::Vector3d p_c(1, 2, 3);
-  EXPECT_TRUE(test::near((T_a_b * T_b_c).apply_point(p_c), T_a_b.apply_point(T_b_c.apply_point(p_c)), 1e-12));
+  EXPECT_TRUE(test::near((T_a_b * T_b_c).apply_point(p_c),
+                         T_a_b.apply_point(T_b_c.apply_point(p_c)), 1e-12));
 }
 
 }  // namespace

@@ -59,7 +59,8 @@ TEST(Tree, ForwardKinematicsMatchesHandMultipliedChain) {
   EXPECT_TRUE(s.T_root_frame[1].is_approx(T_base_spindle, 1e-15));
   // Tool relative to spindle = (⁰T_spindle)⁻¹ · ⁰T_tool.
   EXPECT_TRUE(relative_pose(s, 1, 4).is_approx(T_base_spindle.inverse() * T_base_tool, 1e-14));
-  EXPECT_TRUE(relative_pose(s, 4, 1).is_approx((T_base_spindle.inverse() * T_base_tool).inverse(), 1e-13));
+  EXPECT_TRUE(
+      relative_pose(s, 4, 1).is_approx((T_base_spindle.inverse() * T_base_tool).inverse(), 1e-13));
 }
 
 TEST(Tree, ForwardKinematicsDoesNotAllocate) {
@@ -106,17 +107,20 @@ TEST(Tree, InvalidTreesAreRefusedWithTheJointAtFault) {
 
   j = mill_turn();
   j.push_back(spec("B", "table", "probe", JointType::fixed));
-  expect_tree_error(j, 4, "parent",
-                    "two root frames, 'base' and 'table': every frame but one must be some joint's child");
+  expect_tree_error(
+      j, 4, "parent",
+      "two root frames, 'base' and 'table': every frame but one must be some joint's child");
 
   j = mill_turn();
   j.push_back(spec("loop1", "a", "b", JointType::fixed));
   j.push_back(spec("loop2", "b", "a", JointType::fixed));
-  expect_tree_error(j, 4, "parent", "joint 'loop1' is part of a cycle not connected to root 'base'");
+  expect_tree_error(j, 4, "parent",
+                    "joint 'loop1' is part of a cycle not connected to root 'base'");
 
-  expect_tree_error({spec("a", "p", "q", JointType::fixed), spec("b", "q", "p", JointType::fixed)}, 0,
-                    "parent", "no root frame: the joints form a cycle");
-  expect_tree_error({spec("self", "p", "p", JointType::fixed)}, 0, "child", "frame 'p' is its own parent");
+  expect_tree_error({spec("a", "p", "q", JointType::fixed), spec("b", "q", "p", JointType::fixed)},
+                    0, "parent", "no root frame: the joints form a cycle");
+  expect_tree_error({spec("self", "p", "p", JointType::fixed)}, 0, "child",
+                    "frame 'p' is its own parent");
   expect_tree_error({}, -1, "", "the tree has no joints");
 }
 
@@ -132,7 +136,8 @@ TEST(Tree, BranchesShareTheirCommonParent) {
   const std::vector<double> q = {5, kHalfPi};
   forward_kinematics(m, q, s);
   const Transform T_right_left = relative_pose(s, *m.find_frame("right"), *m.find_frame("left"));
-  // left origin (5, 0, 0) in root; right origin (0, 10, 0) turned 90°: in right's frame (−10, −5, 0).
+  // left origin (5, 0, 0) in root; right origin (0, 10, 0) turned 90°: in right's frame (−10, −5,
+  // 0).
   EXPECT_TRUE(test::near(T_right_left.p, Eigen::Vector3d(-10, -5, 0), 1e-14));
 }
 
@@ -198,7 +203,8 @@ TEST(RelativePath, TheDefaultMachineIsOneRotationTwoTranslationsAndAPermutation)
   EXPECT_FALSE(f[3].translates);
   // Exact at quarter turns, as the interface promises: C = 90°, X = 40, Y = 5.
   const Transform T = path.evaluate(std::vector<double>{kHalfPi, 40, 5});
-  const Transform expected{rot_z(-kHalfPi) * rot_y(-kHalfPi), rot_z(-kHalfPi) * Eigen::Vector3d(40, 5, 0)};
+  const Transform expected{rot_z(-kHalfPi) * rot_y(-kHalfPi),
+                           rot_z(-kHalfPi) * Eigen::Vector3d(40, 5, 0)};
   EXPECT_EQ(T.R, expected.R);
   EXPECT_EQ(T.p, expected.p);
   EXPECT_EQ(T.p, Eigen::Vector3d(5, -40, 0));

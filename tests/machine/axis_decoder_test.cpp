@@ -66,21 +66,25 @@ std::string error_of(Machine m) {
 TEST(AxisDecoder, BadMappingsNameTheAxis) {
   Machine m = default_machine();
   m.axes[1].signal = "Nope";
-  EXPECT_EQ(error_of(m), "<embedded>: axes.Y.signal: no signal 'Nope' in the DBC "
-                         "(closest: X_Statusword, Y_Statusword, C_Statusword)");
+  EXPECT_EQ(error_of(m),
+            "<embedded>: axes.Y.signal: no signal 'Nope' in the DBC "
+            "(closest: X_Statusword, Y_Statusword, C_Statusword)");
   m.axes[1].signal = "Y_ActualPositon";  // a typo
-  EXPECT_EQ(error_of(m), "<embedded>: axes.Y.signal: no signal 'Y_ActualPositon' in the DBC "
-                         "(closest: Y_ActualPosition, X_ActualPosition, C_ActualPosition)");
+  EXPECT_EQ(error_of(m),
+            "<embedded>: axes.Y.signal: no signal 'Y_ActualPositon' in the DBC "
+            "(closest: Y_ActualPosition, X_ActualPosition, C_ActualPosition)");
   m = default_machine();
   m.axes[1].message = "X_AXIS";
-  EXPECT_EQ(error_of(m), "<embedded>: axes.Y.signal: message 'X_AXIS' has no signal 'Y_ActualPosition' "
-                         "(closest: Y_ActualPosition, X_ActualPosition, C_ActualPosition)");
+  EXPECT_EQ(error_of(m),
+            "<embedded>: axes.Y.signal: message 'X_AXIS' has no signal 'Y_ActualPosition' "
+            "(closest: Y_ActualPosition, X_ActualPosition, C_ActualPosition)");
   m = default_machine();
   m.axes[1].message = "Q_AXIS";
   EXPECT_EQ(error_of(m), "<embedded>: axes.Y.signal: no message 'Q_AXIS' in the DBC");
   m = default_machine();
   m.axes.pop_back();
-  EXPECT_EQ(error_of(m), "<embedded>: axes: joint 'C' has no CAN signal: every movable joint needs one");
+  EXPECT_EQ(error_of(m),
+            "<embedded>: axes: joint 'C' has no CAN signal: every movable joint needs one");
 }
 
 TEST(AxisDecoder, AmbiguousBareSignalNameIsRefused) {
@@ -96,17 +100,21 @@ BO_ 2 B: 8 X
     AxisDecoder d(m, db);
     FAIL();
   } catch (const InputFileError& e) {
-    EXPECT_STREQ(e.what(), "<embedded>: axes.C.signal: signal 'Pos' is in messages 'A' and 'B': write it as Message.Signal");
+    EXPECT_STREQ(e.what(),
+                 "<embedded>: axes.C.signal: signal 'Pos' is in messages 'A' and 'B': write it as "
+                 "Message.Signal");
   }
 }
 
 // A machine with X and C bound to signals of this DBC text, the scale given or not.
 std::string unit_error(const std::string& x_unit, const std::string& c_unit, bool scale_given,
                        std::vector<std::string>* warnings = nullptr) {
-  const can::Database db = can::parse_dbc("BO_ 385 X_AXIS: 8 D\n SG_ X_Pos : 0|32@1- (1,0) [0|0] \"" + x_unit +
-                                              "\" D\nBO_ 386 Y_AXIS: 8 D\n SG_ Y_Pos : 0|32@1- (1,0) [0|0] \"mm\" D\n"
-                                              "BO_ 387 C_AXIS: 8 D\n SG_ C_Pos : 0|32@1- (1,0) [0|0] \"" + c_unit + "\" D\n",
-                                          "units.dbc");
+  const can::Database db =
+      can::parse_dbc("BO_ 385 X_AXIS: 8 D\n SG_ X_Pos : 0|32@1- (1,0) [0|0] \"" + x_unit +
+                         "\" D\nBO_ 386 Y_AXIS: 8 D\n SG_ Y_Pos : 0|32@1- (1,0) [0|0] \"mm\" D\n"
+                         "BO_ 387 C_AXIS: 8 D\n SG_ C_Pos : 0|32@1- (1,0) [0|0] \"" +
+                         c_unit + "\" D\n",
+                     "units.dbc");
   Machine m = default_machine();
   for (AxisMapping& a : m.axes) {
     a.signal = a.joint + "_Pos";
@@ -122,17 +130,24 @@ std::string unit_error(const std::string& x_unit, const std::string& c_unit, boo
 }
 
 TEST(AxisDecoder, UnitsThatDoNotMatchNeedAScale) {
-  EXPECT_EQ(unit_error("um", "deg", false), "<embedded>: axes.X: signal X_Pos is in um, joint X in mm: give \"scale\": 0.001");
-  EXPECT_EQ(unit_error("µm", "deg", false), "<embedded>: axes.X: signal X_Pos is in µm, joint X in mm: give \"scale\": 0.001");
-  EXPECT_EQ(unit_error("in", "deg", false), "<embedded>: axes.X: signal X_Pos is in in, joint X in mm: give \"scale\": 25.4");
+  EXPECT_EQ(unit_error("um", "deg", false),
+            "<embedded>: axes.X: signal X_Pos is in um, joint X in mm: give \"scale\": 0.001");
+  EXPECT_EQ(unit_error("µm", "deg", false),
+            "<embedded>: axes.X: signal X_Pos is in µm, joint X in mm: give \"scale\": 0.001");
+  EXPECT_EQ(unit_error("in", "deg", false),
+            "<embedded>: axes.X: signal X_Pos is in in, joint X in mm: give \"scale\": 25.4");
   EXPECT_EQ(unit_error("mm", "rad", false),
-            "<embedded>: axes.C: signal C_Pos is in rad, joint C in deg: give \"scale\": 57.29577951308232");
+            "<embedded>: axes.C: signal C_Pos is in rad, joint C in deg: give \"scale\": "
+            "57.29577951308232");
   EXPECT_EQ(unit_error("mm", "mrad", false),
-            "<embedded>: axes.C: signal C_Pos is in mrad, joint C in deg: give \"scale\": 0.057295779513082325");
-  EXPECT_EQ(unit_error("mm", "rev", false), "<embedded>: axes.C: signal C_Pos is in rev, joint C in deg: give \"scale\": 360");
-  EXPECT_EQ(unit_error("mm", "mm", false),
-            "<embedded>: axes.C: signal C_Pos is in mm, joint C in deg: a length cannot drive an angle; "
-            "give \"scale\" if the DBC's unit is wrong");
+            "<embedded>: axes.C: signal C_Pos is in mrad, joint C in deg: give \"scale\": "
+            "0.057295779513082325");
+  EXPECT_EQ(unit_error("mm", "rev", false),
+            "<embedded>: axes.C: signal C_Pos is in rev, joint C in deg: give \"scale\": 360");
+  EXPECT_EQ(
+      unit_error("mm", "mm", false),
+      "<embedded>: axes.C: signal C_Pos is in mm, joint C in deg: a length cannot drive an angle; "
+      "give \"scale\" if the DBC's unit is wrong");
   // The same unit in other spellings, no unit at all, or a scale given: accepted.
   EXPECT_EQ(unit_error("MM", "°", false), "(accepted)");
   EXPECT_EQ(unit_error("", "Deg", false), "(accepted)");
@@ -142,16 +157,18 @@ TEST(AxisDecoder, UnitsThatDoNotMatchNeedAScale) {
 TEST(AxisDecoder, UnitsThatAreNeitherLengthNorAngleAreWarnings) {
   std::vector<std::string> w;
   EXPECT_EQ(unit_error("%", "rpm", false, &w), "(accepted)");
-  EXPECT_EQ(w, (std::vector<std::string>{
-                   "axes.C: signal C_Pos is in 'rpm', which is neither a length nor an angle (joint C is in deg)",
-                   "axes.X: signal X_Pos is in '%', which is neither a length nor an angle (joint X is in mm)"}));
+  EXPECT_EQ(w, (std::vector<std::string>{"axes.C: signal C_Pos is in 'rpm', which is neither a "
+                                         "length nor an angle (joint C is in deg)",
+                                         "axes.X: signal X_Pos is in '%', which is neither a "
+                                         "length nor an angle (joint X is in mm)"}));
 }
 
 TEST(AxisDecoder, TwoJointsOnOneSignalAreRefused) {
   Machine m = default_machine();
   m.axes[1].signal = "X_ActualPosition";  // Y
-  EXPECT_EQ(error_of(m), "<embedded>: axes.Y.signal: signal X_ActualPosition is bound to joint X already: "
-                         "two joints cannot be bound to one signal");
+  EXPECT_EQ(error_of(m),
+            "<embedded>: axes.Y.signal: signal X_ActualPosition is bound to joint X already: "
+            "two joints cannot be bound to one signal");
 }
 
 }  // namespace

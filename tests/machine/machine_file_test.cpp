@@ -67,7 +67,8 @@ TEST(MachineFile, ValidFileLoads) {
 }
 
 TEST(MachineFile, AxisIsNormalisedAndDefaultsToX) {
-  const Machine m = parse_machine(replaced(R"("axis": [0, 0, 1])", R"("axis": [0, 0, 5])"), "m.json", "");
+  const Machine m =
+      parse_machine(replaced(R"("axis": [0, 0, 1])", R"("axis": [0, 0, 5])"), "m.json", "");
   EXPECT_EQ(m.joints[0].axis, Eigen::Vector3d::UnitZ());
   const Machine d = parse_machine(replaced(R"(, "axis": [0, 0, 1])", ""), "m.json", "");
   EXPECT_EQ(d.joints[0].axis, Eigen::Vector3d::UnitX());
@@ -94,23 +95,28 @@ TEST(MachineFile, EveryInvalidCaseNamesFilePathAndReason) {
       {R"("name": "B")", R"("name": "X")", "m.json: joints[2].name: duplicate joint name 'X'"},
       {R"("child": "head")", R"("child": "spindle")",
        "m.json: joints[2].child: frame 'spindle' already has a parent joint 'C'"},
-      {R"("axis": [0, 1, 0])", R"("axis": [0, 0, 0])", "m.json: joints[2].axis: axis has zero length"},
-      {R"("upper": 300)", R"("upper": 1e999)", "m.json:9:40: invalid JSON: number overflow parsing '1e999' (not a finite number)"},
+      {R"("axis": [0, 1, 0])", R"("axis": [0, 0, 0])",
+       "m.json: joints[2].axis: axis has zero length"},
+      {R"("upper": 300)", R"("upper": 1e999)",
+       "m.json:9:40: invalid JSON: number overflow parsing '1e999' (not a finite number)"},
       {R"("reference_frame": "spindle")", R"("reference_frame": "chuck")",
-       "m.json: reference_frame: unknown frame 'chuck' (frames: base, spindle, x_slide, head, tool)"},
+       "m.json: reference_frame: unknown frame 'chuck' (frames: base, spindle, x_slide, head, "
+       "tool)"},
       {R"("tool_frame": "tool")", R"("tool_frame": "drill")",
        "m.json: tool_frame: unknown frame 'drill' (frames: base, spindle, x_slide, head, tool)"},
       {R"("lower": -10, "upper": 300)", R"("lower": 300, "upper": -10)",
        "m.json: joints[1].limits: lower (300) is greater than upper (-10)"},
       {R"(,
-     "limits": {"lower": -90, "upper": 90})", "",
+     "limits": {"lower": -90, "upper": 90})",
+       "",
        "m.json: joints[2].limits: missing (required for revolute joints; use continuous for none)"},
       {R"("format": "toolpose-machine/1")", R"("format": "toolpose-machine/2")",
        "m.json: format: unsupported format 'toolpose-machine/2' (expected toolpose-machine/1)"},
       {R"("axis": [0, 0, 1]})", R"("axis": [0, 0, 1], "orign": {}})",
        "m.json: joints[0].orign: unknown key (expected one of: name, type, parent, child, origin, "
        "axis, limits, pitch, dh)"},
-      {R"("rpy": [0, -90, 0])", R"("rpy": [0, -90])", "m.json: joints[3].origin.rpy: expected an array of 3 numbers"},
+      {R"("rpy": [0, -90, 0])", R"("rpy": [0, -90])",
+       "m.json: joints[3].origin.rpy: expected an array of 3 numbers"},
       {R"("rpy": [0, -90, 0])", R"("rpy": [0, "-90", 0])",
        "m.json: joints[3].origin.rpy[1]: expected a number, got string"},
       {R"("axis": [0, 0, 1]})", R"("axis": [0, 0, 1], "limits": {"lower": 0, "upper": 1}})",
@@ -120,8 +126,10 @@ TEST(MachineFile, EveryInvalidCaseNamesFilePathAndReason) {
       {R"("signal": "X_AXIS.X_ActualPosition")", R"("signal": "X_AXIS.")",
        "m.json: axes.X.signal: expected \"Signal\" or \"Message.Signal\", got 'X_AXIS.'"},
       {R"("can": {"dbc": "layout.dbc"},)", "",
-       "m.json: can: missing: the axes are mapped to CAN signals, so can.dbc must name the DBC file"},
-      {R"("name": "m",)", R"("name": "m")", "m.json:4:19: invalid JSON: syntax error while parsing "
+       "m.json: can: missing: the axes are mapped to CAN signals, so can.dbc must name the DBC "
+       "file"},
+      {R"("name": "m",)", R"("name": "m")",
+       "m.json:4:19: invalid JSON: syntax error while parsing "
        "object - unexpected string literal; expected '}'"},
       {R"("type": "revolute")", R"("type": "screw")",
        "m.json: joints[2].pitch: missing (required for screw joints: mm per 360 deg)"},
@@ -191,9 +199,9 @@ TEST(MachineFile, MultiValueJointsAreNamedByComponent) {
   std::vector<std::string> names;
   for (const auto& v : m.values) names.push_back(v.name + "[" + v.unit + "]");
   EXPECT_EQ(names, (std::vector<std::string>{"F.x[mm]", "F.y[mm]", "F.z[mm]", "F.qw[]", "F.qx[]",
-                                              "F.qy[]", "F.qz[]", "S.qw[]", "S.qx[]", "S.qy[]",
-                                              "S.qz[]", "P.x[mm]", "P.y[mm]", "P.angle[deg]",
-                                              "Cy.angle[deg]", "Cy.offset[mm]"}));
+                                             "F.qy[]", "F.qz[]", "S.qw[]", "S.qx[]", "S.qy[]",
+                                             "S.qz[]", "P.x[mm]", "P.y[mm]", "P.angle[deg]",
+                                             "Cy.angle[deg]", "Cy.offset[mm]"}));
   EXPECT_EQ(m.model.value_count(), 16);
 }
 

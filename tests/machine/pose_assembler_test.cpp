@@ -56,7 +56,7 @@ TEST(PoseAssembler, SilentAxesKeepTheirValueAfterTheTimeout) {
   Recorder r;
   frame(a, r, 0, 0, 1);
   frame(a, r, 0, 1, 2);
-  frame(a, r, 0, 2, 3);  // pose 1
+  frame(a, r, 0, 2, 3);        // pose 1
   frame(a, r, 1 * kMs, 0, 5);  // only X moves (send on change)
   EXPECT_EQ(r.poses.size(), 1u);
   frame(a, r, 25 * kMs, 2, 7);  // 24 ms after the cycle opened: it is formed first, without C

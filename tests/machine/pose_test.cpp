@@ -69,7 +69,8 @@ TEST(Pose, ContractExampleIsExact) {
 TEST(Pose, DefaultMachineMatchesHandMultipliedChain) {
   const Machine& m = default_machine();
   for (int i = 0; i < 200; ++i) {
-    const double C = test::uniform(-720, 720), X = test::uniform(-10, 300), Y = test::uniform(-60, 60);
+    const double C = test::uniform(-720, 720), X = test::uniform(-10, 300),
+                 Y = test::uniform(-60, 60);
     const Eigen::Matrix4d expected = Rz(C).inverse() * T(X, 0, 0) * T(0, Y, 0) * Ry(-90);
     EXPECT_TRUE(test::near(solve(m, {C, X, Y}).T_reference_tool.matrix(), expected, 1e-11));
   }
@@ -79,8 +80,9 @@ TEST(Pose, FiveAxisMachineMatchesHandMultipliedChain) {
   const Machine m = load_machine_file(kExamples + "mill-turn-xyzbc.json");
   ASSERT_EQ(m.values.size(), 5u);  // C, X, Y, Z, B
   for (int i = 0; i < 200; ++i) {
-    const double C = test::uniform(-180, 180), X = test::uniform(0, 300), Y = test::uniform(-80, 80),
-                 Z = test::uniform(-200, 600), B = test::uniform(-110, 110);
+    const double C = test::uniform(-180, 180), X = test::uniform(0, 300),
+                 Y = test::uniform(-80, 80), Z = test::uniform(-200, 600),
+                 B = test::uniform(-110, 110);
     const Eigen::Matrix4d T_base_tool = T(X, 0, 0) * T(0, Y, 0) * T(0, 0, 250) * T(0, 0, Z) *
                                         T(80, 0, 0) * Rz(0.5) * Ry(B) * T(-120, 0, 0) * Ry(-90);
     const Eigen::Matrix4d expected = Rz(C).inverse() * T_base_tool;
@@ -110,9 +112,9 @@ TEST(Pose, DhArmMatchesHandMultipliedClassicDh) {
 TEST(Pose, LimitsAreReportedNotClamped) {
   const Pose p = solve(default_machine(), {0, 400, -70});
   EXPECT_FALSE(p.within_limits);
-  EXPECT_TRUE(p.values_in_limits[0]);   // C: continuous
-  EXPECT_FALSE(p.values_in_limits[1]);  // X = 400 > 300
-  EXPECT_FALSE(p.values_in_limits[2]);  // Y = −70 < −60
+  EXPECT_TRUE(p.values_in_limits[0]);                             // C: continuous
+  EXPECT_FALSE(p.values_in_limits[1]);                            // X = 400 > 300
+  EXPECT_FALSE(p.values_in_limits[2]);                            // Y = −70 < −60
   EXPECT_EQ(p.T_reference_tool.p, Eigen::Vector3d(400, -70, 0));  // the real value, not a clamp
   const auto j = nlohmann::json::parse(fk_pose_json(default_machine(), p));
   EXPECT_EQ(j["valid"], false);

@@ -26,17 +26,20 @@ TEST(DataPath, CycleTimeoutIsJudgedOnTheSourcesClock) {
     telemetry.poses_taken();
   });
   const std::int64_t t0 = 1'000'000'000'000;  // a hardware clock: 1000 s since the card started
-  const can::CanFrame first[] = {axis_frame(0x181, t0), axis_frame(0x182, t0 + 120'000), axis_frame(0x183, t0 + 240'000)};
+  const can::CanFrame first[] = {axis_frame(0x181, t0), axis_frame(0x182, t0 + 120'000),
+                                 axis_frame(0x183, t0 + 240'000)};
   data.on_frames(first);
   EXPECT_EQ(telemetry.counters.poses.load(), 1u);
   EXPECT_EQ(announced, 1);
   EXPECT_FALSE(data.cycle_deadline_steady_ns());  // every axis reported: no cycle open
 
-  const can::CanFrame x_only[] = {axis_frame(0x181, t0 + 1'000'000)};  // Y and C send only on change
+  const can::CanFrame x_only[] = {
+      axis_frame(0x181, t0 + 1'000'000)};  // Y and C send only on change
   data.on_frames(x_only);
   const auto deadline = data.cycle_deadline_steady_ns();
   ASSERT_TRUE(deadline);
-  EXPECT_EQ(data.source_clock_ns(*deadline), t0 + 21'000'000);  // 20 ms after the cycle's first report
+  EXPECT_EQ(data.source_clock_ns(*deadline),
+            t0 + 21'000'000);  // 20 ms after the cycle's first report
   data.tick(*deadline - 1'000'000);
   EXPECT_EQ(telemetry.counters.poses.load(), 1u);  // 1 ms early on the source's clock: still open
   data.tick(*deadline);

@@ -12,7 +12,9 @@
 namespace toolpose::test {
 inline std::atomic<long> g_allocations{0};
 /// Allocations so far in this process.
-inline long allocations() { return g_allocations.load(); }
+inline long allocations() {
+  return g_allocations.load();
+}
 }  // namespace toolpose::test
 
 void* operator new(std::size_t n) {
@@ -20,5 +22,9 @@ void* operator new(std::size_t n) {
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}

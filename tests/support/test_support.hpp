@@ -4,8 +4,8 @@
 #include <cmath>
 #include <random>
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 namespace toolpose::test {
 
@@ -18,8 +18,9 @@ template <typename A, typename B>
   }
   const double diff = (a - b).cwiseAbs().maxCoeff();
   if (diff <= tolerance) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "max difference " << diff << " > " << tolerance
-                                       << "\n" << a << "\nvs\n" << b;
+  return ::testing::AssertionFailure() << "max difference " << diff << " > " << tolerance << "\n"
+                                       << a << "\nvs\n"
+                                       << b;
 }
 
 /// A fixed-seed generator: the same samples on every run (never time-seeded).
@@ -28,7 +29,9 @@ inline std::mt19937_64& rng() {
   return g;
 }
 
-inline double uniform(double lo, double hi) { return std::uniform_real_distribution<>(lo, hi)(rng()); }
+inline double uniform(double lo, double hi) {
+  return std::uniform_real_distribution<>(lo, hi)(rng());
+}
 
 /// A unit vector uniformly on the sphere.
 inline Eigen::Vector3d random_unit() {

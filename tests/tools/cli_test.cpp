@@ -50,15 +50,18 @@ TEST(Cli, EveryCommandHasHelp) {
 }
 
 TEST(Cli, DhReadsAFile) {
-  const auto r = test::run_command("echo '{\"axes\": [{\"point\": [0,0,0], \"direction\": [0,0,1]}, "
-                                   "{\"point\": [100,0,0], \"direction\": [0,0,1]}]}' | " + kExe + " dh -");
+  const auto r = test::run_command(
+      "echo '{\"axes\": [{\"point\": [0,0,0], \"direction\": [0,0,1]}, "
+      "{\"point\": [100,0,0], \"direction\": [0,0,1]}]}' | " +
+      kExe + " dh -");
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find(R"("a":100.0)"), std::string::npos) << r.out;
 }
 
 TEST(Cli, ExampleMachinesRun) {
-  const auto r = test::run_command(kExe + " fk --machine " + kSource +
-                                   "/examples/machines/mill-turn-xyzbc.json X=10 Y=0 Z=0 B=30 C=45");
+  const auto r =
+      test::run_command(kExe + " fk --machine " + kSource +
+                        "/examples/machines/mill-turn-xyzbc.json X=10 Y=0 Z=0 B=30 C=45");
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 

@@ -34,19 +34,19 @@ TEST(DecodeCommand, MotorolaSignedFloatAndMultiplexedSignals) {
   EXPECT_EQ(f[0]["interface"], "can0");
   EXPECT_EQ(f[0]["timestamp_ns"], 1765000000000000000);
   EXPECT_EQ(f[0]["time"], "2025-12-06T05:46:40.000000Z");
-  EXPECT_EQ(f[0]["signals"]["Speed"], 100.0);        // Intel unsigned, 0x2710 · 0.01
-  EXPECT_EQ(f[0]["signals"]["Temp"], 41.5);          // Motorola signed 12 bit: 163 · 0.5 − 40
-  EXPECT_EQ(f[0]["signals"]["Gear"], "Drive");       // value description
+  EXPECT_EQ(f[0]["signals"]["Speed"], 100.0);   // Intel unsigned, 0x2710 · 0.01
+  EXPECT_EQ(f[0]["signals"]["Temp"], 41.5);     // Motorola signed 12 bit: 163 · 0.5 − 40
+  EXPECT_EQ(f[0]["signals"]["Gear"], "Drive");  // value description
   EXPECT_EQ(f[1]["message"], "IMU");
   EXPECT_EQ(f[1]["extended"], true);
   EXPECT_EQ(f[1]["id"], 1024);
-  EXPECT_EQ(f[1]["signals"]["YawRate"], -1.5);       // IEEE float, little endian
-  EXPECT_EQ(f[1]["signals"]["Accel"], 10.0);         // IEEE float, big endian
+  EXPECT_EQ(f[1]["signals"]["YawRate"], -1.5);  // IEEE float, little endian
+  EXPECT_EQ(f[1]["signals"]["Accel"], 10.0);    // IEEE float, big endian
   EXPECT_EQ(f[2]["message"], "DIAG");
   EXPECT_EQ(f[2]["signals"]["Page"], 1.0);
-  EXPECT_EQ(f[2]["signals"]["Voltage"], 4.0);        // multiplexed by Page = 1
+  EXPECT_EQ(f[2]["signals"]["Voltage"], 4.0);  // multiplexed by Page = 1
   EXPECT_FALSE(f[2]["signals"].contains("Current"));
-  EXPECT_EQ(f[3]["signals"]["Current"], -10.0);      // Page = 2, signed
+  EXPECT_EQ(f[3]["signals"]["Current"], -10.0);  // Page = 2, signed
   EXPECT_FALSE(f[3]["signals"].contains("Voltage"));
 }
 

@@ -33,9 +33,11 @@ TEST(DhCommand, OutputSatisfiesTheFrameEquation) {
     prev.R << vec(f0["x"]), vec(f0["y"]), vec(f0["z"]);
     prev.p = vec(f0["origin"]);
     const auto& jt = out["joints"][i - 1];
-    const kinematics::DhParams p{kinematics::deg_to_rad(jt["theta"].get<double>()), jt["d"].get<double>(),
-                                 jt["a"].get<double>(), kinematics::deg_to_rad(jt["alpha"].get<double>())};
-    const kinematics::Transform next = prev * kinematics::dh_transform(kinematics::DhConvention::classic, p);
+    const kinematics::DhParams p{kinematics::deg_to_rad(jt["theta"].get<double>()),
+                                 jt["d"].get<double>(), jt["a"].get<double>(),
+                                 kinematics::deg_to_rad(jt["alpha"].get<double>())};
+    const kinematics::Transform next =
+        prev * kinematics::dh_transform(kinematics::DhConvention::classic, p);
     EXPECT_TRUE(test::near(next.p, vec(f1["origin"]), 1e-9));
     EXPECT_TRUE(test::near(next.R.col(0), vec(f1["x"]), 1e-12));
     EXPECT_TRUE(test::near(next.R.col(2), vec(f1["z"]), 1e-12));
@@ -55,15 +57,21 @@ std::string error_of(const std::string& text) {
 }
 
 TEST(DhCommand, BadInputNamesThePlace) {
-  EXPECT_EQ(error_of(R"({"axes": []})"), "axes.json: axes: expected a non-empty array of axis lines");
-  EXPECT_EQ(error_of(R"({"axes": [{"point": [0, 0, 0]}]})"), "axes.json: axes[0].direction: missing (required)");
-  EXPECT_EQ(error_of(R"({"axes": [{"point": [0, 0, 0], "direction": [0, 0, 1]}, {"point": [0, 0], "direction": [0, 0, 1]}]})"),
-            "axes.json: axes[1].point: expected an array of 3 numbers");
+  EXPECT_EQ(error_of(R"({"axes": []})"),
+            "axes.json: axes: expected a non-empty array of axis lines");
+  EXPECT_EQ(error_of(R"({"axes": [{"point": [0, 0, 0]}]})"),
+            "axes.json: axes[0].direction: missing (required)");
+  EXPECT_EQ(
+      error_of(
+          R"({"axes": [{"point": [0, 0, 0], "direction": [0, 0, 1]}, {"point": [0, 0], "direction": [0, 0, 1]}]})"),
+      "axes.json: axes[1].point: expected an array of 3 numbers");
   EXPECT_EQ(error_of(R"({"axes": [{"point": [0, 0, 0], "direction": [0, 0, 0]}]})"),
             "axes.json: axes[0].direction: has zero length");
-  EXPECT_EQ(error_of(R"({"axes": [{"point": [0, 0, 0], "direction": [0, 0, 1]}], "base_x": [0, 0, 3]})"),
-            "axes.json: base_x: is zero or parallel to axes[0]: frame 0 needs an x axis across it");
-  EXPECT_EQ(error_of(R"({"axis": []})"), "axes.json: axis: unknown key (expected one of: axes, base_x)");
+  EXPECT_EQ(
+      error_of(R"({"axes": [{"point": [0, 0, 0], "direction": [0, 0, 1]}], "base_x": [0, 0, 3]})"),
+      "axes.json: base_x: is zero or parallel to axes[0]: frame 0 needs an x axis across it");
+  EXPECT_EQ(error_of(R"({"axis": []})"),
+            "axes.json: axis: unknown key (expected one of: axes, base_x)");
 }
 
 }  // namespace

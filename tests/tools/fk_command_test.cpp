@@ -20,15 +20,16 @@ std::string fk(FkOptions options) {
 TEST(FkCommand, PrintsTheContractExampleExactly) {
   FkOptions o;
   o.assignments = {"X=40", "Y=5", "C=90"};
-  EXPECT_EQ(fk(o),
-            R"({"machine":"mill-turn-xyc","reference_frame":"spindle","tool_frame":"tool",)"
-            R"("position":[5.0,-40.0,0.0],"rotation_matrix":[[0.0,1.0,0.0],[0.0,0.0,1.0],[1.0,0.0,0.0]],)"
-            R"("quaternion":[0.5,-0.5,-0.5,-0.5],"euler":{"order":"ZYX","angles":[-90.0,-90.0,0.0]},)"
-            R"("axis_angle":{"axis":[-0.5773502691896258,-0.5773502691896258,-0.5773502691896258],"angle":120.0},)"
-            R"("tool_axis":[0.0,1.0,0.0],"joints":{"C":{"value":90.0,"unit":"deg","within_limits":true},)"
-            R"("X":{"value":40.0,"unit":"mm","within_limits":true},"Y":{"value":5.0,"unit":"mm","within_limits":true}},)"
-            R"("valid":true})"
-            "\n");
+  EXPECT_EQ(
+      fk(o),
+      R"({"machine":"mill-turn-xyc","reference_frame":"spindle","tool_frame":"tool",)"
+      R"("position":[5.0,-40.0,0.0],"rotation_matrix":[[0.0,1.0,0.0],[0.0,0.0,1.0],[1.0,0.0,0.0]],)"
+      R"("quaternion":[0.5,-0.5,-0.5,-0.5],"euler":{"order":"ZYX","angles":[-90.0,-90.0,0.0]},)"
+      R"("axis_angle":{"axis":[-0.5773502691896258,-0.5773502691896258,-0.5773502691896258],"angle":120.0},)"
+      R"("tool_axis":[0.0,1.0,0.0],"joints":{"C":{"value":90.0,"unit":"deg","within_limits":true},)"
+      R"("X":{"value":40.0,"unit":"mm","within_limits":true},"Y":{"value":5.0,"unit":"mm","within_limits":true}},)"
+      R"("valid":true})"
+      "\n");
 }
 
 TEST(FkCommand, LeavesOutSequenceAndTime) {

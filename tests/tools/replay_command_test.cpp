@@ -4,8 +4,8 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <zlib.h>
+#include <nlohmann/json.hpp>
 
 namespace toolpose::tools {
 namespace {
@@ -59,7 +59,7 @@ TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
   text += "(1765000000.000000) can0 181#801A060027000000\n";
   text += "(1765000000.000100) can0 182#50C3\n";  // too short for Y_ActualPosition
   text += "(1765000000.000100) can0 182#50C3000027000000\n";
-  text += "(1765000000.000110) can0 123#ABC\n";  // malformed
+  text += "(1765000000.000110) can0 123#ABC\n";                    // malformed
   text += "(1765000000.000120) can0 20000080#0000000000000000\n";  // error frame
   text += "(1765000000.000125) can0 183#A0BB0D0027000000\n";
   text += "(1765000000.000130) can0 183#R\n";  // remote
@@ -82,7 +82,8 @@ TEST(ReplayCommand, SummaryCountsAddUpAroundBadLines) {
   EXPECT_EQ(s["lines"].get<int>(), s["frames"].get<int>() + s["skipped_lines"].get<int>() +
                                        s["malformed_lines"].get<int>());
   EXPECT_EQ(s["frames"].get<int>(), s["decoded_frames"].get<int>() +
-                                        s["unmapped_frames"].get<int>() + s["decode_errors"].get<int>());
+                                        s["unmapped_frames"].get<int>() +
+                                        s["decode_errors"].get<int>());
   EXPECT_EQ(s["first_time"], "2025-12-06T05:46:40.000000Z");
   EXPECT_EQ(s["last_time"], "2025-12-06T05:46:40.000130Z");
   EXPECT_EQ(s["last_pose"]["position"].dump(), "[5.0,-40.0,0.0]");
@@ -104,7 +105,9 @@ TEST(ReplayCommand, FirstTwentyMalformedLinesThenACount) {
   EXPECT_EQ(err[0], o.file + ":1: CAN id must have 3 or 8 hex digits");
   EXPECT_EQ(err[19], o.file + ":20: CAN id must have 3 or 8 hex digits");
   EXPECT_EQ(err[20], o.file + ": 5 more malformed lines");
-  EXPECT_EQ(err[21], o.file + ": 1 of 27 lines read as frames, 1 skipped (blank, # comments, candump notices), 25 malformed");
+  EXPECT_EQ(err[21], o.file +
+                         ": 1 of 27 lines read as frames, 1 skipped (blank, # comments, candump "
+                         "notices), 25 malformed");
   EXPECT_EQ(nlohmann::json::parse(r.out)["last_pose"], nullptr);
 }
 
@@ -142,7 +145,8 @@ TEST(ReplayCommand, FramesWithoutTimeGivePosesWithoutTime) {
 
 TEST(ReplayCommand, StrictStopsAtTheFirstMalformedLine) {
   ReplayOptions o;
-  o.file = temp_file("strict.log", "(1.000000) can0 181#00\n(1.000001) can0 181#0\n(1.000002) can0 18#0\n");
+  o.file = temp_file("strict.log",
+                     "(1.000000) can0 181#00\n(1.000001) can0 181#0\n(1.000002) can0 18#0\n");
   o.strict = true;
   const ReplayRun r = replay(o);
   EXPECT_EQ(r.exit, Exit::failure);
@@ -156,7 +160,8 @@ TEST(ReplayCommand, CsvHasTheContractHeader) {
   const ReplayRun r = replay(o);
   EXPECT_EQ(r.out,
             "sequence,time,timestamp_ns,C,X,Y,x,y,z,qw,qx,qy,qz\n"
-            "1,2025-12-06T05:46:40.000125Z,1765000000000125000,90.0,40.0,5.0,5.0,-40.0,0.0,0.5,-0.5,-0.5,-0.5\n");
+            "1,2025-12-06T05:46:40.000125Z,1765000000000125000,90.0,40.0,5.0,5.0,-40.0,0.0,0.5,-0."
+            "5,-0.5,-0.5\n");
 }
 
 TEST(ReplayCommand, FrameModeGivesAPosePerAxisFrame) {

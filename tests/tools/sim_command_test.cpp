@@ -16,7 +16,9 @@ namespace kin = toolpose::kinematics;
 
 // Encoder resolution of the default layout: 1e-4 mm and 1e-4 deg per count; the tip may be off by
 // half a count on X and, on C, half a count at the part's radius.
-double tip_tolerance(double radius_mm) { return 0.5e-4 + radius_mm * kin::deg_to_rad(0.5e-4) + 1e-9; }
+double tip_tolerance(double radius_mm) {
+  return 0.5e-4 + radius_mm * kin::deg_to_rad(0.5e-4) + 1e-9;
+}
 
 struct Replayed {
   std::vector<Eigen::Vector3d> tips;
@@ -110,14 +112,17 @@ TEST(Sim, TurnSpinsCContinuously) {
     EXPECT_NEAR(r.values[i][0] - r.values[i - 1][0], 3.6, 2e-4);  // never wraps at ±180
   }
   EXPECT_NEAR(r.values.back()[0], 3600, 1e-4);  // ten revolutions in 2 s
-  for (const Eigen::Vector3d& p : r.tips) EXPECT_NEAR(p.norm(), o.params.turn_x_mm, tip_tolerance(30));
+  for (const Eigen::Vector3d& p : r.tips)
+    EXPECT_NEAR(p.norm(), o.params.turn_x_mm, tip_tolerance(30));
 }
 
 std::string log_of(const SimOptions& o) {
   const machine::MachineSetup setup = machine::load_setup("");
   std::string text;
   std::array<char, can::kMaxLogLineLength> line;
-  generate_sim_frames(o, setup, [&](const can::CanFrame& f) { text.append(line.data(), can::format_log_line(f, line)); });
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
+    text.append(line.data(), can::format_log_line(f, line));
+  });
   return text;
 }
 

@@ -10,7 +10,8 @@ namespace toolpose::can {
 ReplaySource::ReplaySource(std::string path, ReplayOptions options, Clock& clock)
     : path_(std::move(path)), options_(options), clock_(clock) {}
 
-ReplaySource::ReplaySource(std::string name, std::string_view text, ReplayOptions options, Clock& clock)
+ReplaySource::ReplaySource(std::string name, std::string_view text, ReplayOptions options,
+                           Clock& clock)
     : path_(std::move(name)), text_(text), in_memory_(true), options_(options), clock_(clock) {}
 
 void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
@@ -18,8 +19,8 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   std::vector<CanFrame> batch;
   batch.reserve(options_.batch);
   const bool paced = options_.rate > 0;
-  std::int64_t shift_ns = 0;         // added to recorded times in later passes
-  std::int64_t play_ns = 0;          // recording time played so far, gaps shortened
+  std::int64_t shift_ns = 0;  // added to recorded times in later passes
+  std::int64_t play_ns = 0;   // recording time played so far, gaps shortened
   std::int64_t previous_ns = 0;
   bool have_previous = false;
   const std::int64_t start_wall = clock_.now_ns();
@@ -68,7 +69,8 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
       have_previous = true;
       previous_ns = f.timestamp_ns;
       if (paced) {
-        const auto due = start_wall + static_cast<std::int64_t>(static_cast<double>(play_ns) / options_.rate);
+        const auto due =
+            start_wall + static_cast<std::int64_t>(static_cast<double>(play_ns) / options_.rate);
         if (clock_.now_ns() < due) {
           flush();  // hand over what is due before waiting
           clock_.sleep_until(due);

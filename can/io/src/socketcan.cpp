@@ -22,13 +22,16 @@ bool frame_from_kernel(std::span<const std::uint8_t> bytes, CanFrame& out) {
   out.error = (k.can_id & CAN_ERR_FLAG) != 0;
   out.extended = !out.error && (k.can_id & CAN_EFF_FLAG) != 0;
   out.remote = !out.fd && (k.can_id & CAN_RTR_FLAG) != 0;
-  out.id = out.error ? (k.can_id & CAN_ERR_MASK) : out.extended ? (k.can_id & CAN_EFF_MASK) : (k.can_id & CAN_SFF_MASK);
+  out.id = out.error      ? (k.can_id & CAN_ERR_MASK)
+           : out.extended ? (k.can_id & CAN_EFF_MASK)
+                          : (k.can_id & CAN_SFF_MASK);
   const std::size_t max = out.fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN;
   out.length = static_cast<std::uint8_t>(k.len > max ? max : k.len);
   out.raw_dlc = 0;
   if (!out.fd) {
     const auto& c = reinterpret_cast<const can_frame&>(k);
-    if (c.len == CAN_MAX_DLEN && c.len8_dlc > CAN_MAX_DLEN && c.len8_dlc <= CAN_MAX_RAW_DLC) out.raw_dlc = c.len8_dlc;
+    if (c.len == CAN_MAX_DLEN && c.len8_dlc > CAN_MAX_DLEN && c.len8_dlc <= CAN_MAX_RAW_DLC)
+      out.raw_dlc = c.len8_dlc;
   }
   out.brs = out.fd && (k.flags & CANFD_BRS);
   out.esi = out.fd && (k.flags & CANFD_ESI);
@@ -62,9 +65,10 @@ int open_can_socket(const std::string& interface) {
   const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC | SOCK_NONBLOCK, CAN_RAW);
   if (fd < 0) {
     const int e = errno;
-    const std::string why = e == EAFNOSUPPORT
-                                ? "this kernel has no CAN support (AF_CAN: " + std::string(std::strerror(e)) + ")"
-                                : std::strerror(e);
+    const std::string why =
+        e == EAFNOSUPPORT
+            ? "this kernel has no CAN support (AF_CAN: " + std::string(std::strerror(e)) + ")"
+            : std::strerror(e);
     throw SocketCanError(interface + ": cannot open CAN socket: " + why, e);
   }
   const unsigned index = if_nametoindex(interface.c_str());

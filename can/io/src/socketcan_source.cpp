@@ -20,7 +20,9 @@ std::int64_t to_ns(const timespec& t) {
   return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
 }
 
-std::string errno_text(int e) { return std::strerror(e); }
+std::string errno_text(int e) {
+  return std::strerror(e);
+}
 
 }  // namespace
 
@@ -35,7 +37,8 @@ bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFram
       timespec t;
       std::memcpy(&t, CMSG_DATA(c), sizeof t);
       software = to_ns(t);
-    } else if (c->cmsg_type == SO_TIMESTAMPING && c->cmsg_len >= CMSG_LEN(sizeof(scm_timestamping))) {
+    } else if (c->cmsg_type == SO_TIMESTAMPING &&
+               c->cmsg_len >= CMSG_LEN(sizeof(scm_timestamping))) {
       scm_timestamping ts;
       std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
       if (to_ns(ts.ts[2]) != 0) hardware = to_ns(ts.ts[2]);  // raw hardware stamp
@@ -49,8 +52,14 @@ bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFram
   return true;
 }
 
-SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions options, FrameSink& sink)
-    : io_(io), options_(std::move(options)), sink_(sink), socket_(io), timer_(io), link_timer_(io),
+SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions options,
+                                 FrameSink& sink)
+    : io_(io),
+      options_(std::move(options)),
+      sink_(sink),
+      socket_(io),
+      timer_(io),
+      link_timer_(io),
       backoff_(options_.min_backoff) {
   headers_.resize(kBatch);
   iovecs_.resize(kBatch);
@@ -59,8 +68,8 @@ SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions o
   batch_.reserve(kBatch);
 }
 
-SocketCanSource::SocketCanSource(boost::asio::io_context& io, int fd, std::string name, FrameSink& sink,
-                                 ReceiveFn receive)
+SocketCanSource::SocketCanSource(boost::asio::io_context& io, int fd, std::string name,
+                                 FrameSink& sink, ReceiveFn receive)
     : SocketCanSource(io, SocketCanOptions{std::move(name), {}, 0, {}, {}}, sink) {
   adopted_ = true;
   receive_ = std::move(receive);
@@ -100,7 +109,8 @@ void SocketCanSource::stop() {
 std::vector<std::string> configure_can_socket(int fd, const SocketCanOptions& options) {
   std::vector<std::string> failed;
   auto set = [&](int level, int name, const void* value, socklen_t size, const char* what) {
-    if (setsockopt(fd, level, name, value, size) < 0) failed.push_back(std::string(what) + ": " + std::strerror(errno));
+    if (setsockopt(fd, level, name, value, size) < 0)
+      failed.push_back(std::string(what) + ": " + std::strerror(errno));
   };
   const int on = 1;
   if (!options.filters.empty()) {
@@ -112,19 +122,23 @@ std::vector<std::string> configure_can_socket(int fd, const SocketCanOptions& op
       k.can_mask = (f.extended ? CAN_EFF_MASK : CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG;
       filters.push_back(k);
     }
-    set(SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(), static_cast<socklen_t>(filters.size() * sizeof(can_filter)),
+    set(SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
+        static_cast<socklen_t>(filters.size() * sizeof(can_filter)),
         "CAN_RAW_FILTER (kernel filters: every frame reaches toolposed)");
   }
   const can_err_mask_t errors = CAN_ERR_MASK;  // every class of error frame
-  set(SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors, "CAN_RAW_ERR_FILTER (no error frames)");
+  set(SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors,
+      "CAN_RAW_ERR_FILTER (no error frames)");
   set(SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on, "SO_TIMESTAMPNS");
   const int stamping = SOF_TIMESTAMPING_RX_HARDWARE | SOF_TIMESTAMPING_RAW_HARDWARE |
                        SOF_TIMESTAMPING_RX_SOFTWARE | SOF_TIMESTAMPING_SOFTWARE;
-  set(SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping, "SO_TIMESTAMPING (no hardware timestamps)");
+  set(SOL_SOCKET, SO_TIMESTAMPING, &stamping, sizeof stamping,
+      "SO_TIMESTAMPING (no hardware timestamps)");
   set(SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on, "SO_RXQ_OVFL (kernel drops are not counted)");
   if (options.receive_buffer_bytes > 0) {
     // SO_RCVBUF is capped at net.core.rmem_max; SO_RCVBUFFORCE passes the cap with CAP_NET_ADMIN.
-    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &options.receive_buffer_bytes, sizeof(int)) < 0) {
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &options.receive_buffer_bytes, sizeof(int)) <
+        0) {
       set(SOL_SOCKET, SO_RCVBUF, &options.receive_buffer_bytes, sizeof(int), "SO_RCVBUF");
     }
   }
@@ -143,8 +157,10 @@ void SocketCanSource::open_socket() {
     socklen_t len = sizeof rcvbuf;
     getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, &len);
     receive_buffer_ = rcvbuf;
-    std::string detail = options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes";
-    for (const std::string& f : failed) detail += "; failed: " + f;  // shown in /healthz and the log
+    std::string detail =
+        options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes";
+    for (const std::string& f : failed)
+      detail += "; failed: " + f;  // shown in /healthz and the log
     set_state(SourceState::up, detail + ")");
     wait_readable();
   } catch (const SocketCanError& e) {

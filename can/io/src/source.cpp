@@ -7,10 +7,14 @@ namespace toolpose::can {
 
 std::string_view to_string(SourceState state) {
   switch (state) {
-    case SourceState::up: return "up";
-    case SourceState::down: return "down";
-    case SourceState::missing: return "missing";
-    case SourceState::finished: return "finished";
+    case SourceState::up:
+      return "up";
+    case SourceState::down:
+      return "down";
+    case SourceState::missing:
+      return "missing";
+    case SourceState::finished:
+      return "finished";
   }
   return "unknown";
 }
@@ -22,7 +26,8 @@ std::int64_t SteadyClock::now_ns() {
 }
 
 void SteadyClock::sleep_until(std::int64_t t_ns) {
-  std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t_ns)));
+  std::this_thread::sleep_until(
+      std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t_ns)));
 }
 
 std::int64_t realtime_now_ns() {

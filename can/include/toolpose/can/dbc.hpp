@@ -105,7 +105,7 @@ struct Message {
   std::vector<Signal> signals;
   std::string comment;
   std::map<std::string, std::string, std::less<>> attributes;
-  int multiplexor = -1;  ///< index of the (first) top-level multiplexor signal, −1 if none
+  int multiplexor = -1;    ///< index of the (first) top-level multiplexor signal, −1 if none
   std::string short_name;  ///< the name in BO_ when a long name replaced it, else empty
 
   /// By name, or by the short name of a signal that has a long one.
@@ -115,7 +115,7 @@ struct Message {
 struct AttributeDefinition {
   std::string object;  ///< "", "BU_", "BO_", "SG_" or "EV_"
   std::string name;
-  std::string type;    ///< the definition's text after the name, e.g. `INT 0 10000`
+  std::string type;  ///< the definition's text after the name, e.g. `INT 0 10000`
   std::string default_value;
 };
 

@@ -31,7 +31,8 @@ std::uint64_t extract_raw_bitwise(const Signal& signal, std::span<const std::uin
 inline std::uint64_t extract_raw(const Signal& s, std::span<const std::uint8_t> p) {
   const unsigned first_byte = s.start_bit / 8u;
   const unsigned first_bit = s.start_bit % 8u;
-  if (s.byte_order != ByteOrder::intel || first_bit + s.length > 64) return extract_raw_bitwise(s, p);
+  if (s.byte_order != ByteOrder::intel || first_bit + s.length > 64)
+    return extract_raw_bitwise(s, p);
   // The bytes an Intel signal touches, little-endian into one word, then shifted and masked.
   const unsigned bytes = (first_bit + s.length + 7u) / 8u;
   std::uint64_t word = 0;
@@ -55,10 +56,18 @@ inline std::int64_t raw_as_integer(const Signal& s, std::uint64_t raw) {
 inline double physical_value(const Signal& s, std::uint64_t raw) {
   double v = 0;
   switch (s.value_type) {
-    case ValueType::unsigned_integer: v = static_cast<double>(raw); break;
-    case ValueType::signed_integer: v = static_cast<double>(raw_as_integer(s, raw)); break;
-    case ValueType::float32: v = std::bit_cast<float>(static_cast<std::uint32_t>(raw)); break;
-    case ValueType::float64: v = std::bit_cast<double>(raw); break;
+    case ValueType::unsigned_integer:
+      v = static_cast<double>(raw);
+      break;
+    case ValueType::signed_integer:
+      v = static_cast<double>(raw_as_integer(s, raw));
+      break;
+    case ValueType::float32:
+      v = std::bit_cast<float>(static_cast<std::uint32_t>(raw));
+      break;
+    case ValueType::float64:
+      v = std::bit_cast<double>(raw);
+      break;
   }
   return (s.factor_divisor != 0 ? v / s.factor_divisor : v * s.factor) + s.offset;
 }
@@ -95,8 +104,8 @@ inline DecodeStatus selected(const Message& m, const Signal& s, std::span<const 
 
 /// Decodes one signal of a message. Checks the length, and for multiplexed signals that their
 /// multiplexors select them.
-inline DecodeStatus decode_signal(const Message& m, const Signal& s, std::span<const std::uint8_t> p,
-                                  SignalValue& out) {
+inline DecodeStatus decode_signal(const Message& m, const Signal& s,
+                                  std::span<const std::uint8_t> p, SignalValue& out) {
   if (s.selector >= 0) {
     if (const DecodeStatus st = selected(m, s, p); st != DecodeStatus::ok) return st;
   }

@@ -35,7 +35,7 @@ struct CanFrame {
   bool esi = false;  ///< FD error state indicator
   /// Since the Unix epoch (or since the recording's zero); kNoTimestamp when the frame has none.
   std::int64_t timestamp_ns = 0;
-  std::array<char, kInterfaceNameSize> interface{};  ///< NUL-terminated
+  std::array<char, kInterfaceNameSize> interface {};  ///< NUL-terminated
   std::array<std::uint8_t, kMaxFdLength> data{};
 
   std::string_view interface_name() const { return {interface.data(), name_length()}; }

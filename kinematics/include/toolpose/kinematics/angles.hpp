@@ -12,10 +12,14 @@ inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kHalfPi = kPi / 2;  // exact: halving a double is exact
 
 /// Degrees to radians as `deg / 180 · π`: 90° becomes exactly the double nearest π/2.
-constexpr double deg_to_rad(double angle_deg) { return angle_deg / 180.0 * kPi; }
+constexpr double deg_to_rad(double angle_deg) {
+  return angle_deg / 180.0 * kPi;
+}
 
 /// Radians to degrees as `rad / π · 180`: the double nearest π/2 becomes exactly 90°.
-constexpr double rad_to_deg(double angle_rad) { return angle_rad / kPi * 180.0; }
+constexpr double rad_to_deg(double angle_rad) {
+  return angle_rad / kPi * 180.0;
+}
 
 /// Wraps an angle in degrees into [−180, 180] exactly (std::remainder is exact).
 double wrap_deg(double angle_deg);

@@ -33,10 +33,10 @@ struct AxisLine {
 
 /// How the common normal between consecutive axes was found.
 enum class DhCase {
-  skew,         ///< unique common normal: x̂ᵢ = ±(ẑᵢ₋₁ × ẑᵢ)/|·| with aᵢ > 0
-  intersecting, ///< axes meet (aᵢ = 0): x̂ᵢ = +(ẑᵢ₋₁ × ẑᵢ)/|·|, the sign is a free choice
-  parallel,     ///< distinct parallel axes: the normal through oᵢ₋₁ is taken (dᵢ = 0)
-  coincident,   ///< the same line: x̂ᵢ = x̂ᵢ₋₁ (θᵢ = 0, aᵢ = 0), dᵢ along the line
+  skew,  ///< unique common normal: x̂ᵢ = ±(ẑᵢ₋₁ × ẑᵢ)/|·| with aᵢ > 0
+  intersecting,  ///< axes meet (aᵢ = 0): x̂ᵢ = +(ẑᵢ₋₁ × ẑᵢ)/|·|, the sign is a free choice
+  parallel,    ///< distinct parallel axes: the normal through oᵢ₋₁ is taken (dᵢ = 0)
+  coincident,  ///< the same line: x̂ᵢ = x̂ᵢ₋₁ (θᵢ = 0, aᵢ = 0), dᵢ along the line
 };
 
 std::string_view to_string(DhCase c);
@@ -50,10 +50,10 @@ struct DhExtraction {
 /// Tolerance below which |ẑᵢ₋₁ × ẑᵢ| counts as parallel and a distance as zero.
 inline constexpr double kDhTolerance = 1e-9;
 
-/// Classic DH parameters from joint axis lines by the lecture's construction. Frame 0 has its origin
-/// at axes[0].point, z along axes[0].direction and x = base_x made perpendicular to z. For each
-/// following axis: x̂ᵢ = ±normalize(ẑᵢ₋₁ × ẑᵢ) with the sign that makes aᵢ ≥ 0; dᵢ and the foot λ
-/// on axis i from triple products of oᵢ₋₁ + dᵢẑᵢ₋₁ + aᵢx̂ᵢ = pᵢ + λẑᵢ; oᵢ = oᵢ₋₁ + dᵢẑᵢ₋₁ + aᵢx̂ᵢ;
+/// Classic DH parameters from joint axis lines by the lecture's construction. Frame 0 has its
+/// origin at axes[0].point, z along axes[0].direction and x = base_x made perpendicular to z. For
+/// each following axis: x̂ᵢ = ±normalize(ẑᵢ₋₁ × ẑᵢ) with the sign that makes aᵢ ≥ 0; dᵢ and the foot
+/// λ on axis i from triple products of oᵢ₋₁ + dᵢẑᵢ₋₁ + aᵢx̂ᵢ = pᵢ + λẑᵢ; oᵢ = oᵢ₋₁ + dᵢẑᵢ₋₁ + aᵢx̂ᵢ;
 /// ŷᵢ = ẑᵢ × x̂ᵢ; αᵢ and θᵢ signed over the full circle with atan2. Degenerate cases as in DhCase.
 /// Then frames[i] = frames[i−1]·dh_transform(classic, joints[i−1]).
 /// Throws std::invalid_argument for an empty list, a zero direction, or base_x parallel to axis 0.

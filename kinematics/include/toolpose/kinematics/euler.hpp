@@ -22,8 +22,8 @@
 /// On passive (frame) matrices: some texts, the lecture among them, write the "123" convention with
 /// frame-rotation matrices, M(φ, θ, ψ) = R3(ψ)·R2(θ)·R1(φ) where each R_k is the *passive* rotation
 /// about axis k, i.e. the transpose of our active one. Then M = Rᵀ with R = Rx(φ)·Ry(θ)·Rz(ψ), our
-/// `XYZ` order: M maps coordinates of the fixed frame to the rotated frame, R maps the rotated frame
-/// into the fixed one. So the lecture's 123 angles are our XYZ angles, and its matrix is the
+/// `XYZ` order: M maps coordinates of the fixed frame to the rotated frame, R maps the rotated
+/// frame into the fixed one. So the lecture's 123 angles are our XYZ angles, and its matrix is the
 /// transpose of ours.
 
 #include <optional>

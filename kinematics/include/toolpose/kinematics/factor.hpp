@@ -33,11 +33,11 @@ struct FkFactor {
   Kind kind = Kind::constant;
   int axis = 2;
   double sign = 1;
-  int value = 0;  ///< index into the configuration vector
+  int value = 0;                       ///< index into the configuration vector
   std::shared_ptr<const Joint> joint;  ///< kinds joint and joint_inverse (shared on copy)
-  Transform T;             ///< constant
-  bool rotates = false;    ///< constant with T.R ≠ I
-  bool translates = false; ///< constant with T.p ≠ 0
+  Transform T;                         ///< constant
+  bool rotates = false;                ///< constant with T.R ≠ I
+  bool translates = false;             ///< constant with T.p ≠ 0
   /// A constant rotation by quarter turns (entries 0 and ±1 only, as most tool mounts) is a signed
   /// permutation: column j of R·T.R is sign[j] · column source[j] of R, no multiplication needed.
   bool permutes = false;

@@ -32,7 +32,15 @@
 namespace toolpose::kinematics {
 
 enum class JointType {
-  fixed, revolute, continuous, prismatic, screw, cylindrical, planar, spherical, floating
+  fixed,
+  revolute,
+  continuous,
+  prismatic,
+  screw,
+  cylindrical,
+  planar,
+  spherical,
+  floating
 };
 
 /// "fixed", "revolute", ... as in the machine file.

@@ -3,16 +3,17 @@
 ///
 /// The structure: the spindle turns the workpiece about base z by C (T_base_spindle = Rot_z(C));
 /// the slides move the tool tip along base x, y, z: tip_base = tip_offset + (X, Y, Z). A target
-/// tool-tip point p in the spindle frame is therefore reached when Rot_z(C)·p = tip_offset + (X, Y, Z).
+/// tool-tip point p in the spindle frame is therefore reached when Rot_z(C)·p = tip_offset + (X, Y,
+/// Z).
 ///
 /// Two solutions are offered:
 /// - polar (milling with X and C only, Y = 0): C turns p onto the line y = offset_y, X is the
 ///   remaining radial distance. The pole (p on the spindle axis) leaves C free: it is kept at the
 ///   previous value.
 /// - Y-axis, for a given C: X, Y, Z follow directly.
-/// C is continuous: every solution is the one nearest (modulo 2π) to the previous C, so a path never
-/// jumps at ±180°. Z is only solved when the machine has a Z slide; otherwise p.z must equal the
-/// tool tip's height.
+/// C is continuous: every solution is the one nearest (modulo 2π) to the previous C, so a path
+/// never jumps at ±180°. Z is only solved when the machine has a Z slide; otherwise p.z must equal
+/// the tool tip's height.
 
 #include <Eigen/Geometry>
 

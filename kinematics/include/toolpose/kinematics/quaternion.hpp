@@ -3,8 +3,8 @@
 ///
 /// The product in scalar+vector form is (w1, v1)(w2, v2) = (w1w2 − v1·v2, w1v2 + w2v1 + v1 × v2).
 /// A point p rotates as p' = q·(0, p)·q*. q and −q are the same rotation (the double cover), so
-/// comparisons go through |q1·q2| and output uses the canonical sign: w > 0, or when w = 0 the first
-/// non-zero of x, y, z positive.
+/// comparisons go through |q1·q2| and output uses the canonical sign: w > 0, or when w = 0 the
+/// first non-zero of x, y, z positive.
 
 #include <Eigen/Geometry>
 
@@ -50,7 +50,8 @@ Quaternion quat_from_matrix(const Eigen::Matrix3d& R);
 Quaternion quat_from_matrix_diagonal(const Eigen::Matrix3d& R);
 
 /// The rotation matrix of a unit quaternion, written out:
-/// [[1−2(y²+z²), 2(xy−wz), 2(xz+wy)], [2(xy+wz), 1−2(x²+z²), 2(yz−wx)], [2(xz−wy), 2(yz+wx), 1−2(x²+y²)]].
+/// [[1−2(y²+z²), 2(xy−wz), 2(xz+wy)], [2(xy+wz), 1−2(x²+z²), 2(yz−wx)], [2(xz−wy), 2(yz+wx),
+/// 1−2(x²+y²)]].
 Eigen::Matrix3d matrix_from_quat(const Quaternion& q);
 
 /// (cos α/2, n̂ sin α/2). The axis must be non-zero; it is normalised here.

@@ -19,10 +19,10 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 
 /// Why a matrix is or is not a rotation.
 enum class RotationCheck {
-  valid,          ///< RᵀR = I and det R = +1 within the tolerance
-  not_finite,     ///< an entry is NaN or infinite
-  not_orthogonal, ///< some entry of RᵀR − I exceeds the tolerance
-  reflection,     ///< orthogonal, but det R = −1: a mirror image, not a rotation
+  valid,           ///< RᵀR = I and det R = +1 within the tolerance
+  not_finite,      ///< an entry is NaN or infinite
+  not_orthogonal,  ///< some entry of RᵀR − I exceeds the tolerance
+  reflection,      ///< orthogonal, but det R = −1: a mirror image, not a rotation
 };
 
 /// Default tolerance on |RᵀR − I| entries and on |det R − 1|.

@@ -2,8 +2,8 @@
 /// Rotations in the plane: the 2×2 matrix and the unit complex number e^{iα}.
 ///
 /// Rotating a point (x, y) by α is the same as multiplying the complex number x + iy by
-/// e^{iα} = cos α + i sin α: (x + iy)(cos α + i sin α) = (x cos α − y sin α) + i(x sin α + y cos α),
-/// which are exactly the rows of the rotation matrix [[cos α, −sin α], [sin α, cos α]].
+/// e^{iα} = cos α + i sin α: (x + iy)(cos α + i sin α) = (x cos α − y sin α) + i(x sin α + y cos
+/// α), which are exactly the rows of the rotation matrix [[cos α, −sin α], [sin α, cos α]].
 /// Composition is matrix product on one side and complex product on the other; angles add.
 
 #include <complex>

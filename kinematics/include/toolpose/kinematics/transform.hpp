@@ -15,7 +15,9 @@ struct Transform {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
 
   static Transform identity() { return {}; }
-  static Transform translation(const Eigen::Vector3d& p) { return {Eigen::Matrix3d::Identity(), p}; }
+  static Transform translation(const Eigen::Vector3d& p) {
+    return {Eigen::Matrix3d::Identity(), p};
+  }
   static Transform rotation(const Eigen::Matrix3d& R) { return {R, Eigen::Vector3d::Zero()}; }
 
   /// T_a_c = T_a_b · T_b_c.

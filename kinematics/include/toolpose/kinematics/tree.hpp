@@ -82,11 +82,11 @@ class Model {
  private:
   std::vector<std::string> frame_names_;
   std::vector<int> parents_;
-  std::vector<Joint> joints_;            // joints_[0] unused (root)
-  std::vector<std::string> joint_names_; // joint_names_[0] empty
+  std::vector<Joint> joints_;             // joints_[0] unused (root)
+  std::vector<std::string> joint_names_;  // joint_names_[0] empty
   std::vector<int> value_offsets_;
-  std::vector<FkFactor> factors_;   // all frames' factors, in frame order
-  std::vector<int> factor_begin_;   // frame i's are [factor_begin_[i], factor_begin_[i + 1])
+  std::vector<FkFactor> factors_;  // all frames' factors, in frame order
+  std::vector<int> factor_begin_;  // frame i's are [factor_begin_[i], factor_begin_[i + 1])
   int value_count_ = 0;
 };
 

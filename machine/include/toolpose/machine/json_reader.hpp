@@ -40,7 +40,7 @@ class JsonReader {
   void only_keys(const nlohmann::ordered_json& j, const std::string& path,
                  std::initializer_list<std::string_view> allowed) const;
   const nlohmann::ordered_json& required(const nlohmann::ordered_json& obj, const std::string& path,
-                                 std::string_view key) const;
+                                         std::string_view key) const;
   /// A non-empty string.
   std::string string(const nlohmann::ordered_json& j, const std::string& path) const;
   /// A finite number.

@@ -18,9 +18,9 @@ struct Pose {
   Eigen::Vector3d euler_rad;
   kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
   kinematics::AxisAngle axis_angle;
-  std::vector<double> values;        ///< interface units, one per Machine::values entry
+  std::vector<double> values;  ///< interface units, one per Machine::values entry
   std::vector<bool> values_in_limits;
-  bool within_limits = true;         ///< all values within their limits
+  bool within_limits = true;  ///< all values within their limits
 
   /// The tool axis: the tool frame's z axis in the reference frame.
   Eigen::Vector3d tool_axis() const { return T_reference_tool.R.col(2); }
@@ -48,6 +48,7 @@ class PoseSolver {
 /// Euler angles, axis–angle, the values and their limits — exactly as solve() does. Readers of a
 /// stored pose use it, so that the kinematics run once per pose.
 void complete_pose(const Machine& machine, std::span<const double> values,
-                   const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order, Pose& pose);
+                   const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order,
+                   Pose& pose);
 
 }  // namespace toolpose::machine

@@ -1,6 +1,6 @@
 #pragma once
-/// When a pose is formed (docs/interface.md, "When a pose is formed"): axis samples arrive in separate frames; a pose must not
-/// mix a new X with a C from an older sampling cycle.
+/// When a pose is formed (docs/interface.md, "When a pose is formed"): axis samples arrive in
+/// separate frames; a pose must not mix a new X with a C from an older sampling cycle.
 ///
 /// - cycle (default): a pose is formed when every axis has reported again since the previous
 ///   pose; when some axes stay silent, once `cycle_timeout` of frame time has passed since the
@@ -87,7 +87,7 @@ class PoseAssembler {
 
   AssemblerOptions options_;
   std::vector<AxisState> axes_;
-  std::vector<unsigned char> seen_;  // flags (bytes: cheaper than vector<bool> per frame)
+  std::vector<unsigned char> seen_;      // flags (bytes: cheaper than vector<bool> per frame)
   std::vector<unsigned char> reported_;  // in the open cycle
   std::size_t seen_count_ = 0;
   std::size_t reported_count_ = 0;

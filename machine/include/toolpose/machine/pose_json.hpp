@@ -1,6 +1,7 @@
 #pragma once
-/// The pose object (docs/interface.md, "Pose object"), written straight into a string buffer (no DOM, no allocation
-/// once the buffer has grown): poses are the hot output of replay and the service.
+/// The pose object (docs/interface.md, "Pose object"), written straight into a string buffer (no
+/// DOM, no allocation once the buffer has grown): poses are the hot output of replay and the
+/// service.
 ///
 /// Numbers print in shortest round-trip form (std::to_chars), integral values with a trailing
 /// `.0` as nlohmann::json does, and −0 as 0.
@@ -16,7 +17,9 @@
 namespace toolpose::machine {
 
 /// A double for nlohmann-built JSON: −0 becomes 0.
-inline double json_number(double v) { return v + 0.0; }
+inline double json_number(double v) {
+  return v + 0.0;
+}
 
 /// A 3-vector as a nlohmann JSON array.
 nlohmann::ordered_json json_vector(const Eigen::Vector3d& v);

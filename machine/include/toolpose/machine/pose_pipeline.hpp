@@ -8,8 +8,8 @@
 #include <array>
 #include <cstdint>
 #include <string>
-#include <vector>
 #include <type_traits>
+#include <vector>
 
 #include "toolpose/can/frame.hpp"
 #include "toolpose/kinematics/euler.hpp"
@@ -110,8 +110,12 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
   ++counters_.frames;
   std::size_t n = 0;
   switch (decoder_.decode(frame, samples_, n)) {
-    case FrameClass::decoded: ++counters_.decoded; break;
-    case FrameClass::unmapped: ++counters_.unmapped; break;
+    case FrameClass::decoded:
+      ++counters_.decoded;
+      break;
+    case FrameClass::unmapped:
+      ++counters_.unmapped;
+      break;
     case FrameClass::decode_error: {
       ++counters_.decode_errors;
       for (auto& e : counters_.decode_errors_by_message) {

@@ -16,8 +16,8 @@ namespace toolpose::service {
 class DataPath : public can::FrameSink {
  public:
   /// `rate`: how fast source time runs against the steady clock (1 live, the replay rate).
-  DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options, Telemetry& telemetry,
-           double rate);
+  DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options,
+           Telemetry& telemetry, double rate);
 
   void on_frames(std::span<const can::CanFrame> frames) override;
   void on_state(can::SourceState state, std::string_view detail) override;
@@ -51,9 +51,9 @@ class DataPath : public can::FrameSink {
 /// What to read frames from.
 struct SourceConfig {
   enum class Kind { socketcan, replay } kind = Kind::replay;
-  std::string name;             ///< interface, file, or "demo"
-  std::string_view text;        ///< an in-memory recording (the demo), else empty
-  double rate = 1;              ///< replay speed factor; 0 = as fast as possible
+  std::string name;       ///< interface, file, or "demo"
+  std::string_view text;  ///< an in-memory recording (the demo), else empty
+  double rate = 1;        ///< replay speed factor; 0 = as fast as possible
   bool loop = false;
   int receive_buffer_bytes = 0;  ///< SocketCAN: SO_RCVBUF, 0 = system default
 };

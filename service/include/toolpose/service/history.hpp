@@ -54,10 +54,10 @@ class PoseHistory {
   std::size_t axes_;
   std::size_t count_ = 0;
   std::uint64_t last_ = 0;
-  std::vector<std::int64_t> times_;   // time, skew per slot
-  std::vector<double> geometry_;      // position (3), rotation row-major (9) per slot
-  std::vector<double> values_;        // axes per slot
-  std::vector<std::int64_t> samples_; // axes per slot
+  std::vector<std::int64_t> times_;    // time, skew per slot
+  std::vector<double> geometry_;       // position (3), rotation row-major (9) per slot
+  std::vector<double> values_;         // axes per slot
+  std::vector<std::int64_t> samples_;  // axes per slot
 };
 
 }  // namespace toolpose::service

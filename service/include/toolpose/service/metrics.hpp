@@ -11,6 +11,7 @@
 namespace toolpose::service {
 
 /// All counters, gauges and the latency histogram; `responses` are (status code, count) pairs.
-std::string render_metrics(const Telemetry& t, const std::vector<std::pair<int, std::uint64_t>>& responses);
+std::string render_metrics(const Telemetry& t,
+                           const std::vector<std::pair<int, std::uint64_t>>& responses);
 
 }  // namespace toolpose::service

@@ -21,9 +21,8 @@ namespace toolpose::service {
 class LatencyHistogram {
  public:
   /// Bucket bounds in seconds: fine below 10 µs, where an unloaded service's poses land.
-  static constexpr std::array<double, 14> kBounds = {1e-6, 2.5e-6, 5e-6, 1e-5, 2.5e-5,
-                                                     5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3,
-                                                     2.5e-3, 5e-3, 1e-2, 1e-1};
+  static constexpr std::array<double, 14> kBounds = {
+      1e-6, 2.5e-6, 5e-6, 1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3, 2.5e-3, 5e-3, 1e-2, 1e-1};
   void record(std::int64_t ns);
   /// Cumulative counts per bound, then +Inf; the sum in seconds; the count.
   std::array<std::uint64_t, kBounds.size() + 1> cumulative() const;
