@@ -19,9 +19,11 @@ namespace toolpose::tools {
 namespace kin = toolpose::kinematics;
 
 void add_sim_options(CLI::App& cmd, SimOptions& o) {
-  cmd.add_option("PROGRAM", o.program, "flat, circle, radial-drill, y-drill or turn")
+  cmd.add_option("PROGRAM", o.program,
+                 "flat, circle, radial-drill, y-drill or turn (X/Y/C mill-turn machines), or sweep "
+                 "(any machine: every movable joint between its limits)")
       ->required()
-      ->check(CLI::IsMember({"flat", "circle", "radial-drill", "y-drill", "turn"}));
+      ->check(CLI::IsMember({"flat", "circle", "radial-drill", "y-drill", "turn", "sweep"}));
   cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   cmd.add_option("--rate", o.rate_hz, "Updates per axis per second")->capture_default_str();
   cmd.add_option("--duration", o.duration_s, "Length of the program in seconds")
@@ -106,6 +108,27 @@ int value_index(const machine::Machine& m, const char* name) {
   return v ? *v : -1;
 }
 
+// The sweep program: every movable value at time t of a sweep lasting `duration_s`.
+void sweep_values(const machine::Machine& m, double t, double duration_s,
+                  std::vector<double>& values) {
+  const double phase = duration_s > 0 ? t / duration_s : 0;  // 0 → 1 over the program
+  const double there_and_back = (1 - std::cos(2 * kin::kPi * phase)) / 2;  // 0 → 1 → 0, smooth
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    const machine::JointValue& v = m.values[i];
+    if (v.limits) {
+      values[i] = v.limits->lower + (v.limits->upper - v.limits->lower) * there_and_back;
+    } else if (v.angle) {
+      values[i] = 360 * phase;  // continuous: one turn
+    } else if (v.unit == "mm") {
+      values[i] = 100 * there_and_back;
+    } else {  // a quaternion component: a turn about the joint's z axis
+      const double half = kin::kPi * phase;
+      const char c = v.name.back();
+      values[i] = c == 'w' ? std::cos(half) : c == 'z' ? std::sin(half) : 0.0;
+    }
+  }
+}
+
 }  // namespace
 
 void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup,
@@ -120,14 +143,16 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   if (!probe.set_interface(o.interface)) throw UsageError("--interface: longer than 15 characters");
 
   const machine::Machine& m = *setup.machine;
+  const bool sweep = *program == SimProgram::sweep;
   const int x = value_index(m, "X"), y = value_index(m, "Y"), z = value_index(m, "Z"),
             c = value_index(m, "C");
   const std::size_t expected = 3 + (z >= 0 ? 1 : 0);
-  if (x < 0 || y < 0 || c < 0 || m.values.size() != expected) {
-    throw machine::InputFileError(m.source + ": machine '" + m.name +
-                                  "': sim needs exactly the joints X, Y, C (and optionally Z)");
+  if (!sweep && (x < 0 || y < 0 || c < 0 || m.values.size() != expected)) {
+    throw machine::InputFileError(m.source + ": machine '" + m.name + "': " + o.program +
+                                  " needs exactly the joints X, Y, C (and optionally Z); sweep "
+                                  "drives any machine");
   }
-  const kin::MillTurnGeometry g = geometry_of(m, x, y, z, c);
+  const kin::MillTurnGeometry g = sweep ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c);
 
   // Which message carries which axis: the decoder's resolution, the one answer to that.
   const machine::AxisDecoder decoder =
@@ -156,12 +181,16 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   f.set_interface(o.interface);
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
-    const AxisValues a = program_axes(*program, o.params, g, program_duration, t, previous_c);
-    previous_c = a.c_deg;
-    values[x] = a.x_mm;
-    values[y] = a.y_mm;
-    values[c] = a.c_deg;
-    if (z >= 0) values[z] = 0;
+    if (sweep) {
+      sweep_values(m, t, program_duration, values);
+    } else {
+      const AxisValues a = program_axes(*program, o.params, g, program_duration, t, previous_c);
+      previous_c = a.c_deg;
+      values[x] = a.x_mm;
+      values[y] = a.y_mm;
+      values[c] = a.c_deg;
+      if (z >= 0) values[z] = 0;
+    }
     for (std::size_t n = 0; n < messages.size(); ++n) {
       const can::Message& msg = *messages[n].message;
       f.id = msg.id;

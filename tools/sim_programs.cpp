@@ -16,6 +16,7 @@ std::optional<SimProgram> parse_sim_program(std::string_view name) {
   if (name == "radial-drill") return SimProgram::radial_drill;
   if (name == "y-drill") return SimProgram::y_drill;
   if (name == "turn") return SimProgram::turn;
+  if (name == "sweep") return SimProgram::sweep;
   return std::nullopt;
 }
 
@@ -47,6 +48,8 @@ Eigen::Vector3d program_tip(SimProgram program, const ProgramParams& p,
   const double z = g.tip_offset.z();
   const double u = fraction(duration_s, t_s);
   switch (program) {
+    case SimProgram::sweep:  // no tool path: the sweep drives the joints themselves
+      return g.tip_offset;
     case SimProgram::flat:
       return {p.distance_mm, -p.length_mm / 2 + p.length_mm * u, z};
     case SimProgram::circle: {
@@ -79,6 +82,8 @@ AxisValues program_axes(SimProgram program, const ProgramParams& p, const kin::M
       return {d.x_mm, program == SimProgram::y_drill ? p.offset_y_mm : 0.0,
               360.0 * d.hole / std::max(1, p.holes)};
     }
+    case SimProgram::sweep:  // not an X/Y/C program (sim_command.cpp sweeps every value)
+      return {};
     case SimProgram::turn:
       return {p.turn_x_mm + p.feed_mm_per_rev * p.rpm / 60.0 * t_s, 0, p.rpm * 6.0 * t_s};
     case SimProgram::flat:

@@ -11,6 +11,9 @@
 /// |              | and back                                                                    |
 /// | y-drill      | as radial-drill, but off-centre: Y = offset_y (holes parallel to a radius)   |
 /// | turn         | C spins at `rpm`; X at turn_x, feeding by `feed` mm per revolution          |
+/// | sweep        | any machine, no IK: every movable value at once, limited ones from lower to |
+/// |              | upper and back on a cosine, unlimited angles turning once, unlimited       |
+/// |              | lengths 0 → 100 mm → 0, quaternions a turn about z                          |
 
 #include <optional>
 #include <string>
@@ -21,7 +24,7 @@
 
 namespace toolpose::tools {
 
-enum class SimProgram { flat, circle, radial_drill, y_drill, turn };
+enum class SimProgram { flat, circle, radial_drill, y_drill, turn, sweep };
 
 std::optional<SimProgram> parse_sim_program(std::string_view name);
 

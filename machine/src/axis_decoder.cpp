@@ -212,6 +212,9 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
     s.dbc = std::shared_ptr<const can::Database>(std::shared_ptr<const can::Database>{},
                                                  &can::default_dbc());
     s.dbc_name = "<embedded mill-turn.dbc>";
+  } else if (path.empty() && s.machine->default_layout) {
+    s.dbc = std::make_shared<const can::Database>(default_layout_dbc(*s.machine));
+    s.dbc_name = "<default layout>";
   } else if (path.empty()) {
     throw InputFileError(s.machine->source + ": can: missing: no can.dbc names the DBC file");
   } else {

@@ -190,6 +190,18 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
     m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
   }
   auto it = doc.find("axes");
+  if (m.dbc.empty() && (it == doc.end() || (it->is_object() && it->empty()))) {
+    // No CAN layout given: the default one, one message per movable value in file order.
+    m.default_layout = true;
+    for (const JointValue& v : m.values) {
+      AxisMapping a;
+      a.joint = v.name;
+      a.message = default_layout_name(v.name) + "_AXIS";
+      a.signal = default_layout_name(v.name) + "_ActualPosition";
+      m.axes.push_back(std::move(a));
+    }
+    return;
+  }
   if (it == doc.end()) return;
   r.expect_object(*it, "axes");
   if (!it->empty() && m.dbc.empty()) {
@@ -224,6 +236,47 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
 }
 
 }  // namespace
+
+std::string default_layout_name(std::string_view value_name) {
+  std::string n(value_name);
+  for (char& c : n) {
+    const bool ok =
+        (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+    if (!ok) c = '_';
+  }
+  return n;
+}
+
+can::Database default_layout_dbc(const Machine& m) {
+  can::Database db;
+  db.version = "toolpose default layout";
+  for (std::size_t k = 0; k < m.values.size(); ++k) {
+    const std::uint32_t id = 0x181 + static_cast<std::uint32_t>(k);
+    if (id > 0x7FF) {
+      throw InputFileError(m.source + ": can: missing, and the default layout has room for " +
+                           std::to_string(0x7FF - 0x181 + 1) + " values, not " +
+                           std::to_string(m.values.size()));
+    }
+    const std::string name = default_layout_name(m.values[k].name);
+    can::Message msg;
+    msg.id = id;
+    msg.name = name + "_AXIS";
+    msg.size = 8;
+    can::Signal s;
+    s.name = name + "_ActualPosition";
+    s.start_bit = 0;
+    s.length = 32;
+    s.byte_order = can::ByteOrder::intel;
+    s.value_type = can::ValueType::signed_integer;
+    s.factor = 0.0001;
+    s.factor_divisor = 10000;
+    s.unit = m.values[k].unit;
+    s.required_bytes = 4;
+    msg.signals.push_back(std::move(s));
+    db.messages.push_back(std::move(msg));
+  }
+  return db;
+}
 
 Machine parse_machine(std::string_view text, const std::string& source_name,
                       const std::filesystem::path& base_dir) {
@@ -326,7 +379,7 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
                      {"scale", json_number(a.scale)},
                      {"offset", json_number(a.offset)}};
   }
-  doc["axes"] = std::move(axes);
+  if (!m.default_layout) doc["axes"] = std::move(axes);  // else implied: the default layout
   return doc;
 }
 

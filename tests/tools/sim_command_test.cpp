@@ -1,6 +1,7 @@
 #include "sim_command.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -167,6 +168,64 @@ TEST(Sim, ResolvesAxesAsTheDecoderDoes) {
     ids.push_back(f.id);
   }
   EXPECT_EQ(ids, (std::vector<std::uint32_t>{0x181, 0x182, 0x183}));
+}
+
+}  // namespace
+}  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+// Every example machine runs on CAN: the ones without `can` get the default layout, and sim sweep
+// drives any of them; replayed, every cycle is one valid pose, and halfway through every limited
+// joint is at its upper limit.
+TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
+  int machines = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(TOOLPOSE_SOURCE_DIR) +
+                                                               "/examples/machines")) {
+    if (entry.path().extension() != ".json") continue;
+    ++machines;
+    SCOPED_TRACE(entry.path().string());
+    const machine::MachineSetup setup = machine::load_setup(entry.path().string());
+    SimOptions o;
+    o.program = "sweep";
+    o.rate_hz = 100;
+    o.duration_s = 1;
+    machine::PosePipeline pipeline(setup, {});
+    std::vector<std::vector<double>> values;
+    bool all_valid = true;
+    auto on_pose = [&](const machine::Pose& p, const machine::LivePoseInfo&) {
+      values.push_back(p.values);
+      all_valid = all_valid && p.within_limits;
+    };
+    generate_sim_frames(o, setup, [&](const can::CanFrame& f) { pipeline.on_frame(f, on_pose); });
+    pipeline.finish(on_pose);
+    ASSERT_EQ(values.size(), 101u);
+    EXPECT_TRUE(all_valid);
+    EXPECT_EQ(pipeline.counters().unmapped + pipeline.counters().decode_errors, 0u);
+    const machine::Machine& m = *setup.machine;
+    for (std::size_t i = 0; i < m.values.size(); ++i) {
+      if (m.values[i].limits) {
+        EXPECT_NEAR(values[50][i], m.values[i].limits->upper, 1e-4) << m.values[i].name;
+      }
+    }
+  }
+  EXPECT_EQ(machines, 3);
+}
+
+TEST(Sim, TheDefaultLayoutNumbersTheMovableValuesInFileOrder) {
+  const machine::MachineSetup setup =
+      machine::load_setup(std::string(TOOLPOSE_SOURCE_DIR) + "/examples/machines/arm-6r-dh.json");
+  EXPECT_EQ(setup.dbc_name, "<default layout>");
+  const machine::Machine& m = *setup.machine;
+  for (std::size_t k = 0; k < m.values.size(); ++k) {
+    const can::Message& msg = setup.dbc->messages[k];
+    EXPECT_EQ(msg.id, 0x181u + k);
+    EXPECT_EQ(msg.name, m.values[k].name + "_AXIS");
+    EXPECT_EQ(msg.signals.at(0).name, m.values[k].name + "_ActualPosition");
+    EXPECT_EQ(msg.signals[0].unit, m.values[k].unit);
+    EXPECT_EQ(msg.signals[0].factor, 0.0001);
+  }
 }
 
 }  // namespace

@@ -75,7 +75,10 @@ struct Machine {
   std::string dbc;                 ///< `can.dbc` as written in the file (empty if none)
   std::string dbc_path;            ///< resolved against the machine file's folder
   std::vector<AxisMapping> axes;   ///< in file order
-  std::string source;              ///< the file it came from, or "<embedded>"
+  /// The file has no `can`: its axes are on the default layout extended to every movable value
+  /// (default_layout_dbc; docs/interface.md, "Every machine runs on CAN").
+  bool default_layout = false;
+  std::string source;  ///< the file it came from, or "<embedded>"
 
   /// Index into `values` by name.
   std::optional<int> find_value(std::string_view value_name) const;

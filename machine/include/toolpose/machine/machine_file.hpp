@@ -9,6 +9,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "toolpose/can/dbc.hpp"
 #include "toolpose/machine/json_reader.hpp"
 #include "toolpose/machine/machine.hpp"
 
@@ -25,6 +26,16 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
 
 /// Reads and parses a machine file. Throws MachineFileError (also when it cannot be read).
 Machine load_machine_file(const std::filesystem::path& path);
+
+/// The name a movable value's message and signal take in the default layout: the value's name
+/// with every character outside [A-Za-z0-9_] as '_' (`J.x` → `J_x`).
+std::string default_layout_name(std::string_view value_name);
+
+/// The default CAN layout extended to a machine's movable values (docs/interface.md, "Every
+/// machine runs on CAN"): the k-th value in file order is id 0x181 + k, message `<NAME>_AXIS`
+/// (8 bytes), signal `<NAME>_ActualPosition`, int32 little-endian at bits 0–31, factor 0.0001, in
+/// the value's unit. Throws InputFileError when the ids would pass 0x7FF.
+can::Database default_layout_dbc(const Machine& machine);
 
 /// The embedded default machine `mill-turn-xyc` (docs/interface.md, "Machine file").
 const Machine& default_machine();
