@@ -38,6 +38,14 @@ find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
 
 include(cmake/ToolposeTarget.cmake)
+
+# toolpose/version.hpp: the project version and the git revision, refreshed at every build.
+set(TOOLPOSE_GENERATED_DIR ${PROJECT_BINARY_DIR}/generated)
+add_custom_target(toolpose_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DVERSION=${PROJECT_VERSION}
+          -DOUT=${TOOLPOSE_GENERATED_DIR}/toolpose/version.hpp -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${TOOLPOSE_GENERATED_DIR}/toolpose/version.hpp
+  COMMENT "toolpose version")
 include(cmake/Embed.cmake)
 
 add_subdirectory(kinematics)

@@ -4,6 +4,7 @@ toolpose_library(machine
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp
+  src/names.cpp
   src/pose.cpp
   src/pose_assembler.cpp
   src/pose_pipeline.cpp

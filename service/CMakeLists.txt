@@ -18,5 +18,7 @@ toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)
 
 add_executable(toolposed main.cpp)
+add_dependencies(toolposed toolpose_version)
+target_include_directories(toolposed PRIVATE ${TOOLPOSE_GENERATED_DIR})
 target_link_libraries(toolposed PRIVATE toolpose::service)
 toolpose_set_warnings(toolposed)

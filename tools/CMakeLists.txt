@@ -16,5 +16,7 @@ target_link_libraries(toolpose_tools PUBLIC toolpose::machine CLI11::CLI11 PRIVA
 toolpose_set_warnings(toolpose_tools)
 
 add_executable(toolpose main.cpp)
+add_dependencies(toolpose toolpose_version)
+target_include_directories(toolpose PRIVATE ${TOOLPOSE_GENERATED_DIR})
 target_link_libraries(toolpose PRIVATE toolpose::tools)
 toolpose_set_warnings(toolpose)

@@ -1,5 +1,6 @@
 // toolpose — command-line tools. main() only wires the subcommands together.
 #include <iostream>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -8,11 +9,15 @@
 #include "fk_command.hpp"
 #include "replay_command.hpp"
 #include "sim_command.hpp"
+#include "toolpose/version.hpp"
 
 int main(int argc, char** argv) {
   using namespace toolpose::tools;
   CLI::App app{"toolpose — the tool pose of a mill-turn machine relative to its spindle"};
   app.require_subcommand(1);
+  std::string version = std::string("toolpose ") + toolpose::kVersion;
+  if (*toolpose::kRevision) version += std::string(" (git ") + toolpose::kRevision + ")";
+  app.set_version_flag("--version", version, "Print the version and exit");
 
   FkOptions fk;
   CLI::App* fk_cmd =
@@ -35,6 +40,21 @@ int main(int argc, char** argv) {
   CLI::App* sim_cmd = app.add_subcommand("sim", "CAN traffic of a machining program");
   add_sim_options(*sim_cmd, sim);
 
+  // An unknown command is named, with the list and the closest one (CLI11 alone would say only
+  // that a subcommand is required).
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+      known = known || sub->get_name() == argv[1];
+    }
+    if (!known) {
+      std::cerr << "toolpose: unknown command '" << argv[1] << "'" << closest_word(argv[1], names)
+                << " (commands: " << names << ")\nRun with --help for more information.\n";
+      return static_cast<int>(Exit::usage);
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

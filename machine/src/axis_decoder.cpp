@@ -5,6 +5,7 @@
 
 #include "toolpose/can/decode.hpp"
 #include "toolpose/machine/machine_file.hpp"
+#include "toolpose/machine/names.hpp"
 #include "toolpose/machine/units.hpp"
 
 namespace toolpose::machine {
@@ -18,29 +19,11 @@ std::uint32_t key_of(std::uint32_t id, bool extended) {
   throw InputFileError(m.source + ": " + path + ": " + why);
 }
 
-// Edit distance, case-insensitive (Levenshtein, one row).
-std::size_t distance(std::string_view a, std::string_view b) {
-  auto lower = [](char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; };
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min(
-          {row[j] + 1, row[j - 1] + 1, diagonal + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // " (closest: A, B, C)": the three signal names of the DBC nearest to `name`.
 std::string closest_signals(const can::Database& db, std::string_view name) {
   std::vector<std::pair<std::size_t, const std::string*>> all;
   for (const can::Message& m : db.messages) {
-    for (const can::Signal& s : m.signals) all.push_back({distance(name, s.name), &s.name});
+    for (const can::Signal& s : m.signals) all.push_back({edit_distance(name, s.name), &s.name});
   }
   if (all.empty()) return " (the DBC has no signals)";
   std::stable_sort(all.begin(), all.end(),

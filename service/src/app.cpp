@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address.hpp>
+#include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 
 #include "toolpose/can/candump_file.hpp"
@@ -111,11 +112,18 @@ int run_service(const ServiceOptions& o) {
     std::string host;
     unsigned short port = 0;
     split_host_port(o.listen, host, port);
+    // An address (127.0.0.1, ::1 in brackets) or a host name, resolved (localhost).
     boost::system::error_code ec;
-    const auto address = net::ip::make_address(host, ec);
+    auto address = net::ip::make_address(host, ec);
     if (ec) {
-      std::cerr << "toolposed: --listen: '" << host << "' is not an IP address\n";
-      return 2;
+      net::ip::tcp::resolver resolver(io);
+      const auto found = resolver.resolve(host, std::to_string(port), ec);
+      if (ec || found.empty()) {
+        std::cerr << "toolposed: --listen: cannot resolve '" << host << "': " << ec.message()
+                  << '\n';
+        return 2;
+      }
+      address = found.begin()->endpoint().address();
     }
     try {
       server.listen({address, port});
@@ -126,6 +134,7 @@ int run_service(const ServiceOptions& o) {
     const auto bound = server.local_endpoint();
     const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
                                                       : bound.address().to_string();
+    if (!o.version.empty()) spdlog::info("{}", o.version);
     spdlog::info("machine {} ({}), {} joints; DBC {}", setup.machine->name, setup.machine->source,
                  setup.machine->values.size(), setup.dbc_name);
     spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind,

@@ -31,6 +31,8 @@ bool split_host_port(const std::string& listen, std::string& host, unsigned shor
 
 std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   CLI::App app{"toolposed — live tool pose of a mill-turn machine over HTTP/JSON"};
+  if (!o.version.empty())
+    app.set_version_flag("--version", o.version, "Print the version and exit");
   app.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   auto* can = app.add_option("--can", o.can_interface, "Read frames from this SocketCAN interface");
   auto* replay = app.add_option("--replay", o.replay_file, "Replay this candump log (- for stdin)");
@@ -70,6 +72,8 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);

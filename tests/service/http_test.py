@@ -354,6 +354,24 @@ class Shutdown(unittest.TestCase):
             self.assertEqual(r.returncode, 2, args)
         r = subprocess.run([TOOLPOSED, "--help"], capture_output=True, timeout=10)
         self.assertEqual(r.returncode, 0)
+        r = subprocess.run([TOOLPOSED, "--version"], capture_output=True, timeout=10, text=True)
+        self.assertEqual(r.returncode, 0)
+        self.assertRegex(r.stdout, r"^toolposed \d+\.\d+\.\d+")
+        r = subprocess.run([TOOLPOSED, "--demo", "--listen", "no-such-host.invalid:0"], capture_output=True,
+                           timeout=20, text=True)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--listen: cannot resolve 'no-such-host.invalid'", r.stderr)
+
+    def test_listen_takes_host_names_and_ipv6(self):
+        import subprocess
+        from harness import TOOLPOSED
+        for listen, shown in [("localhost:0", "http://127.0.0.1:"), ("[::1]:0", "http://[::1]:")]:
+            p = subprocess.Popen([TOOLPOSED, "--demo", "--listen", listen], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+            line = p.stdout.readline()
+            p.send_signal(signal.SIGTERM)
+            self.assertEqual(p.wait(timeout=10), 0)
+            self.assertTrue(line.startswith("toolposed: listening on " + shown), (listen, line))
 
 
 if __name__ == "__main__":

@@ -103,3 +103,28 @@ TEST(Cli, CanCommandsReportBadInput) {
 
 }  // namespace
 }  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+TEST(Cli, VersionNamesTheProjectVersion) {
+  const auto r = test::run_command(kExe + " --version");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.out.rfind(std::string("toolpose ") + TOOLPOSE_VERSION, 0), 0u) << r.out;
+}
+
+TEST(Cli, AnUnknownCommandIsNamedWithTheList) {
+  auto r = test::run_command(kExe + " bogus");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(r.out.empty());
+  EXPECT_EQ(r.err.substr(0, r.err.find('\n')),
+            "toolpose: unknown command 'bogus' (commands: fk, dh, replay, decode, sim)");
+  r = test::run_command(kExe + " replya x.log");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err.substr(0, r.err.find('\n')),
+            "toolpose: unknown command 'replya' (did you mean 'replay'?) (commands: fk, dh, "
+            "replay, decode, sim)");
+}
+
+}  // namespace
+}  // namespace toolpose::tools

@@ -8,6 +8,7 @@
 namespace toolpose::service {
 
 struct ServiceOptions {
+  std::string version;  ///< `toolposed 0.1.0 (git ...)`, set by main before parsing (--version)
   std::string machine_path;
   std::string can_interface;
   std::string replay_file;
