@@ -65,11 +65,13 @@ void DataPath::publish_counts() {
 }
 
 void DataPath::on_state(can::SourceState state, std::string_view detail) {
-  const auto previous = telemetry_.source_state().first;
   telemetry_.set_source_state(state, std::string(detail));
+  // Said once per change of state (a source retrying with backoff reports the same state again).
+  if (logged_state_ && *logged_state_ == state) return;
+  logged_state_ = state;
   if (state == can::SourceState::up || state == can::SourceState::finished) {
     spdlog::info("source {}: {}", can::to_string(state), detail);
-  } else if (state != previous) {
+  } else {
     spdlog::warn("source {}: {}", can::to_string(state), detail);
   }
 }

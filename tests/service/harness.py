@@ -71,6 +71,7 @@ class Service:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             raise
+        self.proc_stderr = self.proc.stderr.read().decode(errors="replace")  # the log, for tests
         self.proc.stdout.close()
         self.proc.stderr.close()
         return code

@@ -196,6 +196,11 @@ class Faults(unittest.TestCase):
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= 1))
         finally:
             svc.stop()
+        # The log said why it waited, once (not once per retry), and when the interface came.
+        log = svc.proc_stderr
+        self.assertEqual(log.count("source missing: vcan0: no such CAN interface"), 1, log)
+        self.assertIn("waiting for it", log)
+        self.assertIn("source up: vcan0", log)
 
 
 def cpu_seconds(pid):

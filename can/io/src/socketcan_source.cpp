@@ -164,7 +164,7 @@ void SocketCanSource::open_socket() {
     set_state(SourceState::up, detail + ")");
     wait_readable();
   } catch (const SocketCanError& e) {
-    set_state(SourceState::missing, e.what());
+    set_state(SourceState::missing, std::string(e.what()) + "; waiting for it (retrying)");
     schedule_reopen();
   }
 }
