@@ -62,6 +62,8 @@ if(TOOLPOSE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
+include(cmake/Install.cmake)
+
 if(TOOLPOSE_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)

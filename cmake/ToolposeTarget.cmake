@@ -16,7 +16,9 @@ endfunction()
 function(toolpose_library name)
   add_library(toolpose_${name} ${ARGN})
   add_library(toolpose::${name} ALIAS toolpose_${name})
-  target_include_directories(toolpose_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(toolpose_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                    $<INSTALL_INTERFACE:include>)
+  set_target_properties(toolpose_${name} PROPERTIES EXPORT_NAME ${name})
   toolpose_set_warnings(toolpose_${name})
 endfunction()
 

@@ -25,6 +25,10 @@ for f in examples/recordings/*.log tests/data/*.log; do
   done < <(head -n 40 "$f")
 done
 printf '%s' '(1436509052.249713) vcan0 123##1112233' > "$corpus_root/candump/fd"
+cp tests/fuzz/corpus/candump/* "$corpus_root/candump/"  # inputs kept from earlier fuzzing
+for f in tests/data/candump-styles/*.txt; do  # every style of the real candump
+  head -n 3 "$f" | tail -n 1 > "$corpus_root/candump/style-$(basename "$f" .txt)"
+done
 printf '%s' ' (2015-07-10 08:17:32.249713)  vcan0  123   [2]  remote request' > "$corpus_root/candump/human"
 seed dbc
 cp examples/*.dbc tests/data/*.dbc "$corpus_root/dbc/" 2>/dev/null || true
