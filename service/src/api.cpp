@@ -148,7 +148,8 @@ const std::vector<RouteSpec>& routes() {
       {"/api/v1/poses",
        Resource::poses,
        {{"from", ParamType::integer, "from must be a sequence number"},
-        {"count", ParamType::integer, "count must be a whole number", Api::kMaxCount}}},
+        {"count", ParamType::integer, "count must be a whole number", Api::kMaxCount},
+        {"last", ParamType::integer, "last must be a whole number", Api::kMaxCount}}},
       {"/api/v1/axes", Resource::axes, {}},
       {"/api/v1/machine", Resource::machine, {}},
       {"/api/v1/stream",
@@ -299,6 +300,13 @@ ApiResponse Api::poses(const Routed& q) {
   std::uint64_t count = kDefaultCount;
   if (auto f = q.integer("from")) from = *f;
   if (auto c = q.integer("count")) count = *c;
+  if (auto l = q.integer("last")) {  // the newest N poses (an addition to from/count)
+    if (q.integer("from") || q.integer("count")) {
+      return error_response(400, "bad_request", "last goes without from and count");
+    }
+    count = *l;
+    from = std::max(first, next > *l ? next - *l : 0);
+  }
   if (from < first || from > next) {
     return error_response(400, "out_of_range",
                           "from=" + std::to_string(from) + " is outside the history [" +

@@ -71,9 +71,17 @@ class ReplayedValues(unittest.TestCase):
         status, page = self.svc.json("/api/v1/poses?count=10000")
         self.assertEqual(len(page["poses"]), len(self.expected))
 
+    def test_last_gives_the_newest_poses(self):
+        status, page = self.svc.json("/api/v1/poses?last=3")
+        self.assertEqual(status, 200)
+        self.assertEqual([p["sequence"] for p in page["poses"]], [len(self.expected) - 2, len(self.expected) - 1, len(self.expected)])
+        self.assertEqual(page["poses"], self.expected[-3:])
+        status, body = self.svc.json("/api/v1/poses?last=3&from=1")
+        self.assertEqual((status, body["error"]["message"]), (400, "last goes without from and count"))
+
     def test_unknown_and_repeated_query_parameters_are_bad_requests(self):
         cases = {
-            "/api/v1/poses?frm=3": "unknown query parameter 'frm' (/api/v1/poses takes from, count)",
+            "/api/v1/poses?frm=3": "unknown query parameter 'frm' (/api/v1/poses takes from, count, last)",
             "/api/v1/pose?count=3": "unknown query parameter 'count' (/api/v1/pose takes none)",
             "/api/v1/poses?from=1&from=2": "query parameter 'from' is given twice",
             "/api/v1/stream?max_rate_hz=1&max_rate_hz=2": "query parameter 'max_rate_hz' is given twice",
