@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "toolpose/can/candump.hpp"
+#include "toolpose/can/candump_file.hpp"
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 
@@ -225,6 +226,37 @@ TEST(Sim, TheDefaultLayoutNumbersTheMovableValuesInFileOrder) {
     EXPECT_EQ(msg.signals.at(0).name, m.values[k].name + "_ActualPosition");
     EXPECT_EQ(msg.signals[0].unit, m.values[k].unit);
     EXPECT_EQ(msg.signals[0].factor, 0.0001);
+  }
+}
+
+}  // namespace
+}  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+// The example recordings replay on their machines: every frame decodes, no line is lost.
+TEST(Sim, ExampleRecordingsReplayOnTheirMachines) {
+  const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+  const std::pair<const char*, const char*> cases[] = {
+      {"recordings/circle.log", ""},
+      {"recordings/flat.log", ""},
+      {"recordings/arm-6r-sweep.log", "machines/arm-6r-dh.json"},
+      {"recordings/mill-turn-xyzbc-sweep.log", "machines/mill-turn-xyzbc.json"}};
+  for (const auto& [log, machine_file] : cases) {
+    SCOPED_TRACE(log);
+    const machine::MachineSetup setup =
+        machine::load_setup(*machine_file ? root + machine_file : "");
+    machine::PosePipeline pipeline(setup, {});
+    can::CandumpFile file(root + log);
+    can::CanFrame f;
+    while (file.next(f) == can::CandumpFile::Event::frame) pipeline.on_frame(f);
+    pipeline.finish();
+    EXPECT_EQ(file.counts().lines, file.counts().frames);
+    EXPECT_EQ(pipeline.counters().decoded, file.counts().frames);
+    EXPECT_GT(pipeline.counters().poses, 100u);
+    ASSERT_NE(pipeline.last_pose(), nullptr);
+    EXPECT_TRUE(pipeline.last_pose()->within_limits);
   }
 }
 
