@@ -5,6 +5,8 @@ toolpose_library(can
   src/candump.cpp
   src/candump_file.cpp
   src/dbc.cpp
+  src/dbc_message.cpp
+  src/dbc_parser.cpp
   src/decode.cpp
   src/frame.cpp
   src/line_reader.cpp

@@ -155,8 +155,8 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   const kin::MillTurnGeometry g = sweep ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c);
 
   // Which message carries which axis: the decoder's resolution, the one answer to that.
-  const machine::AxisDecoder decoder =
-      setup.decoder ? *setup.decoder : machine::AxisDecoder(m, *setup.dbc);
+  const auto resolved = machine::axis_decoder_of(setup);  // held: the decoder lives in it
+  const machine::AxisDecoder& decoder = *resolved;
   std::vector<Message> messages;
   for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
     const machine::AxisDecoder::Bound& b = decoder.bound()[v];

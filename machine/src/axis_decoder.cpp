@@ -182,6 +182,11 @@ std::vector<AxisDecoder::MappedId> AxisDecoder::mapped_ids() const {
   return ids;
 }
 
+std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup) {
+  if (setup.decoder) return setup.decoder;
+  return std::make_shared<const AxisDecoder>(*setup.machine, *setup.dbc);
+}
+
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override) {
   MachineSetup s;
   if (machine_path.empty()) {

@@ -29,7 +29,7 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
 PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
     : setup_(setup),
       options_(options),
-      decoder_(setup.decoder ? *setup.decoder : AxisDecoder(*setup.machine, *setup.dbc)),
+      decoder_(*axis_decoder_of(setup)),
       assembler_(setup.machine->values.size(), options.assembler),
       solver_(*setup_.machine),
       values_(setup.machine->values.size()) {

@@ -89,8 +89,8 @@ Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig con
   nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
   nlohmann::ordered_json layout = nlohmann::ordered_json::array();
   // Which signal drives which joint: the decoder's resolution, the one answer to that.
-  const machine::AxisDecoder decoder =
-      setup.decoder ? *setup.decoder : machine::AxisDecoder(*setup.machine, *setup.dbc);
+  const auto resolved = machine::axis_decoder_of(setup);  // held: the decoder lives in it
+  const machine::AxisDecoder& decoder = *resolved;
   for (std::size_t v = 0; v < decoder.bound().size(); ++v) {
     const machine::AxisDecoder::Bound& b = decoder.bound()[v];
     const can::Message& m = *b.message;

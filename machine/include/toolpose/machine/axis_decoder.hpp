@@ -101,6 +101,10 @@ struct MachineSetup {
   std::vector<std::string> warnings;
 };
 
+/// The setup's resolution of its axes: the one load_setup made, or (for a setup assembled by
+/// hand) one made now.
+std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup);
+
 /// The machine of `machine_path` (embedded default when empty) and its DBC: `dbc_override` when
 /// given, else the machine's `can.dbc`, else — for the embedded machine — the embedded layout.
 /// Throws machine::InputFileError or can::DbcError.

@@ -45,8 +45,8 @@ class DataPath : public can::FrameSink {
   Telemetry& telemetry_;
   double rate_;
   std::optional<can::SourceState> logged_state_;  // the state the log last said
-  std::int64_t receipt_steady_ns_ = 0;     // steady clock: when the newest batch arrived
-  std::int64_t last_frame_source_ns_ = 0;  // source clock: the newest timed frame's stamp
+  std::int64_t receipt_steady_ns_ = 0;            // steady clock: when the newest batch arrived
+  std::int64_t last_frame_source_ns_ = 0;         // source clock: the newest timed frame's stamp
 };
 
 /// What to read frames from.
