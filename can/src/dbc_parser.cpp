@@ -1,6 +1,7 @@
 // The DBC parser: text in, Database out (the grammar and what is read: dbc.hpp). The lookups,
 // the text encoding and file loading are in dbc.cpp.
 #include "toolpose/can/dbc.hpp"
+#include "toolpose/can/decode.hpp"
 
 #include "dbc_lexer.hpp"
 #include "dbc_message.hpp"
@@ -58,13 +59,6 @@ bool is_section_keyword(std::string_view k) {
 
 constexpr std::uint32_t kExtendedFlag = 0x80000000u;
 constexpr std::uint64_t kIndependentSignals = 0xC0000000u;
-
-// n when factor is the double nearest 1/n for a whole n up to 10^12.
-double exact_divisor(double factor) {
-  if (!(factor > 0) || factor >= 1) return 0;
-  const double n = std::nearbyint(1 / factor);
-  return n <= 1e12 && 1 / n == factor ? n : 0;
-}
 
 class Parser {
   struct ExtendedMux {  // one SG_MUL_VAL_, resolved once the whole file is read

@@ -7,6 +7,12 @@
 
 namespace toolpose::can {
 
+double exact_divisor(double factor) {
+  if (!(factor > 0) || factor >= 1) return 0;
+  const double n = std::nearbyint(1 / factor);
+  return n <= 1e12 && 1 / n == factor ? n : 0;
+}
+
 std::uint64_t extract_raw_bitwise(const Signal& s, std::span<const std::uint8_t> p) {
   std::uint64_t raw = 0;
   if (s.byte_order == ByteOrder::intel) {

@@ -72,6 +72,10 @@ inline double physical_value(const Signal& s, std::uint64_t raw) {
   return (s.factor_divisor != 0 ? v / s.factor_divisor : v * s.factor) + s.offset;
 }
 
+/// n when `factor` is the double nearest 1/n for a whole n up to 10^12 (0.1, 0.0001, ...), else
+/// 0: dividing by n gives 123456 · 0.0001 as 12.3456 rather than 12.345600000000001.
+double exact_divisor(double factor);
+
 /// The inverse of physical_value: the raw bits for a physical value, rounded to the nearest
 /// step and saturated to the signal's integer range.
 std::uint64_t raw_from_physical(const Signal& signal, double physical);
