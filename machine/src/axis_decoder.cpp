@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/can/decode.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/names.hpp"
@@ -71,6 +72,63 @@ void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a
   }
 }
 
+// A DBC axis: `Message.Signal`, or a signal name that must be in one message only.
+void resolve_signal(const Machine& m, const can::Database& db, const AxisMapping& a,
+                    const can::Message*& message, const can::Signal*& signal) {
+  const std::string path = "axes." + a.joint + ".signal";
+  if (!a.message.empty()) {
+    message = db.find_message(a.message);
+    if (!message) fail(m, path, "no message '" + a.message + "' in the DBC");
+    signal = message->find_signal(a.signal);
+    if (!signal) {
+      fail(m, path,
+           "message '" + a.message + "' has no signal '" + a.signal + "'" +
+               closest_signals(db, a.signal));
+    }
+    return;
+  }
+  for (const can::Message& candidate : db.messages) {
+    if (const can::Signal* s = candidate.find_signal(a.signal)) {
+      if (signal) {
+        fail(m, path,
+             "signal '" + a.signal + "' is in messages '" + message->name + "' and '" +
+                 candidate.name + "': write it as Message.Signal");
+      }
+      message = &candidate;
+      signal = s;
+    }
+  }
+  if (!signal)
+    fail(m, path, "no signal '" + a.signal + "' in the DBC" + closest_signals(db, a.signal));
+}
+
+// A CANopen axis: its node's TPDO that maps the object.
+void resolve_object(const Machine& m, const can::Database& db, const AxisMapping& a,
+                    const can::Message*& message, const can::Signal*& signal) {
+  std::string mapped;
+  for (const can::Message& candidate : db.messages) {
+    if (can::pdo_node(candidate) != a.node) continue;
+    for (const can::Signal& s : candidate.signals) {
+      if (mapped.find(s.name) == std::string::npos) mapped += (mapped.empty() ? "" : ", ") + s.name;
+    }
+    if (const can::Signal* s = candidate.find_signal(a.signal)) {
+      if (signal) {
+        fail(m, "axes." + a.joint + ".object",
+             "node " + std::to_string(a.node) + " maps " + a.signal + " in " + message->name +
+                 " and " + candidate.name + ": which one is the axis?");
+      }
+      message = &candidate;
+      signal = s;
+    }
+  }
+  if (!signal) {
+    fail(
+        m, "axes." + a.joint + ".object",
+        "object " + a.signal + " is mapped by no TPDO of node " + std::to_string(a.node) +
+            (mapped.empty() ? " (the node has no valid TPDO)" : " (its TPDOs map " + mapped + ")"));
+  }
+}
+
 }  // namespace
 
 AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count_(m.values.size()) {
@@ -81,39 +139,21 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     if (it == m.axes.end()) {
       fail(m, "axes", "joint '" + name + "' has no CAN signal: every movable joint needs one");
     }
-    const std::string path = "axes." + name + ".signal";
     const can::Message* message = nullptr;
     const can::Signal* signal = nullptr;
-    if (!it->message.empty()) {
-      message = db.find_message(it->message);
-      if (!message) fail(m, path, "no message '" + it->message + "' in the DBC");
-      signal = message->find_signal(it->signal);
-      if (!signal) {
-        fail(m, path,
-             "message '" + it->message + "' has no signal '" + it->signal + "'" +
-                 closest_signals(db, it->signal));
-      }
+    if (it->node != 0) {
+      resolve_object(m, db, *it, message, signal);
     } else {
-      for (const can::Message& candidate : db.messages) {
-        if (const can::Signal* s = candidate.find_signal(it->signal)) {
-          if (signal) {
-            fail(m, path,
-                 "signal '" + it->signal + "' is in messages '" + message->name + "' and '" +
-                     candidate.name + "': write it as Message.Signal");
-          }
-          message = &candidate;
-          signal = s;
-        }
-      }
-      if (!signal)
-        fail(m, path,
-             "no signal '" + it->signal + "' in the DBC" + closest_signals(db, it->signal));
+      resolve_signal(m, db, *it, message, signal);
     }
+    const std::string path = "axes." + name + (it->node ? "" : ".signal");
     for (std::size_t k = 0; k < bound_.size(); ++k) {
       if (bound_[k].signal == signal) {
         fail(m, path,
-             "signal " + signal->name + " is bound to joint " + m.values[k].name +
-                 " already: two joints cannot be bound to one signal");
+             (it->node ? "object " + signal->name + " of node " + std::to_string(it->node)
+                       : "signal " + signal->name) +
+                 " is bound to joint " + m.values[k].name +
+                 " already: two joints cannot be bound to one " + (it->node ? "object" : "signal"));
       }
     }
     check_units(m, m.values[v], *it, *signal, warnings_);
@@ -128,7 +168,8 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     if (entry->bindings.size() == kMaxSamplesPerFrame) {
       fail(m, path, "more than 16 axes in one message");
     }
-    entry->bindings.push_back({static_cast<int>(v), signal, it->scale, it->offset});
+    entry->bindings.push_back(
+        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset});
   }
   std::sort(entries_.begin(), entries_.end(),
             [](const Entry& a, const Entry& b) { return a.key < b.key; });
@@ -160,7 +201,10 @@ FrameClass AxisDecoder::decode(const can::CanFrame& frame,
     can::SignalValue v;
     switch (can::decode_signal(*it->message, *b.signal, frame.payload(), v)) {
       case can::DecodeStatus::ok:
-        out[count++] = {b.axis, b.scale * v.value + b.offset, v.out_of_range};
+        out[count++] = {
+            b.axis,
+            (b.scale_divisor != 0 ? v.value / b.scale_divisor : b.scale * v.value) + b.offset,
+            v.out_of_range};
         break;
       case can::DecodeStatus::too_short:
         short_frame = true;
@@ -187,6 +231,31 @@ std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup) {
   return std::make_shared<const AxisDecoder>(*setup.machine, *setup.dbc);
 }
 
+namespace {
+
+// A DCF commissioned for another node id ([DeviceComissioning] NodeID) is most likely the wrong
+// file for this node.
+void check_commissioned_node(const can::EdsFile& eds, unsigned node_id) {
+  const auto section = eds.sections.find("devicecomissioning");
+  if (section == eds.sections.end()) return;
+  const can::EdsEntry* e = section->second.find("nodeid");
+  if (!e) return;
+  std::int64_t id = 0;
+  try {
+    id = can::eds_number(e->value, node_id);
+  } catch (const std::invalid_argument& err) {
+    throw can::EdsError(eds.source + ":" + std::to_string(e->line) +
+                        ": [DeviceComissioning] NodeID: " + err.what());
+  }
+  if (id != static_cast<std::int64_t>(node_id)) {
+    throw can::EdsError(eds.source + ":" + std::to_string(e->line) +
+                        ": [DeviceComissioning] NodeID is " + std::to_string(id) +
+                        ", but the machine file uses it for node " + std::to_string(node_id));
+  }
+}
+
+}  // namespace
+
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override) {
   MachineSetup s;
   if (machine_path.empty()) {
@@ -200,6 +269,21 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
     s.dbc = std::shared_ptr<const can::Database>(std::shared_ptr<const can::Database>{},
                                                  &can::default_dbc());
     s.dbc_name = "<embedded mill-turn.dbc>";
+  } else if (s.machine->canopen && dbc_override.empty()) {
+    auto bus = std::make_shared<can::CanopenBus>(*s.machine->canopen);
+    for (can::CanopenNode& node : bus->nodes) {
+      if (node.eds_path.empty()) continue;
+      const can::EdsFile eds = can::load_eds_file(node.eds_path);
+      check_commissioned_node(eds, node.id);
+      node.tpdos = can::eds_tpdos(eds, node.id);
+    }
+    try {
+      s.dbc = std::make_shared<const can::Database>(can::pdo_database(*bus));
+    } catch (const std::invalid_argument& e) {
+      throw InputFileError(s.machine->source + ": can.canopen: " + e.what());
+    }
+    s.canopen = std::move(bus);
+    s.dbc_name = "<CANopen TPDOs>";
   } else if (path.empty() && s.machine->default_layout) {
     s.dbc = std::make_shared<const can::Database>(default_layout_dbc(*s.machine));
     s.dbc_name = "<default layout>";

@@ -1,10 +1,13 @@
 #include "toolpose/machine/machine_file.hpp"
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/json_reader.hpp"
@@ -182,15 +185,152 @@ void add_values(Machine& m) {
   }
 }
 
+// A COB-ID or mapping value as JSON: a number, or a string in EDS notation ("0x080").
+std::uint64_t unsigned_value(const Reader& r, const json& j, const std::string& path,
+                             std::uint64_t max) {
+  std::int64_t v = -1;
+  if (j.is_number_unsigned()) {
+    v = j.get<std::int64_t>();
+  } else if (j.is_string()) {
+    try {
+      v = can::eds_number(j.get<std::string>(), 0);
+    } catch (const std::invalid_argument& e) {
+      r.fail(path, e.what());
+    }
+  } else {
+    r.fail(path, "expected a number or a string such as \"0x180\"");
+  }
+  if (v < 0 || static_cast<std::uint64_t>(v) > max) {
+    r.fail(path, "out of range (0–" + can::hex_text(static_cast<std::uint32_t>(max), 0) + ")");
+  }
+  return static_cast<std::uint64_t>(v);
+}
+
+// `tpdo` of a node without an EDS: the COB-ID and the mapping, typed by the CiA 402 objects
+// whose types are known.
+std::vector<can::Tpdo> read_tpdo_list(const Reader& r, const json& list, const std::string& path) {
+  if (!list.is_array() || list.empty()) r.fail(path, "expected a non-empty array of PDOs");
+  std::vector<can::Tpdo> out;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::string at = path + "[" + std::to_string(k) + "]";
+    const json& spec = list[k];
+    r.expect_object(spec, at);
+    r.only_keys(spec, at, {"cob_id", "mapping", "transmission_type"});
+    can::Tpdo p;
+    p.number = static_cast<unsigned>(k + 1);
+    const auto cob = unsigned_value(r, r.required(spec, at, "cob_id"), at + ".cob_id", 0x7FF);
+    p.cob_id = static_cast<std::uint32_t>(cob);
+    if (spec.contains("transmission_type")) {
+      p.transmission_type = static_cast<std::uint8_t>(
+          unsigned_value(r, spec["transmission_type"], at + ".transmission_type", 255));
+    } else {
+      p.transmission_type = 1;  // the listed PDOs are the synchronous ones
+    }
+    const json& mapping = r.required(spec, at, "mapping");
+    if (!mapping.is_array() || mapping.empty()) {
+      r.fail(at + ".mapping", "expected a non-empty array of mapping entries (\"0x60640020\")");
+    }
+    unsigned bits = 0;
+    for (std::size_t e = 0; e < mapping.size(); ++e) {
+      const std::string epath = at + ".mapping[" + std::to_string(e) + "]";
+      can::PdoEntry entry;
+      try {
+        entry = can::pdo_entry(
+            static_cast<std::uint32_t>(unsigned_value(r, mapping[e], epath, 0xFFFFFFFF)));
+      } catch (const std::invalid_argument& err) {
+        r.fail(epath, err.what());
+      }
+      if (!entry.dummy) {
+        const auto type = can::cia402_known_type(entry.index, entry.sub);
+        const std::string name = can::canopen_object_name(entry.index, entry.sub);
+        if (!type) {
+          r.fail(epath, name +
+                            " has no known data type: without an EDS only 0x6041, 0x6061, 0x6064, "
+                            "0x606C and 0x6077 can be mapped; give the node an \"eds\"");
+        }
+        entry.data_type = static_cast<std::uint16_t>(*type);
+        if (*can::canopen_type_bits(entry.data_type) != entry.bits) {
+          r.fail(epath, name + " is " + can::canopen_type_name(entry.data_type) + ", not " +
+                            std::to_string(entry.bits) + " bits");
+        }
+      }
+      bits += entry.bits;
+      if (bits > 64)
+        r.fail(epath,
+               "the mapping reaches " + std::to_string(bits) + " bits: a PDO holds at most 64");
+      p.mapping.push_back(entry);
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+can::CanopenBus read_canopen(const Reader& r, const json& spec,
+                             const std::filesystem::path& base_dir) {
+  const std::string path = "can.canopen";
+  r.expect_object(spec, path);
+  r.only_keys(spec, path, {"sync_cob_id", "heartbeat_timeout_ms", "nodes"});
+  can::CanopenBus bus;
+  if (spec.contains("sync_cob_id")) {
+    bus.sync_cob_id = static_cast<std::uint32_t>(
+        unsigned_value(r, spec["sync_cob_id"], path + ".sync_cob_id", 0x7FF));
+  }
+  bus.heartbeat_timeout_ms = r.number_or(spec, path, "heartbeat_timeout_ms", 500);
+  if (!(bus.heartbeat_timeout_ms > 0)) {
+    r.fail(path + ".heartbeat_timeout_ms", "must be a positive number of milliseconds");
+  }
+  const json& nodes = r.required(spec, path, "nodes");
+  const std::string npath = path + ".nodes";
+  r.expect_object(nodes, npath);
+  if (nodes.empty()) r.fail(npath, "no nodes: name each drive's node id and its \"eds\"");
+  for (const auto& [key, node] : nodes.items()) {
+    const std::string at = npath + "." + key;
+    unsigned id = 0;
+    const auto [end, ec] = std::from_chars(key.data(), key.data() + key.size(), id);
+    if (ec != std::errc() || end != key.data() + key.size() || id < 1 || id > 127) {
+      r.fail(at, "a node id is a number 1–127 (as a string key: \"1\")");
+    }
+    r.expect_object(node, at);
+    r.only_keys(node, at, {"eds", "tpdo"});
+    can::CanopenNode n;
+    n.id = id;
+    if (node.contains("eds") == node.contains("tpdo")) {
+      r.fail(at, "give the node's \"eds\" (an EDS or DCF file) or its \"tpdo\" list, one of them");
+    }
+    if (node.contains("eds")) {
+      n.eds = r.string(node["eds"], at + ".eds");
+      n.eds_path = (base_dir / n.eds).lexically_normal().string();
+    } else {
+      n.tpdos = read_tpdo_list(r, node["tpdo"], at + ".tpdo");
+    }
+    bus.nodes.push_back(std::move(n));
+  }
+  std::sort(bus.nodes.begin(), bus.nodes.end(),
+            [](const can::CanopenNode& a, const can::CanopenNode& b) { return a.id < b.id; });
+  return bus;
+}
+
 void read_can(const Reader& r, const json& doc, Machine& m, const std::filesystem::path& base_dir) {
   if (auto it = doc.find("can"); it != doc.end()) {
     r.expect_object(*it, "can");
-    r.only_keys(*it, "can", {"dbc"});
-    m.dbc = r.string(r.required(*it, "can", "dbc"), "can.dbc");
-    m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
+    r.only_keys(*it, "can", {"dbc", "sync_cob_id", "canopen"});
+    if (it->contains("canopen")) {
+      if (it->contains("dbc") || it->contains("sync_cob_id")) {
+        r.fail("can", "give can.dbc (with an optional sync_cob_id) or can.canopen, not both");
+      }
+      m.canopen = read_canopen(r, (*it)["canopen"], base_dir);
+      m.sync_cob_id = m.canopen->sync_cob_id;
+    } else {
+      m.dbc = r.string(r.required(*it, "can", "dbc"), "can.dbc");
+      m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
+      if (it->contains("sync_cob_id")) {
+        m.sync_cob_id = static_cast<std::uint32_t>(
+            unsigned_value(r, (*it)["sync_cob_id"], "can.sync_cob_id", 0x7FF));
+      }
+    }
   }
   auto it = doc.find("axes");
-  if (m.dbc.empty() && (it == doc.end() || (it->is_object() && it->empty()))) {
+  if (m.dbc.empty() && !m.canopen && (it == doc.end() || (it->is_object() && it->empty()))) {
     // No CAN layout given: the default one, one message per movable value in file order.
     m.default_layout = true;
     for (const JointValue& v : m.values) {
@@ -204,7 +344,7 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
   }
   if (it == doc.end()) return;
   r.expect_object(*it, "axes");
-  if (!it->empty() && m.dbc.empty()) {
+  if (!it->empty() && m.dbc.empty() && !m.canopen) {
     r.fail("can", "missing: the axes are mapped to CAN signals, so can.dbc must name the DBC file");
   }
   for (const auto& [name, spec] : it->items()) {
@@ -215,18 +355,41 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
       r.fail(path, "no movable joint value '" + name + "' (values: " + list + ")");
     }
     r.expect_object(spec, path);
-    r.only_keys(spec, path, {"signal", "scale", "offset"});
     AxisMapping a;
     a.joint = name;
-    const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
-    if (auto dot = signal.find('.'); dot != std::string::npos) {
-      a.message = signal.substr(0, dot);
-      a.signal = signal.substr(dot + 1);
-      if (a.message.empty() || a.signal.empty()) {
-        r.fail(path + ".signal", "expected \"Signal\" or \"Message.Signal\", got '" + signal + "'");
+    if (m.canopen) {
+      r.only_keys(spec, path, {"node", "object", "scale", "offset"});
+      const json& node = r.required(spec, path, "node");
+      if (!node.is_number_unsigned() || !m.canopen->find_node(node.get<unsigned>())) {
+        std::string ids;
+        for (const auto& n : m.canopen->nodes)
+          ids += (ids.empty() ? "" : ", ") + std::to_string(n.id);
+        r.fail(path + ".node", "expected the id of a node of can.canopen.nodes (" + ids + ")");
       }
+      a.node = node.get<unsigned>();
+      const std::string object =
+          spec.contains("object") ? r.string(spec["object"], path + ".object") : "0x6064";
+      const auto parsed = can::parse_canopen_object(object);
+      if (!parsed) {
+        r.fail(path + ".object",
+               "expected an object such as \"0x6064\" or \"0x2000sub1\", got '" + object + "'");
+      }
+      a.object_index = parsed->first;
+      a.object_sub = parsed->second;
+      a.signal = can::canopen_object_name(a.object_index, a.object_sub);
     } else {
-      a.signal = signal;
+      r.only_keys(spec, path, {"signal", "scale", "offset"});
+      const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
+      if (auto dot = signal.find('.'); dot != std::string::npos) {
+        a.message = signal.substr(0, dot);
+        a.signal = signal.substr(dot + 1);
+        if (a.message.empty() || a.signal.empty()) {
+          r.fail(path + ".signal",
+                 "expected \"Signal\" or \"Message.Signal\", got '" + signal + "'");
+        }
+      } else {
+        a.signal = signal;
+      }
     }
     a.scale = r.number_or(spec, path, "scale", 1);
     a.scale_given = spec.contains("scale");
@@ -372,9 +535,45 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
     joints.push_back(std::move(j));
   }
   doc["joints"] = std::move(joints);
-  if (!m.dbc.empty()) doc["can"] = {{"dbc", m.dbc}};
+  if (!m.dbc.empty()) {
+    doc["can"] = {{"dbc", m.dbc}};
+    if (m.sync_cob_id) doc["can"]["sync_cob_id"] = can::hex_text(*m.sync_cob_id, 3);
+  }
+  if (m.canopen) {
+    ojson nodes = ojson::object();
+    for (const can::CanopenNode& n : m.canopen->nodes) {
+      if (!n.eds.empty()) {
+        nodes[std::to_string(n.id)] = {{"eds", n.eds}};
+        continue;
+      }
+      ojson pdos = ojson::array();
+      for (const can::Tpdo& p : n.tpdos) {
+        ojson mapping = ojson::array();
+        for (const can::PdoEntry& e : p.mapping) {
+          mapping.push_back(can::hex_text(static_cast<std::uint32_t>(e.index) << 16 |
+                                              static_cast<std::uint32_t>(e.sub) << 8 | e.bits,
+                                          8));
+        }
+        pdos.push_back({{"cob_id", can::hex_text(p.cob_id, 3)},
+                        {"mapping", std::move(mapping)},
+                        {"transmission_type", p.transmission_type}});
+      }
+      nodes[std::to_string(n.id)] = {{"tpdo", std::move(pdos)}};
+    }
+    doc["can"] = {{"canopen",
+                   {{"sync_cob_id", can::hex_text(m.canopen->sync_cob_id, 3)},
+                    {"heartbeat_timeout_ms", json_number(m.canopen->heartbeat_timeout_ms)},
+                    {"nodes", std::move(nodes)}}}};
+  }
   ojson axes = ojson::object();
   for (const AxisMapping& a : m.axes) {
+    if (a.node != 0) {
+      axes[a.joint] = {{"node", a.node},
+                       {"object", a.signal},
+                       {"scale", json_number(a.scale)},
+                       {"offset", json_number(a.offset)}};
+      continue;
+    }
     axes[a.joint] = {{"signal", a.message.empty() ? a.signal : a.message + "." + a.signal},
                      {"scale", json_number(a.scale)},
                      {"offset", json_number(a.offset)}};

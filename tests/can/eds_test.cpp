@@ -1,5 +1,5 @@
 // The EDS/DCF reader (CiA 306) on drive descriptions laid out the way three vendors write them
-// (examples/canopen/: a CANeds-style EDS, a commissioning tool's DCF with CRLF and lower-case
+// (examples/machines/drives/: a CANeds-style EDS, a commissioning tool's DCF with CRLF and lower-case
 // hex, a configurator's EDS with blanks around '=' and octal numbers), and on broken ones.
 #include "toolpose/can/eds.hpp"
 
@@ -11,7 +11,7 @@ namespace toolpose::can {
 namespace {
 
 EdsFile example(const std::string& name) {
-  return load_eds_file(std::string(TOOLPOSE_SOURCE_DIR) + "/examples/canopen/" + name);
+  return load_eds_file(std::string(TOOLPOSE_SOURCE_DIR) + "/examples/machines/drives/" + name);
 }
 
 std::string error_of(std::string_view text, unsigned node = 1) {

@@ -20,8 +20,9 @@ namespace toolpose::can {
 
 /// One node of the bus: its id and transmit PDOs (from its EDS/DCF, or listed in the machine file).
 struct CanopenNode {
-  unsigned id = 1;  ///< 1–127
-  std::string eds;  ///< the EDS/DCF file the TPDOs came from, empty when listed
+  unsigned id = 1;       ///< 1–127
+  std::string eds;       ///< the EDS/DCF file as the machine file names it, empty when listed
+  std::string eds_path;  ///< that file, resolved against the machine file's folder
   std::vector<Tpdo> tpdos;
 };
 

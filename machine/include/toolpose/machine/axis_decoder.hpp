@@ -32,7 +32,9 @@ inline constexpr std::size_t kMaxSamplesPerFrame = 16;
 
 class AxisDecoder {
  public:
-  /// Resolves every movable joint value of `m` to a DBC signal. Throws machine::InputFileError
+  /// Resolves every movable joint value of `m` to a DBC signal (or, for a CANopen axis, to its
+  /// node's object in the TPDO message that maps it: `db` is then can::pdo_database of the bus).
+  /// Throws machine::InputFileError
   /// naming the machine file and `axes.NAME` when a value has no mapping, the signal is unknown
   /// (the message lists the closest names), a bare signal name is ambiguous, two joints are
   /// bound to one signal, or the signal's unit is another length or angle unit than the joint's
@@ -73,6 +75,7 @@ class AxisDecoder {
     int axis;
     const can::Signal* signal;
     double scale;
+    double scale_divisor;  // can::exact_divisor(scale): 123456 · 0.0001 as 12.3456
     double offset;
   };
   struct Entry {
@@ -91,8 +94,11 @@ class AxisDecoder {
 /// A machine together with its DBC, as the tools and the service load them.
 struct MachineSetup {
   std::shared_ptr<const Machine> machine;
+  /// The DBC; for a CANopen machine, its nodes' TPDOs laid out as one (can::pdo_database).
   std::shared_ptr<const can::Database> dbc;
-  std::string dbc_name;  ///< the DBC file, or "<embedded mill-turn.dbc>"
+  std::string dbc_name;  ///< the DBC file, "<embedded mill-turn.dbc>", or "<CANopen TPDOs>"
+  /// A CANopen machine's bus with every node's TPDOs (read from its EDS/DCF); null otherwise.
+  std::shared_ptr<const can::CanopenBus> canopen;
   /// The machine's axes resolved against the DBC (load_setup makes it; null in setups that
   /// tests assemble by hand, where PosePipeline resolves them itself).
   std::shared_ptr<const AxisDecoder> decoder;
@@ -106,8 +112,9 @@ struct MachineSetup {
 std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup);
 
 /// The machine of `machine_path` (embedded default when empty) and its DBC: `dbc_override` when
-/// given, else the machine's `can.dbc`, else — for the embedded machine — the embedded layout.
-/// Throws machine::InputFileError or can::DbcError.
+/// given, else the machine's `can.dbc`, else — for the embedded machine — the embedded layout;
+/// for a CANopen machine, its nodes' EDS/DCF files are read and the TPDOs laid out. Throws
+/// machine::InputFileError, can::DbcError or can::EdsError.
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override = {});
 
 }  // namespace toolpose::machine

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/kinematics/dh.hpp"
 #include "toolpose/kinematics/tree.hpp"
 
@@ -53,11 +54,15 @@ struct JointValue {
   std::optional<Limits> limits;
 };
 
-/// An axis fed from CAN: joint value = scale · signal + offset.
+/// An axis fed from CAN: joint value = scale · signal + offset. The signal is a DBC signal, or
+/// on a CANopen bus a node's object (docs/interface.md, "CANopen drives").
 struct AxisMapping {
   std::string joint;    ///< a JointValue name
   std::string message;  ///< empty when the file gave only the signal name
-  std::string signal;
+  std::string signal;   ///< for a CANopen axis: the object's name, "0x6064"
+  unsigned node = 0;    ///< a CANopen node id, 0 for DBC signals
+  std::uint16_t object_index = 0;
+  std::uint8_t object_sub = 0;
   double scale = 1;
   double offset = 0;
   bool scale_given = false;  ///< the file gave `scale` (then the DBC unit is not checked)
@@ -75,6 +80,12 @@ struct Machine {
   std::string dbc;                 ///< `can.dbc` as written in the file (empty if none)
   std::string dbc_path;            ///< resolved against the machine file's folder
   std::vector<AxisMapping> axes;   ///< in file order
+  /// `can.canopen`: the bus's nodes (TPDOs listed in the file, or to be read from `eds`, whose
+  /// path is resolved against the machine file's folder; load_setup reads them).
+  std::optional<can::CanopenBus> canopen;
+  /// `can.sync_cob_id` of a DBC machine, or the CANopen bus's: the SYNC that opens a sampling
+  /// period (docs/interface.md, "Poses formed on SYNC").
+  std::optional<std::uint32_t> sync_cob_id;
   /// The file has no `can`: its axes are on the default layout extended to every movable value
   /// (default_layout_dbc; docs/interface.md, "Every machine runs on CAN").
   bool default_layout = false;

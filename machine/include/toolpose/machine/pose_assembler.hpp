@@ -7,13 +7,25 @@
 ///   first report of the open cycle (silent axes keep their last value). An axis that reports a
 ///   second time in an open cycle belongs to the next cycle, so the open one is formed first.
 ///   At the end of the input the open cycle is formed.
+///   Phase lock: once the axes' report interval is known (the median of their last intervals, the
+///   bus's cycle period), a silence of more than half that period between two axis frames is the
+///   boundary between two bursts, and closes the open cycle too. So a capture that starts in the
+///   middle of a burst is back in phase from its second full cycle on (docs/interface.md, "Phase
+///   lock"), and a pose never mixes two bursts once the period is known.
+/// - sync: a SYNC frame (sync()) opens sampling period k; samples that follow carry values sampled
+///   at that SYNC, and get its time. The pose of period k is formed when every axis has reported
+///   in it, or else when SYNC k+1 arrives (counted incomplete; silent axes keep their last value;
+///   a period in which no axis reported forms no pose). Until the first SYNC, poses are formed as
+///   in cycle mode. The cycle timeout does not apply once SYNC is seen.
 /// - frame: a pose on every frame that updates an axis.
 /// No pose exists until every axis has been seen. Time is the frames' own (recorded or kernel)
 /// time: nothing here reads a clock, so replay and tests are deterministic. A frame without time
 /// (can::kNoTimestamp, from a capture that printed none) never times a cycle out; a pose with
 /// such a sample has no time or skew (both kNoTimestamp) unless its other samples give one.
 
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -23,7 +35,7 @@
 
 namespace toolpose::machine {
 
-enum class PoseOn { cycle, frame };
+enum class PoseOn { cycle, frame, sync };
 
 struct AssemblerOptions {
   PoseOn pose_on = PoseOn::cycle;
@@ -66,19 +78,48 @@ class PoseAssembler {
   /// The frame time at which the open cycle times out; nullopt when no cycle is open, poses are
   /// formed per frame, or the cycle has no time.
   std::optional<std::int64_t> cycle_deadline_ns() const {
-    if (options_.pose_on != PoseOn::cycle || !cycle_open_ || cycle_start_ns_ == can::kNoTimestamp) {
+    if (options_.pose_on == PoseOn::frame || in_period() || !cycle_open_ ||
+        cycle_start_ns_ == can::kNoTimestamp) {
       return std::nullopt;
     }
     return cycle_start_ns_ + options_.cycle_timeout_ns;
   }
 
+  /// A SYNC frame at `t_ns` (sync mode; ignored otherwise): forms the open period's pose if it
+  /// has not been formed, and opens the next period.
+  template <class OnPose>
+  void sync(std::int64_t t_ns, OnPose&& on_pose);
+
   std::span<const AxisState> axes() const { return axes_; }
   bool all_seen() const { return seen_count_ == axes_.size(); }
   std::uint64_t poses() const { return sequence_; }
 
+  /// Sync mode: SYNC frames seen, periods that ended with a pose or without one, and of those
+  /// the incomplete ones (formed at the next SYNC or the end of input, or with no report at all).
+  struct SyncCounts {
+    std::uint64_t syncs = 0;
+    std::uint64_t periods = 0;
+    std::uint64_t incomplete = 0;
+  };
+  const SyncCounts& sync_counts() const { return sync_counts_; }
+  /// The cycle period phase lock has learnt (ns), 0 while unknown.
+  std::int64_t learnt_period_ns() const { return period_ns_; }
+
  private:
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
   void close_cycle();
+  // Cycle mode: notes the report times of a frame's samples and says whether the silence before
+  // it closes the open cycle (phase lock).
+  bool burst_boundary(std::int64_t t_ns, std::span<const AxisSample> samples);
+  bool in_period() const {
+    return options_.pose_on == PoseOn::sync && period_ns_start_ != kNoPeriod;
+  }
+  void end_period(bool complete) {
+    ++sync_counts_.periods;
+    if (!complete) ++sync_counts_.incomplete;
+    period_formed_ = true;
+  }
+  static constexpr std::int64_t kNoPeriod = std::numeric_limits<std::int64_t>::max();
   // The cycle timeout has passed at t_ns (never for a frame or a cycle without time).
   bool timed_out(std::int64_t t_ns) const {
     return t_ns != can::kNoTimestamp && cycle_start_ns_ != can::kNoTimestamp &&
@@ -94,16 +135,33 @@ class PoseAssembler {
   bool cycle_open_ = false;
   std::int64_t cycle_start_ns_ = 0;
   std::uint64_t sequence_ = 0;
+  // Phase lock: per axis the last report time; the last intervals between reports of one axis.
+  std::vector<std::int64_t> last_report_ns_;
+  std::int64_t last_sample_ns_ = can::kNoTimestamp;
+  std::array<std::int64_t, 8> intervals_{};
+  std::size_t interval_count_ = 0;
+  std::int64_t period_ns_ = 0;
+  // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
+  // pose has been formed.
+  std::int64_t period_ns_start_ = kNoPeriod;
+  bool period_formed_ = true;
+  SyncCounts sync_counts_;
 };
 
 template <class OnPose>
 void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> samples,
                               OnPose&& on_pose) {
   FormedPose p;
-  if (options_.pose_on == PoseOn::cycle && cycle_open_) {
-    bool repeat = timed_out(t_ns);
-    for (const AxisSample& s : samples) repeat = repeat || reported_[s.axis];
-    if (repeat && form(p)) on_pose(static_cast<const FormedPose&>(p));
+  const bool period = in_period();
+  if (period) {
+    t_ns = period_ns_start_;  // sampled at the SYNC
+  } else if (options_.pose_on != PoseOn::frame) {
+    const bool boundary = burst_boundary(t_ns, samples);
+    if (cycle_open_) {
+      bool repeat = boundary || timed_out(t_ns);
+      for (const AxisSample& s : samples) repeat = repeat || reported_[s.axis];
+      if (repeat && form(p)) on_pose(static_cast<const FormedPose&>(p));
+    }
   }
   for (const AxisSample& s : samples) {
     AxisState& a = axes_[s.axis];
@@ -121,6 +179,18 @@ void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> sam
     }
   }
   if (samples.empty()) return;
+  if (period) {
+    // A value after the period's pose (a second PDO of one axis) only updates the state.
+    if (!period_formed_ && reported_count_ == axes_.size()) {
+      std::fill(reported_.begin(), reported_.end(), 0);
+      reported_count_ = 0;
+      if (all_seen()) {
+        end_period(true);
+        if (form(p)) on_pose(static_cast<const FormedPose&>(p));
+      }
+    }
+    return;
+  }
   if (!cycle_open_) {
     cycle_open_ = true;
     cycle_start_ns_ = t_ns;
@@ -131,9 +201,27 @@ void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> sam
 }
 
 template <class OnPose>
+void PoseAssembler::sync(std::int64_t t_ns, OnPose&& on_pose) {
+  if (options_.pose_on != PoseOn::sync) return;
+  ++sync_counts_.syncs;
+  FormedPose p;
+  if (period_ns_start_ != kNoPeriod && !period_formed_) {
+    const bool any = reported_count_ > 0;
+    end_period(false);
+    if (any && form(p)) on_pose(static_cast<const FormedPose&>(p));
+  } else if (period_ns_start_ == kNoPeriod && cycle_open_ && form(p)) {
+    on_pose(static_cast<const FormedPose&>(p));  // the cycle before the first SYNC
+  }
+  close_cycle();
+  period_ns_start_ = t_ns;
+  period_formed_ = false;
+}
+
+template <class OnPose>
 void PoseAssembler::advance_to(std::int64_t t_ns, OnPose&& on_pose) {
   FormedPose p;
-  if (options_.pose_on == PoseOn::cycle && cycle_open_ && timed_out(t_ns) && form(p)) {
+  if (options_.pose_on != PoseOn::frame && !in_period() && cycle_open_ && timed_out(t_ns) &&
+      form(p)) {
     on_pose(static_cast<const FormedPose&>(p));
   }
 }
@@ -141,7 +229,15 @@ void PoseAssembler::advance_to(std::int64_t t_ns, OnPose&& on_pose) {
 template <class OnPose>
 void PoseAssembler::finish(OnPose&& on_pose) {
   FormedPose p;
-  if (options_.pose_on == PoseOn::cycle && cycle_open_ && form(p)) {
+  if (in_period()) {
+    if (!period_formed_) {
+      const bool any = reported_count_ > 0;
+      end_period(false);
+      if (any && form(p)) on_pose(static_cast<const FormedPose&>(p));
+    }
+    return;
+  }
+  if (options_.pose_on != PoseOn::frame && cycle_open_ && form(p)) {
     on_pose(static_cast<const FormedPose&>(p));
   }
 }
