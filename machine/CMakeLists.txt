@@ -1,6 +1,7 @@
 # toolpose::machine — the machine model: machine files, the embedded default, poses.
 toolpose_library(machine
   src/axis_decoder.cpp
+  src/drive_monitor.cpp
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp

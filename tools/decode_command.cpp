@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "input.hpp"
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/can/decode.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
@@ -25,7 +26,10 @@ void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
                "signals and every warning; no FILE");
 }
 
-void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::Message* m) {
+namespace {
+
+// The fields every decoded frame starts with, up to "extended" (and "remote", "error_frame").
+void append_frame_head(std::string& out, const can::CanFrame& f) {
   out += "{\"timestamp_ns\":";
   can::append_json_timestamp(out, f.timestamp_ns);
   out += ",\"time\":";
@@ -36,6 +40,12 @@ void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::M
   out += f.extended ? ",\"extended\":true" : ",\"extended\":false";
   if (f.remote) out += ",\"remote\":true";
   if (f.error) out += ",\"error_frame\":true";
+}
+
+}  // namespace
+
+void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::Message* m) {
+  append_frame_head(out, f);
   out += ",\"message\":";
   if (m) {
     append_string(out, m->name);
@@ -71,6 +81,93 @@ void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::M
 }
 
 namespace {
+
+// A CANopen machine's frame (docs/interface.md, "What the interfaces show"): the protocol frames
+// by their kind, the PDOs with their node and objects as integers; false for other frames.
+bool append_canopen_frame(std::string& out, const can::CanFrame& f, const can::CanopenBus& bus,
+                          const can::Database& pdos) {
+  const can::CanopenFrame c = can::classify_canopen(f, bus.sync_cob_id);
+  const auto p = f.payload();
+  auto head = [&](const char* message, long node) {
+    append_frame_head(out, f);
+    out += ",\"message\":\"";
+    out += message;
+    out += "\",\"node\":";
+    out += node < 0 ? "null" : std::to_string(node);
+    out += ",\"signals\":{";
+  };
+  auto bad_length = [&](const char* what, const char* needs) {
+    out += "},\"error\":\"" + std::string(what) + " frame has " + std::to_string(p.size()) +
+           " bytes, CiA 301 needs " + needs + "\"}\n";
+  };
+  switch (c.kind) {
+    case can::CanopenKind::sync:
+      head("SYNC", -1);
+      if (p.size() == 1) out += "\"counter\":" + std::to_string(p[0]);
+      if (p.size() > 1) return bad_length("SYNC", "0 or 1"), true;
+      out += "}}\n";
+      return true;
+    case can::CanopenKind::nmt: {
+      const auto cmd = can::decode_nmt(p);
+      head("NMT", cmd ? static_cast<long>(cmd->node) : -1);
+      if (!cmd) return bad_length("NMT", "2"), true;
+      out += "\"command\":";
+      append_string(out, cmd->name());
+      out += "}}\n";
+      return true;
+    }
+    case can::CanopenKind::heartbeat:
+      head("HEARTBEAT", c.node);
+      if (p.size() != 1) return bad_length("HEARTBEAT", "1"), true;
+      out += "\"state\":\"";
+      out += can::nmt_state_name(can::nmt_state_of(p[0]));
+      out += "\"}}\n";
+      return true;
+    case can::CanopenKind::emcy: {
+      const auto e = can::decode_emcy(p);
+      head("EMCY", c.node);
+      if (!e) return bad_length("EMCY", "8"), true;
+      out += "\"error_code\":\"" + can::hex_text(e->code, 4) + "\",\"error_register\":\"" +
+             can::hex_text(e->error_register, 2) + "\",\"vendor\":\"";
+      for (std::uint8_t b : e->vendor) out += can::hex_text(b, 2).substr(2);
+      out += e->code == 0 ? "\",\"reset\":true}}\n" : "\"}}\n";
+      return true;
+    }
+    case can::CanopenKind::sdo:
+    case can::CanopenKind::other:
+      break;
+  }
+  const can::Message* m = f.error || f.remote ? nullptr : pdos.find_message(f.id, f.extended);
+  if (!m) return false;
+  head(m->name.c_str(), can::pdo_node(*m));
+  bool first = true;
+  bool too_short = false;
+  for (const can::Signal& s : m->signals) {
+    can::SignalValue v;
+    const can::DecodeStatus st = can::decode_signal(*m, s, p, v);
+    if (st == can::DecodeStatus::too_short) too_short = true;
+    if (st != can::DecodeStatus::ok) continue;
+    if (!first) out += ',';
+    first = false;
+    append_string(out, s.name);
+    out += ':';
+    if (s.value_type == can::ValueType::signed_integer ||
+        s.value_type == can::ValueType::unsigned_integer) {
+      out += s.value_type == can::ValueType::signed_integer
+                 ? std::to_string(can::raw_as_integer(s, v.raw))
+                 : std::to_string(v.raw);
+    } else {
+      append_number(out, v.value);
+    }
+  }
+  out += '}';
+  if (too_short) {
+    out += ",\"error\":\"frame has " + std::to_string(f.length) + " bytes, " +
+           can::message_label(*m) + " maps " + std::to_string(m->size) + "\"";
+  }
+  out += "}\n";
+  return true;
+}
 
 // decode --check: {"dbc", "messages", "signals", "warnings": [...]} (machine warnings included).
 Exit run_check(const DecodeOptions& o, const Io& io) {
@@ -112,12 +209,14 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
   }
   if (o.file.empty()) throw UsageError("decode: FILE is required (or --check)");
   std::shared_ptr<const can::Database> db;
+  std::shared_ptr<const can::CanopenBus> bus;
   if (!o.dbc_path.empty()) {
     db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
   } else {
     const machine::MachineSetup setup = machine::load_setup(o.machine_path);
     print_warnings(setup.warnings, io.err);
     db = setup.dbc;
+    bus = setup.canopen;
   }
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), false);
@@ -126,7 +225,14 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
     read_frames(
         file, report,
         [&](const can::CanFrame& f) {
-          const can::Message* m = f.error ? nullptr : db->find_message(f.id, f.extended);
+          if (bus && append_canopen_frame(out, f, *bus, *db)) {
+            if (out.size() > (1u << 20)) {
+              io.out << out;
+              out.clear();
+            }
+            return;
+          }
+          const can::Message* m = f.error || bus ? nullptr : db->find_message(f.id, f.extended);
           if (!m && !o.all) return;
           if (f.remote && !o.all) return;
           append_decoded_frame(out, f, m);

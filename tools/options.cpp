@@ -6,10 +6,11 @@ namespace toolpose::tools {
 
 void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle_timeout_ms) {
   cmd.add_option("--pose-on", pose_on,
-                 "cycle: a pose per sampling cycle (every axis reported again, or the cycle "
-                 "timed out); frame: a pose on every frame that updates an axis")
-      ->check(CLI::IsMember({"cycle", "frame"}))
-      ->capture_default_str();
+                 "cycle: a pose per sampling cycle (every axis reported again, the bus fell "
+                 "silent between bursts, or the cycle timed out); frame: a pose on every frame "
+                 "that updates an axis; sync: a pose per SYNC period. Default: sync for CANopen "
+                 "machines, else cycle")
+      ->check(CLI::IsMember({"cycle", "frame", "sync"}));
   cmd.add_option(
          "--cycle-timeout", cycle_timeout_ms,
          "Frame time (ms) after which an open cycle is formed with silent axes' last values")
@@ -20,6 +21,15 @@ machine::PipelineOptions pipeline_options_from(const std::string& pose_on, doubl
                                                const std::string& euler_order) {
   try {
     return machine::make_pipeline_options(pose_on, cycle_timeout_ms, euler_order);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+}
+
+machine::PosePipeline make_pipeline(const machine::MachineSetup& setup,
+                                    const machine::PipelineOptions& options) {
+  try {
+    return machine::PosePipeline(setup, options);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }

@@ -13,6 +13,11 @@ namespace toolpose::tools {
 /// Adds --pose-on cycle|frame and --cycle-timeout MS.
 void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle_timeout_ms);
 
+/// The pipeline of a machine; throws UsageError for options the machine cannot take
+/// (--pose-on sync without a SYNC COB-ID).
+machine::PosePipeline make_pipeline(const machine::MachineSetup& setup,
+                                    const machine::PipelineOptions& options);
+
 /// The pipeline options; throws UsageError for a bad Euler order or timeout.
 machine::PipelineOptions pipeline_options_from(const std::string& pose_on, double cycle_timeout_ms,
                                                const std::string& euler_order);

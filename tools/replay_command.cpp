@@ -8,6 +8,7 @@
 
 #include "input.hpp"
 #include "options.hpp"
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 
@@ -97,7 +98,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
       pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
   const machine::MachineSetup setup = machine::load_setup(o.machine_path);
   print_warnings(setup.warnings, io.err);
-  machine::PosePipeline pipeline(setup, pipeline_options);
+  machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);
   Output out(io.out);
@@ -171,6 +172,17 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"unmapped_frames\":" + std::to_string(fc.unmapped);
     s += ",\"decode_errors\":" + std::to_string(fc.decode_errors);
     s += ",\"poses\":" + std::to_string(fc.poses);
+    if (m.sync_cob_id) {
+      const auto& sc = pipeline.assembler().sync_counts();
+      s += ",\"sync_frames\":" + std::to_string(fc.sync_frames);
+      s += ",\"periods\":" + std::to_string(sc.periods);
+      s += ",\"periods_incomplete\":" + std::to_string(sc.incomplete);
+    }
+    if (const machine::DriveMonitor* drives = pipeline.drives()) {
+      s += ",\"emcy_frames\":" + std::to_string(drives->counters().emcy_frames);
+      s += ",\"heartbeat_frames\":" + std::to_string(drives->counters().heartbeat_frames);
+      s += ",\"nmt_frames\":" + std::to_string(drives->counters().nmt_frames);
+    }
     s += ",\"first_time\":";
     append_time_or_null(s, have_frames, first_time);
     s += ",\"last_time\":";
@@ -184,11 +196,12 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"decode_errors_by_message\":{";
     bool first = true;
     auto by_name = fc.decode_errors_by_message;
-    std::sort(by_name.begin(), by_name.end(),
-              [](const auto& a, const auto& b) { return a.message->name < b.message->name; });
+    std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) {
+      return message_label(*a.message) < message_label(*b.message);
+    });
     for (const auto& [message, count] : by_name) {
       if (count == 0) continue;
-      const std::string& name = message->name;
+      const std::string name = message_label(*message);
       if (!first) s += ',';
       first = false;
       machine::append_string(s, name);

@@ -15,7 +15,7 @@ struct ReplayOptions {
   std::string machine_path;
   std::string format = "jsonl";
   bool strict = false;
-  std::string pose_on = "cycle";
+  std::string pose_on;  ///< empty: the machine's default
   double cycle_timeout_ms = 20;
   std::string euler_order = "ZYX";
   bool progress = true;  ///< a progress bar on stderr when it is a terminal and the file is large

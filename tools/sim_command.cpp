@@ -4,10 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <ostream>
 #include <thread>
 
 #include "toolpose/can/candump.hpp"
+#include "toolpose/can/canopen.hpp"
 #include "toolpose/can/decode.hpp"
 #include "toolpose/can/socketcan.hpp"
 #include "toolpose/kinematics/angles.hpp"
@@ -58,6 +61,12 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
   cmd.add_option("--x", p.turn_x_mm, "turn: X at the start (mm)")->capture_default_str();
   cmd.add_option("--feed", p.feed_mm_per_rev, "turn: X change per revolution (mm)")
       ->capture_default_str();
+  cmd.add_option("--fault", o.faults,
+                 "CANopen machines, AXIS@SECONDS: that axis's drive sends an EMCY (0x7305) and "
+                 "goes to fault at that time (repeatable)");
+  cmd.add_option("--silence", o.silences,
+                 "CANopen machines, AXIS@SECONDS: that axis's drive stops sending (heartbeat and "
+                 "PDOs) at that time (repeatable)");
 }
 
 namespace {
@@ -72,7 +81,57 @@ struct Channel {
 struct Message {
   const can::Message* message;
   std::vector<Channel> channels;
+  std::size_t node = 0;                     // CANopen: index into the bus's nodes
+  const can::Signal* statusword = nullptr;  // CANopen: 0x6041, when this PDO maps it
 };
+
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+// "X@1.5" → per node of the axis X, the time (ns after the start) of the event.
+void parse_node_events(const std::vector<std::string>& specs, const char* option,
+                       const machine::MachineSetup& setup, std::vector<std::int64_t>& at_ns) {
+  for (const std::string& spec : specs) {
+    const auto sign = spec.rfind('@');
+    if (!setup.canopen) {
+      throw UsageError(std::string(option) + ": needs a CANopen machine (can.canopen)");
+    }
+    const std::string axis = spec.substr(0, sign == std::string::npos ? spec.size() : sign);
+    double seconds = -1;
+    if (sign != std::string::npos) {
+      try {
+        std::size_t used = 0;
+        seconds = std::stod(spec.substr(sign + 1), &used);
+        if (used != spec.size() - sign - 1) seconds = -1;
+      } catch (const std::exception&) {
+        seconds = -1;
+      }
+    }
+    if (!(seconds >= 0) || seconds > 1e7) {
+      throw UsageError(std::string(option) + ": expected AXIS@SECONDS, got '" + spec + "'");
+    }
+    const auto mapping =
+        std::find_if(setup.machine->axes.begin(), setup.machine->axes.end(),
+                     [&](const machine::AxisMapping& a) { return a.joint == axis; });
+    if (mapping == setup.machine->axes.end() || mapping->node == 0) {
+      throw UsageError(std::string(option) + ": no CANopen axis '" + axis + "'");
+    }
+    for (std::size_t k = 0; k < setup.canopen->nodes.size(); ++k) {
+      if (setup.canopen->nodes[k].id == mapping->node) {
+        at_ns[k] = std::min(at_ns[k], static_cast<std::int64_t>(std::llround(seconds * 1e9)));
+      }
+    }
+  }
+}
+
+// The synchronous TPDO of `message`'s node with its COB-ID, or nullptr.
+const can::Tpdo* tpdo_of(const can::CanopenBus& bus, const can::Message& message) {
+  const can::CanopenNode* node = bus.find_node(can::pdo_node(message));
+  if (!node) return nullptr;
+  for (const can::Tpdo& p : node->tpdos) {
+    if (p.cob_id == message.id && p.extended == message.extended) return &p;
+  }
+  return nullptr;
+}
 
 // The machine's geometry for the IK, checked against its own forward kinematics.
 kin::MillTurnGeometry geometry_of(const machine::Machine& m, int x, int y, int z, int c) {
@@ -165,8 +224,34 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
     if (it == messages.end()) it = messages.insert(messages.end(), {b.message, {}});
     it->channels.push_back({static_cast<int>(v), b.signal, b.scale, b.offset});
   }
+  const can::CanopenBus* bus = setup.canopen.get();
+  std::vector<std::int64_t> fault_ns(bus ? bus->nodes.size() : 0, kNever);
+  std::vector<std::int64_t> silence_ns = fault_ns;
+  parse_node_events(o.faults, "--fault", setup, fault_ns);
+  parse_node_events(o.silences, "--silence", setup, silence_ns);
+  if (bus) {
+    // Every synchronous TPDO goes on the bus, those without an axis too (the statusword).
+    for (const can::Message& pdo : setup.dbc->messages) {
+      const can::Tpdo* tpdo = tpdo_of(*bus, pdo);
+      if (!tpdo || !tpdo->synchronous()) continue;
+      auto it = std::find_if(messages.begin(), messages.end(),
+                             [&](const Message& e) { return e.message == &pdo; });
+      if (it == messages.end()) it = messages.insert(messages.end(), {&pdo, {}});
+      for (std::size_t k = 0; k < bus->nodes.size(); ++k) {
+        if (bus->nodes[k].id == can::pdo_node(pdo)) it->node = k;
+      }
+      it->statusword = pdo.find_signal("0x6041");
+    }
+    messages.erase(std::remove_if(messages.begin(), messages.end(),
+                                  [&](const Message& e) {
+                                    const can::Tpdo* t = tpdo_of(*bus, *e.message);
+                                    return !t || !t->synchronous();
+                                  }),
+                   messages.end());
+  }
   std::sort(messages.begin(), messages.end(),
             [](const Message& a, const Message& b) { return a.message->id < b.message->id; });
+  const std::optional<std::uint32_t> sync_id = setup.machine->sync_cob_id;
 
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
   const auto cycles = static_cast<std::int64_t>(std::floor(o.duration_s * o.rate_hz + 1e-9)) + 1;
@@ -176,9 +261,41 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   const auto start_ns = static_cast<std::int64_t>(std::llround(o.start_s * 1e9));
 
   std::vector<double> values(m.values.size(), 0.0);
+  std::vector<double> held(m.values.size(), 0.0);  // a faulted drive's axis stays put
   double previous_c = 0;
   can::CanFrame f;
   f.set_interface(o.interface);
+  auto protocol = [&](std::uint32_t id, std::int64_t t_ns, std::initializer_list<std::uint8_t> d) {
+    can::CanFrame p;
+    p.set_interface(o.interface);
+    p.id = id;
+    p.length = static_cast<std::uint8_t>(d.size());
+    std::copy(d.begin(), d.end(), p.data.begin());
+    p.timestamp_ns = t_ns;
+    return p;
+  };
+  // Frames of one cycle other than the PDOs (heartbeats, EMCY), in time order with them.
+  std::vector<can::CanFrame> pending;
+  auto emit_until = [&](std::int64_t t_ns) {
+    std::stable_sort(pending.begin(), pending.end(),
+                     [](const can::CanFrame& a, const can::CanFrame& b) {
+                       return a.timestamp_ns < b.timestamp_ns;
+                     });
+    std::size_t n = 0;
+    for (; n < pending.size() && pending[n].timestamp_ns < t_ns; ++n) on_frame(pending[n]);
+    pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(n));
+  };
+  constexpr std::int64_t kHeartbeatNs = 100'000'000;
+  std::int64_t next_heartbeat = 0;  // relative to the start
+  std::vector<bool> faulted(fault_ns.size(), false);
+  if (bus) {
+    // Power-up: each node's boot-up message, then the master starts them all.
+    for (std::size_t n = 0; n < bus->nodes.size(); ++n) {
+      on_frame(protocol(0x700 + bus->nodes[n].id,
+                        start_ns - 2'000'000 + static_cast<std::int64_t>(n) * 20'000, {0x00}));
+    }
+    on_frame(protocol(0x000, start_ns - 1'000'000, {0x01, 0x00}));
+  }
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
     if (sweep) {
@@ -191,8 +308,35 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
       values[c] = a.c_deg;
       if (z >= 0) values[z] = 0;
     }
+    const std::int64_t cycle_ns = k * period_ns;
+    if (bus) {
+      for (; next_heartbeat < cycle_ns + period_ns; next_heartbeat += kHeartbeatNs) {
+        for (std::size_t n = 0; n < bus->nodes.size(); ++n) {
+          const std::int64_t beat_ns =
+              next_heartbeat + period_ns / 2 + static_cast<std::int64_t>(n) * 20'000;
+          if (beat_ns < silence_ns[n] && next_heartbeat >= cycle_ns) {
+            pending.push_back(protocol(0x700 + bus->nodes[n].id, start_ns + beat_ns, {0x05}));
+          }
+        }
+      }
+    }
+    for (std::size_t n = 0; n < faulted.size(); ++n) {
+      if (!faulted[n] && fault_ns[n] <= cycle_ns) {
+        faulted[n] = true;  // EMCY 0x7305 (incremental sensor 1 fault), error register: generic
+        pending.push_back(protocol(0x080 + bus->nodes[n].id, start_ns + fault_ns[n],
+                                   {0x05, 0x73, 0x01, 0, 0, 0, 0, 0}));
+        for (const Message& msg : messages) {
+          if (msg.node != n) continue;
+          for (const Channel& ch : msg.channels)
+            held[static_cast<std::size_t>(ch.value)] = values[static_cast<std::size_t>(ch.value)];
+        }
+      }
+    }
+    emit_until(start_ns + cycle_ns);
+    if (sync_id) on_frame(protocol(*sync_id, start_ns + cycle_ns, {}));
     for (std::size_t n = 0; n < messages.size(); ++n) {
       const can::Message& msg = *messages[n].message;
+      if (bus && silence_ns[messages[n].node] <= cycle_ns) continue;
       f.id = msg.id;
       f.extended = msg.extended;
       f.fd = msg.size > 8;
@@ -204,14 +348,24 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
             can::insert_raw(s, static_cast<std::uint64_t>(vd.value), f.data);
         }
       }
+      const bool fault = bus && faulted[messages[n].node];
+      if (const can::Signal* sw = messages[n].statusword) {
+        const auto state = fault ? can::Cia402State::fault : can::Cia402State::operation_enabled;
+        can::insert_raw(*sw, can::cia402_statusword(state), f.data);
+      }
       for (const Channel& ch : messages[n].channels) {
-        const double physical = (values[ch.value] - ch.offset) / ch.scale;
+        const double v = fault ? held[static_cast<std::size_t>(ch.value)] : values[ch.value];
+        const double physical = (v - ch.offset) / ch.scale;
         can::insert_raw(*ch.signal, can::raw_from_physical(*ch.signal, physical), f.data);
       }
-      f.timestamp_ns = start_ns + k * period_ns + static_cast<std::int64_t>(n) * gap_ns;
+      // After a SYNC the PDOs follow it; without one the first message opens the cycle.
+      f.timestamp_ns =
+          start_ns + cycle_ns + static_cast<std::int64_t>(n + (sync_id ? 1 : 0)) * gap_ns;
+      emit_until(f.timestamp_ns);
       on_frame(f);
     }
   }
+  emit_until(kNever);
 }
 
 Exit run_sim(const SimOptions& o, const Io& io) {

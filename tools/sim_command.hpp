@@ -1,10 +1,13 @@
 #pragma once
 /// `toolpose sim PROGRAM [options] (--out FILE | --can IFACE)` — CAN traffic of a machining
-/// program on the machine's layout: a candump log, or live at real time.
+/// program on the machine's layout: a candump log, or live at real time. On a CANopen machine
+/// the traffic of its bus: SYNC, the synchronous TPDOs, heartbeats (docs/interface.md, "What the
+/// interfaces show").
 
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <CLI/App.hpp>
 
@@ -25,6 +28,12 @@ struct SimOptions {
   std::string out_path;
   std::string can_interface;
   ProgramParams params;
+  /// CANopen machines: "AXIS@SECONDS" — that axis's drive sends EMCY 0x7305 and goes to fault
+  /// (its position stays where it was).
+  std::vector<std::string> faults;
+  /// CANopen machines: "AXIS@SECONDS" — that axis's drive falls silent (no heartbeat, no PDOs),
+  /// as a node that lost power or went bus-off.
+  std::vector<std::string> silences;
 };
 
 void add_sim_options(CLI::App& cmd, SimOptions& options);

@@ -103,6 +103,11 @@ unsigned pdo_node(const Message& message) {
   return static_cast<unsigned>(std::stoul(it->second));
 }
 
+std::string message_label(const Message& message) {
+  const unsigned node = pdo_node(message);
+  return node ? "node" + std::to_string(node) + "." + message.name : message.name;
+}
+
 CanopenFrame classify_canopen(const CanFrame& frame, std::uint32_t sync_cob_id) {
   CanopenFrame c;
   if (frame.error || frame.extended) return c;

@@ -101,6 +101,13 @@ void append_integer(std::string& out, std::int64_t v) {
 }
 
 // One of the fixed keys of the pose object (plain ASCII, nothing to escape).
+// "0x0637": `digits` upper-case hex digits, written without allocating.
+void append_hex(std::string& out, unsigned v, int digits) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  out += "0x";
+  for (int k = digits - 1; k >= 0; --k) out += kHex[(v >> (4 * k)) & 0xF];
+}
+
 void append_key(std::string& out, std::string_view key) {
   out += '"';
   out += key;
@@ -209,10 +216,58 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
     out += s.stale ? "true" : "false";
     out += ",\"within_limits\":";
     out += pose.values_in_limits[i] ? "true" : "false";
+    if (info.drive_layout && info.drive_layout->node_of_value[i] >= 0) {
+      const auto k = static_cast<std::size_t>(info.drive_layout->node_of_value[i]);
+      out += ",\"drive\":";
+      append_drive_json(out, info.drive_layout->node_ids[k], info.drives[k], info.time_ns);
+    }
     out += '}';
   }
   out += "},\"valid\":";
   out += valid ? "true" : "false";
+  out += '}';
+}
+
+void apply_heartbeat_loss(LivePoseInfo& info) {
+  if (!info.drive_layout) return;
+  for (std::size_t i = 0; i < info.samples.size(); ++i) {
+    const int k = info.drive_layout->node_of_value[i];
+    if (k >= 0 && info.drives[static_cast<std::size_t>(k)].heartbeat_lost(
+                      info.time_ns, info.drive_layout->heartbeat_timeout_ms)) {
+      info.samples[i].stale = true;
+    }
+  }
+}
+
+void append_drive_json(std::string& out, unsigned node, const DriveSample& d, std::int64_t now_ns) {
+  out += "{\"node\":";
+  append_integer(out, node);
+  out += ",\"nmt\":\"";
+  out += can::nmt_state_name(d.nmt);
+  out += "\",\"heartbeat_age_ms\":";
+  append_number(out, d.heartbeat_age_ms(now_ns));
+  out += ",\"state\":";
+  if (d.has_statusword) {
+    out += '"';
+    out += can::cia402_state_name(can::cia402_state(d.statusword));
+    out += "\",\"statusword\":\"";
+    append_hex(out, d.statusword, 4);
+    out += '"';
+  } else {
+    out += "null,\"statusword\":null";
+  }
+  out += ",\"emcy\":";
+  if (d.emcy_active) {
+    out += "{\"code\":\"";
+    append_hex(out, d.emcy_code, 4);
+    out += "\",\"register\":\"";
+    append_hex(out, d.emcy_register, 2);
+    out += "\",\"time\":";
+    can::append_json_time(out, d.emcy_time_ns);
+    out += '}';
+  } else {
+    out += "null";
+  }
   out += '}';
 }
 

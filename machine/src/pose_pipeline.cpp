@@ -1,5 +1,6 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -11,9 +12,13 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
   PipelineOptions p;
   if (pose_on == "frame") {
     p.assembler.pose_on = PoseOn::frame;
+  } else if (pose_on == "sync") {
+    p.assembler.pose_on = PoseOn::sync;
+  } else if (pose_on.empty()) {
+    p.pose_on_default = true;
   } else if (pose_on != "cycle") {
-    throw std::invalid_argument("--pose-on: expected cycle or frame, got '" + std::string(pose_on) +
-                                "'");
+    throw std::invalid_argument("--pose-on: expected cycle, frame or sync, got '" +
+                                std::string(pose_on) + "'");
   }
   if (!(cycle_timeout_ms > 0) || !std::isfinite(cycle_timeout_ms) || cycle_timeout_ms > 1e9) {
     throw std::invalid_argument("--cycle-timeout: must be a positive number of milliseconds");
@@ -26,14 +31,58 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
   return p;
 }
 
+namespace {
+
+// The machine's default: poses on SYNC for CANopen machines.
+PipelineOptions resolved(const MachineSetup& setup, PipelineOptions options) {
+  if (options.pose_on_default && setup.canopen) options.assembler.pose_on = PoseOn::sync;
+  if (options.assembler.pose_on == PoseOn::sync && !setup.machine->sync_cob_id) {
+    throw std::invalid_argument(
+        "--pose-on sync: the machine names no SYNC COB-ID (give \"can\": {\"dbc\": ..., "
+        "\"sync_cob_id\": \"0x080\"})");
+  }
+  return options;
+}
+
+std::shared_ptr<const DriveLayout> layout_of(const MachineSetup& setup) {
+  if (!setup.canopen) return nullptr;
+  auto layout = std::make_shared<DriveLayout>();
+  for (const can::CanopenNode& n : setup.canopen->nodes) layout->node_ids.push_back(n.id);
+  layout->heartbeat_timeout_ms = setup.canopen->heartbeat_timeout_ms;
+  for (const JointValue& v : setup.machine->values) {
+    int index = -1;
+    for (const AxisMapping& a : setup.machine->axes) {
+      if (a.joint != v.name || a.node == 0) continue;
+      for (std::size_t k = 0; k < layout->node_ids.size(); ++k) {
+        if (layout->node_ids[k] == a.node) index = static_cast<int>(k);
+      }
+    }
+    layout->node_of_value.push_back(index);
+  }
+  return layout;
+}
+
+}  // namespace
+
+std::shared_ptr<const DriveLayout> drive_layout_of(const MachineSetup& setup) {
+  return layout_of(setup);
+}
+
 PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
     : setup_(setup),
-      options_(options),
+      options_(resolved(setup, options)),
       decoder_(*axis_decoder_of(setup)),
-      assembler_(setup.machine->values.size(), options.assembler),
+      drive_layout_(layout_of(setup)),
+      sync_cob_id_(setup.canopen ? std::nullopt : setup.machine->sync_cob_id),
+      assembler_(setup.machine->values.size(), options_.assembler),
       solver_(*setup_.machine),
       values_(setup.machine->values.size()) {
   info_.samples.resize(values_.size());
+  if (setup_.canopen) {
+    drives_.emplace(*setup_.canopen, *setup_.dbc);
+    info_.drive_layout = drive_layout_.get();
+    info_.drives.resize(setup_.canopen->nodes.size());
+  }
   for (const AxisDecoder::Bound& b : decoder_.bound()) {
     bool known = false;
     for (const auto& e : counters_.decode_errors_by_message)
@@ -53,6 +102,10 @@ void PosePipeline::capture(const FormedPose& formed) {
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;
+  if (drives_) {
+    std::copy(drives_->nodes().begin(), drives_->nodes().end(), info_.drives.begin());
+    apply_heartbeat_loss(info_);
+  }
   have_pose_ = true;
   pose_solved_ = false;
 }

@@ -59,9 +59,9 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  app.add_option("--pose-on", o.pose_on, "cycle or frame")
-      ->check(CLI::IsMember({"cycle", "frame"}))
-      ->capture_default_str();
+  app.add_option("--pose-on", o.pose_on,
+                 "cycle, frame or sync (default: sync for CANopen machines, else cycle)")
+      ->check(CLI::IsMember({"cycle", "frame", "sync"}));
   app.add_option("--cycle-timeout", o.cycle_timeout_ms,
                  "ms of frame time before an open cycle is formed")
       ->capture_default_str()

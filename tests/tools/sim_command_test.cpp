@@ -192,7 +192,7 @@ TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
     o.program = "sweep";
     o.rate_hz = 100;
     o.duration_s = 1;
-    machine::PosePipeline pipeline(setup, {});
+    machine::PosePipeline pipeline(setup, machine::make_pipeline_options("", 20));
     std::vector<std::vector<double>> values;
     bool all_valid = true;
     auto on_pose = [&](const machine::Pose& p, const machine::LivePoseInfo&) {
@@ -203,7 +203,23 @@ TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
     pipeline.finish(on_pose);
     ASSERT_EQ(values.size(), 101u);
     EXPECT_TRUE(all_valid);
-    EXPECT_EQ(pipeline.counters().unmapped + pipeline.counters().decode_errors, 0u);
+    EXPECT_EQ(pipeline.counters().decode_errors, 0u);
+    if (const machine::DriveMonitor* drives = pipeline.drives()) {
+      // A CANopen bus: one SYNC per cycle, a period per SYNC, each complete; the frames without
+      // an axis are the protocol's and the PDO that maps only the spindle's status.
+      EXPECT_EQ(pipeline.counters().sync_frames, 101u);
+      EXPECT_EQ(pipeline.assembler().sync_counts().periods, 101u);
+      EXPECT_EQ(pipeline.assembler().sync_counts().incomplete, 0u);
+      const auto& dc = drives->counters();
+      EXPECT_EQ(pipeline.counters().unmapped,
+                dc.sync_frames + dc.heartbeat_frames + dc.nmt_frames + 101u);
+      for (const machine::DriveSample& d : drives->nodes()) {
+        EXPECT_EQ(d.nmt, can::NmtState::operational);
+        EXPECT_EQ(can::cia402_state(d.statusword), can::Cia402State::operation_enabled);
+      }
+    } else {
+      EXPECT_EQ(pipeline.counters().unmapped, 0u);
+    }
     const machine::Machine& m = *setup.machine;
     for (std::size_t i = 0; i < m.values.size(); ++i) {
       if (m.values[i].limits) {
@@ -211,7 +227,7 @@ TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
       }
     }
   }
-  EXPECT_EQ(machines, 3);
+  EXPECT_EQ(machines, 4);
 }
 
 TEST(Sim, TheDefaultLayoutNumbersTheMovableValuesInFileOrder) {

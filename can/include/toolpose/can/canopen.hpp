@@ -49,6 +49,9 @@ inline constexpr std::string_view kNodeAttribute = "CANopenNode";
 Database pdo_database(const CanopenBus& bus);
 /// The node of a message of pdo_database(), 0 for other messages.
 unsigned pdo_node(const Message& message);
+/// A message's name where names must be unique: "node2.TPDO1" for a PDO of pdo_database() (every
+/// node has a TPDO1), else the name.
+std::string message_label(const Message& message);
 
 enum class CanopenKind { nmt, sync, emcy, heartbeat, sdo, other };
 

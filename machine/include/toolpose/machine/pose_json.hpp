@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "toolpose/machine/drive_monitor.hpp"
 #include "toolpose/machine/pose.hpp"
 
 namespace toolpose::machine {
@@ -46,7 +47,19 @@ struct LivePoseInfo {
   std::int64_t time_ns = 0;  ///< of the newest sample
   std::int64_t skew_ns = 0;
   std::vector<SampleInfo> samples;  ///< one per Machine::values entry
+  /// CANopen machines: which node each value comes from, and each node's state at the pose
+  /// (DriveLayout::node_ids order). Null and empty otherwise.
+  const DriveLayout* drive_layout = nullptr;
+  std::vector<DriveSample> drives;
 };
+
+/// Marks stale every sample whose node's heartbeat is lost at the pose's time.
+void apply_heartbeat_loss(LivePoseInfo& info);
+
+/// Appends `{"node", "nmt", "heartbeat_age_ms", "state", "statusword", "emcy"}` for a drive,
+/// the heartbeat age taken at `now_ns` (docs/interface.md, "What the interfaces show").
+void append_drive_json(std::string& out, unsigned node, const DriveSample& drive,
+                       std::int64_t now_ns);
 
 /// The pose object as `toolpose fk` prints it (no sequence or time; joints with value, unit and
 /// within_limits).

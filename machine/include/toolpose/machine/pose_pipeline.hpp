@@ -7,6 +7,8 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "toolpose/can/frame.hpp"
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
+#include "toolpose/machine/drive_monitor.hpp"
 #include "toolpose/machine/pose.hpp"
 #include "toolpose/machine/pose_assembler.hpp"
 #include "toolpose/machine/pose_json.hpp"
@@ -26,6 +29,7 @@ struct FrameCounters {
   std::uint64_t unmapped = 0;
   std::uint64_t decode_errors = 0;
   std::uint64_t poses = 0;
+  std::uint64_t sync_frames = 0;  ///< SYNC frames (machines with a SYNC COB-ID)
   /// One counter per message that carries axes (only those can fail to decode), made when the
   /// pipeline is built.
   struct MessageErrors {
@@ -37,17 +41,25 @@ struct FrameCounters {
 
 struct PipelineOptions {
   AssemblerOptions assembler;
+  /// No --pose-on given: sync for CANopen machines, else assembler.pose_on (docs/interface.md,
+  /// "Poses formed on SYNC").
+  bool pose_on_default = false;
   kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
   double stale_ms = 500;  ///< an axis sample older than this (relative to the pose) is stale
 };
 
-/// Options from their command-line spelling: pose_on "cycle" or "frame", the cycle timeout in ms,
-/// an Euler order name. Throws std::invalid_argument naming the option at fault.
+/// Options from their command-line spelling: pose_on "cycle", "frame", "sync" or "" (the
+/// machine's default), the cycle timeout in ms, an Euler order name. Throws
+/// std::invalid_argument naming the option at fault.
 PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_timeout_ms,
                                       std::string_view euler_order = "ZYX");
 
+/// Which node each value of a CANopen machine comes from; nullptr for other machines.
+std::shared_ptr<const DriveLayout> drive_layout_of(const MachineSetup& setup);
+
 class PosePipeline {
  public:
+  /// Throws std::invalid_argument for --pose-on sync on a machine without a SYNC COB-ID.
   PosePipeline(const MachineSetup& setup, PipelineOptions options);
 
   /// Feeds one frame. `on_pose(const Pose&, const LivePoseInfo&)` is called for each pose formed.
@@ -79,6 +91,10 @@ class PosePipeline {
 
   const FrameCounters& counters() const { return counters_; }
   const PoseAssembler& assembler() const { return assembler_; }
+  /// A CANopen machine's drive states; nullptr for other machines.
+  const DriveMonitor* drives() const { return drives_ ? &*drives_ : nullptr; }
+  /// Which node each value comes from (CANopen machines), else nullptr.
+  const std::shared_ptr<const DriveLayout>& drive_layout() const { return drive_layout_; }
   const AxisDecoder& decoder() const { return decoder_; }
   const Machine& machine() const { return *setup_.machine; }
 
@@ -94,6 +110,9 @@ class PosePipeline {
   MachineSetup setup_;
   PipelineOptions options_;
   AxisDecoder decoder_;
+  std::optional<DriveMonitor> drives_;
+  std::shared_ptr<const DriveLayout> drive_layout_;
+  std::optional<std::uint32_t> sync_cob_id_;  // DBC machines with can.sync_cob_id
   PoseAssembler assembler_;
   PoseSolver solver_;
   FrameCounters counters_;
@@ -108,6 +127,17 @@ class PosePipeline {
 template <class OnPose>
 void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
   ++counters_.frames;
+  auto cb = [&](const FormedPose& p) { emit(p, on_pose); };
+  bool sync = false;
+  if (drives_) {
+    sync = drives_->on_frame(frame) == can::CanopenKind::sync;
+  } else if (sync_cob_id_) {
+    sync = frame.id == *sync_cob_id_ && !frame.extended && !frame.remote && !frame.error;
+  }
+  if (sync) {
+    ++counters_.sync_frames;
+    assembler_.sync(frame.timestamp_ns, cb);
+  }
   std::size_t n = 0;
   switch (decoder_.decode(frame, samples_, n)) {
     case FrameClass::decoded:
@@ -124,7 +154,6 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
       break;
     }
   }
-  auto cb = [&](const FormedPose& p) { emit(p, on_pose); };
   if (n == 0) {
     assembler_.advance_to(frame.timestamp_ns, cb);
   } else {

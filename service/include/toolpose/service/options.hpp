@@ -18,7 +18,7 @@ struct ServiceOptions {
   std::string listen = "127.0.0.1:8080";
   std::uint64_t history = 100000;
   double stale_ms = 500;
-  std::string pose_on = "cycle";
+  std::string pose_on;  ///< empty: the machine's default (sync for CANopen, else cycle)
   double cycle_timeout_ms = 20;
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
