@@ -9,6 +9,7 @@
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/metrics.hpp"
 
 namespace toolpose::service {
@@ -85,6 +86,8 @@ Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig con
          std::string_view dashboard_html)
     : setup_(setup), telemetry_(telemetry), config_(std::move(config)), dashboard_(dashboard_html) {
   info_.samples.resize(setup.machine->values.size());
+  drive_layout_ = machine::drive_layout_of(setup);
+  info_.drive_layout = drive_layout_.get();
   // The machine in the machine-file format, plus its CAN layout: which signal drives which joint.
   nlohmann::ordered_json j = machine::machine_to_json(*setup.machine);
   nlohmann::ordered_json layout = nlohmann::ordered_json::array();
@@ -134,6 +137,10 @@ bool Api::render_pose(std::uint64_t sequence, std::string& out) {
   info_.sequence = record_.sequence;
   info_.time_ns = record_.time_ns;
   info_.skew_ns = record_.skew_ns;
+  if (drive_layout_) {
+    info_.drives.assign(record_.drives.begin(), record_.drives.end());
+    machine::apply_heartbeat_loss(info_);
+  }
   // The transform is the data path's: only its representations are derived here.
   machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool,
                          config_.euler_order, pose_);
@@ -330,8 +337,25 @@ ApiResponse Api::poses(const Routed& q) {
   return r;
 }
 
+// The drive member of a value from a CANopen node (`,"drive":{...}`), nothing otherwise.
+void Api::append_drive(std::string& out, std::size_t value, const DriveTelemetry& drives,
+                       std::int64_t now_ns) const {
+  if (!drive_layout_ || drive_layout_->node_of_value[value] < 0) return;
+  const auto k = static_cast<std::size_t>(drive_layout_->node_of_value[value]);
+  out += ",\"drive\":";
+  machine::append_drive_json(out, drive_layout_->node_ids[k], drives.nodes[k], now_ns);
+}
+
+bool Api::heartbeat_lost(std::size_t value, const DriveTelemetry& drives,
+                         std::int64_t now_ns) const {
+  if (!drive_layout_ || drive_layout_->node_of_value[value] < 0) return false;
+  const auto k = static_cast<std::size_t>(drive_layout_->node_of_value[value]);
+  return drives.nodes[k].heartbeat_lost(now_ns, drive_layout_->heartbeat_timeout_ms);
+}
+
 ApiResponse Api::axes() {
   const auto axes = telemetry_.axes();
+  const DriveTelemetry drives = telemetry_.drives();
   const std::int64_t now = telemetry_.source_now_ns(steady_now());
   const machine::Machine& m = *setup_.machine;
   ApiResponse r;
@@ -344,8 +368,9 @@ ApiResponse Api::axes() {
     if (a.updates == 0) {
       r.body += "null,\"unit\":";
       append_string(r.body, m.values[i].unit);
-      r.body +=
-          ",\"time\":null,\"timestamp_ns\":null,\"age_ms\":null,\"stale\":true,\"updates\":0}";
+      r.body += ",\"time\":null,\"timestamp_ns\":null,\"age_ms\":null,\"stale\":true,\"updates\":0";
+      append_drive(r.body, i, drives, now);
+      r.body += '}';
       continue;
     }
     append_number(r.body, a.value);
@@ -356,8 +381,11 @@ ApiResponse Api::axes() {
     const double age_ms = std::max(0.0, static_cast<double>(now - a.time_ns) / 1e6);
     r.body += ",\"age_ms\":";
     append_number(r.body, age_ms);
-    r.body += age_ms > config_.stale_ms ? ",\"stale\":true" : ",\"stale\":false";
-    r.body += ",\"updates\":" + std::to_string(a.updates) + "}";
+    const bool stale = age_ms > config_.stale_ms || heartbeat_lost(i, drives, now);
+    r.body += stale ? ",\"stale\":true" : ",\"stale\":false";
+    r.body += ",\"updates\":" + std::to_string(a.updates);
+    append_drive(r.body, i, drives, now);
+    r.body += '}';
   }
   r.body += "}}";
   return r;
@@ -373,6 +401,7 @@ ApiResponse Api::machine() {
 ApiResponse Api::health() {
   const auto [state, detail] = telemetry_.source_state();
   const auto axes = telemetry_.axes();
+  const DriveTelemetry drives = telemetry_.drives();
   const std::int64_t now = telemetry_.source_now_ns(steady_now());
   const machine::Machine& m = *setup_.machine;
   bool all_fresh = true;
@@ -381,7 +410,8 @@ ApiResponse Api::health() {
     const char* status = "fresh";
     if (axes[i].updates == 0) {
       status = "missing";
-    } else if (static_cast<double>(now - axes[i].time_ns) / 1e6 > config_.stale_ms) {
+    } else if (static_cast<double>(now - axes[i].time_ns) / 1e6 > config_.stale_ms ||
+               heartbeat_lost(i, drives, now)) {
       status = "stale";
     }
     all_fresh = all_fresh && std::string_view(status) == "fresh";
@@ -390,10 +420,30 @@ ApiResponse Api::health() {
     axes_json += ":\"" + std::string(status) + "\"";
   }
   axes_json += '}';
+  // CANopen: each node, and whether any is in trouble (heartbeat lost, not operational, an
+  // active emergency, a drive in fault).
+  std::string canopen_json;
+  bool drives_ok = true;
+  if (drive_layout_) {
+    canopen_json = ",\"canopen\":{\"nodes\":{";
+    for (std::size_t k = 0; k < drive_layout_->node_ids.size(); ++k) {
+      const machine::DriveSample& d = drives.nodes[k];
+      const bool lost = d.heartbeat_lost(now, drive_layout_->heartbeat_timeout_ms);
+      drives_ok = drives_ok && !lost && !d.trouble();
+      if (k) canopen_json += ',';
+      canopen_json += '"' + std::to_string(drive_layout_->node_ids[k]) + "\":";
+      machine::append_drive_json(canopen_json, drive_layout_->node_ids[k], d, now);
+      canopen_json.pop_back();
+      canopen_json += lost ? ",\"heartbeat_lost\":true}" : ",\"heartbeat_lost\":false}";
+    }
+    canopen_json += "},\"heartbeat_timeout_ms\":";
+    append_number(canopen_json, drive_layout_->heartbeat_timeout_ms);
+    canopen_json += '}';
+  }
   const bool down = state == can::SourceState::down || state == can::SourceState::missing;
-  const char* status = down                                           ? "down"
-                       : (all_fresh && state == can::SourceState::up) ? "ok"
-                                                                      : "degraded";
+  const char* status = down                                                        ? "down"
+                       : (all_fresh && drives_ok && state == can::SourceState::up) ? "ok"
+                                                                                   : "degraded";
   ApiResponse r;
   r.status = down ? 503 : 200;
   r.body = "{\"status\":\"" + std::string(status) + "\",\"source\":{\"kind\":";
@@ -402,7 +452,7 @@ ApiResponse Api::health() {
   append_string(r.body, config_.source_name);
   r.body += ",\"state\":\"" + std::string(can::to_string(state)) + "\",\"detail\":";
   append_string(r.body, detail);
-  r.body += "},\"axes\":" + axes_json;
+  r.body += "},\"axes\":" + axes_json + canopen_json;
   r.body += ",\"frames_dropped\":" + std::to_string(telemetry_.counters.frames_dropped.load());
   r.body += ",\"poses\":" + std::to_string(telemetry_.counters.poses.load()) + "}";
   return r;
@@ -411,7 +461,8 @@ ApiResponse Api::health() {
 ApiResponse Api::metrics() {
   ApiResponse r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
-  r.body = render_metrics(telemetry_, responses_);
+  r.body = render_metrics(telemetry_, responses_, drive_layout_.get(),
+                          telemetry_.source_now_ns(steady_now()));
   return r;
 }
 

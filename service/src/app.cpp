@@ -52,6 +52,7 @@ int run_service(const ServiceOptions& o) {
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
+    machine::PosePipeline check(setup, pipeline_options);  // refuses what the machine cannot do
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;
@@ -94,7 +95,8 @@ int run_service(const ServiceOptions& o) {
   }
 
   try {
-    Telemetry telemetry(o.history, setup.machine->values.size());
+    Telemetry telemetry(o.history, setup.machine->values.size(),
+                        setup.canopen ? setup.canopen->nodes.size() : 0);
     DataPath data(setup, pipeline_options, telemetry,
                   source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
     const machine::AxisDecoder& decoder = *setup.decoder;  // load_setup resolved the axes

@@ -62,6 +62,9 @@ void DataPath::publish_counts() {
   t.decode_errors.store(c.decode_errors, std::memory_order_relaxed);
   t.poses.store(c.poses, std::memory_order_relaxed);
   telemetry_.update_axes(pipeline_.assembler().axes());
+  if (const machine::DriveMonitor* drives = pipeline_.drives()) telemetry_.update_drives(*drives);
+  if (pipeline_.counters().sync_frames > 0)
+    telemetry_.update_sync(pipeline_.counters().sync_frames, pipeline_.assembler().sync_counts());
 }
 
 void DataPath::on_state(can::SourceState state, std::string_view detail) {

@@ -5,19 +5,24 @@
 
 namespace toolpose::service {
 
-PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count)
+static_assert(sizeof(machine::DriveSample) == 24, "docs/interface.md states the history's size");
+
+PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count)
     : capacity_(capacity),
       axes_(axis_count),
       times_(2 * capacity),
       geometry_(12 * capacity),
       values_(capacity * axis_count),
-      samples_(capacity * axis_count) {
+      samples_(capacity * axis_count),
+      drive_count_(drive_count),
+      drives_(capacity * drive_count) {
   if (capacity == 0) throw std::invalid_argument("history capacity must be at least 1");
 }
 
 void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
                        const kinematics::Transform& T, std::span<const double> values,
-                       std::span<const std::int64_t> sample_times_ns) {
+                       std::span<const std::int64_t> sample_times_ns,
+                       std::span<const machine::DriveSample> drives) {
   const std::size_t slot = sequence % capacity_;
   times_[2 * slot] = time_ns;
   times_[2 * slot + 1] = skew_ns;
@@ -30,6 +35,10 @@ void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_
             values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   std::copy(sample_times_ns.begin(), sample_times_ns.end(),
             samples_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
+  if (drives.size() == drive_count_) {
+    std::copy(drives.begin(), drives.end(),
+              drives_.begin() + static_cast<std::ptrdiff_t>(slot * drive_count_));
+  }
   last_ = sequence;
   count_ = std::min(count_ + 1, capacity_);
 }
@@ -49,11 +58,15 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
                     values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
   out.sample_times_ns.assign(samples_.begin() + begin,
                              samples_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
+  const auto d = static_cast<std::ptrdiff_t>(slot * drive_count_);
+  out.drives.assign(drives_.begin() + d,
+                    drives_.begin() + d + static_cast<std::ptrdiff_t>(drive_count_));
 }
 
 std::size_t PoseHistory::memory_bytes() const {
   return times_.size() * sizeof(std::int64_t) + geometry_.size() * sizeof(double) +
-         values_.size() * sizeof(double) + samples_.size() * sizeof(std::int64_t);
+         values_.size() * sizeof(double) + samples_.size() * sizeof(std::int64_t) +
+         drives_.size() * sizeof(machine::DriveSample);
 }
 
 }  // namespace toolpose::service

@@ -1,6 +1,8 @@
 #include "toolpose/service/metrics.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 
 #include "toolpose/machine/pose_json.hpp"
 
@@ -44,8 +46,58 @@ std::string seconds(double v) {
 
 }  // namespace
 
+namespace {
+
+// The CANopen families (docs/interface.md, "What the interfaces show").
+void canopen_metrics(std::string& out, const Telemetry& t, const machine::DriveLayout* layout,
+                     std::int64_t now_ns) {
+  const SyncTelemetry sync = t.sync();
+  if (!layout && sync.syncs == 0) return;
+  counter(out, "toolpose_canopen_sync_total", "SYNC frames received.", sync.syncs);
+  counter(out, "toolpose_canopen_periods_incomplete_total",
+          "SYNC periods formed without every axis (at the next SYNC).", sync.incomplete);
+  if (!layout) return;
+  const DriveTelemetry d = t.drives();
+  auto node_label = [&](std::size_t k) { return std::to_string(layout->node_ids[k]); };
+  header(out, "toolpose_canopen_emcy_total", "Emergency messages received, per node.", "counter");
+  for (std::size_t k = 0; k < d.nodes.size(); ++k) {
+    out += "toolpose_canopen_emcy_total{node=\"" + node_label(k) + "\"} " +
+           std::to_string(d.emcy_counts[k]) + '\n';
+  }
+  header(out, "toolpose_canopen_heartbeat_age_seconds",
+         "Age of the node's last heartbeat (NaN: none seen).", "gauge");
+  for (std::size_t k = 0; k < d.nodes.size(); ++k) {
+    const double age = d.nodes[k].heartbeat_age_ms(now_ns) / 1e3;
+    char buf[32];
+    const int n = std::snprintf(buf, sizeof buf, "%.17g", age);
+    out += "toolpose_canopen_heartbeat_age_seconds{node=\"" + node_label(k) + "\"} ";
+    out += std::isnan(age) ? std::string("NaN") : std::string(buf, static_cast<std::size_t>(n));
+    out += '\n';
+  }
+  header(out, "toolpose_canopen_nmt_state", "1 for the node's NMT state, 0 for the others.",
+         "gauge");
+  constexpr can::NmtState kStates[] = {can::NmtState::boot_up, can::NmtState::stopped,
+                                       can::NmtState::operational, can::NmtState::pre_operational,
+                                       can::NmtState::unknown};
+  for (std::size_t k = 0; k < d.nodes.size(); ++k) {
+    for (can::NmtState s : kStates) {
+      out += "toolpose_canopen_nmt_state{node=\"" + node_label(k) + "\",state=\"";
+      out += can::nmt_state_name(s);
+      out += d.nodes[k].nmt == s ? "\"} 1\n" : "\"} 0\n";
+    }
+  }
+  counter(out, "toolpose_canopen_heartbeat_frames_total", "Heartbeat frames received.",
+          d.counters.heartbeat_frames);
+  counter(out, "toolpose_canopen_malformed_frames_total",
+          "CANopen protocol frames of the wrong length (EMCY, heartbeat, NMT).",
+          d.counters.malformed_frames);
+}
+
+}  // namespace
+
 std::string render_metrics(const Telemetry& t,
-                           const std::vector<std::pair<int, std::uint64_t>>& responses) {
+                           const std::vector<std::pair<int, std::uint64_t>>& responses,
+                           const machine::DriveLayout* drive_layout, std::int64_t now_ns) {
   const Counters& c = t.counters;
   std::string out;
   out.reserve(4096);
@@ -95,6 +147,7 @@ std::string render_metrics(const Telemetry& t,
   out += "toolpose_pose_latency_seconds_count " + std::to_string(t.latency.count()) + '\n';
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
         static_cast<double>(t.latency.max_ns()) / 1e9);
+  canopen_metrics(out, t, drive_layout, now_ns);
   return out;
 }
 

@@ -1,5 +1,6 @@
 #include "toolpose/service/telemetry.hpp"
 
+#include <algorithm>
 #include <limits>
 
 namespace toolpose::service {
@@ -36,14 +37,42 @@ double LatencyHistogram::quantile_bound(double q) const {
   return std::numeric_limits<double>::infinity();
 }
 
-Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count)
-    : history_(history_capacity, axis_count), axes_(axis_count), times_scratch_(axis_count) {}
+Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count)
+    : history_(history_capacity, axis_count, drive_count),
+      axes_(axis_count),
+      times_scratch_(axis_count) {
+  drives_.nodes.resize(drive_count);
+  drives_.emcy_counts.resize(drive_count);
+}
 
 void Telemetry::publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info) {
   std::lock_guard lock(mu_);
   for (std::size_t i = 0; i < info.samples.size(); ++i) times_scratch_[i] = info.samples[i].time_ns;
   history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.values,
-                times_scratch_);
+                times_scratch_, info.drives);
+}
+
+void Telemetry::update_drives(const machine::DriveMonitor& drives) {
+  std::lock_guard lock(mu_);
+  std::copy(drives.nodes().begin(), drives.nodes().end(), drives_.nodes.begin());
+  std::copy(drives.emcy_counts().begin(), drives.emcy_counts().end(), drives_.emcy_counts.begin());
+  drives_.counters = drives.counters();
+}
+
+void Telemetry::update_sync(std::uint64_t sync_frames,
+                            const machine::PoseAssembler::SyncCounts& counts) {
+  std::lock_guard lock(mu_);
+  sync_ = {sync_frames, counts.periods, counts.incomplete};
+}
+
+DriveTelemetry Telemetry::drives() const {
+  std::lock_guard lock(mu_);
+  return drives_;
+}
+
+SyncTelemetry Telemetry::sync() const {
+  std::lock_guard lock(mu_);
+  return sync_;
 }
 
 void Telemetry::update_axes(std::span<const machine::AxisState> axes) {

@@ -112,12 +112,16 @@ class Api {
   ApiResponse health();
   ApiResponse metrics();
 
+  void append_drive(std::string& out, std::size_t value, const DriveTelemetry& drives,
+                    std::int64_t now_ns) const;
+  bool heartbeat_lost(std::size_t value, const DriveTelemetry& drives, std::int64_t now_ns) const;
   machine::MachineSetup setup_;
   Telemetry& telemetry_;
   ApiConfig config_;
   std::string_view dashboard_;
   machine::Pose pose_;
   machine::LivePoseInfo info_;
+  std::shared_ptr<const machine::DriveLayout> drive_layout_;  // CANopen machines
   PoseHistory::Record record_;
   std::string machine_json_;
   // The latest pose, rendered once per sequence.

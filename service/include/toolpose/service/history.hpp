@@ -2,27 +2,33 @@
 /// The pose history: a ring buffer of the last N poses, stored compactly and rendered on request.
 /// Each pose keeps its time and skew, the reference → tool transform the data path computed
 /// (position and rotation matrix: the kinematics run once per pose), and per axis its value and
-/// sample time: 8 · (14 + 2 · axes) bytes — 100000 poses of a 3-axis machine take 16 MB.
-/// memory_bytes() and /metrics' toolpose_history_bytes report exactly this.
+/// sample time, and on a CANopen machine per node its drive state (24 bytes):
+/// 8 · (14 + 2 · axes) + 24 · nodes bytes — 100000 poses of a 3-axis machine take 16 MB (23 MB
+/// with three CANopen drives). memory_bytes() and /metrics' toolpose_history_bytes report exactly
+/// this.
 
 #include <cstdint>
 #include <span>
 #include <vector>
 
 #include "toolpose/kinematics/transform.hpp"
+#include "toolpose/machine/drive_monitor.hpp"
 
 namespace toolpose::service {
 
 class PoseHistory {
  public:
-  PoseHistory(std::size_t capacity, std::size_t axis_count);
+  /// `drive_count`: the CANopen nodes whose state each pose keeps (0 for other machines).
+  PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count = 0);
 
-  /// Appends a pose. Sequences must be consecutive (each one more than the last).
+  /// Appends a pose. Sequences must be consecutive (each one more than the last). `drives` has
+  /// drive_count entries (or none, which keeps default states).
   void push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
             const kinematics::Transform& T_reference_tool, std::span<const double> values,
-            std::span<const std::int64_t> sample_times_ns);
+            std::span<const std::int64_t> sample_times_ns,
+            std::span<const machine::DriveSample> drives = {});
 
-  /// Bytes per pose: 8 · (kFixedWords + 2 · axes).
+  /// Bytes per pose: 8 · (kFixedWords + 2 · axes) + sizeof(DriveSample) · drives.
   static constexpr std::size_t kFixedWords = 2 + 12;  // time, skew; position, rotation
 
   bool empty() const { return count_ == 0; }
@@ -42,6 +48,7 @@ class PoseHistory {
     kinematics::Transform T_reference_tool;
     std::vector<double> values;
     std::vector<std::int64_t> sample_times_ns;
+    std::vector<machine::DriveSample> drives;
   };
   /// Copies the pose `sequence` (which must be held) into `out`.
   void copy(std::uint64_t sequence, Record& out) const;
@@ -58,6 +65,8 @@ class PoseHistory {
   std::vector<double> geometry_;       // position (3), rotation row-major (9) per slot
   std::vector<double> values_;         // axes per slot
   std::vector<std::int64_t> samples_;  // axes per slot
+  std::size_t drive_count_;
+  std::vector<machine::DriveSample> drives_;  // drive_count per slot
 };
 
 }  // namespace toolpose::service

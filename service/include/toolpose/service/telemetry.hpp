@@ -59,13 +59,30 @@ struct AxisSnapshot {
   std::uint64_t updates = 0;
 };
 
+/// A CANopen bus as the data path last saw it (docs/interface.md, "What the interfaces show").
+struct DriveTelemetry {
+  std::vector<machine::DriveSample> nodes;  ///< per node, DriveLayout::node_ids order
+  std::vector<std::uint64_t> emcy_counts;   ///< per node
+  machine::DriveCounters counters;
+};
+
+/// SYNC periods (machines with a SYNC COB-ID).
+struct SyncTelemetry {
+  std::uint64_t syncs = 0;  ///< SYNC frames received
+  std::uint64_t periods = 0;
+  std::uint64_t incomplete = 0;
+};
+
 class Telemetry {
  public:
-  Telemetry(std::size_t history_capacity, std::size_t axis_count);
+  /// `drive_count`: the CANopen nodes (0 for other machines).
+  Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count = 0);
 
   // --- data path ---
   void publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info);
   void update_axes(std::span<const machine::AxisState> axes);
+  void update_drives(const machine::DriveMonitor& drives);
+  void update_sync(std::uint64_t sync_frames, const machine::PoseAssembler::SyncCounts& counts);
   /// The source's clock: the newest frame time and when (steady ns) it arrived, and how fast
   /// source time runs against the steady clock (1 live; the replay rate; 0 frozen).
   void note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate);
@@ -93,6 +110,8 @@ class Telemetry {
   bool copy_pose(std::uint64_t sequence, PoseHistory::Record& out) const;
   /// The latest value of every axis (updates == 0: never seen).
   std::vector<AxisSnapshot> axes() const;
+  DriveTelemetry drives() const;
+  SyncTelemetry sync() const;
   std::pair<can::SourceState, std::string> source_state() const;
   /// The source's time now (ns since the epoch), extrapolated from the newest frame.
   std::int64_t source_now_ns(std::int64_t steady_now_ns) const;
@@ -109,6 +128,8 @@ class Telemetry {
   mutable std::mutex mu_;
   PoseHistory history_;
   std::vector<AxisSnapshot> axes_;
+  DriveTelemetry drives_;
+  SyncTelemetry sync_;
   std::vector<std::int64_t> times_scratch_;
   can::SourceState state_ = can::SourceState::missing;
   std::string state_detail_ = "starting";
