@@ -182,6 +182,13 @@ std::string canopen_type_name(std::uint16_t code) {
   for (const auto& [t, name] : kNames) {
     if (static_cast<std::uint16_t>(t) == code) return name;
   }
+  // The types a PDO cannot carry, named as CiA 301 does.
+  if (code == 0x0009) return "VISIBLE_STRING";
+  if (code == 0x000A) return "OCTET_STRING";
+  if (code == 0x000B) return "UNICODE_STRING";
+  if (code == 0x000C) return "TIME_OF_DAY";
+  if (code == 0x000D) return "TIME_DIFFERENCE";
+  if (code == 0x000F) return "DOMAIN";
   char buf[8];
   std::snprintf(buf, sizeof buf, "0x%04X", code);
   return buf;

@@ -22,7 +22,7 @@ def run(*args):
 class Catalogue(unittest.TestCase):
     def test_there_are_enough_cases(self):
         self.assertGreaterEqual(len(CASES), 50)
-        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "cli", "http"})
+        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "cli", "http"})
 
     def test_candump_logs(self):
         for c in (c for c in CASES if c["kind"] == "candump"):
@@ -67,6 +67,17 @@ class Catalogue(unittest.TestCase):
                 self.assertEqual(r.returncode, 1)
                 sep = ":" if c.get("located") else ": "
                 self.assertEqual(r.stderr, f"toolpose: {path}{sep}{c['reason']}\n")
+                self.assertEqual(r.stdout, "")
+
+    def test_canopen_machines(self):
+        # The reason starts with the file at fault, relative to tests/data/bad/canopen: the machine
+        # file, or the EDS/DCF file it names.
+        for c in (c for c in CASES if c["kind"] == "canopen"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("replay", os.devnull, "--machine", path)
+                self.assertEqual(r.returncode, 1)
+                self.assertEqual(r.stderr, f"toolpose: {os.path.join(BAD, 'canopen')}/{c['reason']}\n")
                 self.assertEqual(r.stdout, "")
 
     def test_command_lines(self):

@@ -1,6 +1,7 @@
 // The EDS/DCF reader (CiA 306) on drive descriptions laid out the way three vendors write them
-// (examples/machines/drives/: a CANeds-style EDS, a commissioning tool's DCF with CRLF and lower-case
-// hex, a configurator's EDS with blanks around '=' and octal numbers), and on broken ones.
+// (examples/machines/drives/: a CANeds-style EDS, a commissioning tool's DCF with CRLF and
+// lower-case hex, a configurator's EDS with blanks around '=' and octal numbers), and on broken
+// ones.
 #include "toolpose/can/eds.hpp"
 
 #include <string>
@@ -126,10 +127,11 @@ TEST(EdsErrors, NameTheFileTheSectionAndTheEntry) {
             "drive.eds: [1A00sub3]: the mapping reaches 80 bits: a PDO holds at most 64");
   EXPECT_EQ(error_of(comm + "[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x60770010\n"),
             "drive.eds: [6077]: missing section (a mapped object)");
-  EXPECT_EQ(error_of(comm + "[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x10080008\n"
-                            "[1008]\nDataType=0x0009\n"),
-            "drive.eds: [1A00sub1]: maps 0x1008 of data type 0x0009, which is not a basic type a "
-            "PDO can carry");
+  EXPECT_EQ(
+      error_of(comm + "[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x10080008\n"
+                      "[1008]\nDataType=0x0009\n"),
+      "drive.eds: [1A00sub1]: maps 0x1008 of data type VISIBLE_STRING, which is not a basic type a "
+      "PDO can carry");
   EXPECT_EQ(error_of(comm + "[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nDefaultValue=0x60640010\n"),
             "drive.eds: [1A00sub1]: maps 0x6064 with 16 bits, but it is INTEGER32 (32 bits)");
   EXPECT_EQ(error_of(comm + "[1A00sub0]\nDefaultValue=1\n[1A00sub1]\nParameterName=x\n"),

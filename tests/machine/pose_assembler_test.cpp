@@ -1,5 +1,7 @@
 #include "toolpose/machine/pose_assembler.hpp"
 
+#include <algorithm>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -114,5 +116,154 @@ TEST(PoseAssembler, OneFrameWithSeveralAxes) {
   EXPECT_EQ(r.poses[0].skew_ns, 0);
 }
 
+// Phase lock: a 1 kHz bus whose drives answer in bursts (X, Y, C about 80 µs apart, with jitter),
+// captured from the middle of a burst — starting at each axis in turn. From the third pose on,
+// no pose mixes two bursts: its skew is at most the spread of one burst, not a cycle period.
+TEST(PoseAssemblerPhaseLock, ACaptureStartingMidBurstComesBackInPhase) {
+  for (int first_axis = 0; first_axis < 3; ++first_axis) {
+    SCOPED_TRACE("capture starts at axis " + std::to_string(first_axis));
+    PoseAssembler a(3, {});
+    Recorder r;
+    std::uint32_t seed = 12345u + static_cast<std::uint32_t>(first_axis);
+    auto jitter = [&] {  // ±30 µs, a fixed linear congruential sequence
+      seed = seed * 1664525u + 1013904223u;
+      return static_cast<std::int64_t>(seed >> 8) % 60'000 - 30'000;
+    };
+    std::int64_t max_spread = 0;
+    for (int k = 0; k < 50; ++k) {
+      std::int64_t times[3];
+      for (int axis = 0; axis < 3; ++axis)
+        times[axis] = k * kMs + 100'000 + axis * 80'000 + jitter();
+      max_spread = std::max(max_spread, std::max({times[0], times[1], times[2]}) -
+                                            std::min({times[0], times[1], times[2]}));
+      for (int axis = 0; axis < 3; ++axis) {
+        if (k == 0 && axis < first_axis) continue;  // before the capture started
+        frame(a, r, times[axis], axis, k);
+      }
+    }
+    a.finish(r);
+    ASSERT_GE(r.poses.size(), 48u);
+    for (std::size_t p = 2; p < r.poses.size(); ++p) {
+      EXPECT_LE(r.poses[p].skew_ns, max_spread) << "pose " << p;
+      // One burst: every axis carries the same cycle number.
+      EXPECT_EQ(r.values[p][0], r.values[p][2]) << "pose " << p;
+    }
+    EXPECT_GT(a.learnt_period_ns(), 900'000);
+    EXPECT_LT(a.learnt_period_ns(), 1'100'000);
+  }
+}
+
+// Without a gap between bursts (the drives spread over the whole period) there is nothing to lock
+// to: the usual rules apply, and a frame every third of a period never closes a cycle early.
+TEST(PoseAssemblerPhaseLock, EvenlySpreadFramesAreFormedByTheUsualRules) {
+  PoseAssembler a(3, {});
+  Recorder r;
+  for (int k = 0; k < 10; ++k) {
+    for (int axis = 0; axis < 3; ++axis) frame(a, r, k * 3'000'000 + axis * 1'000'000, axis, k);
+  }
+  ASSERT_EQ(r.poses.size(), 10u);
+  for (const auto& v : r.values) EXPECT_EQ(v[0], v[2]);
+}
+
+void sync(PoseAssembler& a, Recorder& r, std::int64_t t) {
+  a.sync(t, r);
+}
+
+AssemblerOptions on_sync() {
+  AssemblerOptions o;
+  o.pose_on = PoseOn::sync;
+  return o;
+}
+
+TEST(PoseAssemblerSync, AFullPeriodIsAPoseAtTheSyncTimeWithoutSkew) {
+  PoseAssembler a(3, on_sync());
+  Recorder r;
+  for (int k = 0; k < 3; ++k) {
+    sync(a, r, k * kMs);
+    for (int axis = 0; axis < 3; ++axis) frame(a, r, k * kMs + 100'000 * (axis + 1), axis, k);
+  }
+  ASSERT_EQ(r.poses.size(), 3u);  // each formed as soon as its last axis arrived
+  EXPECT_EQ(r.poses[2].time_ns, 2 * kMs);
+  EXPECT_EQ(r.poses[2].skew_ns, 0);
+  EXPECT_EQ(r.poses[2].axes[1].time_ns, 2 * kMs);
+  EXPECT_EQ(a.sync_counts().syncs, 3u);
+  EXPECT_EQ(a.sync_counts().periods, 3u);
+  EXPECT_EQ(a.sync_counts().incomplete, 0u);
+}
+
+TEST(PoseAssemblerSync, AMissingPdoFormsThePeriodAtTheNextSync) {
+  PoseAssembler a(3, on_sync());
+  Recorder r;
+  sync(a, r, 0);
+  for (int axis = 0; axis < 3; ++axis) frame(a, r, 100'000 * (axis + 1), axis, 1);
+  sync(a, r, 1 * kMs);
+  frame(a, r, 1 * kMs + 100'000, 0, 2);
+  frame(a, r, 1 * kMs + 300'000, 2, 2);  // Y's PDO of period 2 is lost
+  EXPECT_EQ(r.poses.size(), 1u);
+  sync(a, r, 2 * kMs);
+  ASSERT_EQ(r.poses.size(), 2u);
+  EXPECT_EQ(r.poses[1].time_ns, 1 * kMs);
+  EXPECT_EQ(r.values[1], (std::vector<double>{2, 1, 2}));  // Y keeps its last value
+  EXPECT_EQ(r.poses[1].skew_ns, 1 * kMs);                  // Y's value is a period older
+  EXPECT_EQ(a.sync_counts().incomplete, 1u);
+}
+
+TEST(PoseAssemblerSync, ALatePdoCountsForThePeriodItArrivesIn) {
+  PoseAssembler a(2, on_sync());
+  Recorder r;
+  sync(a, r, 0);
+  frame(a, r, 100'000, 0, 1);
+  frame(a, r, 200'000, 1, 1);
+  sync(a, r, 1 * kMs);
+  frame(a, r, 1 * kMs + 100'000, 0, 2);
+  sync(a, r, 2 * kMs);                   // Y of period 2 is late ...
+  frame(a, r, 2 * kMs + 10'000, 1, 2);   // ... and arrives after SYNC 3: period 3's value
+  frame(a, r, 2 * kMs + 100'000, 0, 3);  // period 3 complete
+  frame(a, r, 2 * kMs + 200'000, 1, 3);  // Y's own period-3 value: newest wins, no new pose
+  ASSERT_EQ(r.poses.size(), 3u);
+  EXPECT_EQ(r.values[1], (std::vector<double>{2, 1}));
+  EXPECT_EQ(r.values[2], (std::vector<double>{3, 2}));
+  EXPECT_EQ(a.axes()[1].value, 3);
+  EXPECT_EQ(a.sync_counts().incomplete, 1u);
+  EXPECT_EQ(a.sync_counts().periods, 3u);
+}
+
+TEST(PoseAssemblerSync, APeriodWithoutReportsFormsNoPose) {
+  PoseAssembler a(1, on_sync());
+  Recorder r;
+  sync(a, r, 0);
+  frame(a, r, 100'000, 0, 1);
+  sync(a, r, 1 * kMs);  // the drive is stopped: nothing in periods 2 and 3
+  sync(a, r, 2 * kMs);
+  sync(a, r, 3 * kMs);
+  frame(a, r, 3 * kMs + 100'000, 0, 2);
+  a.finish(r);
+  ASSERT_EQ(r.poses.size(), 2u);
+  EXPECT_EQ(a.sync_counts().incomplete, 2u);
+}
+
+TEST(PoseAssemblerSync, BeforeTheFirstSyncPosesAreFormedPerCycle) {
+  PoseAssembler a(2, on_sync());
+  Recorder r;
+  frame(a, r, 0, 0, 1);
+  frame(a, r, 100'000, 1, 1);  // a cycle: pose 1
+  frame(a, r, 1 * kMs, 0, 2);
+  sync(a, r, 1 * kMs + 500'000);  // forms the open cycle, then periods rule
+  ASSERT_EQ(r.poses.size(), 2u);
+  frame(a, r, 1 * kMs + 600'000, 0, 3);
+  EXPECT_FALSE(a.cycle_deadline_ns());  // no cycle timeout once SYNC is seen
+  a.advance_to(100 * kMs, r);
+  EXPECT_EQ(r.poses.size(), 2u);
+  a.finish(r);  // the open period, incomplete
+  ASSERT_EQ(r.poses.size(), 3u);
+  EXPECT_EQ(r.poses[2].time_ns, 1 * kMs + 500'000);
+}
+
+TEST(PoseAssemblerSync, SyncIsIgnoredInOtherModes) {
+  PoseAssembler a(1, {});
+  Recorder r;
+  sync(a, r, 0);
+  EXPECT_EQ(a.sync_counts().syncs, 0u);
+}
 }  // namespace
 }  // namespace toolpose::machine
