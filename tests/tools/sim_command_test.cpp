@@ -1,6 +1,9 @@
 #include "sim_command.hpp"
 
+#include <array>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <filesystem>
 #include <sstream>
 
@@ -273,6 +276,39 @@ TEST(Sim, ExampleRecordingsReplayOnTheirMachines) {
     EXPECT_GT(pipeline.counters().poses, 100u);
     ASSERT_NE(pipeline.last_pose(), nullptr);
     EXPECT_TRUE(pipeline.last_pose()->within_limits);
+  }
+}
+
+// The CANopen example's recording is what sim writes for it (README, "CANopen drives"), and it
+// replays as one complete SYNC period per pose, every drive operational.
+TEST(Sim, TheCanopenRecordingIsTheSimulationOfItsMachine) {
+  const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+  const machine::MachineSetup setup = machine::load_setup(root + "machines/mill-turn-canopen.json");
+  SimOptions o;
+  o.program = "circle";
+  o.duration_s = 2;
+  o.rate_hz = 250;
+  std::string log;
+  std::array<char, can::kMaxLogLineLength> line;
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
+    log.append(line.data(), can::format_log_line(f, line));
+  });
+  std::ifstream in(root + "recordings/mill-turn-canopen-circle.log", std::ios::binary);
+  const std::string recorded((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(log, recorded);
+
+  machine::PosePipeline pipeline(setup, machine::make_pipeline_options("", 20));
+  can::CandumpFile file(root + "recordings/mill-turn-canopen-circle.log");
+  can::CanFrame f;
+  while (file.next(f) == can::CandumpFile::Event::frame) pipeline.on_frame(f);
+  pipeline.finish();
+  EXPECT_EQ(pipeline.counters().poses, 501u);
+  EXPECT_EQ(pipeline.assembler().sync_counts().periods, 501u);
+  EXPECT_EQ(pipeline.assembler().sync_counts().incomplete, 0u);
+  EXPECT_EQ(pipeline.last_info().skew_ns, 0);
+  for (const machine::DriveSample& d : pipeline.drives()->nodes()) {
+    EXPECT_EQ(d.nmt, can::NmtState::operational);
+    EXPECT_FALSE(d.emcy_active);
   }
 }
 
