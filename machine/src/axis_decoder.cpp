@@ -226,6 +226,26 @@ std::vector<AxisDecoder::MappedId> AxisDecoder::mapped_ids() const {
   return ids;
 }
 
+std::vector<AxisDecoder::MappedId> receive_ids(const MachineSetup& setup) {
+  std::vector<AxisDecoder::MappedId> ids = axis_decoder_of(setup)->mapped_ids();
+  auto add = [&](std::uint32_t id, bool extended) {
+    for (const auto& e : ids) {
+      if (e.id == id && e.extended == extended) return;
+    }
+    ids.push_back({id, extended});
+  };
+  if (setup.canopen) {
+    for (const can::Message& m : setup.dbc->messages) add(m.id, m.extended);  // the statuswords
+    add(0x000, false);
+    for (const can::CanopenNode& n : setup.canopen->nodes) {
+      add(0x080 + n.id, false);
+      add(0x700 + n.id, false);
+    }
+  }
+  if (setup.machine->sync_cob_id) add(*setup.machine->sync_cob_id, false);
+  return ids;
+}
+
 std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup) {
   if (setup.decoder) return setup.decoder;
   return std::make_shared<const AxisDecoder>(*setup.machine, *setup.dbc);

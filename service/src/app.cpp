@@ -99,7 +99,6 @@ int run_service(const ServiceOptions& o) {
                         setup.canopen ? setup.canopen->nodes.size() : 0);
     DataPath data(setup, pipeline_options, telemetry,
                   source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
-    const machine::AxisDecoder& decoder = *setup.decoder;  // load_setup resolved the axes
     ApiConfig api_config;
     api_config.stale_ms = o.stale_ms;
     api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
@@ -145,7 +144,7 @@ int run_service(const ServiceOptions& o) {
     std::printf("toolposed: listening on http://%s:%u\n", shown.c_str(), bound.port());
     std::fflush(stdout);
 
-    SourceRunner runner(source, data, decoder);
+    SourceRunner runner(source, data, setup);
     runner.start();
 
     signals.async_wait([&](const boost::system::error_code& e, int signal) {

@@ -190,9 +190,9 @@ struct SourceRunner::Impl {
   }
 };
 
-SourceRunner::SourceRunner(SourceConfig config, DataPath& data, const machine::AxisDecoder& decoder)
+SourceRunner::SourceRunner(SourceConfig config, DataPath& data, const machine::MachineSetup& setup)
     : impl_(new Impl{std::move(config), data, {}, {}, {}, {}}) {
-  for (const auto& id : decoder.mapped_ids()) impl_->filters.push_back({id.id, id.extended});
+  for (const auto& id : machine::receive_ids(setup)) impl_->filters.push_back({id.id, id.extended});
 }
 
 SourceRunner::~SourceRunner() {

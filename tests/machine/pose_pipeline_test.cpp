@@ -53,6 +53,38 @@ TEST(PosePipeline, FrameToPoseAllocatesNothing) {
   EXPECT_GT(last_x, 0);
 }
 
+// The same on a CANopen bus: SYNC, PDOs, heartbeats, an EMCY, the drive states copied into each
+// pose.
+TEST(PosePipeline, TheCanopenPathAllocatesNothing) {
+  const MachineSetup setup =
+      load_setup(std::string(TOOLPOSE_SOURCE_DIR) + "/examples/machines/mill-turn-canopen.json");
+  PosePipeline pipeline(setup, make_pipeline_options("", 20));
+  std::uint64_t poses = 0;
+  auto on_pose = [&](const Pose&, const LivePoseInfo& info) {
+    poses += info.drives.size() == 3 ? 1 : 0;
+  };
+  auto cycle = [&](int k) {
+    const std::int64_t t = 1'000'000'000 + k * 1'000'000;
+    can::CanFrame sync;
+    sync.id = 0x080;
+    sync.timestamp_ns = t;
+    pipeline.on_frame(sync, on_pose);
+    pipeline.on_frame(axis_frame(0x181, 400000 + k, t + 100'000), on_pose);
+    pipeline.on_frame(axis_frame(0x182, 0, t + 200'000), on_pose);
+    pipeline.on_frame(axis_frame(0x183, 10 * k, t + 300'000), on_pose);
+    can::CanFrame heartbeat = axis_frame(0x702, 5, t + 400'000);
+    heartbeat.length = 1;
+    pipeline.on_frame(heartbeat, on_pose);
+    pipeline.on_frame(axis_frame(0x081, 0x7305, t + 500'000), on_pose);  // an EMCY of node 1
+  };
+  cycle(0);
+  const long before = test::allocations();
+  for (int k = 1; k <= 1000; ++k) cycle(k);
+  EXPECT_EQ(test::allocations() - before, 0);
+  EXPECT_EQ(poses, 1001u);
+  EXPECT_EQ(pipeline.drives()->counters().emcy_frames, 1001u);
+}
+
 // The callback-less form (replay --format summary) forms, numbers and counts the same poses and
 // computes the last one on request, equal to the last one the callback form delivered.
 TEST(PosePipeline, UnsolvedFormCountsTheSamePosesAndComputesTheLastOnRequest) {

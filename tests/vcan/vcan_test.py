@@ -126,6 +126,65 @@ class EndToEnd(unittest.TestCase):
             self.assertEqual(svc.stop(), 0)
 
 
+CANOPEN = os.path.join(os.environ["TOOLPOSE_SOURCE_DIR"], "examples/machines/mill-turn-canopen.json")
+
+
+class CanopenEndToEnd(unittest.TestCase):
+    def test_a_canopen_bus_live_matches_its_replay_and_a_silent_drive_turns_stale(self):
+        # sim writes the bus of the CANopen example live: boot-up, NMT start, SYNC, TPDOs,
+        # heartbeats; the Y drive (node 2) falls silent after 1.5 s. toolposed reads it through
+        # kernel filters that pass the protocol's frames; the replay of the same traffic written
+        # to a file gives the same poses.
+        vcan()
+        args = ["circle", "--machine", CANOPEN, "--rate", "100", "--duration", "4", "--silence", "Y@1.5"]
+        log = os.path.join(TMP, "canopen.log")
+        sh(TOOLPOSE, "sim", *args, "--out", log)
+        expected = replay_jsonl(log, "--machine", CANOPEN)
+        svc = Service("--machine", CANOPEN, "--can", "vcan0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            live = subprocess.Popen([TOOLPOSE, "sim", *args, "--can", "vcan0"])
+            # Before the silence: every drive operational, healthy.
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["status"] == "ok", timeout=10))
+            h = health(svc)[1]
+            self.assertEqual({n["nmt"] for n in h["canopen"]["nodes"].values()}, {"operational"})
+            # Within the heartbeat timeout (300 ms) of the silence: Y stale, degraded, X fresh.
+            def y_lost():
+                s, body = health(svc)
+                return body["axes"]["Y"] == "stale" and body["status"] == "degraded" and body["axes"]["X"] == "fresh"
+            self.assertTrue(svc.wait_for(y_lost, timeout=10), health(svc))
+            h = health(svc)[1]
+            self.assertTrue(h["canopen"]["nodes"]["2"]["heartbeat_lost"])
+            self.assertFalse(h["canopen"]["nodes"]["1"]["heartbeat_lost"])
+            status, axes = svc.json("/api/v1/axes")
+            self.assertTrue(axes["axes"]["Y"]["stale"])
+            self.assertEqual(axes["axes"]["Y"]["drive"]["node"], 2)
+            live.wait(timeout=30)
+            self.assertEqual(live.returncode, 0)
+            # The last SYNC period stays open live (no SYNC after it): every other pose is there.
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= len(expected) - 1))
+            status, page = svc.json(f"/api/v1/poses?from=1&count={len(expected)}")
+            self.assertGreaterEqual(len(page["poses"]), len(expected) - 1)
+            geometry = ["sequence", "position", "rotation_matrix", "quaternion", "euler", "axis_angle", "tool_axis"]
+            for got, want in zip(page["poses"], expected):
+                for key in geometry:
+                    self.assertEqual(got[key], want[key], (got["sequence"], key))
+            # Ages are on the kernel's clock live: judged away from the moment the timeout passes
+            # (Y's last heartbeat 1.405 s in, lost after 1.705 s; pose k is period k − 1 at 10 ms).
+            for got in page["poses"]:
+                if got["sequence"] <= 140:
+                    self.assertEqual(got["skew_ns"], 0, got["sequence"])
+                    self.assertFalse(got["joints"]["Y"]["stale"], got["sequence"])
+                elif got["sequence"] >= 190:
+                    self.assertTrue(got["joints"]["Y"]["stale"], got["sequence"])
+                    self.assertFalse(got["valid"], got["sequence"])
+            self.assertEqual(metric(svc, "toolpose_canopen_sync_total"), 401)
+            self.assertGreater(metric(svc, "toolpose_canopen_periods_incomplete_total"), 200)
+            self.assertEqual(metric(svc, "toolpose_frames_dropped_total"), 0)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+
 class KernelFilters(unittest.TestCase):
     def test_unmapped_ids_never_reach_user_space(self):
         vcan()

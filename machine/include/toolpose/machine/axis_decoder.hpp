@@ -107,6 +107,11 @@ struct MachineSetup {
   std::vector<std::string> warnings;
 };
 
+/// The ids a source must receive for this machine (kernel receive filters): the axes' messages;
+/// for a CANopen machine also every PDO of its nodes, NMT, SYNC, and each node's EMCY and
+/// heartbeat; for a DBC machine with a SYNC COB-ID, that too.
+std::vector<AxisDecoder::MappedId> receive_ids(const MachineSetup& setup);
+
 /// The setup's resolution of its axes: the one load_setup made, or (for a setup assembled by
 /// hand) one made now.
 std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup);

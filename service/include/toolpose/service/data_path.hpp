@@ -62,7 +62,8 @@ struct SourceConfig {
 /// Runs a source on its own thread, feeding a DataPath.
 class SourceRunner {
  public:
-  SourceRunner(SourceConfig config, DataPath& data, const machine::AxisDecoder& decoder);
+  /// A SocketCAN source receives only the frames the machine reads (machine::receive_ids).
+  SourceRunner(SourceConfig config, DataPath& data, const machine::MachineSetup& setup);
   ~SourceRunner();
   void start();
   void stop();
