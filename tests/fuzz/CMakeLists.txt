@@ -9,6 +9,7 @@ endfunction()
 
 toolpose_fuzzer(fuzz_candump toolpose::can)
 toolpose_fuzzer(fuzz_dbc toolpose::can)
+toolpose_fuzzer(fuzz_eds toolpose::can)
 toolpose_fuzzer(fuzz_decode toolpose::can)
 toolpose_fuzzer(fuzz_machine toolpose::machine)
 toolpose_fuzzer(fuzz_http toolpose::service)

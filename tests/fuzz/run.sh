@@ -11,7 +11,7 @@ if [[ ! -f $build/build.ninja ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
 fi
-cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_decode fuzz_machine fuzz_http >&2
+cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_http >&2
 
 corpus_root=${FUZZ_CORPUS:-$build/corpus}
 seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
@@ -33,6 +33,13 @@ printf '%s' ' (2015-07-10 08:17:32.249713)  vcan0  123   [2]  remote request' > 
 seed dbc
 cp examples/*.dbc tests/data/*.dbc "$corpus_root/dbc/" 2>/dev/null || true
 cp tests/data/dbc-corpus/_*.dbc tests/data/dbc-corpus/honda*.dbc "$corpus_root/dbc/"
+seed eds
+for f in examples/machines/drives/*; do  # the first byte picks the node id
+  { printf '\001'; cat "$f"; } > "$corpus_root/eds/$(basename "$f").seed"
+done
+for f in tests/data/bad/canopen/*.eds tests/data/bad/canopen/*.dcf; do
+  { printf '\002'; cat "$f"; } > "$corpus_root/eds/bad-$(basename "$f").seed"
+done
 seed decode
 for f in examples/mill-turn.dbc tests/data/mixed.dbc; do
   { cat "$f"; printf '\0\x80\x1a\x06\x00\x27\x00\x00\x00'; } > "$corpus_root/decode/$(basename "$f").seed"
@@ -46,7 +53,7 @@ done
 printf 'HEAD /api/v1/pose HTTP/1.1\r\nHost: x\r\nLast-Event-ID: 5\r\n\r\n' > "$corpus_root/http/head"
 
 status=0
-for target in candump dbc decode machine http; do
+for target in candump dbc eds decode machine http; do
   echo "fuzz_$target: ${seconds}s"
   mkdir -p "$build/artifacts/$target"
   if ! "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
