@@ -45,6 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   (void)classify_canopen(f, 0x80);
   (void)decode_emcy(f.payload());
   (void)decode_nmt(f.payload());
-  if (f.length >= 2) (void)cia402_state_name(cia402_state(static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8)));
+  if (f.length >= 2)
+    (void)cia402_state_name(cia402_state(static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8)));
   return 0;
 }

@@ -2,9 +2,9 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <filesystem>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -294,7 +294,8 @@ TEST(Sim, TheCanopenRecordingIsTheSimulationOfItsMachine) {
     log.append(line.data(), can::format_log_line(f, line));
   });
   std::ifstream in(root + "recordings/mill-turn-canopen-circle.log", std::ios::binary);
-  const std::string recorded((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string recorded((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   EXPECT_EQ(log, recorded);
 
   machine::PosePipeline pipeline(setup, machine::make_pipeline_options("", 20));
