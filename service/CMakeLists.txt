@@ -7,13 +7,14 @@ toolpose_library(service
   src/data_path.cpp
   src/history.cpp
   src/metrics.cpp
+  src/mqtt.cpp
   src/options.cpp
   src/server.cpp
   src/telemetry.cpp
 )
 target_link_libraries(toolpose_service
   PUBLIC toolpose::machine toolpose::can_io
-  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads)
+  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO)
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)
 

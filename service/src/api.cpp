@@ -440,10 +440,23 @@ ApiResponse Api::health() {
     append_number(canopen_json, drive_layout_->heartbeat_timeout_ms);
     canopen_json += '}';
   }
+  // MQTT: degraded while the publisher is not connected.
+  std::string mqtt_json;
+  bool mqtt_ok = true;
+  if (telemetry_.mqtt.enabled) {
+    const MqttState ms = telemetry_.mqtt.state.load(std::memory_order_relaxed);
+    mqtt_ok = ms == MqttState::connected;
+    mqtt_json = ",\"mqtt\":{\"state\":\"";
+    mqtt_json += ms == MqttState::connected    ? "connected"
+                 : ms == MqttState::connecting ? "connecting"
+                                               : "disconnected";
+    mqtt_json += "\",\"broker\":";
+    append_string(mqtt_json, telemetry_.mqtt.broker);
+    mqtt_json += '}';
+  }
   const bool down = state == can::SourceState::down || state == can::SourceState::missing;
-  const char* status = down                                                        ? "down"
-                       : (all_fresh && drives_ok && state == can::SourceState::up) ? "ok"
-                                                                                   : "degraded";
+  const bool ok = all_fresh && drives_ok && mqtt_ok && state == can::SourceState::up;
+  const char* status = down ? "down" : ok ? "ok" : "degraded";
   ApiResponse r;
   r.status = down ? 503 : 200;
   r.body = "{\"status\":\"" + std::string(status) + "\",\"source\":{\"kind\":";
@@ -452,7 +465,7 @@ ApiResponse Api::health() {
   append_string(r.body, config_.source_name);
   r.body += ",\"state\":\"" + std::string(can::to_string(state)) + "\",\"detail\":";
   append_string(r.body, detail);
-  r.body += "},\"axes\":" + axes_json + canopen_json;
+  r.body += "},\"axes\":" + axes_json + canopen_json + mqtt_json;
   r.body += ",\"frames_dropped\":" + std::to_string(telemetry_.counters.frames_dropped.load());
   r.body += ",\"poses\":" + std::to_string(telemetry_.counters.poses.load()) + "}";
   return r;

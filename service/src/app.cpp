@@ -1,9 +1,11 @@
 #include "toolpose/service/app.hpp"
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -15,6 +17,7 @@
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/data_path.hpp"
+#include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/server.hpp"
 
 namespace toolpose::embedded {
@@ -56,6 +59,35 @@ int run_service(const ServiceOptions& o) {
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;
+  }
+
+  std::optional<MqttConfig> mqtt;
+  if (!o.mqtt_url.empty()) {
+    mqtt.emplace();
+    try {
+      mqtt->url = o.mqtt_url;
+      mqtt->broker = parse_mqtt_url(o.mqtt_url);
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "toolposed: " << e.what() << '\n';
+      return 2;
+    }
+    const std::string name = topic_level(setup.machine->name);
+    mqtt->topic_prefix = o.mqtt_topic.empty() ? "toolpose/" + name : o.mqtt_topic;
+    char host_name[256] = {};
+    gethostname(host_name, sizeof host_name - 1);
+    mqtt->client_id =
+        o.mqtt_client_id.empty() ? "toolpose-" + name + "-" + host_name : o.mqtt_client_id;
+    mqtt->rate_hz = o.mqtt_rate_hz;
+    mqtt->qos = o.mqtt_qos;
+    mqtt->username = o.mqtt_username;
+    mqtt->ca_file = o.mqtt_ca;
+    mqtt->version = o.version;
+    try {
+      if (!o.mqtt_password_file.empty()) mqtt->password = read_password_file(o.mqtt_password_file);
+    } catch (const std::exception& e) {
+      std::cerr << "toolposed: " << e.what() << '\n';
+      return 1;
+    }
   }
 
   // A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now,
@@ -104,6 +136,8 @@ int run_service(const ServiceOptions& o) {
     api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
     api_config.source_name = source.name;
     Api api(setup, telemetry, api_config, embedded::dashboard_html);
+    std::optional<MqttPublisher> publisher;
+    if (mqtt) publisher.emplace(std::move(*mqtt), setup, telemetry, api_config);
 
     net::io_context io(1);
     // Installed before anything is announced: a signal that comes right after the "listening"
@@ -145,6 +179,7 @@ int run_service(const ServiceOptions& o) {
     std::fflush(stdout);
 
     SourceRunner runner(source, data, setup);
+    if (publisher) publisher->start();
     runner.start();
 
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
@@ -155,6 +190,7 @@ int run_service(const ServiceOptions& o) {
     });
     io.run();
     runner.stop();
+    if (publisher) publisher->stop();  // the retained status says offline
     spdlog::info("stopped");
     return 0;
   } catch (const std::exception& e) {

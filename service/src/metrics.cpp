@@ -148,6 +148,31 @@ std::string render_metrics(const Telemetry& t,
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
         static_cast<double>(t.latency.max_ns()) / 1e9);
   canopen_metrics(out, t, drive_layout, now_ns);
+  if (t.mqtt.enabled) {
+    const MqttTelemetry& m = t.mqtt;
+    gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",
+          m.state.load() == MqttState::connected ? 1 : 0);
+    header(out, "toolpose_mqtt_messages_published_total",
+           "MQTT messages handed to the client, per topic.", "counter");
+    const std::pair<const char*, const std::atomic<std::uint64_t>*> topics[] = {
+        {"status", &m.status_published},
+        {"machine", &m.machine_published},
+        {"pose", &m.pose_published},
+        {"health", &m.health_published}};
+    for (const auto& [topic, n] : topics) {
+      out += "toolpose_mqtt_messages_published_total{topic=\"";
+      out += topic;
+      out += "\"} " + std::to_string(n->load()) + '\n';
+    }
+    counter(out, "toolpose_mqtt_poses_dropped_total",
+            "Poses not published: broker unreachable or slow, or out of the history.",
+            m.poses_dropped.load());
+    counter(out, "toolpose_mqtt_poses_decimated_total",
+            "Poses left out to keep to --mqtt-rate-hz (the newest wins).",
+            m.poses_decimated.load());
+    counter(out, "toolpose_mqtt_reconnects_total", "Connection attempts after the first.",
+            m.reconnects.load());
+  }
   return out;
 }
 

@@ -60,6 +60,7 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   ServerOptions options;
   tcp::acceptor acceptor;
   bool stopping = false;
+  std::size_t listener = 0;  // our id among the telemetry's pose listeners
   std::list<std::weak_ptr<class Session>> sessions;
   std::list<std::weak_ptr<StreamSession>> streams;
   std::uint64_t seen_sequence = 0;
@@ -400,7 +401,7 @@ void HttpServer::Impl::accept() {
 }
 
 void HttpServer::Impl::new_poses() {
-  telemetry.poses_taken();  // first: a pose published from now on announces again
+  telemetry.poses_taken(listener);  // first: a pose published from now on announces again
   if (stopping) return;
   streams.remove_if([](const auto& w) { return w.expired(); });
   for (auto& w : streams) {
@@ -413,15 +414,17 @@ HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, Serv
   // Called on the data path's thread: hand the news to the io_context, only while someone
   // streams (no stream, no work).
   std::weak_ptr<Impl> weak = impl_;
-  telemetry.set_pose_listener([weak, &io, &telemetry] {
+  auto id = std::make_shared<std::size_t>(0);  // known once added; added before poses flow
+  *id = telemetry.add_pose_listener([weak, id, &io, &telemetry] {
     if (telemetry.counters.stream_clients.load(std::memory_order_relaxed) == 0) {
-      telemetry.poses_taken();
+      telemetry.poses_taken(*id);
       return;
     }
     net::post(io, [weak] {
       if (auto impl = weak.lock()) impl->new_poses();
     });
   });
+  impl_->listener = *id;
 }
 
 HttpServer::~HttpServer() = default;

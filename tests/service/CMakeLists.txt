@@ -24,3 +24,11 @@ add_test(NAME service.browser.Dashboard
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(service.browser.Dashboard PROPERTIES
   ENVIRONMENT "${service_env};TOOLPOSE_ARTIFACTS=${PROJECT_BINARY_DIR}/artifacts" TIMEOUT 120)
+
+# MQTT against a real mosquitto (one per test, on a free port), one CTest entry per class.
+foreach(suite Publishing Security Fleet)
+  add_test(NAME service.mqtt.${suite}
+           COMMAND ${Python3_EXECUTABLE} -m unittest -v mqtt_test.${suite}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(service.mqtt.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 180)
+endforeach()

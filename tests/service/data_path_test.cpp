@@ -21,9 +21,9 @@ TEST(DataPath, CycleTimeoutIsJudgedOnTheSourcesClock) {
   Telemetry telemetry(100, setup.machine->values.size());
   DataPath data(setup, machine::make_pipeline_options("cycle", 20), telemetry, 1.0);
   int announced = 0;
-  telemetry.set_pose_listener([&] {
+  telemetry.add_pose_listener([&] {
     ++announced;
-    telemetry.poses_taken();
+    telemetry.poses_taken(0);
   });
   const std::int64_t t0 = 1'000'000'000'000;  // a hardware clock: 1000 s since the card started
   const can::CanFrame first[] = {axis_frame(0x181, t0), axis_frame(0x182, t0 + 120'000),

@@ -22,6 +22,15 @@ struct ServiceOptions {
   double cycle_timeout_ms = 20;
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
+  // MQTT (docs/interface.md, "MQTT"): off unless --mqtt is given.
+  std::string mqtt_url;
+  std::string mqtt_topic;    ///< empty: toolpose/<machine name>
+  double mqtt_rate_hz = 10;  ///< 0: every pose
+  int mqtt_qos = 0;
+  std::string mqtt_client_id;  ///< empty: toolpose-<machine name>-<host name>
+  std::string mqtt_username;
+  std::string mqtt_password_file;
+  std::string mqtt_ca;
 };
 
 /// Parses argv. Returns the exit code when the program should end right away (0 after --help,

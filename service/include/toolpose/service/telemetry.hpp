@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -66,6 +67,23 @@ struct DriveTelemetry {
   machine::DriveCounters counters;
 };
 
+enum class MqttState : int { disconnected, connecting, connected };
+
+/// The MQTT publisher's connection and counts (docs/interface.md, "MQTT"); `enabled` and
+/// `broker` are set before the service starts.
+struct MqttTelemetry {
+  bool enabled = false;
+  std::string broker;
+  std::atomic<MqttState> state{MqttState::disconnected};
+  std::atomic<std::uint64_t> status_published{0};
+  std::atomic<std::uint64_t> machine_published{0};
+  std::atomic<std::uint64_t> pose_published{0};
+  std::atomic<std::uint64_t> health_published{0};
+  std::atomic<std::uint64_t> poses_dropped{0};    ///< not delivered: disconnected, backlog full
+  std::atomic<std::uint64_t> poses_decimated{0};  ///< left out to keep to --mqtt-rate-hz
+  std::atomic<std::uint64_t> reconnects{0};
+};
+
 /// SYNC periods (machines with a SYNC COB-ID).
 struct SyncTelemetry {
   std::uint64_t syncs = 0;  ///< SYNC frames received
@@ -87,18 +105,26 @@ class Telemetry {
   /// source time runs against the steady clock (1 live; the replay rate; 0 frozen).
   void note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate);
   void set_source_state(can::SourceState state, std::string detail);
-  /// New poses are in the history: calls the listener, coalesced — once until the listener's
-  /// side calls poses_taken(). The listener must only hand the news over (post it), not block.
+  /// New poses are in the history: calls each listener, coalesced — once until that listener's
+  /// side calls poses_taken(). A listener must only hand the news over (post it), not block.
   void announce_poses() {
-    if (listener_ && !announced_.exchange(true, std::memory_order_acq_rel)) listener_();
+    for (const auto& l : listeners_) {
+      if (!l->announced.exchange(true, std::memory_order_acq_rel)) l->notify();
+    }
   }
 
   // --- readers ---
-  /// Who is told of new poses (the HTTP server posts "new poses" to its io_context). Set before
-  /// the data path starts.
-  void set_pose_listener(std::function<void()> listener) { listener_ = std::move(listener); }
-  /// The listener has taken the news: the next new pose announces again.
-  void poses_taken() { announced_.store(false, std::memory_order_release); }
+  /// Adds one who is told of new poses (the HTTP server posts "new poses" to its io_context; the
+  /// MQTT publisher wakes its thread); returns its id. Added before the data path starts.
+  std::size_t add_pose_listener(std::function<void()> notify) {
+    listeners_.push_back(std::make_unique<Listener>());
+    listeners_.back()->notify = std::move(notify);
+    return listeners_.size() - 1;
+  }
+  /// Listener `id` has taken the news: the next new pose announces to it again.
+  void poses_taken(std::size_t id) {
+    listeners_[id]->announced.store(false, std::memory_order_release);
+  }
 
   struct Snapshot {
     std::uint64_t first_sequence = 0;
@@ -121,10 +147,14 @@ class Telemetry {
 
   Counters counters;
   LatencyHistogram latency;
+  MqttTelemetry mqtt;
 
  private:
-  std::function<void()> listener_;
-  std::atomic<bool> announced_{false};
+  struct Listener {
+    std::function<void()> notify;
+    std::atomic<bool> announced{false};
+  };
+  std::vector<std::unique_ptr<Listener>> listeners_;
   mutable std::mutex mu_;
   PoseHistory history_;
   std::vector<AxisSnapshot> axes_;

@@ -1,0 +1,71 @@
+#pragma once
+/// The MQTT publisher (docs/interface.md, "MQTT"): one more reader of the pose history, with
+/// libmosquitto as the client. It runs on its own thread, woken when poses are published; it never
+/// blocks the data path, decimates to the configured rate (the newest pose wins), and counts what
+/// it cannot deliver. Topics under the prefix: `status` (retained; `offline` is the will and the
+/// clean stop), `machine` (retained, on each connect), `pose`, `health` (retained, on a change
+/// of status and every 10 s). While the broker is unreachable it reconnects with backoff from
+/// 0.5 s doubling to 30 s, and publishes the retained topics again after each connect.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "toolpose/service/api.hpp"
+#include "toolpose/service/telemetry.hpp"
+
+namespace toolpose::service {
+
+/// A broker address: `mqtt://HOST[:PORT]` (1883) or `mqtts://HOST[:PORT]` (8883, TLS). IPv6
+/// literals in brackets (`mqtt://[::1]:1883`).
+struct MqttUrl {
+  std::string host;
+  int port = 1883;
+  bool tls = false;
+};
+/// Throws std::invalid_argument saying what is wrong.
+MqttUrl parse_mqtt_url(std::string_view url);
+
+struct MqttConfig {
+  std::string url;  ///< as given, for /healthz and the log
+  MqttUrl broker;
+  std::string topic_prefix;  ///< `toolpose/<machine name>` by default
+  double rate_hz = 10;       ///< pose messages per second at most; 0: every pose
+  int qos = 0;               ///< of the pose messages (0 or 1)
+  std::string client_id;     ///< `toolpose-<machine name>-<host name>` by default
+  std::string username;
+  std::string password;  ///< read from --mqtt-password-file; never logged
+  std::string
+      ca_file;  ///< the CA that signed the broker's certificate (mqtts); empty: the system's
+  std::string version;  ///< toolposed's, for the status message
+};
+
+/// The password in a file: its first line, without the line end. Throws std::invalid_argument
+/// naming the file when it cannot be read or is empty.
+std::string read_password_file(const std::string& path);
+
+/// A topic level from a machine name: MQTT's wildcard and separator characters (`+`, `#`, `/`)
+/// and NUL become `_`.
+std::string topic_level(std::string_view name);
+
+class MqttPublisher {
+ public:
+  /// `api_config` as the HTTP API's (the payloads are its objects). Registers itself as a pose
+  /// listener of `telemetry`: construct it before the data path starts.
+  MqttPublisher(MqttConfig config, const machine::MachineSetup& setup, Telemetry& telemetry,
+                ApiConfig api_config);
+  ~MqttPublisher();
+  MqttPublisher(const MqttPublisher&) = delete;
+  MqttPublisher& operator=(const MqttPublisher&) = delete;
+
+  void start();
+  /// Publishes `status` offline (retained), disconnects and joins the thread.
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace toolpose::service

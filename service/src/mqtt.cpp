@@ -1,0 +1,438 @@
+#include "toolpose/service/mqtt.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+#include <thread>
+
+#include <mosquitto.h>
+#include <poll.h>
+#include <spdlog/spdlog.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include "toolpose/can/time_format.hpp"
+
+namespace toolpose::service {
+
+MqttUrl parse_mqtt_url(std::string_view url) {
+  const std::string text(url);
+  MqttUrl u;
+  std::string_view rest;
+  if (url.rfind("mqtt://", 0) == 0) {
+    rest = url.substr(7);
+  } else if (url.rfind("mqtts://", 0) == 0) {
+    rest = url.substr(8);
+    u.tls = true;
+    u.port = 8883;
+  } else {
+    throw std::invalid_argument(
+        "--mqtt: expected mqtt://HOST[:PORT] or mqtts://HOST[:PORT], got '" + text + "'");
+  }
+  if (!rest.empty() && rest.back() == '/') rest.remove_suffix(1);
+  std::string_view port;
+  bool port_given = false;
+  if (!rest.empty() && rest.front() == '[') {  // [::1]:1883
+    const auto close = rest.find(']');
+    if (close == std::string_view::npos)
+      throw std::invalid_argument("--mqtt: ']' missing in '" + text + "'");
+    u.host = std::string(rest.substr(1, close - 1));
+    rest.remove_prefix(close + 1);
+    if (!rest.empty()) {
+      if (rest.front() != ':') {
+        throw std::invalid_argument("--mqtt: expected :PORT after ']' in '" + text + "'");
+      }
+      port = rest.substr(1);
+      port_given = true;
+    }
+  } else {
+    const auto colon = rest.rfind(':');
+    u.host = std::string(rest.substr(0, colon));
+    if (colon != std::string_view::npos) {
+      port = rest.substr(colon + 1);
+      port_given = true;
+    }
+  }
+  if (u.host.empty() || u.host.find_first_of("/@?#: ") != std::string::npos) {
+    throw std::invalid_argument("--mqtt: no broker host in '" + text + "'");
+  }
+  if (port_given) {
+    int p = 0;
+    const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), p);
+    if (port.empty() || ec != std::errc() || end != port.data() + port.size() || p < 1 ||
+        p > 65535) {
+      throw std::invalid_argument("--mqtt: the port must be 1–65535 in '" + text + "'");
+    }
+    u.port = p;
+  }
+  return u;
+}
+
+std::string read_password_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw std::invalid_argument("--mqtt-password-file: cannot read " + path + ": " +
+                                std::strerror(errno));
+  }
+  std::string line;
+  std::getline(in, line);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  if (line.empty()) throw std::invalid_argument("--mqtt-password-file: " + path + " is empty");
+  return line;
+}
+
+std::string topic_level(std::string_view name) {
+  std::string out(name);
+  for (char& c : out) {
+    if (c == '+' || c == '#' || c == '/' || c == '\0') c = '_';
+  }
+  return out.empty() ? "_" : out;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// libmosquitto's global state: initialised once for the process, cleaned up at exit.
+void init_mosquitto_library() {
+  static const bool initialised = [] {
+    mosquitto_lib_init();
+    std::atexit([] { mosquitto_lib_cleanup(); });
+    return true;
+  }();
+  (void)initialised;
+}
+
+// The most messages libmosquitto may hold unsent: past it, poses are dropped (counted) rather than
+// queued without bound while the broker or the network is slow.
+constexpr int kMaxPending = 10000;
+constexpr auto kHealthEvery = std::chrono::seconds(10);
+constexpr auto kMinBackoff = std::chrono::milliseconds(500);
+constexpr auto kMaxBackoff = std::chrono::seconds(30);
+
+}  // namespace
+
+struct MqttPublisher::Impl {
+  Impl(MqttConfig c, const machine::MachineSetup& setup, Telemetry& t, ApiConfig api_config)
+      : config(std::move(c)), telemetry(t), api(setup, t, std::move(api_config), "") {
+    wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    if (wake_fd < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
+    MqttTelemetry& m = telemetry.mqtt;
+    m.enabled = true;
+    m.broker = config.url;
+    listener = telemetry.add_pose_listener([this] {
+      const std::uint64_t one = 1;
+      (void)!write(wake_fd, &one, sizeof one);  // non-blocking; a full counter still wakes
+    });
+    topic_status = config.topic_prefix + "/status";
+    topic_machine = config.topic_prefix + "/machine";
+    topic_pose = config.topic_prefix + "/pose";
+    topic_health = config.topic_prefix + "/health";
+  }
+  ~Impl() {
+    if (mosq) mosquitto_destroy(mosq);
+    if (wake_fd >= 0) close(wake_fd);
+  }
+
+  void set_state(MqttState s) { telemetry.mqtt.state.store(s, std::memory_order_relaxed); }
+  MqttState state() const { return telemetry.mqtt.state.load(std::memory_order_relaxed); }
+
+  void create_client() {
+    init_mosquitto_library();
+    mosq = mosquitto_new(config.client_id.c_str(), true, this);
+    if (!mosq) throw std::runtime_error("mosquitto_new failed");
+    mosquitto_int_option(mosq, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
+    const std::string offline = "{\"state\":\"offline\"}";
+    mosquitto_will_set(mosq, topic_status.c_str(), static_cast<int>(offline.size()), offline.data(),
+                       1, true);
+    if (!config.username.empty()) {
+      mosquitto_username_pw_set(mosq, config.username.c_str(),
+                                config.password.empty() ? nullptr : config.password.c_str());
+    }
+    if (config.broker.tls) {
+      const int rc =
+          config.ca_file.empty()
+              ? mosquitto_int_option(mosq, MOSQ_OPT_TLS_USE_OS_CERTS, 1)
+              : mosquitto_tls_set(mosq, config.ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
+      if (rc != MOSQ_ERR_SUCCESS) {
+        throw std::invalid_argument("--mqtt-ca: " + config.ca_file + ": " + mosquitto_strerror(rc));
+      }
+      mosquitto_tls_opts_set(mosq, 1 /* SSL_VERIFY_PEER */, nullptr, nullptr);
+      mosquitto_tls_insecure_set(mosq, false);  // the host name must match the certificate
+    }
+    mosquitto_connect_callback_set(
+        mosq, [](mosquitto*, void* self, int rc) { static_cast<Impl*>(self)->on_connect(rc); });
+    mosquitto_disconnect_callback_set(
+        mosq, [](mosquitto*, void* self, int rc) { static_cast<Impl*>(self)->on_disconnect(rc); });
+    mosquitto_publish_callback_set(
+        mosq, [](mosquitto*, void* self, int) { --static_cast<Impl*>(self)->pending; });
+  }
+
+  void on_connect(int rc) {
+    if (rc != 0) {
+      // Refused (bad credentials, not authorised, ...): said once per reason, never the password.
+      log_once("MQTT: " + config.url + " refused the connection: " + mosquitto_connack_string(rc));
+      lost();
+      return;
+    }
+    set_state(MqttState::connected);
+    backoff = kMinBackoff;
+    logged.clear();
+    spdlog::info("MQTT: connected to {} as {}, topics {}/...", config.url, config.client_id,
+                 config.topic_prefix);
+    // The retained topics again, then poses from the newest one on.
+    publish_status("online");
+    publish(topic_machine, api.handle({"GET", "/api/v1/machine"}).body, 1, true,
+            telemetry.mqtt.machine_published);
+    publish_health(true);
+    const auto bounds = telemetry.history_bounds();
+    next_sequence = bounds.empty ? 1 : bounds.last_sequence;
+  }
+
+  void on_disconnect(int rc) {
+    if (stopping) return;
+    // Only a connection that was up is "lost"; a refused one has said why already.
+    if (rc != 0 && state() == MqttState::connected) {
+      log_once("MQTT: connection to " + config.url + " lost");
+    }
+    lost();
+  }
+
+  // The connection is gone: reconnect after the backoff, which doubles up to 30 s.
+  void lost() {
+    if (!connected_socket && state() == MqttState::disconnected) return;  // said already
+    set_state(MqttState::disconnected);
+    connected_socket = false;
+    retry_at = Clock::now() + backoff;
+    backoff = std::min<Clock::duration>(backoff * 2, kMaxBackoff);
+    pending = 0;
+  }
+
+  void log_once(const std::string& line) {
+    if (line == logged) return;
+    logged = line;
+    spdlog::warn("{} (retrying with backoff up to 30 s)", line);
+  }
+
+  bool publish(const std::string& topic, const std::string& message, int qos, bool retain,
+               std::atomic<std::uint64_t>& counter) {
+    const int rc = mosquitto_publish(mosq, nullptr, topic.c_str(), static_cast<int>(message.size()),
+                                     message.data(), qos, retain);
+    if (rc != MOSQ_ERR_SUCCESS) return false;
+    ++pending;
+    counter.fetch_add(1, std::memory_order_relaxed);
+    return true;
+  }
+
+  void publish_status(const char* state_name) {
+    std::string s = "{\"state\":\"";
+    s += state_name;
+    s += "\",\"time\":";
+    can::append_json_time(s, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count());
+    s += ",\"version\":\"";
+    s += config.version;
+    s += "\"}";
+    publish(topic_status, s, 1, true, telemetry.mqtt.status_published);
+  }
+
+  // /healthz as a retained message, when its status changed or every 10 s.
+  void publish_health(bool force) {
+    const auto now = Clock::now();
+    if (!force && now < health_due) {
+      // The status may have changed: looked at once a second at most.
+      if (now < health_checked + std::chrono::seconds(1)) return;
+    }
+    health_checked = now;
+    const std::string body = api.handle({"GET", "/healthz"}).body;
+    const auto at = body.find("\"status\":\"");
+    const std::string status =
+        at == std::string::npos ? "" : body.substr(at + 10, body.find('"', at + 10) - at - 10);
+    if (!force && now < health_due && status == last_health_status) return;
+    if (publish(topic_health, body, 1, true, telemetry.mqtt.health_published)) {
+      last_health_status = status;
+      health_due = now + kHealthEvery;
+    }
+  }
+
+  // New poses since the last one sent: every one (rate 0) or the newest when the rate allows.
+  void publish_poses() {
+    const auto bounds = telemetry.history_bounds();
+    if (bounds.empty || bounds.last_sequence < next_sequence) return;
+    MqttTelemetry& m = telemetry.mqtt;
+    const auto now = Clock::now();
+    auto send = [&](std::uint64_t seq) {
+      if (pending >= kMaxPending) {
+        m.poses_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      payload.clear();
+      if (!api.render_pose(seq, payload)) {
+        m.poses_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      if (!publish(topic_pose, payload, config.qos, false, m.pose_published)) {
+        m.poses_dropped.fetch_add(1, std::memory_order_relaxed);
+      }
+    };
+    if (config.rate_hz == 0) {
+      std::uint64_t from = next_sequence;
+      if (from < bounds.first_sequence) {  // fell out of the history: counted, not hidden
+        m.poses_dropped.fetch_add(bounds.first_sequence - from, std::memory_order_relaxed);
+        from = bounds.first_sequence;
+      }
+      for (std::uint64_t seq = from; seq <= bounds.last_sequence; ++seq) send(seq);
+      next_sequence = bounds.last_sequence + 1;
+      return;
+    }
+    if (now < pose_due) return;
+    m.poses_decimated.fetch_add(bounds.last_sequence - next_sequence, std::memory_order_relaxed);
+    send(bounds.last_sequence);
+    next_sequence = bounds.last_sequence + 1;
+    const auto period = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(1.0 / config.rate_hz));
+    pose_due = now + period;  // at most rate_hz a second
+  }
+
+  // While disconnected, poses are dropped as they come (counted).
+  void drop_poses() {
+    const auto bounds = telemetry.history_bounds();
+    if (bounds.empty) return;
+    if (next_sequence == 0) next_sequence = bounds.last_sequence + 1;
+    if (bounds.last_sequence >= next_sequence) {
+      telemetry.mqtt.poses_dropped.fetch_add(bounds.last_sequence - next_sequence + 1,
+                                             std::memory_order_relaxed);
+      next_sequence = bounds.last_sequence + 1;
+    }
+  }
+
+  void connect() {
+    set_state(MqttState::connecting);
+    if (attempts++ > 0) telemetry.mqtt.reconnects.fetch_add(1, std::memory_order_relaxed);
+    const int rc = attempts == 1
+                       ? mosquitto_connect(mosq, config.broker.host.c_str(), config.broker.port, 30)
+                       : mosquitto_reconnect(mosq);
+    if (rc != MOSQ_ERR_SUCCESS) {
+      const std::string why = rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
+      log_once("MQTT: cannot connect to " + config.url + ": " + why);
+      lost();
+      return;
+    }
+    connected_socket = true;  // CONNACK comes through the loop
+  }
+
+  void run() {
+    while (!stopping.load()) {
+      const auto now = Clock::now();
+      if (!connected_socket && now >= retry_at) connect();
+      const int sock = connected_socket ? mosquitto_socket(mosq) : -1;
+      pollfd fds[2] = {{wake_fd, POLLIN, 0}, {sock, 0, 0}};
+      if (sock >= 0)
+        fds[1].events = static_cast<short>(POLLIN | (mosquitto_want_write(mosq) ? POLLOUT : 0));
+      // Sleep until poses come, the socket is ready, a reconnect or a decimated pose is due, or
+      // a second passes (keep-alive, health).
+      auto until = now + std::chrono::seconds(1);
+      if (!connected_socket) until = std::min(until, retry_at);
+      if (state() == MqttState::connected && config.rate_hz > 0 && has_new_pose)
+        until = std::min(until, pose_due);
+      const auto wait_ms = std::max<long>(
+          0, std::chrono::duration_cast<std::chrono::milliseconds>(until - now).count());
+      const int n = poll(fds, sock >= 0 ? 2 : 1, static_cast<int>(std::min<long>(wait_ms, 1000)));
+      if (n < 0 && errno != EINTR) break;
+      if (fds[0].revents & POLLIN) {
+        std::uint64_t count;
+        (void)!read(wake_fd, &count, sizeof count);
+      }
+      if (connected_socket) {
+        int rc = MOSQ_ERR_SUCCESS;
+        if (fds[1].revents & (POLLIN | POLLHUP | POLLERR)) rc = mosquitto_loop_read(mosq, 1);
+        if (rc == MOSQ_ERR_SUCCESS && connected_socket && mosquitto_want_write(mosq)) {
+          rc = mosquitto_loop_write(mosq, 1);
+        }
+        if (rc == MOSQ_ERR_SUCCESS && connected_socket) rc = mosquitto_loop_misc(mosq);
+        if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && connected_socket) {
+          if (state() == MqttState::connected) {
+            log_once("MQTT: connection to " + config.url + " lost: " +
+                     (rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc)));
+          }
+          lost();
+        }
+      }
+      if (state() == MqttState::connected) {
+        const auto bounds = telemetry.history_bounds();
+        has_new_pose = !bounds.empty && bounds.last_sequence >= next_sequence;
+        publish_poses();
+        publish_health(false);
+        if (mosquitto_want_write(mosq)) mosquitto_loop_write(mosq, 1);
+      } else {
+        drop_poses();
+      }
+      telemetry.poses_taken(listener);
+    }
+    if (state() == MqttState::connected) {
+      // A clean stop: the retained status says offline (as the will would), then DISCONNECT.
+      const std::string offline = "{\"state\":\"offline\"}";
+      publish(topic_status, offline, 1, true, telemetry.mqtt.status_published);
+      const auto deadline = Clock::now() + std::chrono::seconds(2);
+      while (pending > 0 && Clock::now() < deadline &&
+             mosquitto_loop(mosq, 50, 1) == MOSQ_ERR_SUCCESS) {
+      }
+      mosquitto_disconnect(mosq);
+      mosquitto_loop(mosq, 50, 1);
+    }
+    set_state(MqttState::disconnected);
+  }
+
+  MqttConfig config;
+  Telemetry& telemetry;
+  Api api;  // this thread's own: renders the payloads
+  std::string topic_status, topic_machine, topic_pose, topic_health;
+  mosquitto* mosq = nullptr;
+  int wake_fd = -1;
+  std::size_t listener = 0;
+  std::thread thread;
+  std::atomic<bool> stopping{false};
+  bool connected_socket = false;
+  bool has_new_pose = false;
+  int attempts = 0;
+  int pending = 0;  // published, not yet written out (or acknowledged, QoS 1)
+  Clock::duration backoff = kMinBackoff;
+  Clock::time_point retry_at{};
+  Clock::time_point pose_due{};
+  Clock::time_point health_due{};
+  Clock::time_point health_checked{};
+  std::string last_health_status;
+  std::string logged;  // the last warning, said once until something changes
+  std::uint64_t next_sequence = 0;
+  std::string payload;
+};
+
+MqttPublisher::MqttPublisher(MqttConfig config, const machine::MachineSetup& setup,
+                             Telemetry& telemetry, ApiConfig api_config)
+    : impl_(std::make_unique<Impl>(std::move(config), setup, telemetry, std::move(api_config))) {
+  impl_->create_client();
+}
+
+MqttPublisher::~MqttPublisher() {
+  stop();
+}
+
+void MqttPublisher::start() {
+  impl_->thread = std::thread([this] { impl_->run(); });
+}
+
+void MqttPublisher::stop() {
+  if (!impl_->thread.joinable()) return;
+  impl_->stopping = true;
+  const std::uint64_t one = 1;
+  (void)!write(impl_->wake_fd, &one, sizeof one);
+  impl_->thread.join();
+}
+
+}  // namespace toolpose::service
