@@ -22,7 +22,7 @@ def run(*args):
 class Catalogue(unittest.TestCase):
     def test_there_are_enough_cases(self):
         self.assertGreaterEqual(len(CASES), 50)
-        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "cli", "http"})
+        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "cli", "toolposed", "http"})
 
     def test_candump_logs(self):
         for c in (c for c in CASES if c["kind"] == "candump"):
@@ -88,6 +88,17 @@ class Catalogue(unittest.TestCase):
                 self.assertIn(c["stderr"], r.stderr.splitlines()[0] if c["stderr"].startswith("toolpose:") else r.stderr)
                 if c["stderr"].startswith("toolpose:"):
                     self.assertEqual(r.stderr.splitlines()[0], c["stderr"])
+                self.assertEqual(r.stdout, "")
+
+
+    def test_service_command_lines(self):
+        # toolposed refuses a bad flag before it listens: nothing on stdout, the reason first.
+        for c in (c for c in CASES if c["kind"] == "toolposed"):
+            with self.subTest(c["name"]):
+                r = subprocess.run([os.environ["TOOLPOSED"], "--listen", "127.0.0.1:0", *c["args"]],
+                                   capture_output=True, text=True, timeout=30)
+                self.assertEqual(r.returncode, c["exit"], r.stderr)
+                self.assertTrue(r.stderr.splitlines()[0].startswith(c["stderr"]), r.stderr)
                 self.assertEqual(r.stdout, "")
 
 
