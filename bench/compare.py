@@ -390,6 +390,92 @@ def http_and_latency(t, build, runs, recording, latency_seconds):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+# ---- 5. MQTT ----
+
+def mosquitto(tmp):
+    port = free_port()
+    conf = os.path.join(tmp, "mosquitto.conf")
+    with open(conf, "w") as f:
+        f.write(f"listener {port} 127.0.0.1\npersistence false\nallow_anonymous true\n"
+                "max_queued_messages 1000000\n")
+    proc = subprocess.Popen(["mosquitto", "-c", conf], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return proc, port
+        except OSError:
+            time.sleep(0.05)
+    proc.kill()
+    raise RuntimeError("mosquitto did not start")
+
+
+def mqtt(t, build, runs, recording, latency_seconds):
+    tmp = tempfile.mkdtemp(prefix="toolpose-bench-mqtt-")
+    broker, broker_port = mosquitto(tmp)
+    url = f"mqtt://127.0.0.1:{broker_port}"
+    try:
+        # Delivered: a replay at full speed, every pose published; a local subscriber stamps each.
+        rates = []
+        published = []
+        for run in range(runs):
+            stamps = os.path.join(tmp, f"stamps-{run}.txt")
+            with open(stamps, "w") as out:
+                sub = subprocess.Popen(["stdbuf", "-oL", "mosquitto_sub", "-p", str(broker_port),
+                                        "-t", "toolpose/+/pose", "-F", "%U"], stdout=out)
+            time.sleep(0.3)
+            port = free_port()
+            d = Daemon([os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "0",
+                        "--listen", f"127.0.0.1:{port}", "--log-level", "warn", "--history", "1000000",
+                        "--mqtt", url, "--mqtt-rate-hz", "0"], f"http://127.0.0.1:{port}/healthz")
+            try:
+                deadline = time.time() + 120
+                while time.time() < deadline:
+                    m = metrics(port)
+                    if 'state":"finished' in urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz").read().decode():
+                        break
+                    time.sleep(0.2)
+                time.sleep(2)  # the publisher catches up
+                m = metrics(port)
+                pub = float(re.search(r'^toolpose_mqtt_messages_published_total\{topic="pose"\} (\S+)$', m, re.M).group(1))
+            finally:
+                d.stop()
+            time.sleep(1)
+            sub.terminate()
+            sub.wait()
+            with open(stamps) as f:
+                times = [float(x) for x in f.read().split()]
+            if len(times) > 2:
+                rates.append((len(times) - 1) / (times[-1] - times[0]))
+            published.append(pub)
+        sec = "MQTT: every pose (--mqtt-rate-hz 0) of a full-speed replay to a local mosquitto_sub"
+        delivered = t.add(sec, "poses delivered to the subscriber", "poses/s", rates,
+                          f"{statistics.median(published):.0f} published per run")
+        t.target("mqtt_poses_per_s", "MQTT: >= 20000 poses/s delivered", delivered, delivered >= 20000)
+
+        # Latency with and without the publisher (every pose published), replay at real time.
+        def p99(extra):
+            port = free_port()
+            d = Daemon([os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "1",
+                        "--listen", f"127.0.0.1:{port}", "--log-level", "warn", *extra],
+                       f"http://127.0.0.1:{port}/healthz")
+            try:
+                time.sleep(latency_seconds)
+                return latency_quantiles(metrics(port))[1]
+            finally:
+                d.stop()
+        without = [p99([]) for _ in range(max(1, runs // 2))]
+        with_mqtt = [p99(["--mqtt", url, "--mqtt-rate-hz", "0"]) for _ in range(max(1, runs // 2))]
+        sec = "Pipeline latency p99 with and without the MQTT publisher (real-time replay)"
+        a = t.add(sec, "without the publisher", "µs", without)
+        b = t.add(sec, "with the publisher, every pose", "µs", with_mqtt)
+        t.target("mqtt_latency_ratio", "MQTT: latency p99 with / without <= 1.25 (noise)", b / a, b / a <= 1.25)
+    finally:
+        broker.terminate()
+        broker.wait()
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def machine_description():
     cpu = "unknown CPU"
     try:
@@ -408,7 +494,7 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
     ap.add_argument("--latency-seconds", type=float, default=10)
     ap.add_argument("--markdown", help="also write the table as Markdown to this file")
-    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http"])
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http", "mqtt"])
     args = ap.parse_args()
 
     t = Table()
@@ -418,12 +504,14 @@ def main():
         forward_kinematics(t, args.build, args.runs)
     if "path" in args.only:
         frame_path(t, args.build, args.runs)
-    if {"replay", "http"} & set(args.only):
+    if {"replay", "http", "mqtt"} & set(args.only):
         make_recording(args.build, recording)
     if "replay" in args.only:
         replay(t, args.build, args.runs, recording)
     if "http" in args.only:
         http_and_latency(t, args.build, args.runs, recording, args.latency_seconds)
+    if "mqtt" in args.only:
+        mqtt(t, args.build, args.runs, recording, args.latency_seconds)
 
     machine = machine_description()
     print(f"toolpose benchmarks — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} — {machine}")

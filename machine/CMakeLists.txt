@@ -5,6 +5,7 @@ toolpose_library(machine
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp
+  src/mtconnect.cpp
   src/names.cpp
   src/pose.cpp
   src/pose_assembler.cpp

@@ -10,6 +10,7 @@ toolpose_library(service
   src/mqtt.cpp
   src/options.cpp
   src/server.cpp
+  src/shdr.cpp
   src/telemetry.cpp
 )
 target_link_libraries(toolpose_service

@@ -4,6 +4,7 @@ add_library(toolpose_tools
   decode_command.cpp
   dh_command.cpp
   fk_command.cpp
+  mtconnect_command.cpp
   input.cpp
   options.cpp
   replay_command.cpp

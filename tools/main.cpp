@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "decode_command.hpp"
+#include "mtconnect_command.hpp"
 #include "dh_command.hpp"
 #include "fk_command.hpp"
 #include "replay_command.hpp"
@@ -37,6 +38,10 @@ int main(int argc, char** argv) {
   add_decode_options(*decode_cmd, decode);
 
   SimOptions sim;
+  MtconnectOptions mtconnect;
+  CLI::App* mtconnect_cmd = app.add_subcommand(
+      "mtconnect-devices", "The MTConnect device document for toolposed's SHDR adapter");
+  add_mtconnect_options(*mtconnect_cmd, mtconnect);
   CLI::App* sim_cmd = app.add_subcommand("sim", "CAN traffic of a machining program");
   add_sim_options(*sim_cmd, sim);
 
@@ -76,6 +81,7 @@ int main(int argc, char** argv) {
     if (*replay_cmd) code = run_replay(replay, io);
     if (*decode_cmd) code = run_decode(decode, io);
     if (*sim_cmd) code = run_sim(sim, io);
+    if (*mtconnect_cmd) code = run_mtconnect_devices(mtconnect, io);
     std::cout.flush();
     return static_cast<int>(code);
   } catch (const UsageError& e) {

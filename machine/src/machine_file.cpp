@@ -332,12 +332,19 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
   auto it = doc.find("axes");
   if (m.dbc.empty() && !m.canopen && (it == doc.end() || (it->is_object() && it->empty()))) {
     // No CAN layout given: the default one, one message per movable value in file order.
+    // Two values whose names differ only in characters the layout replaces get _2, _3, ...
     m.default_layout = true;
+    std::vector<std::string> used;
     for (const JointValue& v : m.values) {
+      std::string name = default_layout_name(v.name);
+      for (int n = 2; std::find(used.begin(), used.end(), name) != used.end(); ++n) {
+        name = default_layout_name(v.name) + "_" + std::to_string(n);
+      }
+      used.push_back(name);
       AxisMapping a;
       a.joint = v.name;
-      a.message = default_layout_name(v.name) + "_AXIS";
-      a.signal = default_layout_name(v.name) + "_ActualPosition";
+      a.message = name + "_AXIS";
+      a.signal = name + "_ActualPosition";
       m.axes.push_back(std::move(a));
     }
     return;
@@ -420,13 +427,15 @@ can::Database default_layout_dbc(const Machine& m) {
                            std::to_string(0x7FF - 0x181 + 1) + " values, not " +
                            std::to_string(m.values.size()));
     }
+    // The names read_can gave the value's mapping (unique, in value order).
+    const bool mapped = k < m.axes.size() && m.axes[k].joint == m.values[k].name;
     const std::string name = default_layout_name(m.values[k].name);
     can::Message msg;
     msg.id = id;
-    msg.name = name + "_AXIS";
+    msg.name = mapped ? m.axes[k].message : name + "_AXIS";
     msg.size = 8;
     can::Signal s;
-    s.name = name + "_ActualPosition";
+    s.name = mapped ? m.axes[k].signal : name + "_ActualPosition";
     s.start_bit = 0;
     s.length = 32;
     s.byte_order = can::ByteOrder::intel;

@@ -1,5 +1,7 @@
 #include "toolpose/service/api.hpp"
 
+#include <chrono>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -9,6 +11,7 @@
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/machine/mtconnect.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/metrics.hpp"
 
@@ -128,7 +131,7 @@ void Api::count_response(int status) {
   responses_.emplace_back(status, 1);
 }
 
-bool Api::render_pose(std::uint64_t sequence, std::string& out) {
+bool Api::load_pose(std::uint64_t sequence) {
   if (!telemetry_.copy_pose(sequence, record_)) return false;
   for (std::size_t i = 0; i < record_.values.size(); ++i) {
     info_.samples[i] =
@@ -144,6 +147,11 @@ bool Api::render_pose(std::uint64_t sequence, std::string& out) {
   // The transform is the data path's: only its representations are derived here.
   machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool,
                          config_.euler_order, pose_);
+  return true;
+}
+
+bool Api::render_pose(std::uint64_t sequence, std::string& out) {
+  if (!load_pose(sequence)) return false;
   machine::append_live_pose_json(out, *setup_.machine, pose_, info_);
   return true;
 }
@@ -164,6 +172,7 @@ const std::vector<RouteSpec>& routes() {
        {{"from", ParamType::integer, "from must be a sequence number"},
         {"max_rate_hz", ParamType::rate, "max_rate_hz must be a number ≥ 0"}}},
       {"/healthz", Resource::healthz, {}},
+      {"/api/v1/mtconnect/devices", Resource::mtconnect_devices, {}},
       {"/metrics", Resource::metrics, {}},
   };
   return table;
@@ -273,6 +282,8 @@ ApiResponse Api::handle(const Routed& routed) {
       return axes();
     case Resource::machine:
       return machine();
+    case Resource::mtconnect_devices:
+      return mtconnect_devices();
     case Resource::healthz:
       return health();
     case Resource::metrics:
@@ -398,23 +409,38 @@ ApiResponse Api::machine() {
   return r;
 }
 
-ApiResponse Api::health() {
-  const auto [state, detail] = telemetry_.source_state();
+Freshness Api::freshness() const {
+  Freshness f;
+  f.source = telemetry_.source_state().first;
+  f.now_ns = telemetry_.source_now_ns(steady_now());
   const auto axes = telemetry_.axes();
   const DriveTelemetry drives = telemetry_.drives();
-  const std::int64_t now = telemetry_.source_now_ns(steady_now());
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    AxisFreshness a = AxisFreshness::fresh;
+    if (axes[i].updates == 0) {
+      a = AxisFreshness::missing;
+    } else if (static_cast<double>(f.now_ns - axes[i].time_ns) / 1e6 > config_.stale_ms ||
+               heartbeat_lost(i, drives, f.now_ns)) {
+      a = AxisFreshness::stale;
+    }
+    f.axes.push_back(a);
+  }
+  return f;
+}
+
+ApiResponse Api::health() {
+  const auto [state, detail] = telemetry_.source_state();
+  const DriveTelemetry drives = telemetry_.drives();
+  const Freshness fresh = freshness();
+  const std::int64_t now = fresh.now_ns;
   const machine::Machine& m = *setup_.machine;
   bool all_fresh = true;
   std::string axes_json = "{";
   for (std::size_t i = 0; i < m.values.size(); ++i) {
-    const char* status = "fresh";
-    if (axes[i].updates == 0) {
-      status = "missing";
-    } else if (static_cast<double>(now - axes[i].time_ns) / 1e6 > config_.stale_ms ||
-               heartbeat_lost(i, drives, now)) {
-      status = "stale";
-    }
-    all_fresh = all_fresh && std::string_view(status) == "fresh";
+    const char* status = fresh.axes[i] == AxisFreshness::fresh   ? "fresh"
+                         : fresh.axes[i] == AxisFreshness::stale ? "stale"
+                                                                 : "missing";
+    all_fresh = all_fresh && fresh.axes[i] == AxisFreshness::fresh;
     if (i) axes_json += ',';
     append_string(axes_json, m.values[i].name);
     axes_json += ":\"" + std::string(status) + "\"";
@@ -466,8 +492,30 @@ ApiResponse Api::health() {
   r.body += ",\"state\":\"" + std::string(can::to_string(state)) + "\",\"detail\":";
   append_string(r.body, detail);
   r.body += "},\"axes\":" + axes_json + canopen_json + mqtt_json;
+  if (!telemetry_.shdr_listen.empty()) {
+    r.body += ",\"shdr\":{\"listen\":";
+    append_string(r.body, telemetry_.shdr_listen);
+    r.body += ",\"agents\":" + std::to_string(telemetry_.counters.shdr_agents.load()) + "}";
+  }
   r.body += ",\"frames_dropped\":" + std::to_string(telemetry_.counters.frames_dropped.load());
   r.body += ",\"poses\":" + std::to_string(telemetry_.counters.poses.load()) + "}";
+  return r;
+}
+
+ApiResponse Api::mtconnect_devices() {
+  if (devices_xml_.empty()) {
+    const std::string uuid =
+        config_.mtconnect_uuid.empty() ? "toolpose-" + setup_.machine->name : config_.mtconnect_uuid;
+    const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::system_clock::now().time_since_epoch())
+                         .count();
+    devices_xml_ = machine::mtconnect_devices_xml(*setup_.machine, drive_layout_.get(), uuid,
+                                                  can::iso_time(now));
+  }
+  ApiResponse r;
+  r.content_type = "application/xml";
+  r.body = devices_xml_;
+  r.cache_control = "no-cache";
   return r;
 }
 

@@ -19,6 +19,7 @@
 #include "toolpose/service/data_path.hpp"
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/server.hpp"
+#include "toolpose/service/shdr.hpp"
 
 namespace toolpose::embedded {
 extern const std::string_view demo_recording;
@@ -135,6 +136,7 @@ int run_service(const ServiceOptions& o) {
     api_config.stale_ms = o.stale_ms;
     api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
     api_config.source_name = source.name;
+    api_config.mtconnect_uuid = o.mtconnect_uuid;
     Api api(setup, telemetry, api_config, embedded::dashboard_html);
     std::optional<MqttPublisher> publisher;
     if (mqtt) publisher.emplace(std::move(*mqtt), setup, telemetry, api_config);
@@ -144,6 +146,12 @@ int run_service(const ServiceOptions& o) {
     // line must still shut down cleanly.
     net::signal_set signals(io, SIGINT, SIGTERM);
     HttpServer server(io, api, telemetry, {});
+    std::optional<ShdrServer> shdr;
+    if (!o.shdr.empty()) {
+      ShdrOptions shdr_options;
+      shdr_options.rate_hz = o.shdr_rate_hz;
+      shdr.emplace(io, setup, telemetry, api_config, shdr_options);
+    }
     std::string host;
     unsigned short port = 0;
     split_host_port(o.listen, host, port);
@@ -166,6 +174,39 @@ int run_service(const ServiceOptions& o) {
       std::cerr << "toolposed: cannot listen on " << o.listen << ": " << e.code().message() << '\n';
       return 1;
     }
+    if (shdr) {
+      // [HOST:]PORT: an address or a host name, 127.0.0.1 when only the port is given.
+      std::string shdr_host = "127.0.0.1";
+      unsigned short shdr_port = 0;
+      const bool port_only = o.shdr.find(':') == std::string::npos;
+      if (!(port_only ? split_host_port("127.0.0.1:" + o.shdr, shdr_host, shdr_port)
+                      : split_host_port(o.shdr, shdr_host, shdr_port))) {
+        std::cerr << "toolposed: --shdr: expected [HOST:]PORT, got '" << o.shdr << "'\n";
+        return 2;
+      }
+      auto shdr_address = net::ip::make_address(shdr_host, ec);
+      if (ec) {
+        net::ip::tcp::resolver resolver(io);
+        const auto found = resolver.resolve(shdr_host, std::to_string(shdr_port), ec);
+        if (ec || found.empty()) {
+          std::cerr << "toolposed: --shdr: cannot resolve '" << shdr_host << "'\n";
+          return 2;
+        }
+        shdr_address = found.begin()->endpoint().address();
+      }
+      try {
+        shdr->listen({shdr_address, shdr_port});
+      } catch (const boost::system::system_error& e) {
+        std::cerr << "toolposed: cannot listen for SHDR on " << o.shdr << ": " << e.code().message()
+                  << '\n';
+        return 1;
+      }
+      const auto at = shdr->local_endpoint();
+      telemetry.shdr_listen = (at.address().is_v6() ? "[" + at.address().to_string() + "]"
+                                                     : at.address().to_string()) +
+                              ":" + std::to_string(at.port());
+      spdlog::info("SHDR: MTConnect agents on {}", telemetry.shdr_listen);
+    }
     const auto bound = server.local_endpoint();
     const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
                                                       : bound.address().to_string();
@@ -186,6 +227,7 @@ int run_service(const ServiceOptions& o) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);
       server.shutdown();
+      if (shdr) shdr->shutdown();
       runner.stop();
     });
     io.run();

@@ -148,6 +148,14 @@ std::string render_metrics(const Telemetry& t,
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
         static_cast<double>(t.latency.max_ns()) / 1e9);
   canopen_metrics(out, t, drive_layout, now_ns);
+  if (!t.shdr_listen.empty()) {
+    gauge(out, "toolpose_shdr_agents", "MTConnect agents connected to the SHDR adapter.",
+          static_cast<double>(c.shdr_agents.load()));
+    counter(out, "toolpose_shdr_agents_dropped_total",
+            "Agents dropped: silent for 20 s, or too far behind.", c.shdr_agents_dropped.load());
+    counter(out, "toolpose_shdr_lines_total", "SHDR lines sent (PONGs included).",
+            c.shdr_lines.load());
+  }
   if (t.mqtt.enabled) {
     const MqttTelemetry& m = t.mqtt;
     gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",

@@ -75,6 +75,16 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--mqtt-password-file", o.mqtt_password_file,
                  "File whose first line is the password (never given on the command line)")
       ->needs(user);
+  auto* shdr = app.add_option("--shdr", o.shdr,
+                              "Serve MTConnect agents SHDR on [HOST:]PORT (HOST 127.0.0.1 unless "
+                              "given; 7878 is the customary port)");
+  app.add_option("--shdr-rate-hz", o.shdr_rate_hz,
+                 "SHDR value updates per second at most, the newest pose wins (0: every pose)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6))
+      ->needs(shdr);
+  app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
+                 "uuid of the MTConnect Device (default: toolpose-<machine name>)");
   app.add_option("--mqtt-ca", o.mqtt_ca,
                  "CA certificate (PEM) that signed the broker's (mqtts; default: the system's)")
       ->needs(mqtt);

@@ -38,7 +38,17 @@ struct Target {
 bool parse_target(std::string_view target, Target& out);
 
 /// The resources, as the route table names them.
-enum class Resource { dashboard, pose, poses, axes, machine, stream, healthz, metrics };
+enum class Resource {
+  dashboard,
+  pose,
+  poses,
+  axes,
+  machine,
+  stream,
+  healthz,
+  metrics,
+  mtconnect_devices
+};
 
 /// How a query parameter's text is read: `integer` a decimal ≥ 0 (no sign, no blanks), at most
 /// `max`; `rate` a number ≥ 0, at most 1e6.
@@ -83,7 +93,18 @@ struct ApiConfig {
   double stale_ms = 500;
   std::string source_kind;  ///< "socketcan" or "replay"
   std::string source_name;
+  std::string mtconnect_uuid;  ///< the Device's uuid; empty: toolpose-<machine name>
   kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
+};
+
+enum class AxisFreshness { fresh, stale, missing };
+
+/// Each axis as /healthz judges it now (on the source's clock): never seen, older than the stale
+/// time or its drive's heartbeat lost, or fresh.
+struct Freshness {
+  can::SourceState source = can::SourceState::missing;
+  std::int64_t now_ns = 0;
+  std::vector<AxisFreshness> axes;
 };
 
 class Api {
@@ -100,6 +121,13 @@ class Api {
   /// The pose object of history entry `sequence`, from the transform and values the data path
   /// stored (no kinematics here); false when the history no longer holds it.
   bool render_pose(std::uint64_t sequence, std::string& out);
+  /// The axes' freshness now, as /healthz reports it.
+  Freshness freshness() const;
+  /// The pose of history entry `sequence` with its transform's representations and per-value
+  /// sample info (drives included); false when the history no longer holds it.
+  bool load_pose(std::uint64_t sequence);
+  const machine::Pose& loaded_pose() const { return pose_; }
+  const machine::LivePoseInfo& loaded_info() const { return info_; }
 
   static constexpr std::uint64_t kDefaultCount = 100;
   static constexpr std::uint64_t kMaxCount = 10000;
@@ -111,6 +139,7 @@ class Api {
   ApiResponse machine();
   ApiResponse health();
   ApiResponse metrics();
+  ApiResponse mtconnect_devices();
 
   void append_drive(std::string& out, std::size_t value, const DriveTelemetry& drives,
                     std::int64_t now_ns) const;
@@ -124,6 +153,7 @@ class Api {
   std::shared_ptr<const machine::DriveLayout> drive_layout_;  // CANopen machines
   PoseHistory::Record record_;
   std::string machine_json_;
+  std::string devices_xml_;  // made on the first request
   // The latest pose, rendered once per sequence.
   std::uint64_t cached_sequence_ = 0;
   std::string cached_pose_;

@@ -31,6 +31,10 @@ struct ServiceOptions {
   std::string mqtt_username;
   std::string mqtt_password_file;
   std::string mqtt_ca;
+  // MTConnect SHDR adapter (docs/interface.md, "MTConnect"): off unless --shdr is given.
+  std::string shdr;  ///< [HOST:]PORT
+  double shdr_rate_hz = 10;
+  std::string mtconnect_uuid;
 };
 
 /// Parses argv. Returns the exit code when the program should end right away (0 after --help,

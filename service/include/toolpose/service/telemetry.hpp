@@ -52,6 +52,9 @@ struct Counters {
   std::atomic<std::uint64_t> stream_clients{0};
   std::atomic<std::uint64_t> stream_clients_dropped{0};
   std::atomic<std::uint64_t> stream_events_decimated{0};
+  std::atomic<std::uint64_t> shdr_agents{0};
+  std::atomic<std::uint64_t> shdr_agents_dropped{0};
+  std::atomic<std::uint64_t> shdr_lines{0};
 };
 
 struct AxisSnapshot {
@@ -148,6 +151,9 @@ class Telemetry {
   Counters counters;
   LatencyHistogram latency;
   MqttTelemetry mqtt;
+  /// The SHDR adapter's address (`HOST:PORT`), empty without --shdr; set before requests are
+  /// served.
+  std::string shdr_listen;
 
  private:
   struct Listener {

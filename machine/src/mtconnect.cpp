@@ -1,0 +1,307 @@
+#include "toolpose/machine/mtconnect.hpp"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "toolpose/kinematics/angles.hpp"
+#include "toolpose/kinematics/euler.hpp"
+#include "toolpose/machine/pose_json.hpp"
+
+namespace toolpose::machine {
+
+namespace kin = toolpose::kinematics;
+
+std::string mtconnect_id(std::string_view name) {
+  std::string id;
+  for (char c : name) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    c == '_';
+    id += ok ? c : '_';
+  }
+  if (id.empty() || (id[0] >= '0' && id[0] <= '9')) id.insert(id.begin(), '_');
+  return id;
+}
+
+namespace {
+
+// The id of each value, unique among themselves and the fixed keys.
+std::vector<std::string> value_ids(const Machine& m) {
+  std::vector<std::string> ids;
+  std::map<std::string, int> used = {{"avail", 1}, {"tool_pos", 1}, {"tool_orient", 1},
+                                     {"feed", 1}};
+  for (const JointValue& v : m.values) {
+    std::string id = mtconnect_id(v.name);
+    for (int n = 2; used.count(id + "_act") || used.count(id); ++n) {
+      id = mtconnect_id(v.name) + "_" + std::to_string(n);
+    }
+    used[id] = 1;
+    used[id + "_act"] = 1;
+    ids.push_back(id);
+  }
+  return ids;
+}
+
+void append_escaped(std::string& out, std::string_view s) {
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
+    }
+  }
+}
+
+std::string numbers(std::initializer_list<double> v) {
+  std::string out;
+  for (double x : v) {
+    if (!out.empty()) out += ' ';
+    append_number(out, x + 0.0);
+  }
+  return out;
+}
+
+std::string vec3(const Eigen::Vector3d& v) {
+  return numbers({v.x(), v.y(), v.z()});
+}
+
+// Fixed-axis roll, pitch, yaw in degrees of a rotation (R = Rz(yaw)·Ry(pitch)·Rx(roll)).
+Eigen::Vector3d rpy_deg(const Eigen::Matrix3d& R) {
+  const Eigen::Vector3d zyx = kin::matrix_to_euler(kin::EulerOrder::ZYX, R);
+  return {kin::rad_to_deg(zyx.z()), kin::rad_to_deg(zyx.y()), kin::rad_to_deg(zyx.x())};
+}
+
+const char* motion_type(kin::JointType t) {
+  switch (t) {
+    case kin::JointType::prismatic:
+      return "PRISMATIC";
+    case kin::JointType::revolute:
+      return "REVOLUTE";
+    case kin::JointType::continuous:
+      return "CONTINUOUS";
+    case kin::JointType::fixed:
+      return "FIXED";
+    default:
+      return nullptr;  // multi-value joints and screws: no single MTConnect motion
+  }
+}
+
+}  // namespace
+
+MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives) {
+  MtconnectKeys k;
+  auto add = [&](std::string key, int value, bool drive) {
+    k.keys.push_back(std::move(key));
+    k.value_of_key.push_back(value);
+    k.drive_key.push_back(drive);
+  };
+  add("avail", -1, false);
+  const std::vector<std::string> ids = value_ids(m);
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    if (m.values[i].unit.empty()) continue;  // quaternion components: no MTConnect axis
+    add(ids[i] + "_act", static_cast<int>(i), false);
+  }
+  add("tool_pos", -1, false);
+  add("tool_orient", -1, false);
+  add("feed", -1, false);
+  if (drives) {
+    for (std::size_t i = 0; i < m.values.size(); ++i) {
+      if (drives->node_of_value[i] >= 0) add(ids[i] + "_drive", static_cast<int>(i), true);
+    }
+  }
+  return k;
+}
+
+std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
+                                  std::string_view uuid, std::string_view creation_time) {
+  const kin::Model& model = m.model;
+  const std::vector<std::string> ids = value_ids(m);
+  // Each joint's Motion id, and the Transformation relative to the Motion before it: the
+  // parent joint's constant tip (DH joints have one) times this joint's origin.
+  // Every id in the document is unique: the Motions' are made so against the others.
+  std::set<std::string> used = {"device", "machine_cs", "avail", "axes", "controller", "path",
+                                "tool_pos", "tool_orient", "feed"};
+  for (const std::string& id : ids) {
+    used.insert({id + "_axis", id + "_act", id + "_drive"});
+  }
+  std::vector<std::string> motion_id(static_cast<std::size_t>(model.frame_count()));
+  for (int f = 1; f < model.frame_count(); ++f) {
+    std::string id = mtconnect_id(model.joint_name(f)) + "_motion";
+    for (int n = 2; used.count(id); ++n) {
+      id = mtconnect_id(model.joint_name(f)) + "_motion_" + std::to_string(n);
+    }
+    used.insert(id);
+    motion_id[static_cast<std::size_t>(f)] = id;
+  }
+  auto motion = [&](int f, const char* indent) {
+    const kin::Joint& j = model.joint(f);
+    const char* type = motion_type(j.type);
+    if (!type) return std::string();
+    kin::Transform T = j.origin;
+    int parent = model.parent(f);
+    // The Motion before it: the nearest ancestor joint that has one.
+    while (parent > 0 && !motion_type(model.joint(parent).type)) parent = model.parent(parent);
+    if (model.parent(f) > 0 && model.joint(model.parent(f)).has_tip) {
+      T = model.joint(model.parent(f)).tip * T;
+    }
+    std::string x = indent;
+    x += "<Motion id=\"" + motion_id[static_cast<std::size_t>(f)] + "\" type=\"" + type +
+         "\" actuation=\"" + (j.type == kin::JointType::fixed ? "NONE" : "DIRECT") +
+         "\" coordinateSystemIdRef=\"machine_cs\"";
+    if (parent > 0) x += " parentIdRef=\"" + motion_id[static_cast<std::size_t>(parent)] + "\"";
+    x += ">\n";
+    x += indent;
+    x += "  <Description>joint ";
+    append_escaped(x, model.joint_name(f));
+    x += ": ";
+    append_escaped(x, model.frame_name(model.parent(f)));
+    x += " to ";
+    append_escaped(x, model.frame_name(f));
+    x += "</Description>\n";
+    x += indent;
+    x += "  <Transformation><Translation>" + vec3(T.p) + "</Translation><Rotation>" +
+         vec3(rpy_deg(T.R)) + "</Rotation></Transformation>\n";
+    if (j.type != kin::JointType::fixed) {
+      x += indent;
+      x += "  <Axis>" + vec3(j.axis) + "</Axis>\n";
+    }
+    x += indent;
+    x += "</Motion>\n";
+    return x;
+  };
+
+  std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  x += "<MTConnectDevices xmlns=\"urn:mtconnect.org:MTConnectDevices:2.5\" "
+       "xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
+       "xsi:schemaLocation=\"urn:mtconnect.org:MTConnectDevices:2.5 "
+       "http://schemas.mtconnect.org/schemas/MTConnectDevices_2.5.xsd\">\n";
+  x += "  <Header creationTime=\"" + std::string(creation_time) +
+       "\" sender=\"toolpose\" instanceId=\"1\" version=\"2.5.0.0\" assetBufferSize=\"1024\" "
+       "assetCount=\"0\" bufferSize=\"131072\" deviceModelChangeTime=\"" +
+       std::string(creation_time) + "\"/>\n";
+  x += "  <Devices>\n    <Device id=\"device\" name=\"";
+  append_escaped(x, m.name);
+  x += "\" uuid=\"";
+  append_escaped(x, uuid);
+  x += "\">\n      <Description manufacturer=\"toolpose\">";
+  append_escaped(x, m.name);
+  x += ": the tool (frame ";
+  append_escaped(x, m.tool_frame);
+  x += ") relative to ";
+  append_escaped(x, m.reference_frame);
+  x += ", from toolpose</Description>\n";
+  x += "      <Configuration>\n        <CoordinateSystems>\n"
+       "          <CoordinateSystem id=\"machine_cs\" type=\"MACHINE\" name=\"";
+  append_escaped(x, model.frame_name(0));
+  x += "\"/>\n        </CoordinateSystems>\n";
+  for (int f = 1; f < model.frame_count(); ++f) {
+    if (model.joint(f).type == kin::JointType::fixed) x += motion(f, "        ");
+  }
+  x += "      </Configuration>\n      <DataItems>\n"
+       "        <DataItem id=\"avail\" type=\"AVAILABILITY\" category=\"EVENT\"/>\n"
+       "      </DataItems>\n      <Components>\n        <Axes id=\"axes\">\n"
+       "          <Components>\n";
+  for (std::size_t i = 0; i < m.values.size(); ++i) {
+    const JointValue& v = m.values[i];
+    if (v.unit.empty()) continue;
+    const bool linear = v.unit == "mm";
+    const int f = v.frame;
+    const kin::Joint& j = model.joint(f);
+    // The Motion goes with the joint's first value only.
+    const bool first_value = model.value_offset(f) == v.q_index;
+    x += std::string("            <") + (linear ? "Linear" : "Rotary") + " id=\"" + ids[i] +
+         "_axis\" name=\"";
+    append_escaped(x, v.name);
+    x += "\">\n";
+    const std::string m_xml = first_value ? motion(f, "                ") : std::string();
+    if (!m_xml.empty()) {
+      x += "              <Configuration>\n" + m_xml + "              </Configuration>\n";
+    }
+    (void)j;
+    x += "              <DataItems>\n";
+    x += "                <DataItem id=\"" + ids[i] + "_act\" type=\"" +
+         (linear ? "POSITION" : "ANGLE") + "\" subType=\"ACTUAL\" category=\"SAMPLE\" units=\"" +
+         (linear ? "MILLIMETER" : "DEGREE") + "\"/>\n";
+    if (drives && drives->node_of_value[i] >= 0) {
+      x += "                <DataItem id=\"" + ids[i] +
+           "_drive\" type=\"MESSAGE\" category=\"EVENT\" name=\"cia402_state\"/>\n";
+    }
+    x += "              </DataItems>\n            </";
+    x += linear ? "Linear" : "Rotary";
+    x += ">\n";
+  }
+  x += "          </Components>\n        </Axes>\n"
+       "        <Controller id=\"controller\">\n          <Components>\n"
+       "            <Path id=\"path\">\n              <DataItems>\n"
+       "                <DataItem id=\"tool_pos\" type=\"PATH_POSITION\" subType=\"ACTUAL\" "
+       "category=\"SAMPLE\" units=\"MILLIMETER_3D\" coordinateSystem=\"WORK\"/>\n"
+       "                <DataItem id=\"tool_orient\" type=\"ORIENTATION\" subType=\"ACTUAL\" "
+       "category=\"SAMPLE\" units=\"DEGREE_3D\"/>\n"
+       "                <DataItem id=\"feed\" type=\"PATH_FEEDRATE\" subType=\"ACTUAL\" "
+       "category=\"SAMPLE\" units=\"MILLIMETER/SECOND\"/>\n"
+       "              </DataItems>\n            </Path>\n          </Components>\n"
+       "        </Controller>\n      </Components>\n    </Device>\n  </Devices>\n"
+       "</MTConnectDevices>\n";
+  return x;
+}
+
+void mtconnect_values(const Machine& m, const MtconnectKeys& keys, const Pose& pose,
+                      const std::vector<bool>& stale, const DriveLayout* layout,
+                      const std::vector<DriveSample>& drives, std::vector<std::string>& out) {
+  out.resize(keys.keys.size());
+  const Eigen::Vector3d xyz = kin::matrix_to_euler(kin::EulerOrder::XYZ, pose.T_reference_tool.R);
+  for (std::size_t k = 0; k < keys.keys.size(); ++k) {
+    std::string& v = out[k];
+    v.clear();
+    const int value = keys.value_of_key[k];
+    if (keys.drive_key[k]) {
+      const int node = layout ? layout->node_of_value[static_cast<std::size_t>(value)] : -1;
+      const DriveSample* d = node >= 0 && static_cast<std::size_t>(node) < drives.size()
+                                 ? &drives[static_cast<std::size_t>(node)]
+                                 : nullptr;
+      if (d && d->has_statusword) {
+        v = can::cia402_state_name(can::cia402_state(d->statusword));
+      } else {
+        v = "UNAVAILABLE";
+      }
+    } else if (value >= 0) {
+      if (stale[static_cast<std::size_t>(value)]) {
+        v = "UNAVAILABLE";
+      } else {
+        append_number(v, pose.values[static_cast<std::size_t>(value)] + 0.0);
+      }
+    } else if (keys.keys[k] == "tool_pos") {
+      v = vec3(pose.T_reference_tool.p);
+    } else if (keys.keys[k] == "tool_orient") {
+      v = numbers({kin::rad_to_deg(xyz.x()), kin::rad_to_deg(xyz.y()), kin::rad_to_deg(xyz.z())});
+    } else if (keys.keys[k] == "feed") {
+      v = "UNAVAILABLE";
+    }
+  }
+  (void)m;
+}
+
+std::string shdr_value(std::string_view value) {
+  std::string out(value);
+  for (char& c : out) {
+    if (c == '|') c = '/';
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  return out;
+}
+
+}  // namespace toolpose::machine

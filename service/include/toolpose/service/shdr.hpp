@@ -1,0 +1,46 @@
+#pragma once
+/// The MTConnect SHDR adapter (docs/interface.md, "MTConnect"): a TCP server agents connect to.
+/// Each agent gets every key on connect, then only the keys whose value changed, as
+/// `TIME|key|value|...` lines (TIME the pose's, or the source's clock when time alone made a value
+/// UNAVAILABLE); `* PING` is answered `* PONG 10000`; an agent that neither reads nor pings for
+/// 20 s, or whose unsent output passes 1 MiB, is dropped. It reads poses from the history like
+/// any other client, on the HTTP server's io_context, and never slows the data path.
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+
+#include "toolpose/service/api.hpp"
+
+namespace toolpose::service {
+
+struct ShdrOptions {
+  double rate_hz = 10;  ///< value updates per second at most (the newest pose wins); 0: every pose
+  std::chrono::seconds silence_limit{20};  ///< an agent that neither reads nor pings is dropped
+  std::size_t max_pending_bytes = 1 << 20;
+  std::size_t max_line_bytes = 4096;  ///< longer snapshots are split into several lines
+};
+
+class ShdrServer {
+ public:
+  /// Registers a pose listener with `telemetry`: construct before the data path starts.
+  ShdrServer(boost::asio::io_context& io, const machine::MachineSetup& setup, Telemetry& telemetry,
+             ApiConfig api_config, ShdrOptions options);
+  ~ShdrServer();
+
+  /// Binds and listens; throws boost::system::system_error.
+  void listen(const boost::asio::ip::tcp::endpoint& endpoint);
+  boost::asio::ip::tcp::endpoint local_endpoint() const;
+  /// Stops accepting and closes every agent's connection.
+  void shutdown();
+
+  struct Impl;
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace toolpose::service

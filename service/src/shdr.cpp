@@ -1,0 +1,315 @@
+#include "toolpose/service/shdr.hpp"
+
+#include <deque>
+#include <list>
+
+#include <spdlog/spdlog.h>
+#include <boost/asio/post.hpp>
+#include <boost/asio/read_until.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/streambuf.hpp>
+#include <boost/asio/write.hpp>
+
+#include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/mtconnect.hpp"
+#include "toolpose/machine/pose_pipeline.hpp"
+
+namespace toolpose::service {
+
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr const char* kUnavailable = "UNAVAILABLE";
+
+}  // namespace
+
+// One agent's connection: what it was last sent, what waits to be written.
+struct Agent : std::enable_shared_from_this<Agent> {
+  Agent(tcp::socket s, ShdrServer::Impl& server_) : socket(std::move(s)), server(server_) {}
+
+  void start();
+  void read();
+  void send(std::string line);
+  void write();
+  void close() {
+    boost::system::error_code ignored;
+    socket.shutdown(tcp::socket::shutdown_both, ignored);
+    socket.close(ignored);
+    closed = true;
+  }
+
+  tcp::socket socket;
+  ShdrServer::Impl& server;
+  net::streambuf in;
+  std::deque<std::string> out;
+  std::size_t pending = 0;
+  bool writing = false;
+  bool closed = false;
+  std::vector<std::string> sent;  // per key; empty: the snapshot is still to come
+  Clock::time_point last_heard = Clock::now();
+  Clock::time_point last_written = Clock::now();
+  std::string peer;
+};
+
+struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
+  Impl(net::io_context& io_, const machine::MachineSetup& setup_, Telemetry& t, ApiConfig c,
+       ShdrOptions o)
+      : io(io_),
+        setup(setup_),
+        telemetry(t),
+        api(setup_, t, std::move(c), ""),
+        options(o),
+        acceptor(io_),
+        tick(io_),
+        rate_timer(io_) {
+    layout = machine::drive_layout_of(setup);
+    keys = machine::mtconnect_keys(*setup.machine, layout.get());
+    values.assign(keys.keys.size(), kUnavailable);
+  }
+
+  void accept() {
+    acceptor.async_accept([self = shared_from_this()](boost::system::error_code ec,
+                                                      tcp::socket socket) {
+      if (self->stopping) return;
+      if (!ec) {
+        auto agent = std::make_shared<Agent>(std::move(socket), *self);
+        boost::system::error_code pe;
+        const auto remote = agent->socket.remote_endpoint(pe);
+        agent->peer = pe ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
+        self->agents.push_back(agent);
+        self->telemetry.counters.shdr_agents.store(self->agents.size());
+        spdlog::info("SHDR: agent {} connected", agent->peer);
+        agent->start();
+      }
+      self->accept();
+    });
+  }
+
+  // Every second: values that time alone changes (an axis going stale, the source stopping),
+  // and agents that have gone silent.
+  void arm_tick() {
+    tick.expires_after(std::chrono::seconds(1));
+    tick.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+      if (ec || self->stopping) return;
+      self->update();
+      self->check_agents();
+      self->arm_tick();
+    });
+  }
+
+  void on_poses() {
+    telemetry.poses_taken(listener);
+    if (stopping) return;
+    if (options.rate_hz == 0) {
+      update();
+      return;
+    }
+    const auto now = Clock::now();
+    if (now >= next_due) {
+      update();
+      next_due = now + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(1.0 / options.rate_hz));
+    } else if (!rate_armed) {
+      rate_armed = true;
+      rate_timer.expires_at(next_due);
+      rate_timer.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+        self->rate_armed = false;
+        if (!ec && !self->stopping) self->on_poses();
+      });
+    }
+  }
+
+  // The values now; each agent is sent what changed for it.
+  void update() {
+    const Freshness fresh = api.freshness();
+    const auto bounds = telemetry.history_bounds();
+    bool new_pose = false;
+    if (!bounds.empty && bounds.last_sequence != loaded_sequence &&
+        api.load_pose(bounds.last_sequence)) {
+      loaded_sequence = bounds.last_sequence;
+      new_pose = true;
+    }
+    const bool source_up = fresh.source == can::SourceState::up;
+    bool all_fresh = loaded_sequence != 0 && source_up;
+    std::vector<bool> stale(fresh.axes.size());
+    for (std::size_t i = 0; i < fresh.axes.size(); ++i) {
+      stale[i] = !source_up || fresh.axes[i] != AxisFreshness::fresh;
+      all_fresh = all_fresh && !stale[i];
+    }
+    if (loaded_sequence == 0) {
+      values.assign(keys.keys.size(), kUnavailable);
+    } else {
+      const machine::LivePoseInfo& info = api.loaded_info();
+      machine::mtconnect_values(*setup.machine, keys, api.loaded_pose(), stale, layout.get(),
+                                info.drives, values);
+      if (!all_fresh) {  // the tool's place is only known while every axis is
+        for (std::size_t k = 0; k < keys.keys.size(); ++k) {
+          if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient") values[k] = kUnavailable;
+        }
+      }
+    }
+    values[0] = all_fresh ? "AVAILABLE" : kUnavailable;  // avail is the first key
+    time = can::iso_time(new_pose ? api.loaded_info().time_ns : fresh.now_ns);
+    if (new_pose && api.loaded_info().time_ns == can::kNoTimestamp) {
+      time = can::iso_time(fresh.now_ns);  // a capture without times: the source's clock
+    }
+    for (auto& a : agents) send_changes(*a);
+  }
+
+  void send_changes(Agent& a) {
+    if (a.closed) return;
+    const bool snapshot = a.sent.empty();
+    std::string line = time;
+    bool any = false;
+    for (std::size_t k = 0; k < keys.keys.size(); ++k) {
+      if (!snapshot && a.sent[k] == values[k]) continue;
+      const std::string item = "|" + keys.keys[k] + "|" + machine::shdr_value(values[k]);
+      if (any && line.size() + item.size() > options.max_line_bytes) {
+        a.send(line + "\n");
+        line = time;
+      }
+      line += item;
+      any = true;
+    }
+    if (any) a.send(line + "\n");
+    a.sent = values;
+  }
+
+  void check_agents() {
+    const auto now = Clock::now();
+    for (auto& a : agents) {
+      if (a->closed) continue;
+      if (now - a->last_heard > options.silence_limit &&
+          now - a->last_written > options.silence_limit) {
+        drop(*a, "neither read nor pinged for " + std::to_string(options.silence_limit.count()) +
+                     " s");
+      }
+    }
+    agents.remove_if([](const auto& a) { return a->closed; });
+    telemetry.counters.shdr_agents.store(agents.size());
+  }
+
+  void drop(Agent& a, const std::string& why) {
+    if (a.closed) return;
+    spdlog::warn("SHDR: agent {} dropped: {}", a.peer, why);
+    telemetry.counters.shdr_agents_dropped.fetch_add(1, std::memory_order_relaxed);
+    a.close();
+  }
+
+  net::io_context& io;
+  machine::MachineSetup setup;
+  Telemetry& telemetry;
+  Api api;  // renders and judges for this adapter, on the io_context's thread
+  ShdrOptions options;
+  tcp::acceptor acceptor;
+  net::steady_timer tick;
+  net::steady_timer rate_timer;
+  bool rate_armed = false;
+  Clock::time_point next_due{};
+  std::shared_ptr<const machine::DriveLayout> layout;
+  machine::MtconnectKeys keys;
+  std::vector<std::string> values;
+  std::string time;
+  std::uint64_t loaded_sequence = 0;
+  std::list<std::shared_ptr<Agent>> agents;
+  std::size_t listener = 0;
+  bool stopping = false;
+};
+
+void Agent::start() {
+  server.send_changes(*this);  // the snapshot
+  read();
+}
+
+void Agent::read() {
+  net::async_read_until(
+      socket, in, '\n', [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
+        if (self->closed) return;
+        if (ec) {
+          spdlog::info("SHDR: agent {} disconnected", self->peer);
+          self->close();
+          return;
+        }
+        std::string line(net::buffers_begin(self->in.data()),
+                         net::buffers_begin(self->in.data()) + static_cast<std::ptrdiff_t>(n));
+        self->in.consume(n);
+        self->last_heard = Clock::now();
+        if (line.rfind("* PING", 0) == 0) self->send("* PONG 10000\n");
+        self->read();
+      });
+}
+
+void Agent::send(std::string line) {
+  if (closed) return;
+  pending += line.size();
+  if (pending > server.options.max_pending_bytes) {
+    server.drop(*this, "more than " + std::to_string(server.options.max_pending_bytes) +
+                           " bytes unread");
+    return;
+  }
+  server.telemetry.counters.shdr_lines.fetch_add(1, std::memory_order_relaxed);
+  out.push_back(std::move(line));
+  if (!writing) write();
+}
+
+void Agent::write() {
+  writing = true;
+  net::async_write(socket, net::buffer(out.front()),
+                   [self = shared_from_this()](boost::system::error_code ec, std::size_t) {
+                     self->writing = false;
+                     if (self->closed) return;
+                     if (ec) {
+                       self->close();
+                       return;
+                     }
+                     self->last_written = Clock::now();
+                     self->pending -= self->out.front().size();
+                     self->out.pop_front();
+                     if (!self->out.empty()) self->write();
+                   });
+}
+
+ShdrServer::ShdrServer(net::io_context& io, const machine::MachineSetup& setup,
+                       Telemetry& telemetry, ApiConfig api_config, ShdrOptions options)
+    : impl_(std::make_shared<Impl>(io, setup, telemetry, std::move(api_config), options)) {
+  std::weak_ptr<Impl> weak = impl_;
+  impl_->listener = telemetry.add_pose_listener([weak, &io] {
+    net::post(io, [weak] {
+      if (auto impl = weak.lock()) impl->on_poses();
+    });
+  });
+}
+
+ShdrServer::~ShdrServer() = default;
+
+void ShdrServer::listen(const tcp::endpoint& endpoint) {
+  Impl& s = *impl_;
+  s.acceptor.open(endpoint.protocol());
+  s.acceptor.set_option(net::socket_base::reuse_address(true));
+  s.acceptor.bind(endpoint);
+  s.acceptor.listen();
+  s.update();
+  s.accept();
+  s.arm_tick();
+}
+
+tcp::endpoint ShdrServer::local_endpoint() const {
+  return impl_->acceptor.local_endpoint();
+}
+
+void ShdrServer::shutdown() {
+  net::post(impl_->io, [impl = impl_] {
+    impl->stopping = true;
+    boost::system::error_code ignored;
+    impl->acceptor.close(ignored);
+    impl->tick.cancel();
+    impl->rate_timer.cancel();
+    for (auto& a : impl->agents) a->close();
+    impl->agents.clear();
+  });
+}
+
+}  // namespace toolpose::service

@@ -1,0 +1,21 @@
+#pragma once
+/// `toolpose mtconnect-devices [--machine FILE] [--uuid UUID]` — the MTConnectDevices document an
+/// agent loads as its Devices.xml for toolposed's SHDR adapter (docs/interface.md, "MTConnect").
+
+#include <string>
+
+#include <CLI/App.hpp>
+
+#include "command.hpp"
+
+namespace toolpose::tools {
+
+struct MtconnectOptions {
+  std::string machine_path;
+  std::string uuid;  ///< empty: toolpose-<machine name>
+};
+
+void add_mtconnect_options(CLI::App& cmd, MtconnectOptions& options);
+Exit run_mtconnect_devices(const MtconnectOptions& options, const Io& io);
+
+}  // namespace toolpose::tools
