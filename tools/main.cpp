@@ -5,9 +5,9 @@
 #include <CLI/CLI.hpp>
 
 #include "decode_command.hpp"
-#include "mtconnect_command.hpp"
 #include "dh_command.hpp"
 #include "fk_command.hpp"
+#include "mtconnect_command.hpp"
 #include "replay_command.hpp"
 #include "sim_command.hpp"
 #include "toolpose/version.hpp"

@@ -23,8 +23,7 @@ Exit run_mtconnect_devices(const MtconnectOptions& o, const Io& io) {
   const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                        std::chrono::system_clock::now().time_since_epoch())
                        .count();
-  io.out << machine::mtconnect_devices_xml(*setup.machine, layout.get(), uuid,
-                                           can::iso_time(now));
+  io.out << machine::mtconnect_devices_xml(*setup.machine, layout.get(), uuid, can::iso_time(now));
   return Exit::success;
 }
 

@@ -15,8 +15,8 @@ namespace kin = toolpose::kinematics;
 std::string mtconnect_id(std::string_view name) {
   std::string id;
   for (char c : name) {
-    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
-                    c == '_';
+    const bool ok =
+        (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
     id += ok ? c : '_';
   }
   if (id.empty() || (id[0] >= '0' && id[0] <= '9')) id.insert(id.begin(), '_');
@@ -28,8 +28,8 @@ namespace {
 // The id of each value, unique among themselves and the fixed keys.
 std::vector<std::string> value_ids(const Machine& m) {
   std::vector<std::string> ids;
-  std::map<std::string, int> used = {{"avail", 1}, {"tool_pos", 1}, {"tool_orient", 1},
-                                     {"feed", 1}};
+  std::map<std::string, int> used = {
+      {"avail", 1}, {"tool_pos", 1}, {"tool_orient", 1}, {"feed", 1}};
   for (const JointValue& v : m.values) {
     std::string id = mtconnect_id(v.name);
     for (int n = 2; used.count(id + "_act") || used.count(id); ++n) {
@@ -133,8 +133,8 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
   // Each joint's Motion id, and the Transformation relative to the Motion before it: the
   // parent joint's constant tip (DH joints have one) times this joint's origin.
   // Every id in the document is unique: the Motions' are made so against the others.
-  std::set<std::string> used = {"device", "machine_cs", "avail", "axes", "controller", "path",
-                                "tool_pos", "tool_orient", "feed"};
+  std::set<std::string> used = {"device", "machine_cs", "avail",       "axes", "controller",
+                                "path",   "tool_pos",   "tool_orient", "feed"};
   for (const std::string& id : ids) {
     used.insert({id + "_axis", id + "_act", id + "_drive"});
   }

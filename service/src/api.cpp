@@ -10,8 +10,8 @@
 #include "toolpose/can/decode.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/machine_file.hpp"
-#include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/mtconnect.hpp"
+#include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/metrics.hpp"
 
@@ -504,8 +504,8 @@ ApiResponse Api::health() {
 
 ApiResponse Api::mtconnect_devices() {
   if (devices_xml_.empty()) {
-    const std::string uuid =
-        config_.mtconnect_uuid.empty() ? "toolpose-" + setup_.machine->name : config_.mtconnect_uuid;
+    const std::string uuid = config_.mtconnect_uuid.empty() ? "toolpose-" + setup_.machine->name
+                                                            : config_.mtconnect_uuid;
     const auto now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::system_clock::now().time_since_epoch())
                          .count();

@@ -202,9 +202,9 @@ int run_service(const ServiceOptions& o) {
         return 1;
       }
       const auto at = shdr->local_endpoint();
-      telemetry.shdr_listen = (at.address().is_v6() ? "[" + at.address().to_string() + "]"
-                                                     : at.address().to_string()) +
-                              ":" + std::to_string(at.port());
+      telemetry.shdr_listen =
+          (at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string()) +
+          ":" + std::to_string(at.port());
       spdlog::info("SHDR: MTConnect agents on {}", telemetry.shdr_listen);
     }
     const auto bound = server.local_endpoint();

@@ -184,8 +184,8 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       if (a->closed) continue;
       if (now - a->last_heard > options.silence_limit &&
           now - a->last_written > options.silence_limit) {
-        drop(*a, "neither read nor pinged for " + std::to_string(options.silence_limit.count()) +
-                     " s");
+        drop(*a,
+             "neither read nor pinged for " + std::to_string(options.silence_limit.count()) + " s");
       }
     }
     agents.remove_if([](const auto& a) { return a->closed; });
@@ -197,6 +197,13 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
     spdlog::warn("SHDR: agent {} dropped: {}", a.peer, why);
     telemetry.counters.shdr_agents_dropped.fetch_add(1, std::memory_order_relaxed);
     a.close();
+    count_agents();
+  }
+
+  void count_agents() {
+    std::size_t open = 0;
+    for (const auto& x : agents) open += x->closed ? 0 : 1;
+    telemetry.counters.shdr_agents.store(open);
   }
 
   net::io_context& io;
@@ -231,6 +238,7 @@ void Agent::read() {
         if (ec) {
           spdlog::info("SHDR: agent {} disconnected", self->peer);
           self->close();
+          self->server.count_agents();
           return;
         }
         std::string line(net::buffers_begin(self->in.data()),
@@ -246,8 +254,8 @@ void Agent::send(std::string line) {
   if (closed) return;
   pending += line.size();
   if (pending > server.options.max_pending_bytes) {
-    server.drop(*this, "more than " + std::to_string(server.options.max_pending_bytes) +
-                           " bytes unread");
+    server.drop(*this,
+                "more than " + std::to_string(server.options.max_pending_bytes) + " bytes unread");
     return;
   }
   server.telemetry.counters.shdr_lines.fetch_add(1, std::memory_order_relaxed);

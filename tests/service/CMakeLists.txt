@@ -32,3 +32,12 @@ foreach(suite Publishing Security Fleet)
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(service.mqtt.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 180)
 endforeach()
+
+# MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
+# MTConnect 2.5 schema (xmllint).
+foreach(suite Adapter DeviceDocuments)
+  add_test(NAME service.mtconnect.${suite}
+           COMMAND ${Python3_EXECUTABLE} -m unittest -v mtconnect_test.${suite}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(service.mtconnect.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 180)
+endforeach()
