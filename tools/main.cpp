@@ -38,12 +38,12 @@ int main(int argc, char** argv) {
   add_decode_options(*decode_cmd, decode);
 
   SimOptions sim;
+  CLI::App* sim_cmd = app.add_subcommand("sim", "CAN traffic of a machining program");
+  add_sim_options(*sim_cmd, sim);
   MtconnectOptions mtconnect;
   CLI::App* mtconnect_cmd = app.add_subcommand(
       "mtconnect-devices", "The MTConnect device document for toolposed's SHDR adapter");
   add_mtconnect_options(*mtconnect_cmd, mtconnect);
-  CLI::App* sim_cmd = app.add_subcommand("sim", "CAN traffic of a machining program");
-  add_sim_options(*sim_cmd, sim);
 
   // An unknown command is named, with the list and the closest one (CLI11 alone would say only
   // that a subcommand is required).

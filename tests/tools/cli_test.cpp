@@ -118,12 +118,13 @@ TEST(Cli, AnUnknownCommandIsNamedWithTheList) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_TRUE(r.out.empty());
   EXPECT_EQ(r.err.substr(0, r.err.find('\n')),
-            "toolpose: unknown command 'bogus' (commands: fk, dh, replay, decode, sim)");
+            "toolpose: unknown command 'bogus' (commands: fk, dh, replay, decode, sim, "
+            "mtconnect-devices)");
   r = test::run_command(kExe + " replya x.log");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(r.err.substr(0, r.err.find('\n')),
             "toolpose: unknown command 'replya' (did you mean 'replay'?) (commands: fk, dh, "
-            "replay, decode, sim)");
+            "replay, decode, sim, mtconnect-devices)");
 }
 
 }  // namespace
