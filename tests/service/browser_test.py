@@ -10,19 +10,12 @@ import unittest
 import urllib.request
 
 from cdp import DevTools
-from harness import Service, data
+from harness import Service, data, free_port
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = os.environ.get("TOOLPOSE_ARTIFACTS", os.path.join(tempfile.gettempdir(), "toolpose-artifacts"))
 
 
-def free_port():
-    import socket
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class Browser:

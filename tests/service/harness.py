@@ -14,6 +14,15 @@ TOOLPOSE = os.environ["TOOLPOSE"]
 SOURCE_DIR = os.environ["TOOLPOSE_SOURCE_DIR"]
 
 
+def free_port():
+    """A TCP port on 127.0.0.1 that was free a moment ago (for a server started next)."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
 def data(name):
     return os.path.join(SOURCE_DIR, name)
 

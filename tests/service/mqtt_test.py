@@ -12,17 +12,11 @@ import tempfile
 import time
 import unittest
 
-from harness import Service, data
+from harness import Service, data, free_port
 
 CIRCLE = data("examples/recordings/circle.log")
 
 
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class Broker:

@@ -48,6 +48,23 @@ class Agent:
         assert len(fields) % 2 == 1, text
         return fields[0], dict(zip(fields[1::2], fields[2::2]))
 
+    def drain(self):
+        """Reads whatever has arrived, without waiting; returns the number of bytes."""
+        self.sock.setblocking(False)
+        n = 0
+        try:
+            while True:
+                chunk = self.sock.recv(1 << 20)
+                if not chunk:
+                    break
+                n += len(chunk)
+        except BlockingIOError:
+            pass
+        finally:
+            self.sock.setblocking(True)
+        self.buf = self.buf[-65536:] if n else self.buf  # keep memory bounded; lines not needed
+        return n
+
     def close(self):
         self.sock.close()
 
@@ -135,7 +152,7 @@ class Adapter(unittest.TestCase):
             self.assertEqual(svc.stop(), 0)
 
     def test_several_agents_and_one_that_never_reads(self):
-        svc = Service("--replay", CIRCLE, "--rate", "4", "--loop", "--shdr", "0", "--shdr-rate-hz", "0")
+        svc = Service("--replay", CIRCLE, "--rate", "10", "--loop", "--shdr", "0", "--shdr-rate-hz", "0")
         try:
             port = shdr_port(svc)
             mute = socket.create_connection(("127.0.0.1", port))  # never reads, never pings
@@ -153,17 +170,18 @@ class Adapter(unittest.TestCase):
             while time.time() < deadline and dropped < 1:
                 for a in agents:
                     a.sock.sendall(b"* PING\n")
-                    for _ in range(50):
-                        a.update()
+                    a.drain()  # these read everything, as agents do
                 m = svc.get("/metrics")[1].decode()
                 dropped = float(re.search(r"^toolpose_shdr_agents_dropped_total (\S+)$", m, re.M).group(1))
-                time.sleep(0.2)
+                time.sleep(0.05)
             self.assertEqual(dropped, 1)
             after = float(re.search(r"^toolpose_poses_total (\S+)$", svc.get("/metrics")[1].decode(), re.M).group(1))
             self.assertGreater(after, before)
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["shdr"]["agents"] == 3))
             for a in agents:
-                t, values = a.update()  # still served
+                a.buf = b""
+                time.sleep(0.2)
+                self.assertGreater(a.drain(), 0)  # still served
                 a.close()
             mute.close()
         finally:
