@@ -185,7 +185,14 @@ struct MqttPublisher::Impl {
     logged.clear();
     spdlog::info("MQTT: connected to {} as {}, topics {}/...", config.url, config.client_id,
                  config.topic_prefix);
-    // The retained topics again, then poses from the newest one on.
+    // Published by run() once the loop call that brought the CONNACK has returned: publishing
+    // from inside libmosquitto's callback takes its locks in another order.
+    just_connected = true;
+  }
+
+  // After each connect: the retained topics again, then poses from the newest one on.
+  void announce_connected() {
+    just_connected = false;
     publish_status("online");
     publish(topic_machine, api.handle({"GET", "/api/v1/machine"}).body, 1, true,
             telemetry.mqtt.machine_published);
@@ -199,6 +206,11 @@ struct MqttPublisher::Impl {
     // Only a connection that was up is "lost"; a refused one has said why already.
     if (rc != 0 && state() == MqttState::connected) {
       log_once("MQTT: connection to " + config.url + " lost");
+    } else if (rc != 0 && state() == MqttState::connecting) {
+      // Closed before the CONNACK: a TLS handshake that failed (a certificate the CA did not
+      // sign, a host name that does not match), or not an MQTT broker.
+      log_once("MQTT: cannot connect to " + config.url + ": " + mosquitto_strerror(rc) +
+               " before the broker answered");
     }
     lost();
   }
@@ -208,6 +220,7 @@ struct MqttPublisher::Impl {
     if (!connected_socket && state() == MqttState::disconnected) return;  // said already
     set_state(MqttState::disconnected);
     connected_socket = false;
+    just_connected = false;
     retry_at = Clock::now() + backoff;
     backoff = std::min<Clock::duration>(backoff * 2, kMaxBackoff);
     pending = 0;
@@ -357,13 +370,18 @@ struct MqttPublisher::Impl {
         }
         if (rc == MOSQ_ERR_SUCCESS && connected_socket) rc = mosquitto_loop_misc(mosq);
         if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && connected_socket) {
+          const std::string why =
+              rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
           if (state() == MqttState::connected) {
-            log_once("MQTT: connection to " + config.url + " lost: " +
-                     (rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc)));
+            log_once("MQTT: connection to " + config.url + " lost: " + why);
+          } else {
+            log_once("MQTT: cannot connect to " + config.url + ": " + why +
+                     " before the broker answered");
           }
           lost();
         }
       }
+      if (state() == MqttState::connected && just_connected) announce_connected();
       if (state() == MqttState::connected) {
         const auto bounds = telemetry.history_bounds();
         has_new_pose = !bounds.empty && bounds.last_sequence >= next_sequence;
@@ -400,6 +418,7 @@ struct MqttPublisher::Impl {
   std::atomic<bool> stopping{false};
   bool connected_socket = false;
   bool has_new_pose = false;
+  bool just_connected = false;
   int attempts = 0;
   int pending = 0;  // published, not yet written out (or acknowledged, QoS 1)
   Clock::duration backoff = kMinBackoff;

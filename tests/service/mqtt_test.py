@@ -330,7 +330,7 @@ class Security(unittest.TestCase):
                 self.assertNotEqual(mqtt_health(svc)["state"], "connected")
             finally:
                 self.assertEqual(svc.stop(), 0)
-            self.assertIn("MQTT:", svc.proc_stderr)
+            self.assertIn("MQTT: cannot connect to " + url, svc.proc_stderr)  # the reason, said
         finally:
             broker.close()
             shutil.rmtree(tmp, ignore_errors=True)
