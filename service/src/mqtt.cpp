@@ -125,7 +125,10 @@ struct MqttPublisher::Impl {
     MqttTelemetry& m = telemetry.mqtt;
     m.enabled = true;
     m.broker = config.url;
+    // Called on the data path: a system call only when the publisher waits for a pose (every
+    // pose at rate 0; the first one after each due time otherwise), an atomic exchange else.
     listener = telemetry.add_pose_listener([this] {
+      if (!want_wake.exchange(false, std::memory_order_acq_rel)) return;
       const std::uint64_t one = 1;
       (void)!write(wake_fd, &one, sizeof one);  // non-blocking; a full counter still wakes
     });
@@ -325,6 +328,11 @@ struct MqttPublisher::Impl {
     }
   }
 
+  bool new_pose_held() const {
+    const auto bounds = telemetry.history_bounds();
+    return !bounds.empty && bounds.last_sequence >= next_sequence;
+  }
+
   void connect() {
     set_state(MqttState::connecting);
     if (attempts++ > 0) telemetry.mqtt.reconnects.fetch_add(1, std::memory_order_relaxed);
@@ -349,11 +357,22 @@ struct MqttPublisher::Impl {
       if (sock >= 0)
         fds[1].events = static_cast<short>(POLLIN | (mosquitto_want_write(mosq) ? POLLOUT : 0));
       // Sleep until poses come, the socket is ready, a reconnect or a decimated pose is due, or
-      // a second passes (keep-alive, health).
+      // a second passes (keep-alive, health). Woken by the data path only when waiting for a
+      // pose: set the wish first, then look, so that a pose after the look still wakes us.
+      const bool connected = state() == MqttState::connected;
+      has_new_pose = connected && new_pose_held();
+      const bool wait_for_pose =
+          connected && !has_new_pose && (config.rate_hz == 0 || now >= pose_due);
+      want_wake.store(wait_for_pose, std::memory_order_release);
+      if (wait_for_pose) {
+        telemetry.poses_taken(listener);
+        has_new_pose = new_pose_held();
+      }
       auto until = now + std::chrono::seconds(1);
       if (!connected_socket) until = std::min(until, retry_at);
-      if (state() == MqttState::connected && config.rate_hz > 0 && has_new_pose)
-        until = std::min(until, pose_due);
+      if (has_new_pose) until = config.rate_hz == 0 ? now : std::min(until, pose_due);
+      // Rate-limited and not yet due: look again when it is (a pose may have come meanwhile).
+      if (connected && config.rate_hz > 0 && now < pose_due) until = std::min(until, pose_due);
       const auto wait_ms = std::max<long>(
           0, std::chrono::duration_cast<std::chrono::milliseconds>(until - now).count());
       const int n = poll(fds, sock >= 0 ? 2 : 1, static_cast<int>(std::min<long>(wait_ms, 1000)));
@@ -383,15 +402,12 @@ struct MqttPublisher::Impl {
       }
       if (state() == MqttState::connected && just_connected) announce_connected();
       if (state() == MqttState::connected) {
-        const auto bounds = telemetry.history_bounds();
-        has_new_pose = !bounds.empty && bounds.last_sequence >= next_sequence;
         publish_poses();
         publish_health(false);
         if (mosquitto_want_write(mosq)) mosquitto_loop_write(mosq, 1);
       } else {
         drop_poses();
       }
-      telemetry.poses_taken(listener);
     }
     if (state() == MqttState::connected) {
       // A clean stop: the retained status says offline (as the will would), then DISCONNECT.
@@ -419,6 +435,7 @@ struct MqttPublisher::Impl {
   bool connected_socket = false;
   bool has_new_pose = false;
   bool just_connected = false;
+  std::atomic<bool> want_wake{false};  // the publisher waits for a pose: the listener wakes it
   int attempts = 0;
   int pending = 0;  // published, not yet written out (or acknowledged, QoS 1)
   Clock::duration backoff = kMinBackoff;
