@@ -42,6 +42,35 @@ void append_frame_head(std::string& out, const can::CanFrame& f) {
   if (f.error) out += ",\"error_frame\":true";
 }
 
+// `"Name":value,...` for the signals present; labels as their text, and with `raw_integers`
+// integer signals as their raw integers (CANopen objects). True when the frame is too short for
+// a present signal.
+bool append_signals(std::string& out, const can::Message& m, std::span<const std::uint8_t> p,
+                    bool raw_integers) {
+  bool first = true;
+  bool too_short = false;
+  for (const can::Signal& s : m.signals) {
+    can::SignalValue v;
+    const can::DecodeStatus st = can::decode_signal(m, s, p, v);
+    if (st == can::DecodeStatus::too_short) too_short = true;
+    if (st != can::DecodeStatus::ok) continue;
+    if (!first) out += ',';
+    first = false;
+    append_string(out, s.name);
+    out += ':';
+    if (v.label) {
+      append_string(out, *v.label);
+    } else if (raw_integers && s.value_type == can::ValueType::signed_integer) {
+      out += std::to_string(can::raw_as_integer(s, v.raw));
+    } else if (raw_integers && s.value_type == can::ValueType::unsigned_integer) {
+      out += std::to_string(v.raw);
+    } else {
+      append_number(out, v.value);
+    }
+  }
+  return too_short;
+}
+
 }  // namespace
 
 void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::Message* m) {
@@ -53,25 +82,8 @@ void append_decoded_frame(std::string& out, const can::CanFrame& f, const can::M
     out += "null";
   }
   out += ",\"signals\":{";
-  bool too_short = false;
-  if (m && !f.remote && !f.error) {
-    bool first = true;
-    for (const can::Signal& s : m->signals) {
-      can::SignalValue v;
-      const can::DecodeStatus st = can::decode_signal(*m, s, f.payload(), v);
-      if (st == can::DecodeStatus::too_short) too_short = true;
-      if (st != can::DecodeStatus::ok) continue;
-      if (!first) out += ',';
-      first = false;
-      append_string(out, s.name);
-      out += ':';
-      if (v.label) {
-        append_string(out, *v.label);
-      } else {
-        append_number(out, v.value);
-      }
-    }
-  }
+  const bool too_short =
+      m && !f.remote && !f.error && append_signals(out, *m, f.payload(), /*raw_integers=*/false);
   out += '}';
   if (too_short) {
     out += ",\"error\":\"frame has " + std::to_string(f.length) + " bytes, message " + m->name +
@@ -140,26 +152,7 @@ bool append_canopen_frame(std::string& out, const can::CanFrame& f, const can::C
   const can::Message* m = f.error || f.remote ? nullptr : pdos.find_message(f.id, f.extended);
   if (!m) return false;
   head(m->name.c_str(), can::pdo_node(*m));
-  bool first = true;
-  bool too_short = false;
-  for (const can::Signal& s : m->signals) {
-    can::SignalValue v;
-    const can::DecodeStatus st = can::decode_signal(*m, s, p, v);
-    if (st == can::DecodeStatus::too_short) too_short = true;
-    if (st != can::DecodeStatus::ok) continue;
-    if (!first) out += ',';
-    first = false;
-    append_string(out, s.name);
-    out += ':';
-    if (s.value_type == can::ValueType::signed_integer ||
-        s.value_type == can::ValueType::unsigned_integer) {
-      out += s.value_type == can::ValueType::signed_integer
-                 ? std::to_string(can::raw_as_integer(s, v.raw))
-                 : std::to_string(v.raw);
-    } else {
-      append_number(out, v.value);
-    }
-  }
+  const bool too_short = append_signals(out, *m, p, /*raw_integers=*/true);
   out += '}';
   if (too_short) {
     out += ",\"error\":\"frame has " + std::to_string(f.length) + " bytes, " +

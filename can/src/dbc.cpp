@@ -1,10 +1,11 @@
 #include "toolpose/can/dbc.hpp"
 
+#include "dbc_lexer.hpp"
+#include "read_file.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 namespace toolpose::embedded {
 extern const std::string_view default_dbc;
@@ -115,12 +116,26 @@ std::string dbc_text_as_utf8(std::string_view text, bool& converted) {
   return out;
 }
 
+Database parse_dbc(std::string_view text, const std::string& source_name) {
+  // Most DBC files are plain ASCII or UTF-8 and are parsed where they lie; others are converted.
+  bool ascii = true;
+  for (char c : text) ascii = ascii && static_cast<unsigned char>(c) < 0x80;
+  if (ascii) return dbc_detail::parse_utf8(text, source_name);
+  bool converted = false;
+  const std::string utf8 = dbc_text_as_utf8(text, converted);
+  Database db = dbc_detail::parse_utf8(utf8, source_name);
+  if (converted) {
+    db.warnings.insert(db.warnings.begin(), "1:1: the text is not UTF-8: read as Windows-1252");
+  }
+  return db;
+}
+
 Database load_dbc_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DbcError(path + ": cannot open DBC file: " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_dbc(text.str(), path);
+  std::string text;
+  if (!detail::read_whole_file(path, text)) {
+    throw DbcError(path + ": cannot open DBC file: " + std::strerror(errno));
+  }
+  return parse_dbc(text, path);
 }
 
 std::string_view default_dbc_text() {

@@ -2,6 +2,7 @@
 // The DBC tokenizer: identifiers, numbers, strings (which may span lines), single punctuation,
 // with `//` comments skipped; every token knows its line and column. Private to dbc.cpp.
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -9,6 +10,9 @@
 #include "toolpose/can/dbc.hpp"
 
 namespace toolpose::can::dbc_detail {
+
+// The parser proper (dbc_parser.cpp), on text already UTF-8 (parse_dbc in dbc.cpp converts).
+Database parse_utf8(std::string_view text, const std::string& source_name);
 
 enum class Tok { ident, number, string, punct, end };
 
@@ -27,6 +31,46 @@ inline bool ident_char(char c) {
 }
 inline bool digit(char c) {
   return c >= '0' && c <= '9';
+}
+
+// The words that start a DBC section: the parser skips unknown sections up to the next one.
+inline bool is_section_keyword(std::string_view k) {
+  static constexpr std::string_view kKeywords[] = {"VERSION",
+                                                   "NS_",
+                                                   "BS_",
+                                                   "BU_",
+                                                   "BO_",
+                                                   "SG_",
+                                                   "CM_",
+                                                   "VAL_",
+                                                   "VAL_TABLE_",
+                                                   "BA_DEF_",
+                                                   "BA_DEF_DEF_",
+                                                   "BA_",
+                                                   "SIG_VALTYPE_",
+                                                   "BO_TX_BU_",
+                                                   "SG_MUL_VAL_",
+                                                   "EV_",
+                                                   "ENVVAR_DATA_",
+                                                   "SGTYPE_",
+                                                   "SGTYPE_VAL_",
+                                                   "BA_DEF_SGTYPE_",
+                                                   "BA_SGTYPE_",
+                                                   "SIG_TYPE_REF_",
+                                                   "SIG_GROUP_",
+                                                   "SIGTYPE_VALTYPE_",
+                                                   "BA_DEF_REL_",
+                                                   "BA_REL_",
+                                                   "BA_DEF_DEF_REL_",
+                                                   "BU_SG_REL_",
+                                                   "BU_EV_REL_",
+                                                   "BU_BO_REL_",
+                                                   "CAT_DEF_",
+                                                   "CAT_",
+                                                   "FILTER",
+                                                   "NS_DESC_",
+                                                   "EV_DATA_"};
+  return std::find(std::begin(kKeywords), std::end(kKeywords), k) != std::end(kKeywords);
 }
 
 class Lexer {

@@ -1,5 +1,5 @@
 // The DBC parser: text in, Database out (the grammar and what is read: dbc.hpp). The lookups,
-// the text encoding and file loading are in dbc.cpp.
+// the text encoding (parse_dbc) and file loading are in dbc.cpp.
 #include "toolpose/can/dbc.hpp"
 #include "toolpose/can/decode.hpp"
 
@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <optional>
 #include <tuple>
 #include <utility>
 
@@ -17,45 +16,6 @@ namespace toolpose::can {
 namespace {
 
 using namespace dbc_detail;
-
-bool is_section_keyword(std::string_view k) {
-  static constexpr std::string_view kKeywords[] = {"VERSION",
-                                                   "NS_",
-                                                   "BS_",
-                                                   "BU_",
-                                                   "BO_",
-                                                   "SG_",
-                                                   "CM_",
-                                                   "VAL_",
-                                                   "VAL_TABLE_",
-                                                   "BA_DEF_",
-                                                   "BA_DEF_DEF_",
-                                                   "BA_",
-                                                   "SIG_VALTYPE_",
-                                                   "BO_TX_BU_",
-                                                   "SG_MUL_VAL_",
-                                                   "EV_",
-                                                   "ENVVAR_DATA_",
-                                                   "SGTYPE_",
-                                                   "SGTYPE_VAL_",
-                                                   "BA_DEF_SGTYPE_",
-                                                   "BA_SGTYPE_",
-                                                   "SIG_TYPE_REF_",
-                                                   "SIG_GROUP_",
-                                                   "SIGTYPE_VALTYPE_",
-                                                   "BA_DEF_REL_",
-                                                   "BA_REL_",
-                                                   "BA_DEF_DEF_REL_",
-                                                   "BU_SG_REL_",
-                                                   "BU_EV_REL_",
-                                                   "BU_BO_REL_",
-                                                   "CAT_DEF_",
-                                                   "CAT_",
-                                                   "FILTER",
-                                                   "NS_DESC_",
-                                                   "EV_DATA_"};
-  return std::find(std::begin(kKeywords), std::end(kKeywords), k) != std::end(kKeywords);
-}
 
 constexpr std::uint32_t kExtendedFlag = 0x80000000u;
 constexpr std::uint64_t kIndependentSignals = 0xC0000000u;
@@ -622,19 +582,7 @@ class Parser {
 
 }  // namespace
 
-Database parse_dbc(std::string_view text, const std::string& source_name) {
-  // Most DBC files are plain ASCII or UTF-8 and are parsed where they lie; others are converted.
-  std::optional<std::string> utf8;
-  bool ascii = true;
-  for (char c : text) ascii = ascii && static_cast<unsigned char>(c) < 0x80;
-  if (!ascii) {
-    bool converted = false;
-    utf8 = dbc_text_as_utf8(text, converted);
-    Database db = Parser(*utf8, source_name).parse();
-    if (converted)
-      db.warnings.insert(db.warnings.begin(), "1:1: the text is not UTF-8: read as Windows-1252");
-    return db;
-  }
+Database dbc_detail::parse_utf8(std::string_view text, const std::string& source_name) {
   return Parser(text, source_name).parse();
 }
 

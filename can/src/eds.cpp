@@ -1,11 +1,11 @@
 #include "toolpose/can/eds.hpp"
 
+#include "read_file.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 namespace toolpose::can {
 namespace {
@@ -287,7 +287,6 @@ EdsFile parse_eds(std::string_view text, const std::string& source_name) {
       EdsSection section;
       section.name = std::string(name);
       section.line = line_no;
-      std::pair<decltype(eds.objects)::iterator, bool> o;
       if (const auto obj = object_section(name)) {
         const auto [it, fresh] =
             eds.objects.emplace(EdsFile::object_key(obj->index, obj->sub, obj->with_sub), section);
@@ -322,11 +321,11 @@ EdsFile parse_eds(std::string_view text, const std::string& source_name) {
 }
 
 EdsFile load_eds_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw EdsError(path + ": cannot open EDS/DCF file: " + std::strerror(errno));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_eds(text.str(), path);
+  std::string text;
+  if (!detail::read_whole_file(path, text)) {
+    throw EdsError(path + ": cannot open EDS/DCF file: " + std::strerror(errno));
+  }
+  return parse_eds(text, path);
 }
 
 PdoEntry pdo_entry(std::uint32_t value) {

@@ -26,7 +26,10 @@ DriveMonitor::DriveMonitor(const can::CanopenBus& bus, const can::Database& pdos
   for (const can::Message& m : pdos.messages) {
     const int node = index_of(can::pdo_node(m));
     if (node < 0) continue;
-    if (nodes_[static_cast<std::size_t>(node)].has_statusword) continue;  // the first TPDO wins
+    const bool bound = std::any_of(status_.begin(), status_.end(), [&](const Status& st) {
+      return st.node == static_cast<std::size_t>(node);
+    });
+    if (bound) continue;  // the first TPDO that maps it wins
     if (const can::Signal* s = m.find_signal("0x6041")) {
       status_.push_back(
           {m.id | (m.extended ? 0x80000000u : 0u), &m, s, static_cast<std::size_t>(node)});

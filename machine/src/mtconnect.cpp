@@ -220,7 +220,6 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     if (v.unit.empty()) continue;
     const bool linear = v.unit == "mm";
     const int f = v.frame;
-    const kin::Joint& j = model.joint(f);
     // The Motion goes with the joint's first value only.
     const bool first_value = model.value_offset(f) == v.q_index;
     x += std::string("            <") + (linear ? "Linear" : "Rotary") + " id=\"" + ids[i] +
@@ -231,7 +230,6 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     if (!m_xml.empty()) {
       x += "              <Configuration>\n" + m_xml + "              </Configuration>\n";
     }
-    (void)j;
     x += "              <DataItems>\n";
     x += "                <DataItem id=\"" + ids[i] + "_act\" type=\"" +
          (linear ? "POSITION" : "ANGLE") + "\" subType=\"ACTUAL\" category=\"SAMPLE\" units=\"" +
@@ -259,9 +257,9 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
   return x;
 }
 
-void mtconnect_values(const Machine& m, const MtconnectKeys& keys, const Pose& pose,
-                      const std::vector<bool>& stale, const DriveLayout* layout,
-                      const std::vector<DriveSample>& drives, std::vector<std::string>& out) {
+void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::vector<bool>& stale,
+                      const DriveLayout* layout, const std::vector<DriveSample>& drives,
+                      std::vector<std::string>& out) {
   out.resize(keys.keys.size());
   const Eigen::Vector3d xyz = kin::matrix_to_euler(kin::EulerOrder::XYZ, pose.T_reference_tool.R);
   for (std::size_t k = 0; k < keys.keys.size(); ++k) {
@@ -292,7 +290,6 @@ void mtconnect_values(const Machine& m, const MtconnectKeys& keys, const Pose& p
       v = "UNAVAILABLE";
     }
   }
-  (void)m;
 }
 
 std::string shdr_value(std::string_view value) {

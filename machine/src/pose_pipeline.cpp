@@ -31,10 +31,9 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
   return p;
 }
 
-namespace {
+namespace {}  // namespace
 
-// The machine's default: poses on SYNC for CANopen machines.
-PipelineOptions resolved(const MachineSetup& setup, PipelineOptions options) {
+PipelineOptions resolve_pipeline_options(const MachineSetup& setup, PipelineOptions options) {
   if (options.pose_on_default && setup.canopen) options.assembler.pose_on = PoseOn::sync;
   if (options.assembler.pose_on == PoseOn::sync && !setup.machine->sync_cob_id) {
     throw std::invalid_argument(
@@ -43,6 +42,8 @@ PipelineOptions resolved(const MachineSetup& setup, PipelineOptions options) {
   }
   return options;
 }
+
+namespace {
 
 std::shared_ptr<const DriveLayout> layout_of(const MachineSetup& setup) {
   if (!setup.canopen) return nullptr;
@@ -70,7 +71,7 @@ std::shared_ptr<const DriveLayout> drive_layout_of(const MachineSetup& setup) {
 
 PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
     : setup_(setup),
-      options_(resolved(setup, options)),
+      options_(resolve_pipeline_options(setup, options)),
       decoder_(*axis_decoder_of(setup)),
       drive_layout_(layout_of(setup)),
       sync_cob_id_(setup.canopen ? std::nullopt : setup.machine->sync_cob_id),

@@ -56,7 +56,7 @@ int run_service(const ServiceOptions& o) {
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
-    machine::PosePipeline check(setup, pipeline_options);  // refuses what the machine cannot do
+    pipeline_options = machine::resolve_pipeline_options(setup, pipeline_options);
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;

@@ -143,8 +143,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       values.assign(keys.keys.size(), kUnavailable);
     } else {
       const machine::LivePoseInfo& info = api.loaded_info();
-      machine::mtconnect_values(*setup.machine, keys, api.loaded_pose(), stale, layout.get(),
-                                info.drives, values);
+      machine::mtconnect_values(keys, api.loaded_pose(), stale, layout.get(), info.drives, values);
       if (!all_fresh) {  // the tool's place is only known while every axis is
         for (std::size_t k = 0; k < keys.keys.size(); ++k) {
           if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient") values[k] = kUnavailable;

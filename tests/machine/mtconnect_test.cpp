@@ -44,7 +44,7 @@ TEST(MtconnectValues, RoundTripNumbersAndUnavailable) {
   solver.solve(values, kinematics::EulerOrder::ZYX, pose);
   const MtconnectKeys k = mtconnect_keys(m, nullptr);
   std::vector<std::string> out;
-  mtconnect_values(m, k, pose, {false, false, true}, nullptr, {}, out);
+  mtconnect_values(k, pose, {false, false, true}, nullptr, {}, out);
   EXPECT_EQ(out[1], "90.0");
   EXPECT_EQ(out[2], "40.0");
   EXPECT_EQ(out[3], "UNAVAILABLE");    // Y stale

@@ -41,9 +41,9 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
 /// round-trip form (`x y z` for tool_pos, Euler XYZ `a b c` in degrees for tool_orient),
 /// `UNAVAILABLE` for a stale axis and for feed (poses carry no velocity yet); `avail` is left to
 /// the caller. `drives`: per node, the states at the pose (empty when not CANopen).
-void mtconnect_values(const Machine& m, const MtconnectKeys& keys, const Pose& pose,
-                      const std::vector<bool>& stale, const DriveLayout* layout,
-                      const std::vector<DriveSample>& drives, std::vector<std::string>& out);
+void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::vector<bool>& stale,
+                      const DriveLayout* layout, const std::vector<DriveSample>& drives,
+                      std::vector<std::string>& out);
 
 /// A value as SHDR carries it: `|` (the separator) and line ends cannot appear in one, so they
 /// become `\|`-free stand-ins: `|` → `/`, CR and LF → space.

@@ -57,6 +57,11 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
 /// Which node each value of a CANopen machine comes from; nullptr for other machines.
 std::shared_ptr<const DriveLayout> drive_layout_of(const MachineSetup& setup);
 
+/// The options as a pipeline for `setup` uses them: the machine's default --pose-on resolved
+/// (sync for CANopen machines). Throws std::invalid_argument for --pose-on sync on a machine
+/// without a SYNC COB-ID.
+PipelineOptions resolve_pipeline_options(const MachineSetup& setup, PipelineOptions options);
+
 class PosePipeline {
  public:
   /// Throws std::invalid_argument for --pose-on sync on a machine without a SYNC COB-ID.
