@@ -147,4 +147,75 @@ Transform joint_transform(const Joint& j, const double* q) {
   return j.has_tip ? T * j.tip : T;
 }
 
+namespace {
+
+// The twists of the normalised quaternion q/|q| per unit rate of each raw component, about the
+// motion frame's origin: ω = 2·vec(ṅ ⊗ n*) with ṅ = (e_k − n·n_k)/|q|, which for n = (w, x)
+// and ṅ = (ẇ, ẋ) is 2·(w·ẋ − ẇ·x + x × ẋ).
+void quaternion_twists(const double* q, Twist* out) {
+  const Eigen::Vector4d raw(q[0], q[1], q[2], q[3]);
+  const double norm = raw.norm();
+  for (int k = 0; k < 4; ++k) out[k] = {};
+  if (!(norm > 0) || !std::isfinite(norm)) return;
+  const Eigen::Vector4d n = raw / norm;
+  const Eigen::Vector3d x = n.tail<3>();
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector4d dn = (Eigen::Vector4d::Unit(k) - n * n[k]) / norm;
+    const Eigen::Vector3d dx = dn.tail<3>();
+    out[k].angular = 2 * (n[0] * dx - dn[0] * x + x.cross(dx));
+  }
+}
+
+}  // namespace
+
+void joint_twists(const Joint& j, const double* q, Twist* out) {
+  // The motion's twists in the joint frame (after origin, before the motion) ...
+  const int n = joint_value_count(j.type);
+  for (int k = 0; k < n; ++k) out[k] = {};
+  switch (j.type) {
+    case JointType::fixed:
+      return;
+    case JointType::revolute:
+    case JointType::continuous:
+      out[0].angular = j.axis;
+      break;
+    case JointType::prismatic:
+      out[0].linear = j.axis;
+      break;
+    case JointType::screw:
+      out[0].angular = j.axis;
+      out[0].linear = j.axis * j.pitch_mm_per_rad;
+      break;
+    case JointType::cylindrical:
+      out[0].angular = j.axis;  // about the axis through the origin, which the offset slides on
+      out[1].linear = j.axis;
+      break;
+    case JointType::planar: {
+      out[0].linear = j.plane_u;
+      out[1].linear = j.plane_v;
+      // Rotation about the axis through the translated point c: v = −ω × c.
+      const Eigen::Vector3d c = j.plane_u * q[0] + j.plane_v * q[1];
+      out[2].angular = j.axis;
+      out[2].linear = c.cross(j.axis);
+      break;
+    }
+    case JointType::spherical:
+      quaternion_twists(q, out);
+      break;
+    case JointType::floating: {
+      for (int k = 0; k < 3; ++k) out[k].linear = Eigen::Vector3d::Unit(k);
+      quaternion_twists(q + 3, out + 3);
+      const Eigen::Vector3d t(q[0], q[1], q[2]);
+      for (int k = 3; k < 7; ++k) out[k].linear = t.cross(out[k].angular);
+      break;
+    }
+  }
+  // ... carried into the parent frame by the origin (the adjoint: ω' = R·ω, v' = R·v + p × ω').
+  // The tip comes after the motion and does not change its twist.
+  for (int k = 0; k < n; ++k) {
+    out[k].angular = j.origin.R * out[k].angular;
+    out[k].linear = j.origin.R * out[k].linear + j.origin.p.cross(out[k].angular);
+  }
+}
+
 }  // namespace toolpose::kinematics

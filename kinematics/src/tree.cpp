@@ -1,5 +1,6 @@
 #include "toolpose/kinematics/tree.hpp"
 
+#include <array>
 #include <map>
 #include <stdexcept>
 
@@ -154,6 +155,92 @@ RelativePath::RelativePath(const Model& model, int reference, int target) {
     for (const FkFactor& f : model.factors(*it)) path.push_back(f);
   }
   factors_ = fold_constants(path);
+}
+
+namespace {
+
+// A twist seen from a frame T_a_b, given in b: the adjoint ω' = R·ω, v' = R·v + p × ω'.
+Twist carried(const Transform& T, const Twist& t) {
+  Twist out;
+  out.angular = T.R * t.angular;
+  out.linear = T.R * t.linear + T.p.cross(out.angular);
+  return out;
+}
+
+// Walks the factors, T the product so far, and hands each moving factor's twist per unit rate
+// of each value — in the reference frame, about its origin — to on_twist(value index, twist).
+// A factor F between the prefix A and the rest moves the target by Ad_A(Ḟ·F⁻¹); an inverted
+// joint's twist is that of F⁻¹: −Ad_{F⁻¹}(Ḟ·F⁻¹).
+template <class OnTwist>
+Transform walk(std::span<const FkFactor> factors, const double* q, OnTwist&& on_twist) {
+  using Kind = FkFactor::Kind;
+  Transform T;
+  std::array<Twist, kMaxJointValues> twists;
+  for (const FkFactor& f : factors) {
+    switch (f.kind) {
+      case Kind::constant:
+        break;
+      case Kind::rotate: {
+        Twist t;
+        t.angular = f.sign * T.R.col(f.axis);
+        t.linear = T.p.cross(t.angular);
+        on_twist(f.value, t);
+        break;
+      }
+      case Kind::translate: {
+        Twist t;
+        t.linear = f.sign * T.R.col(f.axis);
+        on_twist(f.value, t);
+        break;
+      }
+      case Kind::joint:
+      case Kind::joint_inverse: {
+        const int n = joint_value_count(f.joint->type);
+        joint_twists(*f.joint, q + f.value, twists.data());
+        const Transform F_inverse = joint_transform(*f.joint, q + f.value).inverse();
+        for (int k = 0; k < n; ++k) {
+          Twist t = twists[k];
+          if (f.kind == Kind::joint_inverse) {
+            t = carried(F_inverse, t);
+            t.angular = -t.angular;
+            t.linear = -t.linear;
+          }
+          on_twist(f.value + k, carried(T, t));
+        }
+        break;
+      }
+    }
+    apply(f, q, T);
+  }
+  return T;
+}
+
+}  // namespace
+
+Transform RelativePath::jacobian(std::span<const double> q,
+                                 Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const {
+  J.setZero(6, static_cast<Eigen::Index>(q.size()));
+  const Transform T = walk(factors_, q.data(), [&](int value, const Twist& t) {
+    J.col(value).head<3>() += t.linear;
+    J.col(value).tail<3>() += t.angular;
+  });
+  // The target origin p moves at ω × p + v under each twist.
+  for (Eigen::Index k = 0; k < J.cols(); ++k) {
+    const Eigen::Vector3d w = J.col(k).tail<3>();
+    J.col(k).head<3>() += w.cross(T.p);
+  }
+  return T;
+}
+
+Transform RelativePath::velocity(std::span<const double> q, std::span<const double> q_rate,
+                                 Twist& twist) const {
+  twist = {};
+  const Transform T = walk(factors_, q.data(), [&](int value, const Twist& t) {
+    twist.angular += q_rate[value] * t.angular;
+    twist.linear += q_rate[value] * t.linear;
+  });
+  twist.linear += twist.angular.cross(T.p);
+  return T;
 }
 
 }  // namespace toolpose::kinematics

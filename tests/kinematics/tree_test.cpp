@@ -233,6 +233,82 @@ TEST(RelativePath, EvaluatingDoesNotAllocate) {
   EXPECT_TRUE(std::isfinite(sum));
 }
 
+// The Jacobian by central differences of forward kinematics: linear rows from the origin's
+// motion, angular rows from vee(Ṙ·Rᵀ).
+Eigen::Matrix<double, 6, Eigen::Dynamic> numeric_jacobian(const RelativePath& path,
+                                                          std::vector<double> q) {
+  const double h = 1e-6;
+  const Eigen::Matrix3d R = path.evaluate(q).R;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, q.size());
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    const double q0 = q[k];
+    q[k] = q0 + h;
+    const Transform plus = path.evaluate(q);
+    q[k] = q0 - h;
+    const Transform minus = path.evaluate(q);
+    q[k] = q0;
+    J.col(k).head<3>() = (plus.p - minus.p) / (2 * h);
+    const Eigen::Matrix3d W = (plus.R - minus.R) / (2 * h) * R.transpose();
+    J.col(k).tail<3>() =
+        Eigen::Vector3d(W(2, 1) - W(1, 2), W(0, 2) - W(2, 0), W(1, 0) - W(0, 1)) / 2;
+  }
+  return J;
+}
+
+TEST(Jacobian, AgreesWithCentralDifferencesForEveryPairOfFramesAndEveryJointType) {
+  const Model m = Model::build(every_joint_type());
+  std::vector<double> q(m.value_count());
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (double& v : q) v = test::uniform(-2, 2);
+    for (int a = 0; a < m.frame_count(); ++a) {
+      for (int b = 0; b < m.frame_count(); ++b) {
+        const RelativePath path(m, a, b);
+        const Transform T = path.jacobian(q, J);
+        ASSERT_TRUE(T.is_approx(path.evaluate(q), 1e-12));
+        const auto numeric = numeric_jacobian(path, q);
+        const double scale = std::max(1.0, numeric.cwiseAbs().maxCoeff());
+        ASSERT_LT((J - numeric).cwiseAbs().maxCoeff(), 1e-6 * scale)
+            << m.frame_name(a) << " -> " << m.frame_name(b) << "\nanalytic\n"
+            << J << "\nnumeric\n"
+            << numeric;
+      }
+    }
+  }
+}
+
+TEST(Jacobian, VelocityIsTheJacobianTimesTheRatesAndDoesNotAllocate) {
+  const Model m = Model::build(every_joint_type());
+  const RelativePath path(m, *m.find_frame("tip"), *m.find_frame("dh_link"));
+  std::vector<double> q(m.value_count()), rate(m.value_count());
+  for (double& v : q) v = test::uniform(-2, 2);
+  for (double& v : rate) v = test::uniform(-5, 5);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+  path.jacobian(q, J);
+  const Eigen::VectorXd expected = J * Eigen::Map<const Eigen::VectorXd>(rate.data(), rate.size());
+  Twist twist;
+  const long before = test::allocations();
+  path.velocity(q, rate, twist);
+  path.jacobian(q, J);
+  EXPECT_EQ(test::allocations() - before, 0);
+  EXPECT_TRUE(test::near(twist.linear, Eigen::Vector3d(expected.head<3>()), 1e-9));
+  EXPECT_TRUE(test::near(twist.angular, Eigen::Vector3d(expected.tail<3>()), 1e-9));
+}
+
+TEST(Jacobian, TheDefaultMachineTurningIsTheFeedOfTheSpindle) {
+  // Tool at X = 30 relative to the spindle turning at ω = 1 rad/s: the tool moves at 30 mm/s
+  // tangentially (−ω × p in the spindle frame, which turns under it) and spins at −ω about z.
+  const Model m = Model::build(mill_turn());
+  const RelativePath path(m, *m.find_frame("spindle"), *m.find_frame("tool"));
+  Twist t;
+  path.velocity(std::vector<double>{0, 30, 0}, std::vector<double>{1, 0, 0}, t);
+  EXPECT_TRUE(test::near(t.linear, Eigen::Vector3d(0, -30, 0), 1e-12));
+  EXPECT_TRUE(test::near(t.angular, Eigen::Vector3d(0, 0, -1), 1e-12));
+  path.velocity(std::vector<double>{0, 30, 0}, std::vector<double>{0, 2, 3}, t);
+  EXPECT_TRUE(test::near(t.linear, Eigen::Vector3d(2, 3, 0), 1e-12));
+  EXPECT_EQ(t.angular, Eigen::Vector3d::Zero());
+}
+
 TEST(Factor, ConstantsAreClassifiedAndInvertedAndFolded) {
   const FkFactor perm = constant_factor(Transform::rotation(rot_y(-kHalfPi) * rot_x(kPi)));
   EXPECT_TRUE(perm.rotates);

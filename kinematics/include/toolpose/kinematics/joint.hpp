@@ -83,4 +83,21 @@ Transform joint_motion(const Joint& j, const double* q);
 /// T_parent_child(q) = origin · motion(q) · tip.
 Transform joint_transform(const Joint& j, const double* q);
 
+/// A spatial twist, the velocity of a moving frame as seen from a fixed one: Ṫ·T⁻¹ =
+/// [[ω×, v], [0, 0]], so a point x (fixed-frame coordinates) carried by the motion moves at
+/// ω × x + v. Units: rad/s and mm/s per unit rate of the value it belongs to.
+struct Twist {
+  Eigen::Vector3d angular = Eigen::Vector3d::Zero();
+  Eigen::Vector3d linear = Eigen::Vector3d::Zero();
+};
+
+/// The most values a joint takes (floating: x, y, z, qw, qx, qy, qz).
+inline constexpr int kMaxJointValues = 7;
+
+/// The twists of T_parent_child(q), in the parent frame, per unit rate of each of the joint's
+/// values: out[k] = ∂T/∂q_k · T⁻¹ (joint_value_count(j.type) entries). Exact: for the
+/// quaternion values of spherical and floating joints, the rate of change of the normalised
+/// quaternion (ω = 2·vec(q̇ ⊗ q*)), as joint_motion normalises them.
+void joint_twists(const Joint& j, const double* q, Twist* out);
+
 }  // namespace toolpose::kinematics

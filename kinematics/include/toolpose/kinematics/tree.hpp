@@ -118,6 +118,20 @@ class RelativePath {
 
   std::span<const FkFactor> factors() const { return factors_; }
 
+  /// The geometric Jacobian of this pose at q, written into J (6 × model.value_count(), resized
+  /// here once): column k maps the rate of q[k] to the target origin's linear velocity (rows
+  /// 0–2, mm/s) and the target's angular velocity (rows 3–5, rad/s), both relative to and in
+  /// coordinates of the reference frame. Computed analytically along the path — each moving
+  /// factor's twist carried into the reference frame — not by differences. Values off the path
+  /// give zero columns. Returns T_reference_target. Does not allocate once J has its size.
+  Transform jacobian(std::span<const double> q, Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const;
+
+  /// J(q)·q̇ without forming J: the target origin's linear velocity (mm/s) and angular velocity
+  /// (rad/s) relative to the reference frame, in its coordinates. `twist.linear` is the velocity
+  /// of the target's origin (not of the point at the reference origin). Returns
+  /// T_reference_target. Does not allocate.
+  Transform velocity(std::span<const double> q, std::span<const double> q_rate, Twist& twist) const;
+
  private:
   std::vector<FkFactor> factors_;
 };
