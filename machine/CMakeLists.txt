@@ -2,6 +2,7 @@
 toolpose_library(machine
   src/axis_decoder.cpp
   src/drive_monitor.cpp
+  src/joint_rates.cpp
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <ostream>
 
+#include "options.hpp"
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/pose.hpp"
 #include "toolpose/machine/pose_json.hpp"
@@ -28,26 +29,35 @@ double parse_number(std::string_view text, std::string_view assignment) {
   return v;
 }
 
-// The joint values in machine order from NAME=VALUE arguments; every movable value exactly once.
-std::vector<double> parse_assignments(const machine::Machine& m,
-                                      const std::vector<std::string>& assignments) {
+// Values in machine order from NAME=VALUE arguments, each name at most once; `given` says which.
+std::vector<double> parse_named(const machine::Machine& m, const std::vector<std::string>& args,
+                                std::string_view what, std::vector<bool>& given) {
   std::vector<double> values(m.values.size());
-  std::vector<bool> given(m.values.size(), false);
-  for (const std::string& a : assignments) {
+  given.assign(m.values.size(), false);
+  for (const std::string& a : args) {
     const auto eq = a.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw UsageError("'" + a + "': expected NAME=VALUE (joints: " + value_list(m) + ")");
+      throw UsageError(std::string(what) + "'" + a +
+                       "': expected NAME=VALUE (joints: " + value_list(m) + ")");
     }
     const std::string name = a.substr(0, eq);
     auto index = m.find_value(name);
     if (!index) {
-      throw UsageError("unknown joint '" + name + "' for machine '" + m.name +
+      throw UsageError(std::string(what) + "unknown joint '" + name + "' for machine '" + m.name +
                        "' (joints: " + value_list(m) + ")");
     }
-    if (given[*index]) throw UsageError("joint '" + name + "' is given twice");
+    if (given[*index]) throw UsageError(std::string(what) + "joint '" + name + "' is given twice");
     values[*index] = parse_number(std::string_view(a).substr(eq + 1), a);
     given[*index] = true;
   }
+  return values;
+}
+
+// The joint values in machine order from NAME=VALUE arguments; every movable value exactly once.
+std::vector<double> parse_assignments(const machine::Machine& m,
+                                      const std::vector<std::string>& assignments) {
+  std::vector<bool> given;
+  std::vector<double> values = parse_named(m, assignments, "", given);
   for (std::size_t i = 0; i < given.size(); ++i) {
     if (!given[i]) {
       throw UsageError("missing joint '" + m.values[i].name +
@@ -78,6 +88,13 @@ void add_fk_options(CLI::App& cmd, FkOptions& options) {
   cmd.add_option("--euler", options.euler_order,
                  "Euler order of the output: ZYX, XYZ, ZXZ or any of the 12 (also 321, 123, 313)")
       ->capture_default_str();
+  add_frame_options(cmd, options.reference, options.tool);
+  cmd.add_option("--rate", options.rates,
+                 "A joint rate NAME=RATE in mm/s or deg/s (repeatable; joints not named have "
+                 "rate 0): the pose gains \"velocity\"");
+  cmd.add_flag("--jacobian", options.jacobian,
+               "Add \"jacobian\": 6 rows (vx, vy, vz in mm/s; wx, wy, wz in deg/s) by one column "
+               "per joint value (per mm/s or deg/s)");
   cmd.add_option("values", options.assignments,
                  "Joint values NAME=VALUE in mm and degrees, one per movable joint "
                  "(multi-value joints: NAME.angle, NAME.offset, NAME.x, NAME.qw, ...)");
@@ -86,12 +103,33 @@ void add_fk_options(CLI::App& cmd, FkOptions& options) {
 Exit run_fk(const FkOptions& options, const Io& io) {
   auto order = kinematics::parse_euler_order(options.euler_order);
   if (!order) throw UsageError("--euler: unknown order '" + options.euler_order + "'");
-  const auto m = select_machine(options.machine_path);
+  const auto m = with_frames(select_machine(options.machine_path), options.reference, options.tool);
   const std::vector<double> values = parse_assignments(*m, options.assignments);
   machine::PoseSolver solver(*m);
   machine::Pose pose;
-  solver.solve(values, *order, pose);
-  io.out << machine::fk_pose_json(*m, pose) << '\n';
+  if (options.rates.empty()) {
+    solver.solve(values, *order, pose);
+  } else {
+    std::vector<bool> given;
+    solver.solve(values, parse_named(*m, options.rates, "--rate: ", given), *order, pose);
+  }
+  std::string out = machine::fk_pose_json(*m, pose);
+  if (options.jacobian) {
+    Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+    solver.jacobian(values, J);
+    out.pop_back();  // the closing brace
+    out += ",\"jacobian\":[";
+    for (int r = 0; r < 6; ++r) {
+      out += r ? ",[" : "[";
+      for (Eigen::Index c = 0; c < J.cols(); ++c) {
+        if (c) out += ',';
+        machine::append_number(out, J(r, c) + 0.0);
+      }
+      out += ']';
+    }
+    out += "]}";
+  }
+  io.out << out << '\n';
   return Exit::success;
 }
 

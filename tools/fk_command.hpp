@@ -1,5 +1,6 @@
 #pragma once
-/// `toolpose fk [--machine FILE] [--euler ORDER] NAME=VALUE...` — one pose object on stdout.
+/// `toolpose fk [--machine FILE] [--euler ORDER] [--reference FRAME] [--tool FRAME]
+/// [--rate NAME=RATE]... [--jacobian] NAME=VALUE...` — one pose object on stdout.
 
 #include <string>
 #include <vector>
@@ -14,6 +15,10 @@ struct FkOptions {
   std::string machine_path;
   std::string euler_order = "ZYX";
   std::vector<std::string> assignments;  ///< NAME=VALUE
+  std::string reference;                 ///< empty: the machine's reference_frame
+  std::string tool;                      ///< empty: the machine's tool_frame
+  std::vector<std::string> rates;        ///< NAME=RATE (mm/s, deg/s); others 0
+  bool jacobian = false;
 };
 
 /// Registers the subcommand's options on `cmd`, bound to `options`.

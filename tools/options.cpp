@@ -17,6 +17,23 @@ void add_pose_forming_options(CLI::App& cmd, std::string& pose_on, double& cycle
       ->capture_default_str();
 }
 
+void add_frame_options(CLI::App& cmd, std::string& reference, std::string& tool) {
+  cmd.add_option("--reference", reference,
+                 "Frame the pose is relative to (default: the machine's reference_frame)");
+  cmd.add_option("--tool", tool, "Frame whose pose is given (default: the machine's tool_frame)");
+}
+
+std::shared_ptr<const machine::Machine> with_frames(std::shared_ptr<const machine::Machine> m,
+                                                    const std::string& reference,
+                                                    const std::string& tool) {
+  if (reference.empty() && tool.empty()) return m;
+  try {
+    return std::make_shared<const machine::Machine>(machine::with_frames(*m, reference, tool));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+}
+
 machine::PipelineOptions pipeline_options_from(const std::string& pose_on, double cycle_timeout_ms,
                                                const std::string& euler_order) {
   try {

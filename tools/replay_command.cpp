@@ -38,13 +38,14 @@ class Output {
   std::string buf_;
 };
 
-void append_csv_header(std::string& out, const machine::Machine& m) {
+void append_csv_header(std::string& out, const machine::Machine& m, bool velocity) {
   out += "sequence,time,timestamp_ns";
   for (const auto& v : m.values) out += "," + v.name;
-  out += ",x,y,z,qw,qx,qy,qz\n";
+  out += ",x,y,z,qw,qx,qy,qz";
+  out += velocity ? ",vx,vy,vz,feed\n" : "\n";
 }
 
-void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info) {
+void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info, bool velocity) {
   char time[can::kIsoTimeLength];
   out += std::to_string(info.sequence);
   out += ',';
@@ -71,6 +72,15 @@ void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info
     out += ',';
     machine::append_number(out, v);
   }
+  if (velocity && pose.velocity) {
+    const Eigen::Vector3d& v = pose.velocity->linear_mm_s;
+    for (double x : {v.x(), v.y(), v.z(), pose.velocity->feed_mm_min}) {
+      out += ',';
+      machine::append_number(out, x);
+    }
+  } else if (velocity) {
+    out += ",,,,";  // not known yet: empty fields
+  }
   out += '\n';
 }
 
@@ -90,13 +100,20 @@ void add_replay_options(CLI::App& cmd, ReplayOptions& o) {
   add_pose_forming_options(cmd, o.pose_on, o.cycle_timeout_ms);
   cmd.add_option("--euler", o.euler_order, "Euler order of the poses (any of the 12)")
       ->capture_default_str();
+  add_frame_options(cmd, o.reference, o.tool);
+  cmd.add_flag("--velocity", o.velocity,
+               "csv: append vx,vy,vz (mm/s) and feed (mm/min) — jsonl poses always carry them");
   cmd.add_flag("!--no-progress", o.progress, "No progress bar on stderr");
 }
 
 Exit run_replay(const ReplayOptions& o, const Io& io) {
   const machine::PipelineOptions pipeline_options =
       pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
-  const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  if (o.velocity && o.format != "csv") {
+    throw UsageError("--velocity: only with --format csv (every pose object carries \"velocity\")");
+  }
+  machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  setup.machine = with_frames(setup.machine, o.reference, o.tool);
   print_warnings(setup.warnings, io.err);
   machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
   can::CandumpFile file(o.file);
@@ -125,11 +142,11 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
       out.buffer() += '\n';
       out.maybe_flush();
     } else if (format == Format::csv) {
-      append_csv_row(out.buffer(), pose, info);
+      append_csv_row(out.buffer(), pose, info, o.velocity);
       out.maybe_flush();
     }
   };
-  if (o.format == "csv") append_csv_header(out.buffer(), m);
+  if (o.format == "csv") append_csv_header(out.buffer(), m, o.velocity);
   try {
     read_frames(
         file, report,

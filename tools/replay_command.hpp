@@ -1,6 +1,7 @@
 #pragma once
 /// `toolpose replay FILE [--machine FILE] [--format jsonl|csv|summary] [--strict]
-///  [--pose-on cycle|frame] [--cycle-timeout MS]` — poses from a candump log.
+///  [--pose-on cycle|frame|sync] [--cycle-timeout MS] [--reference FRAME] [--tool FRAME]
+///  [--velocity]` — poses from a candump log.
 
 #include <string>
 
@@ -18,7 +19,10 @@ struct ReplayOptions {
   std::string pose_on;  ///< empty: the machine's default
   double cycle_timeout_ms = 20;
   std::string euler_order = "ZYX";
-  bool progress = true;  ///< a progress bar on stderr when it is a terminal and the file is large
+  std::string reference;  ///< empty: the machine's reference_frame
+  std::string tool;       ///< empty: the machine's tool_frame
+  bool velocity = false;  ///< csv: append vx,vy,vz,feed
+  bool progress = true;   ///< a progress bar on stderr when it is a terminal and the file is large
 };
 
 void add_replay_options(CLI::App& cmd, ReplayOptions& options);

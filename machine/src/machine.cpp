@@ -27,6 +27,40 @@ void to_configuration(const Machine& m, std::span<const double> values, std::spa
   }
 }
 
+void to_configuration_rates(const Machine& m, std::span<const double> rates,
+                            std::span<double> q_rate) {
+  for (std::size_t i = 0; i < rates.size() && i < m.values.size(); ++i) {
+    const JointValue& v = m.values[i];
+    q_rate[v.q_index] = v.angle ? kinematics::deg_to_rad(rates[i]) : rates[i];
+  }
+}
+
+int frame_index(const Machine& m, std::string_view name) {
+  if (auto f = m.model.find_frame(name)) return *f;
+  std::string frames;
+  for (int i = 0; i < m.model.frame_count(); ++i) {
+    if (i) frames += ", ";
+    frames += m.model.frame_name(i);
+  }
+  throw std::invalid_argument("unknown frame '" + std::string(name) + "' (frames: " + frames + ")");
+}
+
+Machine with_frames(Machine m, std::string_view reference, std::string_view tool) {
+  const auto pick = [&](std::string_view name, std::string_view option, std::string& frame,
+                        int& index) {
+    if (name.empty()) return;
+    try {
+      index = frame_index(m, name);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string(option) + ": " + e.what());
+    }
+    frame = std::string(name);
+  };
+  pick(reference, "--reference", m.reference_frame, m.reference_index);
+  pick(tool, "--tool", m.tool_frame, m.tool_index);
+  return m;
+}
+
 bool within_limits(const JointValue& v, double value) {
   return !v.limits || (value >= v.limits->lower && value <= v.limits->upper);
 }

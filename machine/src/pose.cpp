@@ -1,20 +1,68 @@
 #include "toolpose/machine/pose.hpp"
 
+#include <cmath>
+
+#include "toolpose/kinematics/angles.hpp"
+
 namespace toolpose::machine {
 
-PoseSolver::PoseSolver(const Machine& machine)
+PoseSolver::PoseSolver(const Machine& machine) : PoseSolver(machine, default_frames(machine)) {}
+
+PoseSolver::PoseSolver(const Machine& machine, FramePair frames)
     : machine_(machine),
-      path_(machine.model, machine.reference_index, machine.tool_index),
-      q_(machine.model.value_count()) {}
+      frames_(frames),
+      path_(machine.model, frames.reference, frames.tool),
+      q_(machine.model.value_count()),
+      q_rate_(machine.model.value_count()),
+      J_q_(6, machine.model.value_count()) {}
 
 void PoseSolver::solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose) {
   to_configuration(machine_, values, q_);
-  complete_pose(machine_, values, path_.evaluate(q_), order, pose);
+  complete_pose(machine_, frames_, values, path_.evaluate(q_), order, pose);
+  pose.velocity.reset();
 }
 
-void complete_pose(const Machine& machine, std::span<const double> values,
+void PoseSolver::solve(std::span<const double> values, std::span<const double> rates,
+                       kinematics::EulerOrder order, Pose& pose) {
+  to_configuration(machine_, values, q_);
+  to_configuration_rates(machine_, rates, q_rate_);
+  kinematics::Twist twist;
+  complete_pose(machine_, frames_, values, path_.velocity(q_, q_rate_, twist), order, pose);
+  // Only the path's values enter the twist: a NaN rate elsewhere does not matter.
+  if (twist.linear.allFinite() && twist.angular.allFinite()) {
+    pose.velocity = pose_velocity(twist);
+  } else {
+    pose.velocity.reset();
+  }
+}
+
+kinematics::Transform PoseSolver::jacobian(std::span<const double> values,
+                                           Eigen::Matrix<double, 6, Eigen::Dynamic>& J) {
+  to_configuration(machine_, values, q_);
+  const kinematics::Transform T = path_.jacobian(q_, J_q_);
+  J.resize(6, static_cast<Eigen::Index>(machine_.values.size()));
+  for (std::size_t i = 0; i < machine_.values.size(); ++i) {
+    const JointValue& v = machine_.values[i];
+    Eigen::Matrix<double, 6, 1> column = J_q_.col(v.q_index);
+    if (v.angle) column *= kinematics::deg_to_rad(1.0);  // per deg/s
+    column.tail<3>() *= kinematics::rad_to_deg(1.0);     // deg/s
+    J.col(static_cast<Eigen::Index>(i)) = column;
+  }
+  return T;
+}
+
+PoseVelocity pose_velocity(const kinematics::Twist& twist) {
+  PoseVelocity v;
+  v.linear_mm_s = twist.linear;
+  v.angular_deg_s = twist.angular * kinematics::rad_to_deg(1.0);
+  v.feed_mm_min = twist.linear.norm() * 60;
+  return v;
+}
+
+void complete_pose(const Machine& machine, FramePair frames, std::span<const double> values,
                    const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order,
                    Pose& pose) {
+  pose.frames = frames;
   pose.T_reference_tool = T_reference_tool;
   const Eigen::Matrix3d& R = pose.T_reference_tool.R;
   pose.quaternion = kinematics::quat_from_matrix(R);

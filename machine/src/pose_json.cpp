@@ -127,10 +127,10 @@ void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
   append_string(out, m.name);
   out += ',';
   append_key(out, "reference_frame");
-  append_string(out, m.reference_frame);
+  append_string(out, m.model.frame_name(pose.frames.reference));
   out += ',';
   append_key(out, "tool_frame");
-  append_string(out, m.tool_frame);
+  append_string(out, m.model.frame_name(pose.frames.tool));
   out += ',';
   append_key(out, "position");
   append_vector(out, T.p);
@@ -162,11 +162,28 @@ void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
   append_vector(out, pose.tool_axis());
 }
 
+// ,"velocity":{...} or null.
+void append_velocity(std::string& out, const Pose& pose) {
+  out += ",\"velocity\":";
+  if (!pose.velocity) {
+    out += "null";
+    return;
+  }
+  out += "{\"linear\":";
+  append_vector(out, pose.velocity->linear_mm_s);
+  out += ",\"angular\":";
+  append_vector(out, pose.velocity->angular_deg_s);
+  out += ",\"feed\":";
+  append_number(out, pose.velocity->feed_mm_min);
+  out += '}';
+}
+
 }  // namespace
 
 std::string fk_pose_json(const Machine& m, const Pose& pose) {
   std::string out = "{";
   append_geometry(out, m, pose);
+  if (pose.velocity) append_velocity(out, pose);
   out += ",\"joints\":{";
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     if (i) out += ',';
@@ -195,6 +212,7 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
   can::append_json_timestamp(out, info.time_ns);
   out += ',';
   append_geometry(out, m, pose);
+  append_velocity(out, pose);
   out += ",\"skew_ns\":";
   can::append_json_timestamp(out, info.skew_ns);
   out += ",\"joints\":{";

@@ -77,8 +77,10 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
       sync_cob_id_(setup.canopen ? std::nullopt : setup.machine->sync_cob_id),
       assembler_(setup.machine->values.size(), options_.assembler),
       solver_(*setup_.machine),
+      rates_(*setup_.machine, options_.stale_ms),
       values_(setup.machine->values.size()) {
   info_.samples.resize(values_.size());
+  info_.rates.resize(values_.size());
   if (setup_.canopen) {
     drives_.emplace(*setup_.canopen, *setup_.dbc);
     info_.drive_layout = drive_layout_.get();
@@ -100,6 +102,8 @@ void PosePipeline::capture(const FormedPose& formed) {
     values_[i] = a.value;
     info_.samples[i] = sample_info(formed.time_ns, a.time_ns, options_.stale_ms);
   }
+  const auto rates = rates_.at_pose(formed.time_ns, formed.axes);
+  std::copy(rates.begin(), rates.end(), info_.rates.begin());
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;
@@ -112,7 +116,7 @@ void PosePipeline::capture(const FormedPose& formed) {
 }
 
 void PosePipeline::solve() {
-  solver_.solve(values_, options_.euler_order, pose_);
+  solver_.solve(values_, info_.rates, options_.euler_order, pose_);
   pose_solved_ = true;
 }
 

@@ -89,6 +89,8 @@ Api::Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig con
          std::string_view dashboard_html)
     : setup_(setup), telemetry_(telemetry), config_(std::move(config)), dashboard_(dashboard_html) {
   info_.samples.resize(setup.machine->values.size());
+  info_.rates.resize(setup.machine->values.size());
+  default_frames_ = machine::default_frames(*setup.machine);
   drive_layout_ = machine::drive_layout_of(setup);
   info_.drive_layout = drive_layout_.get();
   // The machine in the machine-file format, plus its CAN layout: which signal drives which joint.
@@ -132,6 +134,38 @@ void Api::count_response(int status) {
 }
 
 bool Api::load_pose(std::uint64_t sequence) {
+  return load_pose(sequence, default_frames_);
+}
+
+machine::PoseSolver& Api::solver_for(machine::FramePair frames) {
+  auto it = std::find_if(solvers_.begin(), solvers_.end(), [&](const auto& s) {
+    return s->frames().reference == frames.reference && s->frames().tool == frames.tool;
+  });
+  if (it == solvers_.end()) {
+    if (solvers_.size() == kFrameSolvers) solvers_.pop_back();
+    solvers_.insert(solvers_.begin(),
+                    std::make_unique<machine::PoseSolver>(*setup_.machine, frames));
+  } else {
+    std::rotate(solvers_.begin(), it, it + 1);
+  }
+  return *solvers_.front();
+}
+
+std::optional<ApiResponse> Api::frame_pair(const Routed& routed, machine::FramePair& out) const {
+  out = default_frames_;
+  for (const char* name : {"reference", "tool"}) {
+    const std::string* frame = routed.string(name);
+    if (!frame) continue;
+    try {
+      (name[0] == 'r' ? out.reference : out.tool) = machine::frame_index(*setup_.machine, *frame);
+    } catch (const std::invalid_argument& e) {
+      return error_response(400, "bad_request", std::string(name) + ": " + e.what());
+    }
+  }
+  return std::nullopt;
+}
+
+bool Api::load_pose(std::uint64_t sequence, machine::FramePair frames) {
   if (!telemetry_.copy_pose(sequence, record_)) return false;
   for (std::size_t i = 0; i < record_.values.size(); ++i) {
     info_.samples[i] =
@@ -144,14 +178,24 @@ bool Api::load_pose(std::uint64_t sequence) {
     info_.drives.assign(record_.drives.begin(), record_.drives.end());
     machine::apply_heartbeat_loss(info_);
   }
-  // The transform is the data path's: only its representations are derived here.
-  machine::complete_pose(*setup_.machine, record_.values, record_.T_reference_tool,
-                         config_.euler_order, pose_);
+  std::copy(record_.rates.begin(), record_.rates.end(), info_.rates.begin());
+  if (frames.reference == default_frames_.reference && frames.tool == default_frames_.tool) {
+    // The transform and velocity are the data path's: only representations are derived here.
+    machine::complete_pose(*setup_.machine, frames, record_.values, record_.T_reference_tool,
+                           config_.euler_order, pose_);
+    pose_.velocity = record_.velocity;
+  } else {
+    solver_for(frames).solve(record_.values, record_.rates, config_.euler_order, pose_);
+  }
   return true;
 }
 
 bool Api::render_pose(std::uint64_t sequence, std::string& out) {
-  if (!load_pose(sequence)) return false;
+  return render_pose(sequence, out, default_frames_);
+}
+
+bool Api::render_pose(std::uint64_t sequence, std::string& out, machine::FramePair frames) {
+  if (!load_pose(sequence, frames)) return false;
   machine::append_live_pose_json(out, *setup_.machine, pose_, info_);
   return true;
 }
@@ -159,17 +203,23 @@ bool Api::render_pose(std::uint64_t sequence, std::string& out) {
 const std::vector<RouteSpec>& routes() {
   static const std::vector<RouteSpec> table = {
       {"/", Resource::dashboard, {}},
-      {"/api/v1/pose", Resource::pose, {}},
+      {"/api/v1/pose",
+       Resource::pose,
+       {{"reference", ParamType::frame, ""}, {"tool", ParamType::frame, ""}}},
       {"/api/v1/poses",
        Resource::poses,
-       {{"from", ParamType::integer, "from must be a sequence number"},
+       {{"reference", ParamType::frame, ""},
+        {"tool", ParamType::frame, ""},
+        {"from", ParamType::integer, "from must be a sequence number"},
         {"count", ParamType::integer, "count must be a whole number", Api::kMaxCount},
         {"last", ParamType::integer, "last must be a whole number", Api::kMaxCount}}},
       {"/api/v1/axes", Resource::axes, {}},
       {"/api/v1/machine", Resource::machine, {}},
       {"/api/v1/stream",
        Resource::stream,
-       {{"from", ParamType::integer, "from must be a sequence number"},
+       {{"reference", ParamType::frame, ""},
+        {"tool", ParamType::frame, ""},
+        {"from", ParamType::integer, "from must be a sequence number"},
         {"max_rate_hz", ParamType::rate, "max_rate_hz must be a number ≥ 0"}}},
       {"/healthz", Resource::healthz, {}},
       {"/api/v1/mtconnect/devices", Resource::mtconnect_devices, {}},
@@ -183,6 +233,13 @@ std::optional<std::uint64_t> Routed::integer(std::string_view name) const {
     if (k == name) return v;
   }
   return std::nullopt;
+}
+
+const std::string* Routed::string(std::string_view name) const {
+  for (const auto& [k, v] : strings) {
+    if (k == name) return &v;
+  }
+  return nullptr;
 }
 
 std::optional<double> Routed::number(std::string_view name) const {
@@ -246,6 +303,8 @@ Routed route_request(const ApiRequest& request) {
         return out;
       }
       out.integers.emplace_back(spec->name, *v);
+    } else if (spec->type == ParamType::frame) {
+      out.strings.emplace_back(spec->name, text);
     } else {
       char* end = nullptr;
       const double v = std::strtod(text.c_str(), &end);
@@ -275,7 +334,7 @@ ApiResponse Api::handle(const Routed& routed) {
       return r;
     }
     case Resource::pose:
-      return pose();
+      return pose(routed);
     case Resource::poses:
       return poses(routed);
     case Resource::axes:
@@ -294,9 +353,18 @@ ApiResponse Api::handle(const Routed& routed) {
   return error_response(404, "not_found", "the event stream is served by the server");
 }
 
-ApiResponse Api::pose() {
+ApiResponse Api::pose(const Routed& q) {
+  machine::FramePair frames;
+  if (auto error = frame_pair(q, frames)) return *error;
   const Telemetry::Snapshot b = telemetry_.history_bounds();
   if (b.empty) return error_response(503, "no_pose", "no pose yet: not every axis has been seen");
+  if (frames.reference != default_frames_.reference || frames.tool != default_frames_.tool) {
+    ApiResponse r;
+    if (!render_pose(b.last_sequence, r.body, frames)) {
+      return error_response(503, "no_pose", "no pose yet");
+    }
+    return r;
+  }
   if (b.last_sequence != cached_sequence_) {
     cached_pose_.clear();
     if (!render_pose(b.last_sequence, cached_pose_)) {
@@ -310,6 +378,8 @@ ApiResponse Api::pose() {
 }
 
 ApiResponse Api::poses(const Routed& q) {
+  machine::FramePair frames;
+  if (auto error = frame_pair(q, frames)) return *error;
   const Telemetry::Snapshot b = telemetry_.history_bounds();
   const std::uint64_t first = b.empty ? b.last_sequence + 1 : b.first_sequence;
   const std::uint64_t last = b.last_sequence;
@@ -338,7 +408,7 @@ ApiResponse Api::poses(const Routed& q) {
   for (std::uint64_t s = from; s <= last && s < from + count; ++s) {
     if (!first_pose) r.body += ',';
     const std::size_t mark = r.body.size();
-    if (!render_pose(s, r.body)) {  // overwritten while we read: stop at what is still held
+    if (!render_pose(s, r.body, frames)) {  // overwritten while we read: stop at what is still held
       r.body.resize(mark > 0 && !first_pose ? mark - 1 : mark);
       break;
     }

@@ -54,6 +54,15 @@ int run_service(const ServiceOptions& o) {
   try {
     setup = machine::load_setup(o.machine_path);
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
+    if (!o.reference.empty() || !o.tool.empty()) {
+      try {
+        setup.machine = std::make_shared<const machine::Machine>(
+            machine::with_frames(*setup.machine, o.reference, o.tool));
+      } catch (const std::invalid_argument& e) {
+        std::cerr << "toolposed: " << e.what() << '\n';
+        return 2;
+      }
+    }
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
     pipeline_options = machine::resolve_pipeline_options(setup, pipeline_options);

@@ -1,18 +1,26 @@
 #include "toolpose/service/history.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace toolpose::service {
 
 static_assert(sizeof(machine::DriveSample) == 24, "docs/interface.md states the history's size");
 
+namespace {
+constexpr std::size_t kGeometry = 18;  // position, rotation, linear and angular velocity
+static_assert(PoseHistory::kFixedWords == 2 + kGeometry);
+}  // namespace
+
 PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count)
     : capacity_(capacity),
       axes_(axis_count),
       times_(2 * capacity),
-      geometry_(12 * capacity),
+      geometry_(kGeometry * capacity),
       values_(capacity * axis_count),
+      rates_(capacity * axis_count),
       samples_(capacity * axis_count),
       drive_count_(drive_count),
       drives_(capacity * drive_count) {
@@ -20,19 +28,26 @@ PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size
 }
 
 void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
-                       const kinematics::Transform& T, std::span<const double> values,
+                       const kinematics::Transform& T,
+                       const std::optional<machine::PoseVelocity>& velocity,
+                       std::span<const double> values, std::span<const double> rates,
                        std::span<const std::int64_t> sample_times_ns,
                        std::span<const machine::DriveSample> drives) {
   const std::size_t slot = sequence % capacity_;
   times_[2 * slot] = time_ns;
   times_[2 * slot + 1] = skew_ns;
-  double* g = geometry_.data() + 12 * slot;
+  double* g = geometry_.data() + kGeometry * slot;
   for (int k = 0; k < 3; ++k) g[k] = T.p[k];
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) g[3 + 3 * r + c] = T.R(r, c);
   }
+  for (int k = 0; k < 3; ++k) {  // NaN: no velocity
+    g[12 + k] = velocity ? velocity->linear_mm_s[k] : std::numeric_limits<double>::quiet_NaN();
+    g[15 + k] = velocity ? velocity->angular_deg_s[k] : 0;
+  }
   std::copy(values.begin(), values.end(),
             values_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
+  std::copy(rates.begin(), rates.end(), rates_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   std::copy(sample_times_ns.begin(), sample_times_ns.end(),
             samples_.begin() + static_cast<std::ptrdiff_t>(slot * axes_));
   if (drives.size() == drive_count_) {
@@ -48,14 +63,25 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
   out.sequence = sequence;
   out.time_ns = times_[2 * slot];
   out.skew_ns = times_[2 * slot + 1];
-  const double* g = geometry_.data() + 12 * slot;
+  const double* g = geometry_.data() + kGeometry * slot;
   for (int k = 0; k < 3; ++k) out.T_reference_tool.p[k] = g[k];
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) out.T_reference_tool.R(r, c) = g[3 + 3 * r + c];
   }
+  if (std::isnan(g[12])) {
+    out.velocity.reset();
+  } else {
+    machine::PoseVelocity v;
+    v.linear_mm_s = Eigen::Vector3d(g[12], g[13], g[14]);
+    v.angular_deg_s = Eigen::Vector3d(g[15], g[16], g[17]);
+    v.feed_mm_min = v.linear_mm_s.norm() * 60;
+    out.velocity = v;
+  }
   const auto begin = static_cast<std::ptrdiff_t>(slot * axes_);
   out.values.assign(values_.begin() + begin,
                     values_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
+  out.rates.assign(rates_.begin() + begin,
+                   rates_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
   out.sample_times_ns.assign(samples_.begin() + begin,
                              samples_.begin() + begin + static_cast<std::ptrdiff_t>(axes_));
   const auto d = static_cast<std::ptrdiff_t>(slot * drive_count_);
@@ -65,8 +91,8 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
 
 std::size_t PoseHistory::memory_bytes() const {
   return times_.size() * sizeof(std::int64_t) + geometry_.size() * sizeof(double) +
-         values_.size() * sizeof(double) + samples_.size() * sizeof(std::int64_t) +
-         drives_.size() * sizeof(machine::DriveSample);
+         values_.size() * sizeof(double) + rates_.size() * sizeof(double) +
+         samples_.size() * sizeof(std::int64_t) + drives_.size() * sizeof(machine::DriveSample);
 }
 
 }  // namespace toolpose::service

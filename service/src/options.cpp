@@ -101,6 +101,10 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
                  "ms of frame time before an open cycle is formed")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--reference", o.reference,
+                 "Frame the poses are relative to (default: the machine's reference_frame)");
+  app.add_option("--tool", o.tool,
+                 "Frame whose pose is served (default: the machine's tool_frame)");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();

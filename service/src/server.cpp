@@ -112,12 +112,14 @@ class Session : public std::enable_shared_from_this<Session> {
 class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, std::shared_ptr<HttpServer::Impl> server,
-                std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version)
+                std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version,
+                machine::FramePair frames)
       : stream_(std::move(stream)),
         server_(std::move(server)),
         next_(next_sequence),
         catching_up_(catching_up),
         max_rate_hz_(max_rate_hz),
+        frames_(frames),
         version_(version),
         keep_alive_timer_(stream_.get_executor()),
         defer_timer_(stream_.get_executor()) {}
@@ -217,7 +219,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     while (next_ <= b.last_sequence && n < kBatch) {
       const std::size_t mark = out_.size();
       out_ += "id: " + std::to_string(next_) + "\nevent: pose\ndata: ";
-      if (!server_->api.render_pose(next_, out_)) {
+      if (!server_->api.render_pose(next_, out_, frames_)) {
         out_.resize(mark);
         break;
       }
@@ -266,6 +268,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   std::uint64_t next_;
   bool catching_up_;
   double max_rate_hz_;
+  machine::FramePair frames_;
   unsigned version_;
   net::steady_timer keep_alive_timer_;
   net::steady_timer defer_timer_;  // a decimated stream's next send
@@ -349,9 +352,14 @@ void Session::on_read(beast::error_code ec) {
       catching_up = next <= b.last_sequence;
     }
     const double rate = routed.number("max_rate_hz").value_or(50);
+    machine::FramePair frames;
+    if (auto error = server_->api.frame_pair(routed, frames)) {
+      respond(*error, req.keep_alive() && !stopping_);
+      return;
+    }
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate,
-                                             req.version());
+                                             req.version(), frames);
     server_->streams.push_back(s);
     s->start();
     return;

@@ -48,8 +48,8 @@ Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count, std::
 void Telemetry::publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info) {
   std::lock_guard lock(mu_);
   for (std::size_t i = 0; i < info.samples.size(); ++i) times_scratch_[i] = info.samples[i].time_ns;
-  history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.values,
-                times_scratch_, info.drives);
+  history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.velocity,
+                pose.values, info.rates, times_scratch_, info.drives);
 }
 
 void Telemetry::update_drives(const machine::DriveMonitor& drives) {

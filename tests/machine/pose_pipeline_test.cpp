@@ -1,11 +1,14 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
+#include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "support/count_allocations.hpp"
+#include "toolpose/machine/machine_file.hpp"
 
 namespace toolpose::machine {
 namespace {
@@ -120,6 +123,71 @@ TEST(PosePipeline, UnsolvedFormCountsTheSamePosesAndComputesTheLastOnRequest) {
   std::string json;
   append_live_pose_json(json, *setup.machine, *last, unsolved.last_info());
   EXPECT_EQ(json, last_json);
+}
+
+// The default machine's values in file order: C (continuous), X, Y.
+std::vector<AxisState> states(double c, double x, double y, std::int64_t t_ns) {
+  return {{c, t_ns, 1, false}, {x, t_ns, 1, false}, {y, t_ns, 1, false}};
+}
+
+TEST(JointRates, FromTheLastTwoSamplesWithContinuousJointsUnwrapped) {
+  JointRates rates(default_machine(), 500);
+  const std::int64_t t0 = 1'000'000'000;
+  auto r = rates.at_pose(t0, states(179, 10, 0, t0));
+  EXPECT_TRUE(std::isnan(r[0]));  // one sample: not known yet
+  r = rates.at_pose(t0 + 10'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  EXPECT_NEAR(r[0], 200, 1e-9);  // 179° → −179° is +2° in 10 ms, not −358°
+  EXPECT_NEAR(r[1], 50, 1e-9);
+  EXPECT_EQ(r[2], 0);
+  // The same samples again (a pose formed on another axis's frame): the rates stay.
+  r = rates.at_pose(t0 + 12'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  EXPECT_NEAR(r[1], 50, 1e-9);
+  // No report for more than two intervals: the axis stands (drives that send on change).
+  r = rates.at_pose(t0 + 31'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  EXPECT_EQ(r[1], 0);
+  // Stale: unknown.
+  r = rates.at_pose(t0 + 600'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  EXPECT_TRUE(std::isnan(r[1]));
+  // A gap longer than the stale time between two samples: unknown, then known again.
+  r = rates.at_pose(t0 + 700'000'000, states(-179, 11, 0, t0 + 700'000'000));
+  EXPECT_TRUE(std::isnan(r[1]));
+  r = rates.at_pose(t0 + 701'000'000, states(-179, 11.1, 0, t0 + 701'000'000));
+  EXPECT_NEAR(r[1], 100, 1e-6);
+}
+
+TEST(JointRates, RevoluteJointsAreNotUnwrappedAndSamplesWithoutTimeHaveNoRate) {
+  const Machine m = load_machine_file(std::string(TOOLPOSE_SOURCE_DIR) +
+                                      "/examples/machines/mill-turn-xyzbc.json");
+  const int b = *m.find_value("B");
+  JointRates rates(m, 500);
+  std::vector<AxisState> axes(m.values.size(), AxisState{0, 0, 1, false});
+  axes[b] = {100, 0, 1, false};
+  rates.at_pose(0, axes);
+  axes[b] = {-100, 10'000'000, 1, false};
+  for (auto& a : axes) a.time_ns = 10'000'000;
+  EXPECT_NEAR(rates.at_pose(10'000'000, axes)[b], -20000, 1e-6);  // a limited joint: −200°
+  for (auto& a : axes) a.time_ns = can::kNoTimestamp;
+  EXPECT_TRUE(std::isnan(rates.at_pose(can::kNoTimestamp, axes)[b]));
+}
+
+TEST(PosePipeline, PosesCarryTheVelocityOfTheirJointRates) {
+  const MachineSetup setup = load_setup("");
+  PosePipeline pipeline(setup, {});
+  std::vector<std::optional<PoseVelocity>> v;
+  auto on_pose = [&](const Pose& p, const LivePoseInfo&) { v.push_back(p.velocity); };
+  for (int k = 0; k < 3; ++k) {
+    const std::int64_t t = 1'000'000'000 + k * 1'000'000;
+    pipeline.on_frame(axis_frame(0x181, 300000 + 10 * k, t), on_pose);  // X: 1 µm per ms
+    pipeline.on_frame(axis_frame(0x182, 0, t + 100'000), on_pose);
+    pipeline.on_frame(axis_frame(0x183, 0, t + 200'000), on_pose);
+  }
+  pipeline.finish(on_pose);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_FALSE(v[0]);
+  ASSERT_TRUE(v[2]);
+  // X moves at 1 mm/s; C = 0, so relative to the spindle the tool moves along +x.
+  EXPECT_NEAR(v[2]->linear_mm_s.x(), 1, 1e-9);
+  EXPECT_NEAR(v[2]->feed_mm_min, 60, 1e-7);
 }
 
 }  // namespace

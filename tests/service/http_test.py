@@ -81,11 +81,11 @@ class ReplayedValues(unittest.TestCase):
 
     def test_unknown_and_repeated_query_parameters_are_bad_requests(self):
         cases = {
-            "/api/v1/poses?frm=3": "unknown query parameter 'frm' (/api/v1/poses takes from, count, last)",
-            "/api/v1/pose?count=3": "unknown query parameter 'count' (/api/v1/pose takes none)",
+            "/api/v1/poses?frm=3": "unknown query parameter 'frm' (/api/v1/poses takes reference, tool, from, count, last)",
+            "/api/v1/pose?count=3": "unknown query parameter 'count' (/api/v1/pose takes reference, tool)",
             "/api/v1/poses?from=1&from=2": "query parameter 'from' is given twice",
             "/api/v1/stream?max_rate_hz=1&max_rate_hz=2": "query parameter 'max_rate_hz' is given twice",
-            "/api/v1/stream?rate=5": "unknown query parameter 'rate' (/api/v1/stream takes from, max_rate_hz)",
+            "/api/v1/stream?rate=5": "unknown query parameter 'rate' (/api/v1/stream takes reference, tool, from, max_rate_hz)",
             "/healthz?verbose": "unknown query parameter 'verbose' (/healthz takes none)",
         }
         for path, message in cases.items():
@@ -93,10 +93,53 @@ class ReplayedValues(unittest.TestCase):
             self.assertEqual(status, 400, path)
             self.assertEqual(body, {"error": {"code": "bad_request", "message": message}}, path)
 
+    def test_any_frame_pair_equals_replay_of_that_pair(self):
+        # The history holds the machine's pair; another pair is evaluated from the stored values
+        # and rates, and equals what replay computes for it on the data path.
+        pair = ["--reference", "base", "--tool", "y_slide"]
+        expected = replay_jsonl(CIRCLE, *pair)
+        status, page = self.svc.json("/api/v1/poses?reference=base&tool=y_slide&from=1&count=10000")
+        self.assertEqual(status, 200)
+        self.assertEqual(page["poses"], expected)
+        self.assertEqual(page["poses"][-1]["reference_frame"], "base")
+        self.assertIsNotNone(page["poses"][-1]["velocity"])
+        status, pose = self.svc.json("/api/v1/pose?tool=x_slide")
+        self.assertEqual(pose, replay_jsonl(CIRCLE, "--tool", "x_slide")[-1])
+        status, pose = self.svc.json("/api/v1/pose?reference=spindle&tool=tool")
+        self.assertEqual(pose, self.expected[-1])
+        # Many pairs, more than the solvers kept: each still right.
+        for tool in ["spindle", "x_slide", "y_slide", "tool", "base"] * 3:
+            status, pose = self.svc.json(f"/api/v1/pose?reference=base&tool={tool}")
+            self.assertEqual((status, pose["tool_frame"]), (200, tool))
+        status, body = self.svc.json("/api/v1/pose?reference=nope")
+        self.assertEqual(status, 400)
+        self.assertEqual(body["error"], {"code": "bad_request", "message":
+                         "reference: unknown frame 'nope' (frames: base, spindle, x_slide, y_slide, tool)"})
+        raw = raw_request(self.svc.port, b"GET /api/v1/stream?tool=bogus HTTP/1.1\r\nHost: x\r\n\r\n",
+                          one_response=True)
+        self.assertTrue(raw.startswith(b"HTTP/1.1 400"), raw[:80])
+        self.assertIn(b"tool: unknown frame 'bogus'", raw)
+
+    def test_stream_of_another_frame_pair(self):
+        expected = replay_jsonl(CIRCLE, "--reference", "base")
+        with socket.create_connection(("127.0.0.1", self.svc.port)) as s:
+            s.sendall(b"GET /api/v1/stream?reference=base&from=1&max_rate_hz=0 HTTP/1.1\r\nHost: x\r\n\r\n")
+            s.settimeout(10)
+            buf = b""
+            while buf.count(b"\n\n") < 7:  # the response header, then whole events
+                chunk = s.recv(65536)
+                if not chunk:
+                    break
+                buf += chunk
+        whole = buf[: buf.rindex(b"\n\n")].decode()
+        events = [json.loads(line[6:]) for line in whole.splitlines() if line.startswith("data: ")]
+        self.assertGreaterEqual(len(events), 5)
+        self.assertEqual(events[:5], expected[:5])
+
     def test_history_bytes_are_what_the_readme_says(self):
         r, body = self.svc.get("/metrics")
         line = next(l for l in body.decode().splitlines() if l.startswith("toolpose_history_bytes "))
-        self.assertEqual(float(line.split()[1]), 100000 * 8 * (14 + 2 * 3))  # 8·(14 + 2·axes) per pose
+        self.assertEqual(float(line.split()[1]), 100000 * 8 * (20 + 3 * 3))  # 8·(20 + 3·axes) per pose
 
     def test_head_of_the_stream_gives_its_headers(self):
         r, body = self.svc.get("/api/v1/stream", method="HEAD")

@@ -1,10 +1,14 @@
 #include "fk_command.hpp"
 
+#include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+
+#include "options.hpp"
 
 namespace toolpose::tools {
 namespace {
@@ -30,6 +34,130 @@ TEST(FkCommand, PrintsTheContractExampleExactly) {
       R"("X":{"value":40.0,"unit":"mm","within_limits":true},"Y":{"value":5.0,"unit":"mm","within_limits":true}},)"
       R"("valid":true})"
       "\n");
+}
+
+// fk's numbers for a machine file at the given values, as JSON.
+nlohmann::json fk_at(const std::string& machine, const std::vector<std::string>& names,
+                     const std::vector<double>& values, std::vector<std::string> extra = {}) {
+  FkOptions o;
+  o.machine_path = machine;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    std::ostringstream a;
+    a.precision(17);
+    a << names[i] << '=' << values[i];
+    o.assignments.push_back(a.str());
+  }
+  for (const std::string& e : extra) {
+    if (e == "--jacobian") {
+      o.jacobian = true;
+    } else {
+      o.rates.push_back(e);
+    }
+  }
+  return nlohmann::json::parse(fk(o));
+}
+
+Eigen::Vector3d vec(const nlohmann::json& j) {
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+Eigen::Matrix3d mat(const nlohmann::json& j) {
+  Eigen::Matrix3d R;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R(r, c) = j[r][c].get<double>();
+  return R;
+}
+
+TEST(FkCommand, JacobianAndRateAgreeWithCentralDifferencesOnEveryExampleMachine) {
+  // docs/interface.md, "Velocity and feed": `fk --jacobian` against central differences of fk's
+  // own positions and rotations, to 1e-6 relative; `--rate` equals J · rates.
+  std::vector<std::string> machines = {""};
+  for (const auto& e : std::filesystem::directory_iterator(kExamples)) {
+    if (e.path().extension() == ".json" || e.path().extension() == ".urdf") {
+      machines.push_back(e.path().string());
+    }
+  }
+  ASSERT_GE(machines.size(), 5u);
+  std::mt19937 rng(7);
+  for (const std::string& machine : machines) {
+    const auto m = select_machine(machine);
+    std::vector<std::string> names;
+    std::vector<double> values;
+    for (const auto& v : m->values) {
+      names.push_back(v.name);
+      double lo = -90, hi = 90;
+      if (v.limits) lo = v.limits->lower, hi = v.limits->upper;
+      values.push_back(std::uniform_real_distribution<>(lo, hi)(rng) * 0.9);
+    }
+    const auto at = fk_at(machine, names, values, {"--jacobian"});
+    const auto& J = at["jacobian"];
+    ASSERT_EQ(J.size(), 6u) << machine;
+    const Eigen::Matrix3d R = mat(at["rotation_matrix"]);
+    std::vector<std::string> rates;
+    Eigen::Matrix<double, 6, 1> expected = Eigen::Matrix<double, 6, 1>::Zero();
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      const double h = 1e-4;
+      std::vector<double> plus = values, minus = values;
+      plus[k] += h;
+      minus[k] -= h;
+      const auto p = fk_at(machine, names, plus), n = fk_at(machine, names, minus);
+      const Eigen::Vector3d dp = (vec(p["position"]) - vec(n["position"])) / (2 * h);
+      const Eigen::Matrix3d W = (mat(p["rotation_matrix"]) - mat(n["rotation_matrix"])) / (2 * h) *
+                                R.transpose() * (180 / 3.141592653589793);
+      const Eigen::Vector3d w((W(2, 1) - W(1, 2)) / 2, (W(0, 2) - W(2, 0)) / 2,
+                              (W(1, 0) - W(0, 1)) / 2);
+      Eigen::Matrix<double, 6, 1> numeric;
+      numeric << dp, w;
+      double scale = 1;
+      for (int r = 0; r < 6; ++r) scale = std::max(scale, std::abs(J[r][k].get<double>()));
+      for (int r = 0; r < 6; ++r) {
+        EXPECT_NEAR(J[r][k].get<double>(), numeric[r], 1e-6 * scale)
+            << machine << " row " << r << " column " << names[k];
+      }
+      const double rate = static_cast<double>(k) + 0.5;
+      rates.push_back(names[k] + "=" + std::to_string(rate));
+      for (int r = 0; r < 6; ++r) expected[r] += J[r][k].get<double>() * rate;
+    }
+    const auto v = fk_at(machine, names, values, rates)["velocity"];
+    for (int r = 0; r < 3; ++r) {
+      EXPECT_NEAR(v["linear"][r].get<double>(), expected[r], 1e-9 * (1 + std::abs(expected[r])));
+      EXPECT_NEAR(v["angular"][r].get<double>(), expected[3 + r],
+                  1e-9 * (1 + std::abs(expected[3 + r])));
+    }
+    EXPECT_NEAR(v["feed"].get<double>(), expected.head<3>().norm() * 60, 1e-6);
+  }
+}
+
+TEST(FkCommand, FramePairsAndRatesAreCheckedByName) {
+  FkOptions o;
+  o.assignments = {"X=40", "Y=5", "C=90"};
+  o.reference = "base";
+  o.tool = "y_slide";
+  auto j = nlohmann::json::parse(fk(o));
+  EXPECT_EQ(j["reference_frame"], "base");
+  EXPECT_EQ(j["tool_frame"], "y_slide");
+  EXPECT_EQ(j["position"], nlohmann::json::parse("[40.0,5.0,0.0]"));
+  EXPECT_FALSE(j.contains("velocity"));  // no --rate
+  o.reference = "nope";
+  std::ostringstream out, err;
+  try {
+    run_fk(o, {out, err});
+    ADD_FAILURE() << "an unknown frame must be a usage error";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(
+        e.what(),
+        "--reference: unknown frame 'nope' (frames: base, spindle, x_slide, y_slide, tool)");
+  }
+  o.reference = "";
+  o.rates = {"Q=1"};
+  EXPECT_THROW(run_fk(o, {out, err}), UsageError);
+  o.rates = {"X=1", "X=2"};
+  EXPECT_THROW(run_fk(o, {out, err}), UsageError);
+  o.rates = {"C=360"};
+  j = nlohmann::json::parse(fk(o));
+  // C turning at one revolution per second with the tool at √(40² + 5²) mm from its axis.
+  EXPECT_NEAR(j["velocity"]["feed"].get<double>(), 2 * 3.141592653589793 * std::hypot(40, 5) * 60,
+              1e-9);
 }
 
 TEST(FkCommand, LeavesOutSequenceAndTime) {

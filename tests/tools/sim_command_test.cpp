@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -29,6 +30,7 @@ struct Replayed {
   std::vector<Eigen::Vector3d> tips;
   std::vector<std::vector<double>> values;  // C, X, Y
   std::vector<std::int64_t> times;
+  std::vector<std::optional<machine::PoseVelocity>> velocities;
   machine::FrameCounters counters;
 };
 
@@ -40,6 +42,7 @@ Replayed simulate(SimOptions o) {
     r.tips.push_back(p.T_reference_tool.p);
     r.values.push_back(p.values);
     r.times.push_back(info.time_ns);
+    r.velocities.push_back(p.velocity);
   };
   generate_sim_frames(o, setup, [&](const can::CanFrame& f) { pipeline.on_frame(f, on_pose); });
   pipeline.finish(on_pose);
@@ -119,6 +122,23 @@ TEST(Sim, TurnSpinsCContinuously) {
   EXPECT_NEAR(r.values.back()[0], 3600, 1e-4);  // ten revolutions in 2 s
   for (const Eigen::Vector3d& p : r.tips)
     EXPECT_NEAR(p.norm(), o.params.turn_x_mm, tip_tolerance(30));
+}
+
+TEST(Sim, TurningAt600RpmOnX30HasTheFeedOfThatCircle) {
+  // docs/interface.md, "Velocity and feed": 2π · 30 mm · 10 rev/s · 60 s/min ≈ 113097 mm/min.
+  SimOptions o = options("turn");
+  o.params.rpm = 600;
+  o.params.turn_x_mm = 30;
+  const Replayed r = simulate(o);
+  ASSERT_GT(r.velocities.size(), 100u);
+  EXPECT_FALSE(r.velocities[0]);  // one sample per axis: no rate yet
+  const double expected = 2 * kin::kPi * 30 * 10 * 60;
+  for (std::size_t i = 1; i < r.velocities.size(); ++i) {
+    ASSERT_TRUE(r.velocities[i]) << i;
+    EXPECT_NEAR(r.velocities[i]->feed_mm_min, expected, 0.01 * expected) << i;
+    // The spindle frame turns under the tool: the tool turns at −3600 deg/s about its z.
+    EXPECT_NEAR(r.velocities[i]->angular_deg_s.z(), -3600, 36) << i;
+  }
 }
 
 std::string log_of(const SimOptions& o) {

@@ -100,6 +100,20 @@ struct Machine {
 /// quaternion joints are passed through unnormalised.
 void to_configuration(const Machine& m, std::span<const double> values, std::span<double> q);
 
+/// Rates in interface units (mm/s, deg/s; one per Machine::values entry) as rates of the
+/// configuration vector (rad/s for angles). NaN (unknown) passes through.
+void to_configuration_rates(const Machine& m, std::span<const double> rates,
+                            std::span<double> q_rate);
+
+/// The frame `name` of the machine's tree, or std::invalid_argument `unknown frame 'NAME'
+/// (frames: base, spindle, ...)`.
+int frame_index(const Machine& m, std::string_view name);
+
+/// The machine with another default frame pair (docs/interface.md, "Any frame pair"): the pose of
+/// `tool` relative to `reference`; an empty name keeps the file's frame. Throws as frame_index,
+/// the message prefixed by `--reference: ` or `--tool: `.
+Machine with_frames(Machine m, std::string_view reference, std::string_view tool);
+
 /// True when the value lies within its limits (or has none).
 bool within_limits(const JointValue& v, double value);
 

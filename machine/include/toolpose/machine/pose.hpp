@@ -1,6 +1,7 @@
 #pragma once
 /// The tool pose relative to the reference frame, in every representation the interface shows.
 
+#include <optional>
 #include <vector>
 
 #include "toolpose/kinematics/axis_angle.hpp"
@@ -12,7 +13,27 @@
 
 namespace toolpose::machine {
 
+/// Which pose of the tree: `tool` relative to `reference` (model frame indices).
+struct FramePair {
+  int reference = 0;
+  int tool = 0;
+};
+
+/// The machine's default pair (its reference_frame and tool_frame).
+inline FramePair default_frames(const Machine& m) {
+  return {m.reference_index, m.tool_index};
+}
+
+/// The tool frame's motion relative to the reference frame, in reference coordinates
+/// (docs/interface.md, "Velocity and feed"): J(q)·q̇.
+struct PoseVelocity {
+  Eigen::Vector3d linear_mm_s = Eigen::Vector3d::Zero();  ///< of the tool frame's origin
+  Eigen::Vector3d angular_deg_s = Eigen::Vector3d::Zero();
+  double feed_mm_min = 0;  ///< |linear| · 60
+};
+
 struct Pose {
+  FramePair frames;  ///< the pair this pose is of
   kinematics::Transform T_reference_tool;
   kinematics::Quaternion quaternion;  ///< canonical sign
   Eigen::Vector3d euler_rad;
@@ -21,6 +42,8 @@ struct Pose {
   std::vector<double> values;  ///< interface units, one per Machine::values entry
   std::vector<bool> values_in_limits;
   bool within_limits = true;  ///< all values within their limits
+  /// Known when every joint rate on the reference → tool path is (nullopt: `"velocity": null`).
+  std::optional<PoseVelocity> velocity;
 
   /// The tool axis: the tool frame's z axis in the reference frame.
   Eigen::Vector3d tool_axis() const { return T_reference_tool.R.col(2); }
@@ -30,24 +53,45 @@ struct Pose {
 /// repeated calls do not allocate (beyond the first sizing of the Pose's vectors).
 class PoseSolver {
  public:
+  /// The machine's default frame pair, or `frames`.
   explicit PoseSolver(const Machine& machine);
+  PoseSolver(const Machine& machine, FramePair frames);
 
   /// The pose for joint values in interface units (one per Machine::values entry): the
-  /// kinematics (the reference → tool transform), then complete_pose.
+  /// kinematics (the reference → tool transform), then complete_pose. No velocity.
   void solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose);
 
+  /// The same with the velocity from the joint rates (mm/s, deg/s, one per value; NaN where
+  /// unknown): J·q̇ along the path, in one pass with the pose. The velocity is unknown when a
+  /// rate of a value on the path is.
+  void solve(std::span<const double> values, std::span<const double> rates,
+             kinematics::EulerOrder order, Pose& pose);
+
+  /// The Jacobian in interface units: 6 rows (vx, vy, vz in mm/s; wx, wy, wz in deg/s) by one
+  /// column per Machine::values entry (per mm/s or deg/s). Returns the pose's transform.
+  kinematics::Transform jacobian(std::span<const double> values,
+                                 Eigen::Matrix<double, 6, Eigen::Dynamic>& J);
+
   const Machine& machine() const { return machine_; }
+  FramePair frames() const { return frames_; }
 
  private:
   const Machine& machine_;
+  FramePair frames_;
   kinematics::RelativePath path_;
   std::vector<double> q_;
+  std::vector<double> q_rate_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J_q_;
 };
+
+/// The velocity of a pose from the path's twist (rad/s → deg/s, feed).
+PoseVelocity pose_velocity(const kinematics::Twist& twist);
 
 /// Fills every representation of a pose whose transform is already known — the quaternion, the
 /// Euler angles, axis–angle, the values and their limits — exactly as solve() does. Readers of a
 /// stored pose use it, so that the kinematics run once per pose.
-void complete_pose(const Machine& machine, std::span<const double> values,
+/// `frames` is the pair the transform is of; the velocity is left as it is.
+void complete_pose(const Machine& machine, FramePair frames, std::span<const double> values,
                    const kinematics::Transform& T_reference_tool, kinematics::EulerOrder order,
                    Pose& pose);
 

@@ -47,6 +47,8 @@ struct LivePoseInfo {
   std::int64_t time_ns = 0;  ///< of the newest sample
   std::int64_t skew_ns = 0;
   std::vector<SampleInfo> samples;  ///< one per Machine::values entry
+  /// The joint rates the velocity was computed from (mm/s, deg/s; NaN unknown), one per value.
+  std::vector<double> rates;
   /// CANopen machines: which node each value comes from, and each node's state at the pose
   /// (DriveLayout::node_ids order). Null and empty otherwise.
   const DriveLayout* drive_layout = nullptr;

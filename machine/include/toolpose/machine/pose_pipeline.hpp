@@ -17,6 +17,7 @@
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
 #include "toolpose/machine/drive_monitor.hpp"
+#include "toolpose/machine/joint_rates.hpp"
 #include "toolpose/machine/pose.hpp"
 #include "toolpose/machine/pose_assembler.hpp"
 #include "toolpose/machine/pose_json.hpp"
@@ -120,6 +121,7 @@ class PosePipeline {
   std::optional<std::uint32_t> sync_cob_id_;  // DBC machines with can.sync_cob_id
   PoseAssembler assembler_;
   PoseSolver solver_;
+  JointRates rates_;
   FrameCounters counters_;
   std::array<AxisSample, kMaxSamplesPerFrame> samples_{};
   std::vector<double> values_;

@@ -6,6 +6,7 @@
 /// on top of it.
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -51,8 +52,9 @@ enum class Resource {
 };
 
 /// How a query parameter's text is read: `integer` a decimal ≥ 0 (no sign, no blanks), at most
-/// `max`; `rate` a number ≥ 0, at most 1e6.
-enum class ParamType { integer, rate };
+/// `max`; `rate` a number ≥ 0, at most 1e6; `frame` a frame name (checked against the machine
+/// by Api::frame_pair).
+enum class ParamType { integer, rate, frame };
 
 struct ParamSpec {
   std::string_view name;
@@ -78,7 +80,9 @@ struct Routed {
   /// The given parameters' values, by name (integers exactly; rates as doubles).
   std::vector<std::pair<std::string_view, double>> numbers;
   std::vector<std::pair<std::string_view, std::uint64_t>> integers;
+  std::vector<std::pair<std::string_view, std::string>> strings;
   std::optional<std::uint64_t> integer(std::string_view name) const;
+  const std::string* string(std::string_view name) const;
   std::optional<double> number(std::string_view name) const;
 };
 Routed route_request(const ApiRequest& request);
@@ -118,14 +122,21 @@ class Api {
   /// The same for a request already routed (the server routes once).
   ApiResponse handle(const Routed& routed);
 
+  /// The frame pair a request asks for (`?reference=&tool=`, each defaulting to the machine's;
+  /// docs/interface.md, "Any frame pair"), or the bad_request that lists the frames.
+  std::optional<ApiResponse> frame_pair(const Routed& routed, machine::FramePair& out) const;
+
   /// The pose object of history entry `sequence`, from the transform and values the data path
-  /// stored (no kinematics here); false when the history no longer holds it.
+  /// stored (no kinematics here for the machine's frame pair; another pair is evaluated from the
+  /// stored values and rates); false when the history no longer holds it.
   bool render_pose(std::uint64_t sequence, std::string& out);
+  bool render_pose(std::uint64_t sequence, std::string& out, machine::FramePair frames);
   /// The axes' freshness now, as /healthz reports it.
   Freshness freshness() const;
   /// The pose of history entry `sequence` with its transform's representations and per-value
   /// sample info (drives included); false when the history no longer holds it.
   bool load_pose(std::uint64_t sequence);
+  bool load_pose(std::uint64_t sequence, machine::FramePair frames);
   const machine::Pose& loaded_pose() const { return pose_; }
   const machine::LivePoseInfo& loaded_info() const { return info_; }
 
@@ -133,8 +144,11 @@ class Api {
   static constexpr std::uint64_t kMaxCount = 10000;
 
  private:
-  ApiResponse pose();
+  ApiResponse pose(const Routed& r);
   ApiResponse poses(const Routed& r);
+  /// A solver for a pair other than the machine's: the most recently used kFrameSolvers are kept.
+  machine::PoseSolver& solver_for(machine::FramePair frames);
+  static constexpr std::size_t kFrameSolvers = 8;
   ApiResponse axes();
   ApiResponse machine();
   ApiResponse health();
@@ -152,6 +166,8 @@ class Api {
   machine::LivePoseInfo info_;
   std::shared_ptr<const machine::DriveLayout> drive_layout_;  // CANopen machines
   PoseHistory::Record record_;
+  machine::FramePair default_frames_;
+  std::vector<std::unique_ptr<machine::PoseSolver>> solvers_;  // most recently used first
   std::string machine_json_;
   std::string devices_xml_;  // made on the first request
   // The latest pose, rendered once per sequence.

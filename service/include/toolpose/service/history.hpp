@@ -1,11 +1,11 @@
 #pragma once
 /// The pose history: a ring buffer of the last N poses, stored compactly and rendered on request.
-/// Each pose keeps its time and skew, the reference → tool transform the data path computed
-/// (position and rotation matrix: the kinematics run once per pose), and per axis its value and
-/// sample time, and on a CANopen machine per node its drive state (24 bytes):
-/// 8 · (14 + 2 · axes) + 24 · nodes bytes — 100000 poses of a 3-axis machine take 16 MB (23 MB
-/// with three CANopen drives). memory_bytes() and /metrics' toolpose_history_bytes report exactly
-/// this.
+/// Each pose keeps its time and skew, the reference → tool transform and velocity the data path
+/// computed (position, rotation matrix, linear and angular velocity: the kinematics run once per
+/// pose), and per axis its value, rate and sample time, and on a CANopen machine per node its
+/// drive state (24 bytes): 8 · (20 + 3 · axes) + 24 · nodes bytes — 100000 poses of a 3-axis
+/// machine take 23.2 MB (30.4 MB with three CANopen drives). memory_bytes() and /metrics'
+/// toolpose_history_bytes report exactly this.
 
 #include <cstdint>
 #include <span>
@@ -13,6 +13,7 @@
 
 #include "toolpose/kinematics/transform.hpp"
 #include "toolpose/machine/drive_monitor.hpp"
+#include "toolpose/machine/pose.hpp"
 
 namespace toolpose::service {
 
@@ -24,12 +25,14 @@ class PoseHistory {
   /// Appends a pose. Sequences must be consecutive (each one more than the last). `drives` has
   /// drive_count entries (or none, which keeps default states).
   void push(std::uint64_t sequence, std::int64_t time_ns, std::int64_t skew_ns,
-            const kinematics::Transform& T_reference_tool, std::span<const double> values,
-            std::span<const std::int64_t> sample_times_ns,
+            const kinematics::Transform& T_reference_tool,
+            const std::optional<machine::PoseVelocity>& velocity, std::span<const double> values,
+            std::span<const double> rates, std::span<const std::int64_t> sample_times_ns,
             std::span<const machine::DriveSample> drives = {});
 
-  /// Bytes per pose: 8 · (kFixedWords + 2 · axes) + sizeof(DriveSample) · drives.
-  static constexpr std::size_t kFixedWords = 2 + 12;  // time, skew; position, rotation
+  /// Bytes per pose: 8 · (kFixedWords + 3 · axes) + sizeof(DriveSample) · drives.
+  static constexpr std::size_t kFixedWords = 2 + 12 + 6;  // time, skew; position, rotation;
+                                                          // linear, angular velocity
 
   bool empty() const { return count_ == 0; }
   std::size_t size() const { return count_; }
@@ -46,7 +49,9 @@ class PoseHistory {
     std::int64_t time_ns = 0;
     std::int64_t skew_ns = 0;
     kinematics::Transform T_reference_tool;
+    std::optional<machine::PoseVelocity> velocity;
     std::vector<double> values;
+    std::vector<double> rates;  ///< mm/s, deg/s; NaN unknown
     std::vector<std::int64_t> sample_times_ns;
     std::vector<machine::DriveSample> drives;
   };
@@ -61,9 +66,10 @@ class PoseHistory {
   std::size_t axes_;
   std::size_t count_ = 0;
   std::uint64_t last_ = 0;
-  std::vector<std::int64_t> times_;    // time, skew per slot
-  std::vector<double> geometry_;       // position (3), rotation row-major (9) per slot
-  std::vector<double> values_;         // axes per slot
+  std::vector<std::int64_t> times_;  // time, skew per slot
+  std::vector<double> geometry_;     // position (3), rotation row-major (9), velocity (6) per slot
+  std::vector<double> values_;       // axes per slot
+  std::vector<double> rates_;        // axes per slot
   std::vector<std::int64_t> samples_;  // axes per slot
   std::size_t drive_count_;
   std::vector<machine::DriveSample> drives_;  // drive_count per slot

@@ -20,6 +20,8 @@ struct ServiceOptions {
   double stale_ms = 500;
   std::string pose_on;  ///< empty: the machine's default (sync for CANopen, else cycle)
   double cycle_timeout_ms = 20;
+  std::string reference;  ///< --reference: empty keeps the machine's reference_frame
+  std::string tool;       ///< --tool: empty keeps the machine's tool_frame
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
   // MQTT (docs/interface.md, "MQTT"): off unless --mqtt is given.
