@@ -36,9 +36,11 @@ find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
-# libmosquitto (Debian libmosquitto-dev) ships a pkg-config file, no CMake package.
+# libmosquitto (Debian libmosquitto-dev) ships a pkg-config file, no CMake package; urdfdom's
+# CMake package is found only under its own prefix, its pkg-config file everywhere.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
 include(cmake/ToolposeTarget.cmake)
 

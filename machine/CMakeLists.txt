@@ -13,7 +13,9 @@ toolpose_library(machine
   src/pose_pipeline.cpp
   src/pose_json.cpp
   src/units.cpp
+  src/urdf.cpp
 )
-target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json)
+target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json
+                      PRIVATE PkgConfig::URDFDOM)
 toolpose_embed_text(toolpose_machine default_machine_json
                     ${PROJECT_SOURCE_DIR}/examples/machines/mill-turn-xyc.json)

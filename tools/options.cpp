@@ -26,7 +26,7 @@ void add_frame_options(CLI::App& cmd, std::string& reference, std::string& tool)
 std::shared_ptr<const machine::Machine> with_frames(std::shared_ptr<const machine::Machine> m,
                                                     const std::string& reference,
                                                     const std::string& tool) {
-  if (reference.empty() && tool.empty()) return m;
+  if (reference.empty() && tool.empty() && m->tool_index >= 0) return m;
   try {
     return std::make_shared<const machine::Machine>(machine::with_frames(*m, reference, tool));
   } catch (const std::invalid_argument& e) {

@@ -105,6 +105,16 @@ std::optional<int> Model::find_joint(std::string_view name) const {
   return std::nullopt;
 }
 
+std::vector<int> leaf_frames(const Model& model) {
+  std::vector<bool> parent(model.frame_count(), false);
+  for (int i = 1; i < model.frame_count(); ++i) parent[model.parent(i)] = true;
+  std::vector<int> leaves;
+  for (int i = 0; i < model.frame_count(); ++i) {
+    if (!parent[i]) leaves.push_back(i);
+  }
+  return leaves;
+}
+
 void forward_kinematics(const Model& model, std::span<const double> q, State& state) {
   if (static_cast<int>(q.size()) != model.value_count()) {
     throw std::invalid_argument("forward_kinematics: expected " +

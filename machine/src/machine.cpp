@@ -25,6 +25,9 @@ void to_configuration(const Machine& m, std::span<const double> values, std::spa
     if (v.wrap) x = kinematics::wrap_deg(x);  // exact; keeps quarter turns exact in radians
     q[v.q_index] = v.angle ? kinematics::deg_to_rad(x) : x;
   }
+  for (const Mimic& mimic : m.mimics) {
+    q[mimic.q_index] = mimic.multiplier * q[mimic.master_q_index] + mimic.offset;
+  }
 }
 
 void to_configuration_rates(const Machine& m, std::span<const double> rates,
@@ -32,6 +35,9 @@ void to_configuration_rates(const Machine& m, std::span<const double> rates,
   for (std::size_t i = 0; i < rates.size() && i < m.values.size(); ++i) {
     const JointValue& v = m.values[i];
     q_rate[v.q_index] = v.angle ? kinematics::deg_to_rad(rates[i]) : rates[i];
+  }
+  for (const Mimic& mimic : m.mimics) {
+    q_rate[mimic.q_index] = mimic.multiplier * q_rate[mimic.master_q_index];
   }
 }
 
@@ -43,6 +49,17 @@ int frame_index(const Machine& m, std::string_view name) {
     frames += m.model.frame_name(i);
   }
   throw std::invalid_argument("unknown frame '" + std::string(name) + "' (frames: " + frames + ")");
+}
+
+void require_frames(const Machine& m) {
+  if (m.tool_index >= 0 && m.reference_index >= 0) return;
+  std::string leaves;
+  for (int i : kinematics::leaf_frames(m.model)) {
+    leaves += (leaves.empty() ? "" : ", ") + m.model.frame_name(i);
+  }
+  throw std::invalid_argument(m.source + ": the robot has several leaf links (" + leaves +
+                              "): give --tool FRAME (or tool_frame in a machine file that "
+                              "names the URDF)");
 }
 
 Machine with_frames(Machine m, std::string_view reference, std::string_view tool) {
@@ -58,6 +75,7 @@ Machine with_frames(Machine m, std::string_view reference, std::string_view tool
   };
   pick(reference, "--reference", m.reference_frame, m.reference_index);
   pick(tool, "--tool", m.tool_frame, m.tool_index);
+  require_frames(m);
   return m;
 }
 

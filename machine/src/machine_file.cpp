@@ -12,6 +12,7 @@
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/json_reader.hpp"
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/machine/urdf.hpp"
 
 namespace toolpose::embedded {
 extern const std::string_view default_machine_json;
@@ -37,8 +38,9 @@ std::optional<kin::JointType> parse_joint_type(std::string_view s) {
 
 JointDescription read_joint(const Reader& r, const json& j, const std::string& path) {
   r.expect_object(j, path);
-  r.only_keys(j, path,
-              {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh"});
+  r.only_keys(
+      j, path,
+      {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh", "mimic"});
   JointDescription d;
   d.name = r.string(r.required(j, path, "name"), Reader::member(path, "name"));
   const std::string type_path = Reader::member(path, "type");
@@ -129,6 +131,16 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
   } else if (d.type == kin::JointType::screw) {
     r.fail(pitch_path, "missing (required for screw joints: mm per 360 deg)");
   }
+  if (auto it = j.find("mimic"); it != j.end()) {
+    const std::string mimic_path = Reader::member(path, "mimic");
+    r.expect_object(*it, mimic_path);
+    r.only_keys(*it, mimic_path, {"joint", "multiplier", "offset"});
+    MimicDescription m;
+    m.joint = r.string(r.required(*it, mimic_path, "joint"), Reader::member(mimic_path, "joint"));
+    m.multiplier = r.number_or(*it, mimic_path, "multiplier", 1);
+    m.offset = r.number_or(*it, mimic_path, "offset", 0);
+    d.mimic = m;
+  }
   return d;
 }
 
@@ -169,7 +181,7 @@ int frame_index(const Reader& r, const kin::Model& m, const json& doc, std::stri
 void add_values(Machine& m) {
   for (const JointDescription& d : m.joints) {
     const auto names = kin::joint_value_names(d.type);
-    if (names.empty()) continue;
+    if (names.empty() || d.mimic) continue;
     const int frame = *m.model.find_joint(d.name);
     for (int k = 0; k < static_cast<int>(names.size()); ++k) {
       JointValue v;
@@ -186,6 +198,48 @@ void add_values(Machine& m) {
 }
 
 // A COB-ID or mapping value as JSON: a number, or a string in EDS notation ("0x080").
+// Each mimic joint into the configuration: master found, 1-DoF both, chains followed to their
+// end. Returns the index of the joint at fault and why, or −1.
+std::pair<int, std::string> resolve_mimics(Machine& m) {
+  auto find = [&](const std::string& name) -> int {
+    for (std::size_t k = 0; k < m.joints.size(); ++k) {
+      if (m.joints[k].name == name) return static_cast<int>(k);
+    }
+    return -1;
+  };
+  for (std::size_t k = 0; k < m.joints.size(); ++k) {
+    const JointDescription& d = m.joints[k];
+    if (!d.mimic) continue;
+    const int self = static_cast<int>(k);
+    double multiplier = 1, offset = 0;  // interface units: value = multiplier · master + offset
+    int at = self;
+    for (std::size_t steps = 0; m.joints[at].mimic; ++steps) {
+      const MimicDescription& mimic = *m.joints[at].mimic;
+      const int master = find(mimic.joint);
+      if (master < 0)
+        return {self, "mimic joint '" + mimic.joint + "' is not a joint of the machine"};
+      if (steps > m.joints.size()) return {self, "mimic joints follow each other in a cycle"};
+      offset = multiplier * mimic.offset + offset;
+      multiplier *= mimic.multiplier;
+      at = master;
+    }
+    const JointDescription& master = m.joints[at];
+    if (kin::joint_value_count(d.type) != 1 || kin::joint_value_count(master.type) != 1) {
+      return {self,
+              "mimic joins only joints of one value (revolute, continuous, prismatic, screw)"};
+    }
+    const bool angle = kin::joint_value_is_angle(d.type, 0);
+    const bool master_angle = kin::joint_value_is_angle(master.type, 0);
+    const double unit = angle ? kin::deg_to_rad(1.0) : 1.0;  // interface → configuration
+    const double master_unit = master_angle ? kin::deg_to_rad(1.0) : 1.0;
+    const int frame = *m.model.find_joint(d.name);
+    const int master_frame = *m.model.find_joint(master.name);
+    m.mimics.push_back({m.model.value_offset(frame), m.model.value_offset(master_frame),
+                        multiplier * unit / master_unit, offset * unit});
+  }
+  return {-1, {}};
+}
+
 std::uint64_t unsigned_value(const Reader& r, const json& j, const std::string& path,
                              std::uint64_t max) {
   std::int64_t v = -1;
@@ -450,50 +504,126 @@ can::Database default_layout_dbc(const Machine& m) {
   return db;
 }
 
+namespace {
+
+std::string leaf_list(const kin::Model& model) {
+  std::string s;
+  for (int i : kin::leaf_frames(model)) s += (s.empty() ? "" : ", ") + model.frame_name(i);
+  return s;
+}
+
+// The only leaf frame of the tree, or −1 when there are several.
+int only_leaf(const kin::Model& model) {
+  const std::vector<int> leaves = kin::leaf_frames(model);
+  return leaves.size() == 1 ? leaves[0] : -1;
+}
+
+// The joints of `m` into its model; TreeError is the caller's to report.
+void build_model(Machine& m) {
+  std::vector<kin::JointSpec> specs;
+  for (const JointDescription& d : m.joints)
+    specs.push_back({d.name, d.parent, d.child, to_kinematics(d)});
+  m.model = kin::Model::build(specs);
+}
+
+}  // namespace
+
 Machine parse_machine(std::string_view text, const std::string& source_name,
                       const std::filesystem::path& base_dir) {
   const Reader r(source_name);
   const json doc = parse_json_text(text, source_name);
   r.expect_object(doc, "");
-  r.only_keys(doc, "",
-              {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes"});
+  const bool from_urdf = doc.is_object() && doc.contains("urdf");
+  if (from_urdf) {  // docs/interface.md, "URDF": the joints are the URDF's
+    r.only_keys(doc, "",
+                {"format", "name", "urdf", "reference_frame", "tool_frame", "can", "axes"});
+  } else {
+    r.only_keys(doc, "",
+                {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes"});
+  }
   const std::string format = r.string(r.required(doc, "", "format"), "format");
   if (format != kFormat) {
     r.fail("format", "unsupported format '" + format + "' (expected " + std::string(kFormat) + ")");
   }
   Machine m;
   m.source = source_name;
-  m.name = r.string(r.required(doc, "", "name"), "name");
-
-  const json& joints = r.required(doc, "", "joints");
-  if (!joints.is_array() || joints.empty())
-    r.fail("joints", "expected a non-empty array of joints");
-  std::vector<kin::JointSpec> specs;
-  for (std::size_t i = 0; i < joints.size(); ++i) {
-    const std::string path = "joints[" + std::to_string(i) + "]";
-    m.joints.push_back(read_joint(r, joints[i], path));
-    const JointDescription& d = m.joints.back();
-    specs.push_back({d.name, d.parent, d.child, to_kinematics(d)});
+  if (from_urdf) {
+    m.urdf = r.string(doc["urdf"], "urdf");
+    const UrdfRobot robot = load_urdf_file(base_dir / m.urdf);
+    m.joints = robot.joints;
+    m.name = doc.contains("name") ? r.string(doc["name"], "name") : robot.name;
+  } else {
+    m.name = r.string(r.required(doc, "", "name"), "name");
+    const json& joints = r.required(doc, "", "joints");
+    if (!joints.is_array() || joints.empty())
+      r.fail("joints", "expected a non-empty array of joints");
+    for (std::size_t i = 0; i < joints.size(); ++i) {
+      m.joints.push_back(read_joint(r, joints[i], "joints[" + std::to_string(i) + "]"));
+    }
   }
   try {
-    m.model = kin::Model::build(specs);
+    build_model(m);
   } catch (const kin::TreeError& e) {
+    if (from_urdf) r.fail("urdf", e.what());
     const std::string path =
         e.joint_index() < 0
             ? "joints"
             : Reader::member("joints[" + std::to_string(e.joint_index()) + "]", e.field());
     r.fail(path, e.what());
   }
-  m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
-  m.tool_frame = r.string(r.required(doc, "", "tool_frame"), "tool_frame");
-  m.reference_index = frame_index(r, m.model, doc, "reference_frame");
-  m.tool_index = frame_index(r, m.model, doc, "tool_frame");
+  if (from_urdf && !doc.contains("reference_frame")) {
+    m.reference_index = 0;  // the root link
+    m.reference_frame = m.model.frame_name(0);
+  } else {
+    m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
+    m.reference_index = frame_index(r, m.model, doc, "reference_frame");
+  }
+  if (from_urdf && !doc.contains("tool_frame")) {
+    m.tool_index = only_leaf(m.model);
+    if (m.tool_index < 0) {
+      r.fail("tool_frame",
+             "the URDF has several leaf links (" + leaf_list(m.model) + "): give tool_frame");
+    }
+    m.tool_frame = m.model.frame_name(m.tool_index);
+  } else {
+    m.tool_frame = r.string(r.required(doc, "", "tool_frame"), "tool_frame");
+    m.tool_index = frame_index(r, m.model, doc, "tool_frame");
+  }
   add_values(m);
+  if (const auto [k, why] = resolve_mimics(m); k >= 0) {
+    if (from_urdf) r.fail("urdf", "joint '" + m.joints[k].name + "': " + why);
+    r.fail("joints[" + std::to_string(k) + "].mimic", why);
+  }
   read_can(r, doc, m, base_dir);
   return m;
 }
 
+Machine machine_from_urdf(const std::filesystem::path& path) {
+  Machine m;
+  m.source = path.string();
+  const UrdfRobot robot = load_urdf_file(path);
+  m.name = robot.name;
+  m.joints = robot.joints;
+  m.urdf = path.filename().string();
+  auto fail = [&](const std::string& why) { throw InputFileError(m.source + ": " + why); };
+  try {
+    build_model(m);
+  } catch (const kin::TreeError& e) {
+    fail(e.what());
+  }
+  m.reference_index = 0;
+  m.reference_frame = m.model.frame_name(0);
+  m.tool_index = only_leaf(m.model);  // several leaves: --tool names it (with_frames)
+  if (m.tool_index >= 0) m.tool_frame = m.model.frame_name(m.tool_index);
+  add_values(m);
+  if (const auto [k, why] = resolve_mimics(m); k >= 0)
+    fail("joint '" + m.joints[k].name + "': " + why);
+  read_can(Reader(m.source), json::object(), m, path.parent_path());  // the default layout
+  return m;
+}
+
 Machine load_machine_file(const std::filesystem::path& path) {
+  if (path.extension() == ".urdf") return machine_from_urdf(path);
   const std::string text = read_text_file(path.string(), "machine file");
   return parse_machine(text, path.string(), path.parent_path());
 }
@@ -541,6 +671,11 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
                      {"upper", json_number(d.limits->upper)}};
     }
     if (d.type == kin::JointType::screw) j["pitch"] = json_number(d.pitch_mm_per_turn);
+    if (d.mimic) {
+      j["mimic"] = {{"joint", d.mimic->joint},
+                    {"multiplier", json_number(d.mimic->multiplier)},
+                    {"offset", json_number(d.mimic->offset)}};
+    }
     joints.push_back(std::move(j));
   }
   doc["joints"] = std::move(joints);

@@ -8,10 +8,17 @@ namespace toolpose::machine {
 
 PoseSolver::PoseSolver(const Machine& machine) : PoseSolver(machine, default_frames(machine)) {}
 
+namespace {
+FramePair checked(const Machine& m, FramePair frames) {
+  if (frames.reference < 0 || frames.tool < 0) require_frames(m);
+  return frames;
+}
+}  // namespace
+
 PoseSolver::PoseSolver(const Machine& machine, FramePair frames)
     : machine_(machine),
-      frames_(frames),
-      path_(machine.model, frames.reference, frames.tool),
+      frames_(checked(machine, frames)),
+      path_(machine.model, frames_.reference, frames_.tool),
       q_(machine.model.value_count()),
       q_rate_(machine.model.value_count()),
       J_q_(6, machine.model.value_count()) {}
@@ -40,6 +47,11 @@ kinematics::Transform PoseSolver::jacobian(std::span<const double> values,
                                            Eigen::Matrix<double, 6, Eigen::Dynamic>& J) {
   to_configuration(machine_, values, q_);
   const kinematics::Transform T = path_.jacobian(q_, J_q_);
+  // A mimic joint moves with its master: its column adds to the master's.
+  for (const Mimic& mimic : machine_.mimics) {
+    J_q_.col(mimic.master_q_index) += mimic.multiplier * J_q_.col(mimic.q_index);
+    J_q_.col(mimic.q_index).setZero();
+  }
   J.resize(6, static_cast<Eigen::Index>(machine_.values.size()));
   for (std::size_t i = 0; i < machine_.values.size(); ++i) {
     const JointValue& v = machine_.values[i];

@@ -54,7 +54,7 @@ int run_service(const ServiceOptions& o) {
   try {
     setup = machine::load_setup(o.machine_path);
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
-    if (!o.reference.empty() || !o.tool.empty()) {
+    if (!o.reference.empty() || !o.tool.empty() || setup.machine->tool_index < 0) {
       try {
         setup.machine = std::make_shared<const machine::Machine>(
             machine::with_frames(*setup.machine, o.reference, o.tool));

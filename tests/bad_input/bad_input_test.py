@@ -22,7 +22,7 @@ def run(*args):
 class Catalogue(unittest.TestCase):
     def test_there_are_enough_cases(self):
         self.assertGreaterEqual(len(CASES), 50)
-        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "cli", "toolposed", "http"})
+        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "urdf", "cli", "toolposed", "http"})
 
     def test_candump_logs(self):
         for c in (c for c in CASES if c["kind"] == "candump"):
@@ -78,6 +78,17 @@ class Catalogue(unittest.TestCase):
                 r = run("replay", os.devnull, "--machine", path)
                 self.assertEqual(r.returncode, 1)
                 self.assertEqual(r.stderr, f"toolpose: {os.path.join(BAD, 'canopen')}/{c['reason']}\n")
+                self.assertEqual(r.stdout, "")
+
+    def test_urdf_files(self):
+        # The reason starts with the file at fault, relative to tests/data/bad/urdf: the URDF, or
+        # the machine file that names one; urdfdom's own messages name the element.
+        for c in (c for c in CASES if c["kind"] == "urdf"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("fk", "--machine", path, "X=1")
+                self.assertEqual(r.returncode, 1)
+                self.assertEqual(r.stderr, f"toolpose: {os.path.join(BAD, 'urdf')}/{c['reason']}\n")
                 self.assertEqual(r.stdout, "")
 
     def test_command_lines(self):

@@ -3,7 +3,9 @@
 #include "toolpose/machine/json_reader.hpp"
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
+#include "toolpose/kinematics/angles.hpp"
 
 namespace toolpose::machine {
 namespace {
@@ -114,7 +116,7 @@ TEST(MachineFile, EveryInvalidCaseNamesFilePathAndReason) {
        "m.json: format: unsupported format 'toolpose-machine/2' (expected toolpose-machine/1)"},
       {R"("axis": [0, 0, 1]})", R"("axis": [0, 0, 1], "orign": {}})",
        "m.json: joints[0].orign: unknown key (expected one of: name, type, parent, child, origin, "
-       "axis, limits, pitch, dh)"},
+       "axis, limits, pitch, dh, mimic)"},
       {R"("rpy": [0, -90, 0])", R"("rpy": [0, -90])",
        "m.json: joints[3].origin.rpy: expected an array of 3 numbers"},
       {R"("rpy": [0, -90, 0])", R"("rpy": [0, "-90", 0])",
@@ -221,6 +223,68 @@ TEST(JsonReader, KeepsItsSourceNameFromATemporary) {
   } catch (const InputFileError& e) {
     EXPECT_STREQ(e.what(), "temporary-name.json: joints[0]: reason");
   }
+}
+
+TEST(MachineFile, AMachineFileMayTakeItsJointsFromAUrdf) {
+  // docs/interface.md, "URDF": the machine file adds frames and the CAN layout.
+  const std::string dir = std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/urdf";
+  const Machine m = parse_machine(R"({"format": "toolpose-machine/1", "name": "lift",
+      "urdf": "mobile.urdf", "reference_frame": "base_link", "tool_frame": "camera_link"})",
+                                  "lift.json", dir);
+  EXPECT_EQ(m.name, "lift");
+  EXPECT_EQ(m.urdf, "mobile.urdf");
+  EXPECT_EQ(m.model.frame_name(m.reference_index), "base_link");
+  // Depth-first from the root link, siblings by joint name; metres and radians converted.
+  std::vector<std::string> names;
+  for (const auto& v : m.values) names.push_back(v.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"caster_swivel", "lift_joint", "head_pan",
+                                             "wheel_left_joint", "wheel_right_joint"}));
+  const JointValue& lift = m.values[1];
+  EXPECT_EQ(lift.unit, "mm");
+  ASSERT_TRUE(lift.limits);
+  EXPECT_DOUBLE_EQ(lift.limits->upper, 850);
+  EXPECT_NEAR(m.values[2].limits->upper, 2.5 * 180 / kinematics::kPi, 1e-12);
+  EXPECT_TRUE(m.default_layout);  // no `can`: the default layout over its values
+  EXPECT_EQ(m.axes[0].signal, "caster_swivel_ActualPosition");
+}
+
+TEST(MachineFile, MimicJointsFollowTheirMasterAndRoundTrip) {
+  // Two leaf links: the tool frame is named, as --tool does.
+  const Machine m = with_frames(
+      load_machine_file(std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/urdf/gripper.urdf"), "",
+      "left_tip");
+  ASSERT_EQ(m.values.size(), 2u);  // wrist_roll, finger_joint1: the mimics take no value
+  ASSERT_EQ(m.mimics.size(), 2u);
+  std::vector<double> q(m.model.value_count());
+  to_configuration(m, std::vector<double>{0, 20}, q);  // 20 mm
+  const int finger2 = m.model.value_offset(*m.model.find_joint("finger_joint2"));
+  const int knuckle = m.model.value_offset(*m.model.find_joint("knuckle"));
+  EXPECT_DOUBLE_EQ(q[finger2], 20);
+  EXPECT_NEAR(q[knuckle], 12.5 * 0.020 + 0.1, 1e-15);  // rad, from the URDF's SI mimic
+  // The machine document keeps them, in interface units, and reads back the same.
+  const std::string text = machine_to_json(m).dump();
+  const Machine back = parse_machine(text, "back.json", {});
+  std::vector<double> q2(back.model.value_count());
+  to_configuration(back, std::vector<double>{0, 20}, q2);
+  for (std::size_t k = 0; k < q.size(); ++k) EXPECT_NEAR(q2[k], q[k], 1e-12) << k;
+}
+
+TEST(MachineFile, MimicErrorsNameTheJoint) {
+  const std::string base = R"({"format": "toolpose-machine/1", "name": "m",
+      "reference_frame": "base", "tool_frame": "b", "joints": [
+      {"name": "A", "type": "prismatic", "parent": "base", "child": "a", "limits": {"lower": 0, "upper": 1}},
+      {"name": "B", "type": "prismatic", "parent": "a", "child": "b", "mimic": {"joint": "Q"}}]})";
+  try {
+    parse_machine(base, "m.json", {});
+    FAIL() << "an unknown master must be refused";
+  } catch (const MachineFileError& e) {
+    EXPECT_STREQ(e.what(),
+                 "m.json: joints[1].mimic: mimic joint 'Q' is not a joint of the machine");
+  }
+  std::string cycle = base;
+  cycle.replace(cycle.find("\"limits\""), 0, R"("mimic": {"joint": "B"}, )");
+  cycle.replace(cycle.find("\"Q\""), 3, "\"A\"");
+  EXPECT_THROW(parse_machine(cycle, "m.json", {}), MachineFileError);
 }
 
 }  // namespace

@@ -78,6 +78,9 @@ TEST(FkCommand, JacobianAndRateAgreeWithCentralDifferencesOnEveryExampleMachine)
     }
   }
   ASSERT_GE(machines.size(), 5u);
+  for (const char* urdf : {"arm.urdf"}) {  // URDF machines (mimic joints: urdf_kdl_test.py)
+    machines.push_back(std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/urdf/" + urdf);
+  }
   std::mt19937 rng(7);
   for (const std::string& machine : machines) {
     const auto m = select_machine(machine);

@@ -90,6 +90,9 @@ class Model {
   int value_count_ = 0;
 };
 
+/// The frames that are no joint's parent (the tree's leaves), in frame order.
+std::vector<int> leaf_frames(const Model& model);
+
 /// Per-evaluation data: the frame-to-root transforms ⁰T_i. Sized once for its model.
 struct State {
   explicit State(const Model& model) : T_root_frame(model.frame_count()) {}

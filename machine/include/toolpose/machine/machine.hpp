@@ -27,6 +27,15 @@ struct DhDegrees {
   double alpha_deg = 0;
 };
 
+/// A joint that follows another (URDF `mimic`; docs/interface.md, "URDF"): its value is
+/// multiplier · (the master's value) + offset, in interface units (mm, deg); it takes no value of
+/// its own.
+struct MimicDescription {
+  std::string joint;  ///< the master
+  double multiplier = 1;
+  double offset = 0;
+};
+
 /// A joint as the machine file describes it (units of the file: mm and degrees).
 struct JointDescription {
   std::string name;
@@ -41,6 +50,7 @@ struct JointDescription {
   /// DH parameters in mm and degrees, when the joint is given by `dh` instead of origin/axis.
   std::optional<kinematics::DhConvention> dh_convention;
   DhDegrees dh;  ///< as the file gives them
+  std::optional<MimicDescription> mimic;
 };
 
 /// One joint value at the interface: "X" for a 1-DoF joint, "J.angle" for multi-value joints.
@@ -68,6 +78,15 @@ struct AxisMapping {
   bool scale_given = false;  ///< the file gave `scale` (then the DBC unit is not checked)
 };
 
+/// A mimic joint resolved into the configuration vector: q[q_index] = multiplier ·
+/// q[master_q_index] + offset (rad, mm), the master the end of any chain of mimics.
+struct Mimic {
+  int q_index;
+  int master_q_index;
+  double multiplier;
+  double offset;
+};
+
 struct Machine {
   std::string name;
   std::string reference_frame;
@@ -76,10 +95,12 @@ struct Machine {
   kinematics::Model model;
   int reference_index = 0;
   int tool_index = 0;
-  std::vector<JointValue> values;  ///< movable joint values, in file order
-  std::string dbc;                 ///< `can.dbc` as written in the file (empty if none)
-  std::string dbc_path;            ///< resolved against the machine file's folder
-  std::vector<AxisMapping> axes;   ///< in file order
+  std::vector<JointValue> values;  ///< movable joint values, in file order (mimic joints: none)
+  std::vector<Mimic> mimics;
+  std::string urdf;      ///< the URDF the joints come from, as written (empty: the machine file's)
+  std::string dbc;       ///< `can.dbc` as written in the file (empty if none)
+  std::string dbc_path;  ///< resolved against the machine file's folder
+  std::vector<AxisMapping> axes;  ///< in file order
   /// `can.canopen`: the bus's nodes (TPDOs listed in the file, or to be read from `eds`, whose
   /// path is resolved against the machine file's folder; load_setup reads them).
   std::optional<can::CanopenBus> canopen;
@@ -97,7 +118,7 @@ struct Machine {
 
 /// The configuration vector for the kinematics from values in interface units (one per
 /// Machine::values entry, same order). `q` must have model.value_count() entries; values of
-/// quaternion joints are passed through unnormalised.
+/// quaternion joints are passed through unnormalised; mimic joints follow their masters.
 void to_configuration(const Machine& m, std::span<const double> values, std::span<double> q);
 
 /// Rates in interface units (mm/s, deg/s; one per Machine::values entry) as rates of the
@@ -108,6 +129,10 @@ void to_configuration_rates(const Machine& m, std::span<const double> rates,
 /// The frame `name` of the machine's tree, or std::invalid_argument `unknown frame 'NAME'
 /// (frames: base, spindle, ...)`.
 int frame_index(const Machine& m, std::string_view name);
+
+/// Throws std::invalid_argument when the machine has no tool frame yet (a URDF with several
+/// leaf links, loaded directly), naming the leaves.
+void require_frames(const Machine& m);
 
 /// The machine with another default frame pair (docs/interface.md, "Any frame pair"): the pose of
 /// `tool` relative to `reference`; an empty name keeps the file's frame. Throws as frame_index,

@@ -24,7 +24,10 @@ using MachineFileError = InputFileError;
 Machine parse_machine(std::string_view text, const std::string& source_name,
                       const std::filesystem::path& base_dir);
 
-/// Reads and parses a machine file. Throws MachineFileError (also when it cannot be read).
+/// Reads and parses a machine file, or a URDF robot description (`.urdf`: docs/interface.md,
+/// "URDF"; the reference frame is the root link, the tool frame the one leaf link — with several
+/// leaves tool_index is −1 until with_frames names one — and the axes are on the default
+/// layout). Throws MachineFileError (also when it cannot be read).
 Machine load_machine_file(const std::filesystem::path& path);
 
 /// The name a movable value's message and signal take in the default layout: the value's name

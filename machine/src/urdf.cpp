@@ -1,0 +1,162 @@
+#include "toolpose/machine/urdf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+
+#include <console_bridge/console.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include "toolpose/machine/json_reader.hpp"
+
+namespace toolpose::machine {
+namespace {
+
+namespace kin = toolpose::kinematics;
+
+constexpr double kMm = 1000;                     // per metre
+constexpr double kDeg = 180 / std::numbers::pi;  // per radian
+
+// urdfdom reports what is wrong through console_bridge: while it parses, its messages are
+// collected here instead of printed (console_bridge's handler is global: one parse at a time).
+class Collect : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) errors.push_back(text);
+  }
+  std::vector<std::string> errors;
+};
+
+std::mutex parse_mutex;
+
+std::optional<kin::JointType> joint_type(int urdf_type) {
+  switch (urdf_type) {
+    case urdf::Joint::REVOLUTE:
+      return kin::JointType::revolute;
+    case urdf::Joint::CONTINUOUS:
+      return kin::JointType::continuous;
+    case urdf::Joint::PRISMATIC:
+      return kin::JointType::prismatic;
+    case urdf::Joint::FIXED:
+      return kin::JointType::fixed;
+    case urdf::Joint::FLOATING:
+      return kin::JointType::floating;
+    case urdf::Joint::PLANAR:
+      return kin::JointType::planar;
+  }
+  return std::nullopt;
+}
+
+// Millimetres or degrees per URDF unit of a 1-DoF joint's value.
+double value_unit(kin::JointType type) {
+  return type == kin::JointType::prismatic ? kMm : kDeg;
+}
+
+JointDescription describe(const urdf::Joint& j, const std::string& source) {
+  auto fail = [&](const std::string& why) -> JointDescription {
+    throw InputFileError(source + ": joint '" + j.name + "': " + why);
+  };
+  JointDescription d;
+  d.name = j.name;
+  const auto type = joint_type(j.type);
+  if (!type) return fail("unknown joint type");
+  d.type = *type;
+  d.parent = j.parent_link_name;
+  d.child = j.child_link_name;
+  const urdf::Pose& o = j.parent_to_joint_origin_transform;
+  d.origin_xyz_mm = Eigen::Vector3d(o.position.x, o.position.y, o.position.z) * kMm;
+  double roll = 0, pitch = 0, yaw = 0;
+  o.rotation.getRPY(roll, pitch, yaw);
+  d.origin_rpy_deg = Eigen::Vector3d(roll, pitch, yaw) * kDeg;
+  const Eigen::Vector3d axis(j.axis.x, j.axis.y, j.axis.z);
+  if (d.type == kin::JointType::fixed || d.type == kin::JointType::floating) {
+    d.axis = Eigen::Vector3d::UnitX();  // unused; urdfdom leaves it zero
+  } else if (!(axis.norm() > 0) || !axis.allFinite()) {
+    return fail("<axis xyz> must be a non-zero vector");
+  } else {
+    d.axis = axis.normalized();
+  }
+  if (j.limits && (d.type == kin::JointType::revolute || d.type == kin::JointType::prismatic)) {
+    const double unit = value_unit(d.type);
+    if (!(j.limits->lower <= j.limits->upper)) {
+      std::ostringstream why;
+      why << "<limit> lower " << j.limits->lower << " is above upper " << j.limits->upper;
+      return fail(why.str());
+    }
+    d.limits = Limits{j.limits->lower * unit, j.limits->upper * unit};
+  }
+  if (j.mimic) {
+    MimicDescription m;
+    m.joint = j.mimic->joint_name;
+    m.multiplier = j.mimic->multiplier;  // converted once the master's type is known
+    m.offset = j.mimic->offset;
+    d.mimic = m;
+  }
+  return d;
+}
+
+}  // namespace
+
+UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
+  urdf::ModelInterfaceSharedPtr model;
+  Collect collect;
+  {
+    std::lock_guard lock(parse_mutex);
+    console_bridge::useOutputHandler(&collect);
+    try {
+      model = urdf::parseURDF(std::string(xml));
+    } catch (const std::exception& e) {
+      collect.errors.push_back(e.what());
+    }
+    console_bridge::restorePreviousOutputHandler();
+  }
+  if (!model) {
+    std::string why = collect.errors.empty() ? "not a URDF robot description" : collect.errors[0];
+    for (std::size_t k = 1; k < collect.errors.size(); ++k) why += "; " + collect.errors[k];
+    throw InputFileError(source_name + ": " + why);
+  }
+  UrdfRobot robot;
+  robot.name = model->getName();
+  robot.root_link = model->getRoot()->name;
+  // Depth-first from the root, siblings by joint name.
+  std::vector<urdf::LinkConstSharedPtr> stack = {model->getRoot()};
+  while (!stack.empty()) {
+    const urdf::LinkConstSharedPtr link = stack.back();
+    stack.pop_back();
+    std::vector<urdf::JointSharedPtr> children = link->child_joints;
+    if (children.empty()) robot.leaf_links.push_back(link->name);
+    std::sort(children.begin(), children.end(),
+              [](const auto& a, const auto& b) { return a->name < b->name; });
+    for (auto it = children.rbegin(); it != children.rend(); ++it) {
+      stack.push_back(model->getLink((*it)->child_link_name));
+    }
+    if (link->parent_joint) robot.joints.push_back(describe(*link->parent_joint, source_name));
+  }
+  if (robot.joints.empty()) throw InputFileError(source_name + ": the robot has no joints");
+  std::sort(robot.leaf_links.begin(), robot.leaf_links.end());
+  // Mimic multipliers and offsets from URDF units (m, rad) into the interface's (mm, deg).
+  for (JointDescription& d : robot.joints) {
+    if (!d.mimic) continue;
+    const auto master = std::find_if(robot.joints.begin(), robot.joints.end(),
+                                     [&](const auto& j) { return j.name == d.mimic->joint; });
+    if (master == robot.joints.end()) {
+      throw InputFileError(source_name + ": joint '" + d.name + "': <mimic joint=\"" +
+                           d.mimic->joint + "\"> is not a joint of the robot");
+    }
+    if (kin::joint_value_count(d.type) != 1 || kin::joint_value_count(master->type) != 1) {
+      throw InputFileError(source_name + ": joint '" + d.name +
+                           "': <mimic> joins only revolute, continuous and prismatic joints");
+    }
+    d.mimic->multiplier *= value_unit(d.type) / value_unit(master->type);
+    d.mimic->offset *= value_unit(d.type);
+  }
+  return robot;
+}
+
+UrdfRobot load_urdf_file(const std::filesystem::path& path) {
+  return parse_urdf(read_text_file(path.string(), "URDF file"), path.string());
+}
+
+}  // namespace toolpose::machine
