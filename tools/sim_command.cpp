@@ -26,7 +26,8 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
                  "flat, circle, radial-drill, y-drill or turn (X/Y/C mill-turn machines), or sweep "
                  "(any machine: every movable joint between its limits)")
       ->required()
-      ->check(CLI::IsMember({"flat", "circle", "radial-drill", "y-drill", "turn", "sweep"}));
+      ->check(CLI::IsMember(
+          {"flat", "circle", "radial-drill", "y-drill", "turn", "sweep", "five-axis"}));
   cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   cmd.add_option("--rate", o.rate_hz, "Updates per axis per second")->capture_default_str();
   cmd.add_option("--duration", o.duration_s, "Length of the program in seconds")
@@ -57,9 +58,19 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
       ->capture_default_str();
   cmd.add_option("--offset-y", p.offset_y_mm, "y-drill: Y offset of the holes (mm)")
       ->capture_default_str();
-  cmd.add_option("--rpm", p.rpm, "turn: spindle speed (1/min)")->capture_default_str();
+  cmd.add_option("--rpm", p.rpm, "turn, five-axis: spindle speed (1/min)")->capture_default_str();
   cmd.add_option("--x", p.turn_x_mm, "turn: X at the start (mm)")->capture_default_str();
   cmd.add_option("--feed", p.feed_mm_per_rev, "turn: X change per revolution (mm)")
+      ->capture_default_str();
+  cmd.add_option("--helix-radius", p.helix_radius_mm,
+                 "five-axis: radius of the helix the tool tip draws on the part (mm)")
+      ->capture_default_str();
+  cmd.add_option("--helix-z-start", p.helix_z_start_mm,
+                 "five-axis: tool tip along the spindle axis at the start (mm)")
+      ->capture_default_str();
+  cmd.add_option("--helix-z-end", p.helix_z_end_mm, "five-axis: and at the end (mm)")
+      ->capture_default_str();
+  cmd.add_option("--tilt", p.tilt_deg, "five-axis: B swings between −tilt and +tilt (deg)")
       ->capture_default_str();
   cmd.add_option("--fault", o.faults,
                  "CANopen machines, AXIS@SECONDS: that axis's drive sends an EMCY (0x7305) and "
@@ -76,6 +87,7 @@ struct Channel {
   const can::Signal* signal;
   double scale;
   double offset;
+  bool rate = false;  // the value's velocity signal (its rate, mm/s or deg/s)
 };
 
 struct Message {
@@ -190,6 +202,35 @@ void sweep_values(const machine::Machine& m, double t, double duration_s,
 
 }  // namespace
 
+// five-axis: the machine's X, Y, Z put the tool tip at a point of the base frame for a B angle
+// (tool centre point control), from the kinematics: p(X, Y, Z, B) = p(0, 0, 0, B) + A·(X, Y, Z)
+// for slides that carry the head, A the slides' Jacobian columns.
+class TipControl {
+ public:
+  TipControl(const machine::Machine& m, int x, int y, int z, int b)
+      : m_(m), solver_(m, {0, m.tool_index}), x_(x), y_(y), z_(z), b_(b), zero_(m.values.size()) {}
+
+  void place(const Eigen::Vector3d& tip_in_base, double b_deg, std::vector<double>& values) {
+    std::fill(zero_.begin(), zero_.end(), 0.0);
+    zero_[static_cast<std::size_t>(b_)] = b_deg;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+    const Eigen::Vector3d p0 = solver_.jacobian(zero_, J).p;
+    Eigen::Matrix3d A;
+    A << J.col(x_).head<3>(), J.col(y_).head<3>(), J.col(z_).head<3>();
+    const Eigen::Vector3d xyz = A.colPivHouseholderQr().solve(tip_in_base - p0);
+    values[static_cast<std::size_t>(x_)] = xyz.x();
+    values[static_cast<std::size_t>(y_)] = xyz.y();
+    values[static_cast<std::size_t>(z_)] = xyz.z();
+    values[static_cast<std::size_t>(b_)] = b_deg;
+  }
+
+ private:
+  const machine::Machine& m_;
+  machine::PoseSolver solver_;
+  int x_, y_, z_, b_;
+  std::vector<double> zero_;
+};
+
 void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup,
                          const std::function<void(const can::CanFrame&)>& on_frame) {
   const auto program = parse_sim_program(o.program);
@@ -203,15 +244,23 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
 
   const machine::Machine& m = *setup.machine;
   const bool sweep = *program == SimProgram::sweep;
+  const bool five_axis = *program == SimProgram::five_axis;
   const int x = value_index(m, "X"), y = value_index(m, "Y"), z = value_index(m, "Z"),
-            c = value_index(m, "C");
+            bv = value_index(m, "B"), c = value_index(m, "C");
   const std::size_t expected = 3 + (z >= 0 ? 1 : 0);
-  if (!sweep && (x < 0 || y < 0 || c < 0 || m.values.size() != expected)) {
+  if (five_axis && (x < 0 || y < 0 || z < 0 || bv < 0 || c < 0 || m.values.size() != 5)) {
+    throw machine::InputFileError(m.source + ": machine '" + m.name +
+                                  "': five-axis needs exactly the joints X, Y, Z, B, C");
+  }
+  std::optional<TipControl> tip_control;
+  if (five_axis) tip_control.emplace(m, x, y, z, bv);
+  if (!sweep && !five_axis && (x < 0 || y < 0 || c < 0 || m.values.size() != expected)) {
     throw machine::InputFileError(m.source + ": machine '" + m.name + "': " + o.program +
                                   " needs exactly the joints X, Y, C (and optionally Z); sweep "
                                   "drives any machine");
   }
-  const kin::MillTurnGeometry g = sweep ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c);
+  const kin::MillTurnGeometry g =
+      sweep || five_axis ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c);
 
   // Which message carries which axis: the decoder's resolution, the one answer to that.
   const auto resolved = machine::axis_decoder_of(setup);  // held: the decoder lives in it
@@ -223,6 +272,14 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
                            [&](const Message& e) { return e.message == b.message; });
     if (it == messages.end()) it = messages.insert(messages.end(), {b.message, {}});
     it->channels.push_back({static_cast<int>(v), b.signal, b.scale, b.offset});
+  }
+  for (std::size_t v = 0; v < decoder.velocity_bound().size(); ++v) {
+    const machine::AxisDecoder::Bound& b = decoder.velocity_bound()[v];
+    if (!b.message) continue;
+    auto it = std::find_if(messages.begin(), messages.end(),
+                           [&](const Message& e) { return e.message == b.message; });
+    if (it == messages.end()) it = messages.insert(messages.end(), {b.message, {}});
+    it->channels.push_back({static_cast<int>(v), b.signal, b.scale, 0, true});
   }
   const can::CanopenBus* bus = setup.canopen.get();
   std::vector<std::int64_t> fault_ns(bus ? bus->nodes.size() : 0, kNever);
@@ -263,6 +320,33 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   std::vector<double> values(m.values.size(), 0.0);
   std::vector<double> held(m.values.size(), 0.0);  // a faulted drive's axis stays put
   double previous_c = 0;
+  // The program's values at time t; `c_before` keeps C continuous.
+  auto program_values = [&](double t, double c_before, std::vector<double>& out) {
+    if (sweep) {
+      sweep_values(m, t, program_duration, out);
+    } else if (five_axis) {
+      // C turns the part under a tool tip held on a line along the spindle axis at the helix
+      // radius, descending; B swings; X, Y, Z keep the tip there: a helix on the part.
+      const ProgramParams& p = o.params;
+      const double phase = program_duration > 0 ? t / program_duration : 0;
+      const double tip_z = p.helix_z_start_mm + (p.helix_z_end_mm - p.helix_z_start_mm) * phase;
+      tip_control->place({p.helix_radius_mm, 0, tip_z}, p.tilt_deg * std::sin(2 * kin::kPi * phase),
+                         out);
+      out[static_cast<std::size_t>(c)] = p.rpm * 6 * t;
+    } else {
+      const AxisValues a = program_axes(*program, o.params, g, program_duration, t, c_before);
+      out[x] = a.x_mm;
+      out[y] = a.y_mm;
+      out[c] = a.c_deg;
+      if (z >= 0) out[z] = 0;
+    }
+  };
+  // Velocity signals: the program's rates, by central differences over a microsecond.
+  bool have_rates = false;
+  for (const Message& msg : messages) {
+    for (const Channel& ch : msg.channels) have_rates = have_rates || ch.rate;
+  }
+  std::vector<double> rates(m.values.size(), 0.0), ahead(m.values.size()), behind(m.values.size());
   can::CanFrame f;
   f.set_interface(o.interface);
   auto protocol = [&](std::uint32_t id, std::int64_t t_ns, std::initializer_list<std::uint8_t> d) {
@@ -298,16 +382,16 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   }
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
-    if (sweep) {
-      sweep_values(m, t, program_duration, values);
-    } else {
-      const AxisValues a = program_axes(*program, o.params, g, program_duration, t, previous_c);
-      previous_c = a.c_deg;
-      values[x] = a.x_mm;
-      values[y] = a.y_mm;
-      values[c] = a.c_deg;
-      if (z >= 0) values[z] = 0;
+    program_values(t, previous_c, values);
+    if (have_rates) {
+      constexpr double h = 1e-6;
+      program_values(t + h, values[c >= 0 ? c : 0], ahead);
+      program_values(std::max(0.0, t - h), values[c >= 0 ? c : 0], behind);
+      for (std::size_t i = 0; i < rates.size(); ++i) {
+        rates[i] = (ahead[i] - behind[i]) / (t + h - std::max(0.0, t - h));
+      }
     }
+    if (c >= 0) previous_c = values[c];
     const std::int64_t cycle_ns = k * period_ns;
     if (bus) {
       for (; next_heartbeat < cycle_ns + period_ns; next_heartbeat += kHeartbeatNs) {
@@ -327,8 +411,9 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
                                    {0x05, 0x73, 0x01, 0, 0, 0, 0, 0}));
         for (const Message& msg : messages) {
           if (msg.node != n) continue;
-          for (const Channel& ch : msg.channels)
-            held[static_cast<std::size_t>(ch.value)] = values[static_cast<std::size_t>(ch.value)];
+          for (const Channel& ch : msg.channels) {
+            if (!ch.rate) held[static_cast<std::size_t>(ch.value)] = values[ch.value];
+          }
         }
       }
     }
@@ -354,7 +439,9 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
         can::insert_raw(*sw, can::cia402_statusword(state), f.data);
       }
       for (const Channel& ch : messages[n].channels) {
-        const double v = fault ? held[static_cast<std::size_t>(ch.value)] : values[ch.value];
+        const double v = ch.rate ? (fault ? 0.0 : rates[static_cast<std::size_t>(ch.value)])
+                         : fault ? held[static_cast<std::size_t>(ch.value)]
+                                 : values[ch.value];
         const double physical = (v - ch.offset) / ch.scale;
         can::insert_raw(*ch.signal, can::raw_from_physical(*ch.signal, physical), f.data);
       }

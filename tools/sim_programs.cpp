@@ -17,6 +17,7 @@ std::optional<SimProgram> parse_sim_program(std::string_view name) {
   if (name == "y-drill") return SimProgram::y_drill;
   if (name == "turn") return SimProgram::turn;
   if (name == "sweep") return SimProgram::sweep;
+  if (name == "five-axis") return SimProgram::five_axis;
   return std::nullopt;
 }
 
@@ -48,7 +49,8 @@ Eigen::Vector3d program_tip(SimProgram program, const ProgramParams& p,
   const double z = g.tip_offset.z();
   const double u = fraction(duration_s, t_s);
   switch (program) {
-    case SimProgram::sweep:  // no tool path: the sweep drives the joints themselves
+    case SimProgram::sweep:      // no tool path: the sweep drives the joints themselves
+    case SimProgram::five_axis:  // five axes: sim_command.cpp places the tip itself
       return g.tip_offset;
     case SimProgram::flat:
       return {p.distance_mm, -p.length_mm / 2 + p.length_mm * u, z};
@@ -83,6 +85,7 @@ AxisValues program_axes(SimProgram program, const ProgramParams& p, const kin::M
               360.0 * d.hole / std::max(1, p.holes)};
     }
     case SimProgram::sweep:  // not an X/Y/C program (sim_command.cpp sweeps every value)
+    case SimProgram::five_axis:
       return {};
     case SimProgram::turn:
       return {p.turn_x_mm + p.feed_mm_per_rev * p.rpm / 60.0 * t_s, 0, p.rpm * 6.0 * t_s};

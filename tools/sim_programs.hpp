@@ -24,7 +24,7 @@
 
 namespace toolpose::tools {
 
-enum class SimProgram { flat, circle, radial_drill, y_drill, turn, sweep };
+enum class SimProgram { flat, circle, radial_drill, y_drill, turn, sweep, five_axis };
 
 std::optional<SimProgram> parse_sim_program(std::string_view name);
 
@@ -34,13 +34,17 @@ struct ProgramParams {
   double radius_mm = 10;    ///< circle
   double center_x_mm = 25;  ///< circle: centre in the spindle frame
   double center_y_mm = 0;
-  int holes = 4;               ///< drills
-  double start_x_mm = 40;      ///< drills: X before and after each hole
-  double depth_x_mm = 15;      ///< drills: X at the bottom of each hole
-  double offset_y_mm = 10;     ///< y-drill
-  double rpm = 600;            ///< turn
-  double turn_x_mm = 30;       ///< turn: X at the start
-  double feed_mm_per_rev = 0;  ///< turn: X change per revolution
+  int holes = 4;                 ///< drills
+  double start_x_mm = 40;        ///< drills: X before and after each hole
+  double depth_x_mm = 15;        ///< drills: X at the bottom of each hole
+  double offset_y_mm = 10;       ///< y-drill
+  double rpm = 600;              ///< turn
+  double turn_x_mm = 30;         ///< turn: X at the start
+  double feed_mm_per_rev = 0;    ///< turn: X change per revolution
+  double helix_radius_mm = 40;   ///< five-axis: radius of the helix on the part
+  double helix_z_start_mm = 60;  ///< five-axis: tool tip along the spindle axis, at the start
+  double helix_z_end_mm = 20;    ///< five-axis: and at the end
+  double tilt_deg = 30;          ///< five-axis: B swings ±tilt
 };
 
 /// Axis values in interface units.

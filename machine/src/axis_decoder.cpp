@@ -72,26 +72,29 @@ void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a
   }
 }
 
-// A DBC axis: `Message.Signal`, or a signal name that must be in one message only.
+// A DBC signal of axis `a` (its position, field "signal", or its velocity, "velocity_signal"):
+// `Message.Signal`, or a signal name that must be in one message only.
 void resolve_signal(const Machine& m, const can::Database& db, const AxisMapping& a,
-                    const can::Message*& message, const can::Signal*& signal) {
-  const std::string path = "axes." + a.joint + ".signal";
-  if (!a.message.empty()) {
-    message = db.find_message(a.message);
-    if (!message) fail(m, path, "no message '" + a.message + "' in the DBC");
-    signal = message->find_signal(a.signal);
+                    const std::string& message_name, const std::string& signal_name,
+                    std::string_view field, const can::Message*& message,
+                    const can::Signal*& signal) {
+  const std::string path = "axes." + a.joint + "." + std::string(field);
+  if (!message_name.empty()) {
+    message = db.find_message(message_name);
+    if (!message) fail(m, path, "no message '" + message_name + "' in the DBC");
+    signal = message->find_signal(signal_name);
     if (!signal) {
       fail(m, path,
-           "message '" + a.message + "' has no signal '" + a.signal + "'" +
-               closest_signals(db, a.signal));
+           "message '" + message_name + "' has no signal '" + signal_name + "'" +
+               closest_signals(db, signal_name));
     }
     return;
   }
   for (const can::Message& candidate : db.messages) {
-    if (const can::Signal* s = candidate.find_signal(a.signal)) {
+    if (const can::Signal* s = candidate.find_signal(signal_name)) {
       if (signal) {
         fail(m, path,
-             "signal '" + a.signal + "' is in messages '" + message->name + "' and '" +
+             "signal '" + signal_name + "' is in messages '" + message->name + "' and '" +
                  candidate.name + "': write it as Message.Signal");
       }
       message = &candidate;
@@ -99,33 +102,64 @@ void resolve_signal(const Machine& m, const can::Database& db, const AxisMapping
     }
   }
   if (!signal)
-    fail(m, path, "no signal '" + a.signal + "' in the DBC" + closest_signals(db, a.signal));
+    fail(m, path, "no signal '" + signal_name + "' in the DBC" + closest_signals(db, signal_name));
 }
 
-// A CANopen axis: its node's TPDO that maps the object.
+// A CANopen object of axis `a` (field "object" or "velocity_object"): its node's TPDO that maps
+// it. An object not mapped is refused when `required`, else left null.
 void resolve_object(const Machine& m, const can::Database& db, const AxisMapping& a,
+                    const std::string& object, std::string_view field, bool required,
                     const can::Message*& message, const can::Signal*& signal) {
+  const std::string path = "axes." + a.joint + "." + std::string(field);
   std::string mapped;
   for (const can::Message& candidate : db.messages) {
     if (can::pdo_node(candidate) != a.node) continue;
     for (const can::Signal& s : candidate.signals) {
       if (mapped.find(s.name) == std::string::npos) mapped += (mapped.empty() ? "" : ", ") + s.name;
     }
-    if (const can::Signal* s = candidate.find_signal(a.signal)) {
+    if (const can::Signal* s = candidate.find_signal(object)) {
       if (signal) {
-        fail(m, "axes." + a.joint + ".object",
-             "node " + std::to_string(a.node) + " maps " + a.signal + " in " + message->name +
+        fail(m, path,
+             "node " + std::to_string(a.node) + " maps " + object + " in " + message->name +
                  " and " + candidate.name + ": which one is the axis?");
       }
       message = &candidate;
       signal = s;
     }
   }
-  if (!signal) {
+  if (!signal && required) {
     fail(
-        m, "axes." + a.joint + ".object",
-        "object " + a.signal + " is mapped by no TPDO of node " + std::to_string(a.node) +
+        m, path,
+        "object " + object + " is mapped by no TPDO of node " + std::to_string(a.node) +
             (mapped.empty() ? " (the node has no valid TPDO)" : " (its TPDOs map " + mapped + ")"));
+  }
+}
+
+// A velocity signal's unit against the joint's per second: refused when it is another rate
+// unit (rpm for a joint in deg, m/min for one in mm) unless velocity_scale is given; a warning
+// when it is no rate unit at all.
+void check_rate_units(const Machine& m, const JointValue& joint, const AxisMapping& a,
+                      const can::Signal& s, std::vector<std::string>& warnings) {
+  const auto joint_unit = length_or_angle_unit(joint.unit);
+  if (!joint_unit || s.unit.empty() || a.velocity_scale_given) return;
+  const std::string path = "axes." + joint.name + ".velocity_signal";
+  const auto signal_unit = rate_unit(s.unit);
+  if (!signal_unit) {
+    warnings.push_back(path + ": signal " + s.name + " is in '" + s.unit +
+                       "', which is no velocity unit (joint " + joint.name + " is in " +
+                       joint.unit + "/s)");
+    return;
+  }
+  if (signal_unit->quantity != joint_unit->quantity) {
+    fail(m, path,
+         "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
+             "/s: give \"velocity_scale\" if the DBC's unit is wrong");
+  }
+  if (signal_unit->to_interface != joint_unit->to_interface) {
+    fail(m, path,
+         "signal " + s.name + " is in " + s.unit + ", joint " + joint.name + " in " + joint.unit +
+             "/s: give \"velocity_scale\": " +
+             shortest(signal_unit->to_interface / joint_unit->to_interface));
   }
 }
 
@@ -142,9 +176,9 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     const can::Message* message = nullptr;
     const can::Signal* signal = nullptr;
     if (it->node != 0) {
-      resolve_object(m, db, *it, message, signal);
+      resolve_object(m, db, *it, it->signal, "object", true, message, signal);
     } else {
-      resolve_signal(m, db, *it, message, signal);
+      resolve_signal(m, db, *it, it->message, it->signal, "signal", message, signal);
     }
     const std::string path = "axes." + name + (it->node ? "" : ".signal");
     for (std::size_t k = 0; k < bound_.size(); ++k) {
@@ -169,7 +203,8 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
       fail(m, path, "more than 16 axes in one message");
     }
     entry->bindings.push_back(
-        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset});
+        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset, false});
+    bind_velocity(m, db, *it, static_cast<int>(v));
   }
   std::sort(entries_.begin(), entries_.end(),
             [](const Entry& a, const Entry& b) { return a.key < b.key; });
@@ -177,6 +212,42 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     if (entries_[k].key < standard_index_.size())
       standard_index_[entries_[k].key] = static_cast<std::int16_t>(k);
   }
+}
+
+void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const AxisMapping& a,
+                                int value) {
+  velocity_bound_.emplace_back();
+  if (a.velocity_signal.empty()) return;
+  const can::Message* message = nullptr;
+  const can::Signal* signal = nullptr;
+  const std::string path = "axes." + a.joint + (a.node ? ".velocity_object" : ".velocity_signal");
+  if (a.node != 0) {
+    resolve_object(m, db, a, a.velocity_signal, "velocity_object", a.velocity_required, message,
+                   signal);
+    if (!signal) return;  // 0x606C not mapped: rates from the positions
+  } else {
+    resolve_signal(m, db, a, a.velocity_message, a.velocity_signal, "velocity_signal", message,
+                   signal);
+    check_rate_units(m, m.values[value], a, *signal, warnings_);
+  }
+  for (const Bound& b : bound_) {
+    if (b.signal == signal) {
+      fail(m, path, signal->name + " is a joint's position already: it cannot be a velocity");
+    }
+  }
+  velocity_bound_.back() = Bound{message, signal, a.velocity_scale, 0};
+  const std::uint32_t key = key_of(message->id, message->extended);
+  auto entry =
+      std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.key == key; });
+  if (entry == entries_.end()) {
+    entries_.push_back({key, message, {}});
+    entry = entries_.end() - 1;
+  }
+  if (entry->bindings.size() == kMaxSamplesPerFrame) {
+    fail(m, path, "more than 16 axes in one message");
+  }
+  entry->bindings.push_back(
+      {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, true});
 }
 
 FrameClass AxisDecoder::decode(const can::CanFrame& frame,
@@ -204,7 +275,7 @@ FrameClass AxisDecoder::decode(const can::CanFrame& frame,
         out[count++] = {
             b.axis,
             (b.scale_divisor != 0 ? v.value / b.scale_divisor : b.scale * v.value) + b.offset,
-            v.out_of_range};
+            v.out_of_range, b.rate};
         break;
       case can::DecodeStatus::too_short:
         short_frame = true;

@@ -419,7 +419,8 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
     AxisMapping a;
     a.joint = name;
     if (m.canopen) {
-      r.only_keys(spec, path, {"node", "object", "scale", "offset"});
+      r.only_keys(spec, path,
+                  {"node", "object", "scale", "offset", "velocity_object", "velocity_scale"});
       const json& node = r.required(spec, path, "node");
       if (!node.is_number_unsigned() || !m.canopen->find_node(node.get<unsigned>())) {
         std::string ids;
@@ -438,8 +439,31 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
       a.object_index = parsed->first;
       a.object_sub = parsed->second;
       a.signal = can::canopen_object_name(a.object_index, a.object_sub);
+      a.velocity_required = spec.contains("velocity_object");
+      const std::string velocity =
+          a.velocity_required ? r.string(spec["velocity_object"], path + ".velocity_object")
+                              : "0x606C";
+      const auto v = can::parse_canopen_object(velocity);
+      if (!v) {
+        r.fail(path + ".velocity_object",
+               "expected an object such as \"0x606C\", got '" + velocity + "'");
+      }
+      a.velocity_signal = can::canopen_object_name(v->first, v->second);
     } else {
-      r.only_keys(spec, path, {"signal", "scale", "offset"});
+      r.only_keys(spec, path, {"signal", "scale", "offset", "velocity_signal", "velocity_scale"});
+      if (spec.contains("velocity_signal")) {
+        const std::string v = r.string(spec["velocity_signal"], path + ".velocity_signal");
+        const auto dot = v.find('.');
+        a.velocity_message = dot == std::string::npos ? "" : v.substr(0, dot);
+        a.velocity_signal = dot == std::string::npos ? v : v.substr(dot + 1);
+        a.velocity_required = true;
+        if (a.velocity_signal.empty() || (dot != std::string::npos && a.velocity_message.empty())) {
+          r.fail(path + ".velocity_signal",
+                 "expected \"Signal\" or \"Message.Signal\", got '" + v + "'");
+        }
+      } else if (spec.contains("velocity_scale")) {
+        r.fail(path + ".velocity_scale", "goes with velocity_signal");
+      }
       const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
       if (auto dot = signal.find('.'); dot != std::string::npos) {
         a.message = signal.substr(0, dot);
@@ -455,6 +479,8 @@ void read_can(const Reader& r, const json& doc, Machine& m, const std::filesyste
     a.scale = r.number_or(spec, path, "scale", 1);
     a.scale_given = spec.contains("scale");
     a.offset = r.number_or(spec, path, "offset", 0);
+    a.velocity_scale_given = spec.contains("velocity_scale");
+    a.velocity_scale = r.number_or(spec, path, "velocity_scale", m.canopen ? a.scale : 1);
     m.axes.push_back(std::move(a));
   }
 }
@@ -716,11 +742,19 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
                        {"object", a.signal},
                        {"scale", json_number(a.scale)},
                        {"offset", json_number(a.offset)}};
+      if (a.velocity_required) axes[a.joint]["velocity_object"] = a.velocity_signal;
+      if (a.velocity_scale_given) axes[a.joint]["velocity_scale"] = json_number(a.velocity_scale);
       continue;
     }
     axes[a.joint] = {{"signal", a.message.empty() ? a.signal : a.message + "." + a.signal},
                      {"scale", json_number(a.scale)},
                      {"offset", json_number(a.offset)}};
+    if (!a.velocity_signal.empty()) {
+      axes[a.joint]["velocity_signal"] = a.velocity_message.empty()
+                                             ? a.velocity_signal
+                                             : a.velocity_message + "." + a.velocity_signal;
+      axes[a.joint]["velocity_scale"] = json_number(a.velocity_scale);
+    }
   }
   if (!m.default_layout) doc["axes"] = std::move(axes);  // else implied: the default layout
   return doc;

@@ -86,6 +86,12 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
     info_.drive_layout = drive_layout_.get();
     info_.drives.resize(setup_.canopen->nodes.size());
   }
+  for (std::size_t v = 0; v < decoder_.velocity_bound().size(); ++v) {
+    if (decoder_.velocity_bound()[v].message) {
+      rates_.set_measured(static_cast<int>(v));
+      have_rate_signals_ = true;
+    }
+  }
   for (const AxisDecoder::Bound& b : decoder_.bound()) {
     bool known = false;
     for (const auto& e : counters_.decode_errors_by_message)

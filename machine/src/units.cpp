@@ -60,4 +60,24 @@ std::optional<Unit> length_or_angle_unit(std::string_view unit) {
   return std::nullopt;
 }
 
+std::optional<Unit> rate_unit(std::string_view unit) {
+  std::string u;
+  for (char c : unit) {
+    if (c == ' ' || c == '\t') continue;
+    u += (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c;
+  }
+  if (u == "rpm" || u == "1/min" || u == "rev/min") return Unit{Quantity::angle, 6};
+  if (u == "rps" || u == "1/s") return Unit{Quantity::angle, 360};
+  const auto slash = u.rfind('/');
+  if (slash == std::string::npos) return std::nullopt;
+  const std::string_view per = std::string_view(u).substr(slash + 1);
+  double seconds = 0;
+  if (per == "s" || per == "sec" || per == "second") seconds = 1;
+  if (per == "min") seconds = 60;
+  if (per == "h") seconds = 3600;
+  const auto base = length_or_angle_unit(std::string_view(unit).substr(0, unit.rfind('/')));
+  if (seconds == 0 || !base) return std::nullopt;
+  return Unit{base->quantity, base->to_interface / seconds};
+}
+
 }  // namespace toolpose::machine

@@ -1,6 +1,7 @@
 #include "toolpose/machine/pose_pipeline.hpp"
 
 #include <cmath>
+#include <fstream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -188,6 +189,68 @@ TEST(PosePipeline, PosesCarryTheVelocityOfTheirJointRates) {
   // X moves at 1 mm/s; C = 0, so relative to the spindle the tool moves along +x.
   EXPECT_NEAR(v[2]->linear_mm_s.x(), 1, 1e-9);
   EXPECT_NEAR(v[2]->feed_mm_min, 60, 1e-7);
+}
+
+const std::string kExampleMachines = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/machines/";
+
+TEST(PosePipeline, AVelocitySignalGivesTheRateNotThePositionDifferences) {
+  // The 5-axis example: C's speed in rpm (C_SpeedActual, velocity_scale 6 → deg/s).
+  const MachineSetup setup = load_setup(kExampleMachines + "mill-turn-5axis.json");
+  const AxisDecoder& d = *setup.decoder;
+  const int c = *setup.machine->find_value("C");
+  ASSERT_NE(d.velocity_bound()[c].message, nullptr);
+  EXPECT_EQ(d.velocity_bound()[c].signal->name, "C_SpeedActual");
+  EXPECT_EQ(d.velocity_bound()[*setup.machine->find_value("X")].message, nullptr);
+  PosePipeline pipeline(setup, {});
+  std::vector<std::optional<PoseVelocity>> v;
+  auto on_pose = [&](const Pose& p, const LivePoseInfo&) { v.push_back(p.velocity); };
+  for (int k = 0; k < 3; ++k) {
+    const std::int64_t t = 1'000'000'000 + k * 1'000'000;
+    for (std::uint32_t id = 0x181; id <= 0x184; ++id) {
+      pipeline.on_frame(axis_frame(id, id == 0x181 ? 400000 : 0, t + (id - 0x181) * 100'000),
+                        on_pose);
+    }
+    // C stands still by its position, but its drive reports 60 rpm: the signal wins.
+    can::CanFrame cf = axis_frame(0x185, 0, t + 400'000);
+    const std::int32_t speed = 6000;  // 0.01 rpm per count
+    for (int i = 0; i < 3; ++i) cf.data[4 + i] = static_cast<std::uint8_t>(speed >> (8 * i));
+    pipeline.on_frame(cf, on_pose);
+  }
+  ASSERT_EQ(v.size(), 3u);  // (the third pose is formed at the end of the input)
+  ASSERT_TRUE(v[1]);
+  // The spindle frame turns at 360 deg/s under the tool: it turns the other way relative to it.
+  EXPECT_NEAR(v[1]->angular_deg_s.z(), -360, 1e-9);
+  EXPECT_GT(v[1]->feed_mm_min, 0);
+}
+
+TEST(PosePipeline, ACanopenAxisTakesItsNodesVelocityActualValueWhenMapped) {
+  const MachineSetup setup = load_setup(kExampleMachines + "mill-turn-canopen.json");
+  const AxisDecoder& d = *setup.decoder;
+  // Only the C drive's TPDO maps 0x606C: X and Y get their rates from their positions.
+  ASSERT_NE(d.velocity_bound()[*setup.machine->find_value("C")].message, nullptr);
+  EXPECT_EQ(d.velocity_bound()[*setup.machine->find_value("C")].signal->name, "0x606C");
+  EXPECT_EQ(d.velocity_bound()[*setup.machine->find_value("X")].message, nullptr);
+}
+
+TEST(PosePipeline, AVelocitySignalInAnotherUnitNeedsItsScale) {
+  const std::string path = ::testing::TempDir() + "rpm-without-scale.json";
+  std::ofstream(path) << R"({"format": "toolpose-machine/1", "name": "m",
+    "reference_frame": "spindle", "tool_frame": "tool", "joints": [
+    {"name": "C", "type": "continuous", "parent": "base", "child": "spindle", "axis": [0, 0, 1]},
+    {"name": "X", "type": "prismatic", "parent": "base", "child": "tool",
+     "limits": {"lower": -10, "upper": 300}}],
+    "can": {"dbc": ")" << kExampleMachines
+                      << R"(mill-turn-5axis.dbc"},
+    "axes": {"X": {"signal": "X_PositionActual"},
+             "C": {"signal": "C_PositionActual", "velocity_signal": "C_SpeedActual"}}})";
+  try {
+    load_setup(path);
+    FAIL() << "rpm for a joint in deg must need velocity_scale";
+  } catch (const InputFileError& e) {
+    EXPECT_STREQ(e.what(), (path + ": axes.C.velocity_signal: signal C_SpeedActual is in rpm, "
+                                   "joint C in deg/s: give \"velocity_scale\": 6")
+                               .c_str());
+  }
 }
 
 }  // namespace

@@ -250,7 +250,7 @@ TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
       }
     }
   }
-  EXPECT_EQ(machines, 4);
+  EXPECT_EQ(machines, 5);
 }
 
 TEST(Sim, TheDefaultLayoutNumbersTheMovableValuesInFileOrder) {
@@ -281,7 +281,8 @@ TEST(Sim, ExampleRecordingsReplayOnTheirMachines) {
       {"recordings/circle.log", ""},
       {"recordings/flat.log", ""},
       {"recordings/arm-6r-sweep.log", "machines/arm-6r-dh.json"},
-      {"recordings/mill-turn-xyzbc-sweep.log", "machines/mill-turn-xyzbc.json"}};
+      {"recordings/mill-turn-xyzbc-sweep.log", "machines/mill-turn-xyzbc.json"},
+      {"recordings/mill-turn-5axis-helix.log", "machines/mill-turn-5axis.json"}};
   for (const auto& [log, machine_file] : cases) {
     SCOPED_TRACE(log);
     const machine::MachineSetup setup =
@@ -331,6 +332,47 @@ TEST(Sim, TheCanopenRecordingIsTheSimulationOfItsMachine) {
     EXPECT_EQ(d.nmt, can::NmtState::operational);
     EXPECT_FALSE(d.emcy_active);
   }
+}
+
+TEST(Sim, FiveAxisHoldsTheToolTipOnAHelixWhileBSwings) {
+  // The 5-axis example: C turns the part, B swings ±30°, X/Y/Z keep the tip on a helix of
+  // radius 40 descending from z 60 to 20 (tool centre point control). Relative to the spindle
+  // the tip draws the helix; its feed is that of the helix: √((2π·40·n)² + (dz/dt)²) · 60.
+  const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+  const machine::MachineSetup setup = machine::load_setup(root + "machines/mill-turn-5axis.json");
+  SimOptions o;
+  o.program = "five-axis";
+  o.rate_hz = 250;
+  o.duration_s = 4;
+  o.params.rpm = 30;
+  machine::PosePipeline pipeline(setup, {});
+  std::vector<machine::Pose> poses;
+  std::vector<double> b_values;
+  auto on_pose = [&](const machine::Pose& p, const machine::LivePoseInfo&) { poses.push_back(p); };
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) { pipeline.on_frame(f, on_pose); });
+  pipeline.finish(on_pose);
+  ASSERT_EQ(poses.size(), 1001u);
+  const int b = *setup.machine->find_value("B");
+  double b_min = 0, b_max = 0;
+  const double n = 30.0 / 60;  // rev/s
+  const double expected_feed = 60 * std::hypot(2 * kin::kPi * 40 * n, 40.0 / 4);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d& p = poses[i].T_reference_tool.p;
+    const double z = 60 - 40 * static_cast<double>(i) / 1000;
+    // Encoder counts of 0.1 µm and 0.0001°: the tip within a few µm.
+    EXPECT_NEAR(std::hypot(p.x(), p.y()), 40, 5e-3) << i;
+    EXPECT_NEAR(p.z(), z, 5e-3) << i;
+    b_min = std::min(b_min, poses[i].values[b]);
+    b_max = std::max(b_max, poses[i].values[b]);
+    // C's rate comes from its speed signal, the slides' from their last two samples: from the
+    // second pose on.
+    ASSERT_EQ(poses[i].velocity.has_value(), i > 0) << i;
+    if (i > 0) {
+      EXPECT_NEAR(poses[i].velocity->feed_mm_min, expected_feed, 0.01 * expected_feed) << i;
+    }
+  }
+  EXPECT_NEAR(b_min, -30, 1e-3);
+  EXPECT_NEAR(b_max, 30, 1e-3);
 }
 
 }  // namespace

@@ -18,6 +18,7 @@ struct AxisSample {
   int axis = 0;  ///< index into Machine::values
   double value = 0;
   bool out_of_range = false;  ///< the signal value lies outside its DBC range
+  bool rate = false;  ///< a velocity signal's value: the axis's rate (mm/s, deg/s), not its value
 };
 
 /// What a frame was, for the counts that must add up: decoded + unmapped + decode_error = frames.
@@ -55,6 +56,10 @@ class AxisDecoder {
     double offset;
   };
   const std::vector<Bound>& bound() const { return bound_; }
+  /// Each value's velocity signal (by value index; message null when it has none): a DBC
+  /// axis's `velocity_signal`, a CANopen axis's 0x606C or `velocity_object` (docs/interface.md,
+  /// "Velocity and feed"). Its samples come with AxisSample::rate set.
+  const std::vector<Bound>& velocity_bound() const { return velocity_bound_; }
 
   /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
   /// Allocates nothing.
@@ -77,6 +82,7 @@ class AxisDecoder {
     double scale;
     double scale_divisor;  // can::exact_divisor(scale): 123456 · 0.0001 as 12.3456
     double offset;
+    bool rate;  // a velocity signal
   };
   struct Entry {
     std::uint32_t key;  // id | extended << 31
@@ -88,7 +94,9 @@ class AxisDecoder {
   std::vector<std::int16_t> standard_index_ = std::vector<std::int16_t>(0x800, -1);
   std::size_t axis_count_ = 0;
   std::vector<Bound> bound_;
+  std::vector<Bound> velocity_bound_;
   std::vector<std::string> warnings_;
+  void bind_velocity(const Machine& m, const can::Database& db, const AxisMapping& a, int value);
 };
 
 /// A machine together with its DBC, as the tools and the service load them.

@@ -76,6 +76,15 @@ struct AxisMapping {
   double scale = 1;
   double offset = 0;
   bool scale_given = false;  ///< the file gave `scale` (then the DBC unit is not checked)
+  /// The joint's rate from a velocity signal (docs/interface.md, "Velocity and feed"): rate =
+  /// velocity_scale · signal, in mm/s or deg/s. A DBC axis names it (`velocity_signal`, empty:
+  /// none); a CANopen axis takes its node's 0x606C (velocity actual value) when a TPDO maps it,
+  /// or the `velocity_object` it names, velocity_scale defaulting to its scale (counts/s).
+  std::string velocity_message;
+  std::string velocity_signal;
+  bool velocity_required = false;  ///< named in the file: must resolve
+  double velocity_scale = 1;
+  bool velocity_scale_given = false;
 };
 
 /// A mimic joint resolved into the configuration vector: q[q_index] = multiplier ·

@@ -122,6 +122,7 @@ class PosePipeline {
   PoseAssembler assembler_;
   PoseSolver solver_;
   JointRates rates_;
+  bool have_rate_signals_ = false;
   FrameCounters counters_;
   std::array<AxisSample, kMaxSamplesPerFrame> samples_{};
   std::vector<double> values_;
@@ -160,6 +161,18 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
       }
       break;
     }
+  }
+  // Velocity signals give rates, not values: they go to the rates, the rest to the assembler.
+  if (have_rate_signals_) {
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (samples_[k].rate) {
+        rates_.measured(samples_[k].axis, samples_[k].value, frame.timestamp_ns);
+      } else {
+        samples_[kept++] = samples_[k];
+      }
+    }
+    n = kept;
   }
   if (n == 0) {
     assembler_.advance_to(frame.timestamp_ns, cb);

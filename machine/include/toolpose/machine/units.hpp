@@ -20,4 +20,9 @@ struct Unit {
 /// for anything else (`%`, `rpm`, `A`, `inc`) and the empty unit.
 std::optional<Unit> length_or_angle_unit(std::string_view unit);
 
+/// A velocity unit — a length or angle unit per `s`, `sec`, `min` or `h` (`mm/s`, `m/min`,
+/// `deg/s`, `rad/s`), or `rpm`, `rps`, `1/min` (revolutions) — with its factor to mm/s or deg/s;
+/// nullopt for anything else.
+std::optional<Unit> rate_unit(std::string_view unit);
+
 }  // namespace toolpose::machine
