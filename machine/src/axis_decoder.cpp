@@ -192,18 +192,9 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     }
     check_units(m, m.values[v], *it, *signal, warnings_);
     bound_.push_back({message, signal, it->scale, it->offset});
-    const std::uint32_t key = key_of(message->id, message->extended);
-    auto entry = std::find_if(entries_.begin(), entries_.end(),
-                              [&](const Entry& e) { return e.key == key; });
-    if (entry == entries_.end()) {
-      entries_.push_back({key, message, {}});
-      entry = entries_.end() - 1;
-    }
-    if (entry->bindings.size() == kMaxSamplesPerFrame) {
-      fail(m, path, "more than 16 axes in one message");
-    }
-    entry->bindings.push_back(
-        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset, false});
+    add_binding(m, path, message,
+                {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset,
+                 false});
     bind_velocity(m, db, *it, static_cast<int>(v));
   }
   std::sort(entries_.begin(), entries_.end(),
@@ -236,6 +227,12 @@ void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const
     }
   }
   velocity_bound_.back() = Bound{message, signal, a.velocity_scale, 0};
+  add_binding(m, path, message,
+              {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, true});
+}
+
+void AxisDecoder::add_binding(const Machine& m, const std::string& path,
+                              const can::Message* message, const Binding& binding) {
   const std::uint32_t key = key_of(message->id, message->extended);
   auto entry =
       std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) { return e.key == key; });
@@ -246,8 +243,7 @@ void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const
   if (entry->bindings.size() == kMaxSamplesPerFrame) {
     fail(m, path, "more than 16 axes in one message");
   }
-  entry->bindings.push_back(
-      {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, true});
+  entry->bindings.push_back(binding);
 }
 
 FrameClass AxisDecoder::decode(const can::CanFrame& frame,

@@ -97,6 +97,8 @@ class AxisDecoder {
   std::vector<Bound> velocity_bound_;
   std::vector<std::string> warnings_;
   void bind_velocity(const Machine& m, const can::Database& db, const AxisMapping& a, int value);
+  void add_binding(const Machine& m, const std::string& path, const can::Message* message,
+                   const Binding& binding);
 };
 
 /// A machine together with its DBC, as the tools and the service load them.
