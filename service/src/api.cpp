@@ -202,7 +202,9 @@ bool Api::render_pose(std::uint64_t sequence, std::string& out, machine::FramePa
 
 const std::vector<RouteSpec>& routes() {
   static const std::vector<RouteSpec> table = {
-      {"/", Resource::dashboard, {}},
+      {"/",
+       Resource::dashboard,
+       {{"reference", ParamType::frame, ""}, {"tool", ParamType::frame, ""}}},
       {"/api/v1/pose",
        Resource::pose,
        {{"reference", ParamType::frame, ""}, {"tool", ParamType::frame, ""}}},
@@ -326,7 +328,9 @@ ApiResponse Api::handle(const ApiRequest& request) {
 ApiResponse Api::handle(const Routed& routed) {
   if (routed.error) return *routed.error;
   switch (routed.route->resource) {
-    case Resource::dashboard: {
+    case Resource::dashboard: {  // ?reference=&tool=: the frame pair the page shows
+      machine::FramePair frames;
+      if (auto error = frame_pair(routed, frames)) return *error;
       ApiResponse r;
       r.content_type = "text/html; charset=utf-8";
       r.body = std::string(dashboard_);

@@ -54,8 +54,13 @@ class Browser:
             time.sleep(0.2)
         return None
 
-    def screenshot(self, name):
-        shot = self.tools.call("Page.captureScreenshot", format="png")
+    def screenshot(self, name, full_page=False):
+        if full_page:  # the whole page, below the window's fold too
+            size = self.tools.call("Page.getLayoutMetrics")["cssContentSize"]
+            shot = self.tools.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
+                                   clip={"x": 0, "y": 0, "width": size["width"], "height": size["height"], "scale": 1})
+        else:
+            shot = self.tools.call("Page.captureScreenshot", format="png")
         os.makedirs(ARTIFACTS, exist_ok=True)
         path = os.path.join(ARTIFACTS, name)
         with open(path, "wb") as f:
@@ -106,6 +111,65 @@ class Dashboard(unittest.TestCase):
             # A machine without CANopen drives shows no drive line.
             self.assertFalse(browser.tools.evaluate("document.querySelectorAll('.drive').length"))
             browser.screenshot("dashboard.png")
+        finally:
+            browser.close()
+            svc.stop()
+
+    def test_plots_and_side_view_draw_on_the_five_axis_machine_and_the_frame_pair_applies(self):
+        machine = data("examples/machines/mill-turn-5axis.json")
+        svc = Service("--machine", machine, "--replay", data("examples/recordings/mill-turn-5axis-helix.log"),
+                      "--rate", "1", "--loop")
+        browser = Browser()
+        try:
+            browser.open(f"http://127.0.0.1:{svc.port}/")
+            # Every strip of the plots has drawn its trace: pixels of its colour inside it.
+            drawn_script = """(() => {
+                  const c = document.getElementById('plots');
+                  if (!c.dataset.strips || Number(c.dataset.points) < 200) return null;
+                  const g = c.getContext('2d');
+                  const rgb = (h) => [1, 3, 5].map((i) => parseInt(h.substr(i, 2), 16));
+                  const out = {series: c.dataset.series, points: Number(c.dataset.points), strips: {}};
+                  for (const s of JSON.parse(c.dataset.strips)) {
+                    const [r, gr, b] = rgb(s.color);
+                    const img = g.getImageData(150, s.top, c.width - 160, s.bottom - s.top).data;
+                    let n = 0;
+                    for (let i = 0; i < img.length; i += 4)
+                      if (Math.abs(img[i] - r) < 40 && Math.abs(img[i + 1] - gr) < 40 && Math.abs(img[i + 2] - b) < 40) n++;
+                    out.strips[s.name] = n;
+                  }
+                  const side = document.getElementById('side').getContext('2d').getImageData(0, 0, 640, 640).data;
+                  let tool = 0;
+                  for (let i = 0; i < side.length; i += 4)
+                    if (side[i] > 200 && side[i + 1] > 130 && side[i + 1] < 190 && side[i + 2] < 120) tool++;
+                  out.side_tool_pixels = tool;
+                  out.feed = Number(document.getElementById('p-feed').dataset.value);
+                  return out;
+                })()"""
+            drawn = browser.wait_for(drawn_script)
+            self.assertIsNotNone(drawn, "the plots never drew")
+            self.assertEqual(drawn["series"], "C,X,Y,Z,B,feed")
+            for name, pixels in drawn["strips"].items():
+                self.assertGreater(pixels, 100, f"strip {name} drew nothing")
+            self.assertGreater(drawn["side_tool_pixels"], 50, "the side view shows no tool")
+            self.assertAlmostEqual(drawn["feed"], 7563.7, delta=80)  # the helix's feed
+            browser.screenshot("dashboard-5axis.png", full_page=True)
+            browser.tools.evaluate("document.querySelector('#windows button[data-s=\"60\"]').click()")
+            self.assertEqual(browser.tools.evaluate("document.getElementById('window-s').textContent"), "60")
+            # Another frame pair from the URL: the stream and the table follow it.
+            browser.open(f"http://127.0.0.1:{svc.port}/?reference=base&tool=b_head")
+            shown = browser.wait_for("""(() => {
+                  const t = document.getElementById('pose');
+                  if (!t.dataset.sequence || document.getElementById('ref').textContent !== 'base') return null;
+                  return {sequence: Number(t.dataset.sequence), pos: document.getElementById('p-pos').textContent,
+                          tool: document.getElementById('tool').textContent,
+                          selected: document.getElementById('ref-frame').value};
+                })()""")
+            self.assertIsNotNone(shown, "the dashboard did not take the frame pair from its URL")
+            self.assertEqual((shown["tool"], shown["selected"]), ("b_head", "base"))
+            page = json.load(urllib.request.urlopen(
+                f"http://127.0.0.1:{svc.port}/api/v1/poses?reference=base&tool=b_head&from={shown['sequence']}&count=1"))
+            pose = page["poses"][0]
+            self.assertEqual(shown["pos"], "[" + ", ".join(f"{v:.4f}" for v in pose["position"]) + "]")
         finally:
             browser.close()
             svc.stop()
