@@ -286,8 +286,12 @@ void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::ve
       v = vec3(pose.T_reference_tool.p);
     } else if (keys.keys[k] == "tool_orient") {
       v = numbers({kin::rad_to_deg(xyz.x()), kin::rad_to_deg(xyz.y()), kin::rad_to_deg(xyz.z())});
-    } else if (keys.keys[k] == "feed") {
-      v = "UNAVAILABLE";
+    } else if (keys.keys[k] == "feed") {  // PATH_FEEDRATE is in mm/s
+      if (pose.velocity) {
+        append_number(v, pose.velocity->linear_mm_s.norm() + 0.0);
+      } else {
+        v = "UNAVAILABLE";
+      }
     }
   }
 }

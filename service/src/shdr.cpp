@@ -146,7 +146,10 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       machine::mtconnect_values(keys, api.loaded_pose(), stale, layout.get(), info.drives, values);
       if (!all_fresh) {  // the tool's place is only known while every axis is
         for (std::size_t k = 0; k < keys.keys.size(); ++k) {
-          if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient") values[k] = kUnavailable;
+          if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient" ||
+              keys.keys[k] == "feed") {
+            values[k] = kUnavailable;
+          }
         }
       }
     }
