@@ -22,6 +22,7 @@
 
 #include <kdl/chain.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainjnttojacsolver.hpp>
 #include <kdl/frames.hpp>
 #include <kdl/jntarray.hpp>
 #include <kdl/tree.hpp>
@@ -278,6 +279,41 @@ void BM_MillTurn_ToolposeFullPose(benchmark::State& bs) {
 }
 BENCHMARK(BM_MillTurn_ToolposeFullPose);
 
+/// The same with the velocity, as the data path computes every pose: J·q̇ in the same pass.
+void BM_MillTurn_ToolposeFullPoseWithVelocity(benchmark::State& bs) {
+  const MillTurn& m = mill_turn();
+  mach::PoseSolver solver(m.machine);
+  mach::Pose pose;
+  const auto values =
+      configurations(kConfigurations, static_cast<int>(m.machine.values.size()), 100.0);
+  const auto rates =
+      configurations(kConfigurations, static_cast<int>(m.machine.values.size()), 1000.0);
+  std::size_t k = 0;
+  for (auto _ : bs) {
+    solver.solve(values[k % kConfigurations], rates[k % kConfigurations], kin::EulerOrder::ZYX,
+                 pose);
+    ++k;
+    benchmark::DoNotOptimize(pose);
+  }
+}
+BENCHMARK(BM_MillTurn_ToolposeFullPoseWithVelocity);
+
+/// The path's pose and velocity alone (what the velocity adds to BM_MillTurn_Toolpose).
+void BM_MillTurn_ToolposeVelocity(benchmark::State& bs) {
+  const MillTurn& m = mill_turn();
+  const kin::RelativePath path(m.model, m.machine.reference_index, m.machine.tool_index);
+  const auto qs = configurations(kConfigurations, m.model.value_count(), 3.0);
+  std::size_t k = 0;
+  kin::Twist twist;
+  for (auto _ : bs) {
+    const std::size_t i = k++ % kConfigurations;
+    const kin::Transform T = path.velocity(qs[i], qs[(i + 1) % kConfigurations], twist);
+    benchmark::DoNotOptimize(T);
+    benchmark::DoNotOptimize(twist);
+  }
+}
+BENCHMARK(BM_MillTurn_ToolposeVelocity);
+
 // ---- a 6R arm by classic DH parameters ----
 
 struct Arm6R {
@@ -333,6 +369,33 @@ void BM_Arm6R_KdlChain(benchmark::State& bs) {
   time_kdl_chain(bs, arm().chain, arm().chain_qs);
 }
 BENCHMARK(BM_Arm6R_KdlChain);
+
+/// The 6 × 6 geometric Jacobian of the arm: toolpose's along the path against KDL's chain solver
+/// (both at the tool point, in base coordinates).
+void BM_Arm6R_ToolposeJacobian(benchmark::State& bs) {
+  const Arm6R& a = arm();
+  const kin::RelativePath path(a.model, a.machine.reference_index, a.machine.tool_index);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, a.model.value_count());
+  std::size_t k = 0;
+  for (auto _ : bs) {
+    const kin::Transform T = path.jacobian(a.qs[k++ % kConfigurations], J);
+    benchmark::DoNotOptimize(T);
+    benchmark::DoNotOptimize(J.data());
+  }
+}
+BENCHMARK(BM_Arm6R_ToolposeJacobian);
+
+void BM_Arm6R_KdlJacobian(benchmark::State& bs) {
+  const Arm6R& a = arm();
+  KDL::ChainJntToJacSolver solver(a.chain);
+  KDL::Jacobian J(a.chain.getNrOfJoints());
+  std::size_t k = 0;
+  for (auto _ : bs) {
+    solver.JntToJac(a.chain_qs[k++ % kConfigurations], J);
+    benchmark::DoNotOptimize(J.data.data());
+  }
+}
+BENCHMARK(BM_Arm6R_KdlJacobian);
 
 }  // namespace
 

@@ -133,10 +133,19 @@ def forward_kinematics(t, build, runs):
     tree = t.add(sec, "mill-turn: toolpose whole tree + relative_pose", "ns", ns["BM_MillTurn_ToolposeTree"])
     kdl_tree = t.add(sec, "mill-turn: KDL TreeFkSolverPos ×2 + Inverse", "ns", ns["BM_MillTurn_KdlTree"])
     kdl_chain = t.add(sec, "mill-turn: KDL ChainFkSolverPos (getChain)", "ns", ns["BM_MillTurn_KdlChain"])
-    t.add(sec, "mill-turn: toolpose full pose (quat, Euler, axis-angle)", "ns",
-          ns["BM_MillTurn_ToolposeFullPose"])
+    full = t.add(sec, "mill-turn: toolpose full pose (quat, Euler, axis-angle)", "ns",
+                 ns["BM_MillTurn_ToolposeFullPose"])
+    full_v = t.add(sec, "mill-turn: toolpose full pose with velocity (J·q̇)", "ns",
+                   ns["BM_MillTurn_ToolposeFullPoseWithVelocity"], "what the data path runs")
+    t.add(sec, "mill-turn spindle→tool: toolpose RelativePath with velocity", "ns",
+          ns["BM_MillTurn_ToolposeVelocity"])
+    t.ratios["velocity_cost_ns"] = full_v - full
     arm = t.add(sec, "6R DH arm: toolpose RelativePath", "ns", ns["BM_Arm6R_Toolpose"])
     kdl_arm = t.add(sec, "6R DH arm: KDL ChainFkSolverPos (Frame::DH)", "ns", ns["BM_Arm6R_KdlChain"])
+    jac = t.add(sec, "6R DH arm: toolpose Jacobian (6×6, analytic along the path)", "ns",
+                ns["BM_Arm6R_ToolposeJacobian"])
+    kdl_jac = t.add(sec, "6R DH arm: KDL ChainJntToJacSolver", "ns", ns["BM_Arm6R_KdlJacobian"])
+    t.ratios["jacobian_vs_kdl"] = kdl_jac / jac
     t.target("fk_vs_kdl_tree", "FK: KDL tree solver / toolpose >= 10", kdl_tree / tp, kdl_tree / tp >= 10)
     t.ratios["fk_vs_kdl_chain"] = kdl_chain / tp
     t.ratios["fk_tree_vs_kdl_tree"] = kdl_tree / tree
