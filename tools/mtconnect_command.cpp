@@ -3,6 +3,7 @@
 #include <chrono>
 #include <ostream>
 
+#include "options.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
 #include "toolpose/machine/mtconnect.hpp"
@@ -13,10 +14,12 @@ namespace toolpose::tools {
 void add_mtconnect_options(CLI::App& cmd, MtconnectOptions& o) {
   cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   cmd.add_option("--uuid", o.uuid, "The Device's uuid (default: toolpose-<machine name>)");
+  add_frame_options(cmd, o.reference, o.tool);
 }
 
 Exit run_mtconnect_devices(const MtconnectOptions& o, const Io& io) {
-  const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  machine::MachineSetup setup = machine::load_setup(o.machine_path);
+  setup.machine = with_frames(setup.machine, o.reference, o.tool);
   print_warnings(setup.warnings, io.err);
   const auto layout = machine::drive_layout_of(setup);
   const std::string uuid = o.uuid.empty() ? "toolpose-" + setup.machine->name : o.uuid;

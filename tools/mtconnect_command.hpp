@@ -12,7 +12,9 @@ namespace toolpose::tools {
 
 struct MtconnectOptions {
   std::string machine_path;
-  std::string uuid;  ///< empty: toolpose-<machine name>
+  std::string uuid;       ///< empty: toolpose-<machine name>
+  std::string reference;  ///< the frame pair the Path's tool position is of (empty: the machine's)
+  std::string tool;
 };
 
 void add_mtconnect_options(CLI::App& cmd, MtconnectOptions& options);

@@ -18,7 +18,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::vector<double> values(m.values.size(), 1.0);
     solver.solve(values, toolpose::kinematics::EulerOrder::ZYX, pose);
   } catch (const MachineFileError& e) {
-    if (std::string_view(e.what()).substr(0, 9) != "fuzz.json") std::abort();
+    // The machine file, or a file it names (a URDF, relative to "/") that is at fault.
+    const std::string_view what = e.what();
+    if (what.substr(0, 9) != "fuzz.json" && what.substr(0, 1) != "/") std::abort();
   }
   return 0;
 }

@@ -11,7 +11,7 @@ if [[ ! -f $build/build.ninja ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
 fi
-cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_http >&2
+cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_http >&2
 
 corpus_root=${FUZZ_CORPUS:-$build/corpus}
 seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
@@ -46,6 +46,8 @@ for f in examples/mill-turn.dbc tests/data/mixed.dbc; do
 done
 seed machine
 cp examples/machines/*.json "$corpus_root/machine/"
+seed urdf
+cp tests/data/urdf/*.urdf tests/data/bad/urdf/*.urdf "$corpus_root/urdf/"
 seed http
 for target in / /api/v1/pose /api/v1/axes /api/v1/machine "/api/v1/poses?from=1&count=5" /healthz /metrics; do
   printf 'GET %s HTTP/1.1\r\nHost: x\r\n\r\n' "$target" > "$corpus_root/http/$(echo "$target" | tr -c 'a-z0-9' _)"
@@ -53,7 +55,7 @@ done
 printf 'HEAD /api/v1/pose HTTP/1.1\r\nHost: x\r\nLast-Event-ID: 5\r\n\r\n' > "$corpus_root/http/head"
 
 status=0
-for target in candump dbc eds decode machine http; do
+for target in candump dbc eds decode machine urdf http; do
   echo "fuzz_$target: ${seconds}s"
   mkdir -p "$build/artifacts/$target"
   if ! "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \

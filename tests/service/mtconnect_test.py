@@ -225,6 +225,7 @@ class DeviceDocuments(unittest.TestCase):
                                    for f in os.listdir(os.path.join(SOURCE_DIR, "examples/machines"))
                                    if f.endswith(".json"))
         machines.append(data("tests/data/machines/odd-names.json"))  # spaces, quotes, <, &, |
+        machines.append(data("tests/data/urdf/arm.urdf"))  # a URDF robot, in its own joint names
         for m in machines:
             with self.subTest(m):
                 args = [TOOLPOSE, "mtconnect-devices"] + (["--machine", m] if m else [])

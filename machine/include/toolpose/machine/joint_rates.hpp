@@ -30,8 +30,7 @@ class JointRates {
   /// Allocates nothing.
   std::span<const double> at_pose(std::int64_t pose_time_ns, std::span<const AxisState> axes);
 
-  /// True for values whose rate comes from a velocity signal.
-  bool has_measured(int index) const { return values_[index].measured; }
+  /// Value `index` takes its rate from a velocity signal (measured()), not from its samples.
   void set_measured(int index) { values_[index].measured = true; }
 
  private:
