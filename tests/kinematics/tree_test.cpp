@@ -277,6 +277,49 @@ TEST(Jacobian, AgreesWithCentralDifferencesForEveryPairOfFramesAndEveryJointType
   }
 }
 
+// A random tree: each joint hangs off a random earlier frame, with a random type (every type),
+// axis (coordinate or oblique) and origin.
+std::vector<JointSpec> random_tree(int joints) {
+  using T = JointType;
+  const T types[] = {T::fixed,       T::revolute, T::continuous, T::prismatic, T::screw,
+                     T::cylindrical, T::planar,   T::spherical,  T::floating};
+  std::vector<JointSpec> j;
+  for (int i = 0; i < joints; ++i) {
+    const int parent = static_cast<int>(test::uniform(0, i + 1 - 1e-9));
+    const T type = types[static_cast<int>(test::uniform(0, 9 - 1e-9))];
+    const Eigen::Vector3d axis =
+        test::uniform(0, 1) < 0.5
+            ? Eigen::Vector3d::Unit(static_cast<int>(test::uniform(0, 3 - 1e-9)))
+            : test::random_unit();
+    const Transform origin{
+        rot_z(test::uniform(-3, 3)) * rot_x(test::uniform(-3, 3)),
+        Eigen::Vector3d(test::uniform(-50, 50), test::uniform(-50, 50), test::uniform(-50, 50))};
+    j.push_back(spec("J" + std::to_string(i), "f" + std::to_string(parent),
+                     "f" + std::to_string(i + 1), type, axis, origin));
+    if (type == T::screw) j.back().joint.pitch_mm_per_rad = test::uniform(-5, 5);
+  }
+  return j;
+}
+
+TEST(Jacobian, AgreesWithCentralDifferencesOnRandomTrees) {
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+  for (int tree = 0; tree < 40; ++tree) {
+    const Model m = Model::build(random_tree(2 + tree % 9));
+    std::vector<double> q(m.value_count());
+    for (double& v : q) v = test::uniform(-2, 2);
+    for (int pair = 0; pair < 6; ++pair) {
+      const int a = static_cast<int>(test::uniform(0, m.frame_count() - 1e-9));
+      const int b = static_cast<int>(test::uniform(0, m.frame_count() - 1e-9));
+      const RelativePath path(m, a, b);
+      path.jacobian(q, J);
+      const auto numeric = numeric_jacobian(path, q);
+      const double scale = std::max(1.0, numeric.cwiseAbs().maxCoeff());
+      ASSERT_LT((J - numeric).cwiseAbs().maxCoeff(), 1e-6 * scale)
+          << "tree " << tree << ": " << m.frame_name(a) << " -> " << m.frame_name(b);
+    }
+  }
+}
+
 TEST(Jacobian, VelocityIsTheJacobianTimesTheRatesAndDoesNotAllocate) {
   const Model m = Model::build(every_joint_type());
   const RelativePath path(m, *m.find_frame("tip"), *m.find_frame("dh_link"));
