@@ -312,6 +312,8 @@ TEST(Jacobian, AgreesWithCentralDifferencesOnRandomTrees) {
       const int b = static_cast<int>(test::uniform(0, m.frame_count() - 1e-9));
       const RelativePath path(m, a, b);
       path.jacobian(q, J);
+      ASSERT_EQ(J.cols(), m.value_count());
+      if (m.value_count() == 0) continue;  // only fixed joints: nothing moves
       const auto numeric = numeric_jacobian(path, q);
       const double scale = std::max(1.0, numeric.cwiseAbs().maxCoeff());
       ASSERT_LT((J - numeric).cwiseAbs().maxCoeff(), 1e-6 * scale)
