@@ -192,9 +192,9 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     }
     check_units(m, m.values[v], *it, *signal, warnings_);
     bound_.push_back({message, signal, it->scale, it->offset});
-    add_binding(m, path, message,
-                {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset,
-                 false});
+    add_binding(
+        m, path, message,
+        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset, false});
     bind_velocity(m, db, *it, static_cast<int>(v));
   }
   std::sort(entries_.begin(), entries_.end(),
