@@ -117,6 +117,25 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
     for (std::size_t k = 1; k < collect.errors.size(); ++k) why += "; " + collect.errors[k];
     throw InputFileError(source_name + ": " + why);
   }
+  // urdfdom's links hold their child links and joints by shared_ptr; a tree it accepts with a
+  // joint whose child is its own parent is a cycle of them that would never be freed. The links
+  // are unlinked once read.
+  struct Unlink {
+    urdf::ModelInterface& m;
+    ~Unlink() {
+      for (auto& [name, link] : m.links_) {
+        link->child_links.clear();
+        link->child_joints.clear();
+        link->parent_joint.reset();
+      }
+    }
+  } unlink{*model};
+  for (const auto& [name, joint] : model->joints_) {
+    if (joint->parent_link_name == joint->child_link_name) {
+      throw InputFileError(source_name + ": joint '" + name +
+                           "': its parent and child are the same link " + joint->parent_link_name);
+    }
+  }
   UrdfRobot robot;
   robot.name = model->getName();
   robot.root_link = model->getRoot()->name;
@@ -135,6 +154,17 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
     if (link->parent_joint) robot.joints.push_back(describe(*link->parent_joint, source_name));
   }
   if (robot.joints.empty()) throw InputFileError(source_name + ": the robot has no joints");
+  // Every joint must hang below the root link: none is left out unsaid.
+  for (const auto& entry : model->joints_) {
+    const urdf::Joint& joint = *entry.second;
+    const bool read = std::any_of(robot.joints.begin(), robot.joints.end(),
+                                  [&](const JointDescription& d) { return d.name == joint.name; });
+    if (!read) {
+      throw InputFileError(source_name + ": joint '" + joint.name + "' (parent link " +
+                           joint.parent_link_name + ", child link " + joint.child_link_name +
+                           ") is not connected to the root link " + robot.root_link);
+    }
+  }
   std::sort(robot.leaf_links.begin(), robot.leaf_links.end());
   // Mimic multipliers and offsets from URDF units (m, rad) into the interface's (mm, deg).
   for (JointDescription& d : robot.joints) {
