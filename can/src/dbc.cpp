@@ -116,6 +116,15 @@ std::string dbc_text_as_utf8(std::string_view text, bool& converted) {
   return out;
 }
 
+std::size_t first_invalid_utf8(std::string_view text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const std::size_t n = text[i] == '\0' ? 0 : utf8_sequence(text, i);
+    if (n == 0) return i;
+    i += n;
+  }
+  return std::string_view::npos;
+}
+
 Database parse_dbc(std::string_view text, const std::string& source_name) {
   // Most DBC files are plain ASCII or UTF-8 and are parsed where they lie; others are converted.
   bool ascii = true;

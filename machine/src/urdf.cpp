@@ -9,6 +9,7 @@
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "toolpose/can/dbc.hpp"
 #include "toolpose/machine/json_reader.hpp"
 
 namespace toolpose::machine {
@@ -100,6 +101,13 @@ JointDescription describe(const urdf::Joint& j, const std::string& source) {
 }  // namespace
 
 UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
+  // TinyXML, under urdfdom, reads C strings and steps over multi-byte sequences without looking:
+  // it gets only whole UTF-8 text (a truncated sequence made it read past the end: found by
+  // fuzzing).
+  if (const std::size_t at = can::first_invalid_utf8(xml); at != std::string_view::npos) {
+    throw InputFileError(source_name + ": byte " + std::to_string(at + 1) + " is " +
+                         (xml[at] == '\0' ? "a NUL" : "not UTF-8") + ": a URDF is UTF-8 text");
+  }
   urdf::ModelInterfaceSharedPtr model;
   Collect collect;
   {

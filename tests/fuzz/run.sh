@@ -63,7 +63,8 @@ for target in candump dbc eds decode machine urdf http; do
   # what parses (machine/src/urdf.cpp), so leaks stay checked everywhere else.
   leaks=1
   [[ $target == urdf ]] && leaks=0
-  if ! "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
+  if ! ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=$leaks \
+      "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
       -detect_leaks=$leaks \
       -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$build/artifacts/$target/" \
       "$corpus_root/$target" > "$build/artifacts/$target.log" 2>&1; then

@@ -143,6 +143,10 @@ struct Database {
 /// Windows-1252. `converted` tells which.
 std::string dbc_text_as_utf8(std::string_view text, bool& converted);
 
+/// The offset of the first byte of `text` that is not part of a valid UTF-8 sequence (a NUL byte
+/// counts as invalid: C parsers would stop there), or std::string_view::npos.
+std::size_t first_invalid_utf8(std::string_view text);
+
 /// Parses DBC text; `source_name` names it in errors. Throws DbcError.
 Database parse_dbc(std::string_view text, const std::string& source_name);
 
