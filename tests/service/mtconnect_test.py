@@ -90,8 +90,12 @@ class Adapter(unittest.TestCase):
             # The values are those of the pose with that time, exactly.
             page = svc.json("/api/v1/poses?last=2000")[1]["poses"]
             pose = next(p for p in page if p["time"] == t)
-            # The feed in mm/s (PATH_FEEDRATE), the pose's feed is per minute.
-            self.assertAlmostEqual(float(snapshot["feed"]), pose["velocity"]["feed"] / 60, places=9)
+            # The feed in mm/s (PATH_FEEDRATE), the pose's feed is per minute; UNAVAILABLE when the
+            # pose has no velocity (the first of each loop: its samples' times went back).
+            if pose["velocity"] is None:
+                self.assertEqual(snapshot["feed"], "UNAVAILABLE")
+            else:
+                self.assertAlmostEqual(float(snapshot["feed"]), pose["velocity"]["feed"] / 60, places=9)
             for axis in ("C", "X", "Y"):
                 self.assertEqual(float(snapshot[axis + "_act"]), pose["joints"][axis]["value"], axis)
             self.assertEqual([float(v) for v in snapshot["tool_pos"].split()], pose["position"])
