@@ -142,7 +142,9 @@ class Dashboard(unittest.TestCase):
                   for (let i = 0; i < side.length; i += 4)
                     if (side[i] > 200 && side[i + 1] > 130 && side[i + 1] < 190 && side[i + 2] < 120) tool++;
                   out.side_tool_pixels = tool;
-                  out.feed = Number(document.getElementById('p-feed').dataset.value);
+                  const feed = document.getElementById('p-feed').dataset.value;
+                  if (!feed) return null;  // the first pose of a loop has no velocity yet
+                  out.feed = Number(feed);
                   return out;
                 })()"""
             drawn = browser.wait_for(drawn_script)
