@@ -6,6 +6,7 @@ toolpose_library(machine
   src/json_reader.cpp
   src/machine.cpp
   src/machine_file.cpp
+  src/machine_file_can.cpp
   src/mtconnect.cpp
   src/names.cpp
   src/pose.cpp

@@ -3,6 +3,7 @@ find_package(spdlog REQUIRED)
 
 toolpose_library(service
   src/api.cpp
+  src/routes.cpp
   src/app.cpp
   src/data_path.cpp
   src/history.cpp

@@ -12,9 +12,7 @@ constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
 JointRates::JointRates(const Machine& m, double stale_ms)
-    : values_(m.values.size()),
-      rates_(m.values.size(), kUnknown),
-      stale_ns_(static_cast<std::int64_t>(std::llround(stale_ms * 1e6))) {
+    : values_(m.values.size()), stale_ns_(static_cast<std::int64_t>(std::llround(stale_ms * 1e6))) {
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     values_[i].unwrap = m.values[i].angle &&
                         m.model.joint(m.values[i].frame).type == kinematics::JointType::continuous;
@@ -28,10 +26,10 @@ void JointRates::measured(int index, double rate, std::int64_t t_ns) {
   v.have_measured = true;
 }
 
-std::span<const double> JointRates::at_pose(std::int64_t pose_time_ns,
-                                            std::span<const AxisState> axes) {
+void JointRates::at_pose(std::int64_t pose_time_ns, std::span<const AxisState> axes,
+                         std::span<double> rates) {
   const bool pose_timed = pose_time_ns != can::kNoTimestamp;
-  for (std::size_t i = 0; i < values_.size() && i < axes.size(); ++i) {
+  for (std::size_t i = 0; i < values_.size() && i < axes.size() && i < rates.size(); ++i) {
     Value& v = values_[i];
     const AxisState& a = axes[i];
     const bool timed = a.time_ns != can::kNoTimestamp;
@@ -67,9 +65,8 @@ std::span<const double> JointRates::at_pose(std::int64_t pose_time_ns,
         rate = 0;  // stopped: no report for two sampling intervals
       }
     }
-    rates_[i] = rate;
+    rates[i] = rate;
   }
-  return rates_;
 }
 
 }  // namespace toolpose::machine

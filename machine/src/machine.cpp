@@ -51,13 +51,18 @@ int frame_index(const Machine& m, std::string_view name) {
   throw std::invalid_argument("unknown frame '" + std::string(name) + "' (frames: " + frames + ")");
 }
 
+std::string leaf_frame_list(const kinematics::Model& model) {
+  std::string leaves;
+  for (int i : kinematics::leaf_frames(model)) {
+    leaves += (leaves.empty() ? "" : ", ") + model.frame_name(i);
+  }
+  return leaves;
+}
+
 void require_frames(const Machine& m) {
   if (m.tool_index >= 0 && m.reference_index >= 0) return;
-  std::string leaves;
-  for (int i : kinematics::leaf_frames(m.model)) {
-    leaves += (leaves.empty() ? "" : ", ") + m.model.frame_name(i);
-  }
-  throw std::invalid_argument(m.source + ": the robot has several leaf links (" + leaves +
+  throw std::invalid_argument(m.source + ": the robot has several leaf links (" +
+                              leaf_frame_list(m.model) +
                               "): give --tool FRAME (or tool_frame in a machine file that "
                               "names the URDF)");
 }

@@ -108,8 +108,7 @@ void PosePipeline::capture(const FormedPose& formed) {
     values_[i] = a.value;
     info_.samples[i] = sample_info(formed.time_ns, a.time_ns, options_.stale_ms);
   }
-  const auto rates = rates_.at_pose(formed.time_ns, formed.axes);
-  std::copy(rates.begin(), rates.end(), info_.rates.begin());
+  rates_.at_pose(formed.time_ns, formed.axes, info_.rates);
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;

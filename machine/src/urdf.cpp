@@ -153,7 +153,6 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
     const urdf::LinkConstSharedPtr link = stack.back();
     stack.pop_back();
     std::vector<urdf::JointSharedPtr> children = link->child_joints;
-    if (children.empty()) robot.leaf_links.push_back(link->name);
     std::sort(children.begin(), children.end(),
               [](const auto& a, const auto& b) { return a->name < b->name; });
     for (auto it = children.rbegin(); it != children.rend(); ++it) {
@@ -173,7 +172,6 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
                            ") is not connected to the root link " + robot.root_link);
     }
   }
-  std::sort(robot.leaf_links.begin(), robot.leaf_links.end());
   // Mimic multipliers and offsets from URDF units (m, rad) into the interface's (mm, deg).
   for (JointDescription& d : robot.joints) {
     if (!d.mimic) continue;

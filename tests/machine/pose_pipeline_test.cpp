@@ -126,6 +126,13 @@ TEST(PosePipeline, UnsolvedFormCountsTheSamePosesAndComputesTheLastOnRequest) {
   EXPECT_EQ(json, last_json);
 }
 
+// The rates JointRates gives at a pose, as a vector.
+std::vector<double> at(JointRates& rates, std::int64_t t, const std::vector<AxisState>& axes) {
+  std::vector<double> out(axes.size());
+  rates.at_pose(t, axes, out);
+  return out;
+}
+
 // The default machine's values in file order: C (continuous), X, Y.
 std::vector<AxisState> states(double c, double x, double y, std::int64_t t_ns) {
   return {{c, t_ns, 1, false}, {x, t_ns, 1, false}, {y, t_ns, 1, false}};
@@ -134,25 +141,25 @@ std::vector<AxisState> states(double c, double x, double y, std::int64_t t_ns) {
 TEST(JointRates, FromTheLastTwoSamplesWithContinuousJointsUnwrapped) {
   JointRates rates(default_machine(), 500);
   const std::int64_t t0 = 1'000'000'000;
-  auto r = rates.at_pose(t0, states(179, 10, 0, t0));
+  auto r = at(rates, t0, states(179, 10, 0, t0));
   EXPECT_TRUE(std::isnan(r[0]));  // one sample: not known yet
-  r = rates.at_pose(t0 + 10'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  r = at(rates, t0 + 10'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
   EXPECT_NEAR(r[0], 200, 1e-9);  // 179° → −179° is +2° in 10 ms, not −358°
   EXPECT_NEAR(r[1], 50, 1e-9);
   EXPECT_EQ(r[2], 0);
   // The same samples again (a pose formed on another axis's frame): the rates stay.
-  r = rates.at_pose(t0 + 12'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  r = at(rates, t0 + 12'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
   EXPECT_NEAR(r[1], 50, 1e-9);
   // No report for more than two intervals: the axis stands (drives that send on change).
-  r = rates.at_pose(t0 + 31'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  r = at(rates, t0 + 31'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
   EXPECT_EQ(r[1], 0);
   // Stale: unknown.
-  r = rates.at_pose(t0 + 600'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
+  r = at(rates, t0 + 600'000'000, states(-179, 10.5, 0, t0 + 10'000'000));
   EXPECT_TRUE(std::isnan(r[1]));
   // A gap longer than the stale time between two samples: unknown, then known again.
-  r = rates.at_pose(t0 + 700'000'000, states(-179, 11, 0, t0 + 700'000'000));
+  r = at(rates, t0 + 700'000'000, states(-179, 11, 0, t0 + 700'000'000));
   EXPECT_TRUE(std::isnan(r[1]));
-  r = rates.at_pose(t0 + 701'000'000, states(-179, 11.1, 0, t0 + 701'000'000));
+  r = at(rates, t0 + 701'000'000, states(-179, 11.1, 0, t0 + 701'000'000));
   EXPECT_NEAR(r[1], 100, 1e-6);
 }
 
@@ -163,12 +170,12 @@ TEST(JointRates, RevoluteJointsAreNotUnwrappedAndSamplesWithoutTimeHaveNoRate) {
   JointRates rates(m, 500);
   std::vector<AxisState> axes(m.values.size(), AxisState{0, 0, 1, false});
   axes[b] = {100, 0, 1, false};
-  rates.at_pose(0, axes);
+  at(rates, 0, axes);
   axes[b] = {-100, 10'000'000, 1, false};
   for (auto& a : axes) a.time_ns = 10'000'000;
-  EXPECT_NEAR(rates.at_pose(10'000'000, axes)[b], -20000, 1e-6);  // a limited joint: −200°
+  EXPECT_NEAR(at(rates, 10'000'000, axes)[b], -20000, 1e-6);  // a limited joint: −200°
   for (auto& a : axes) a.time_ns = can::kNoTimestamp;
-  EXPECT_TRUE(std::isnan(rates.at_pose(can::kNoTimestamp, axes)[b]));
+  EXPECT_TRUE(std::isnan(at(rates, can::kNoTimestamp, axes)[b]));
 }
 
 TEST(PosePipeline, PosesCarryTheVelocityOfTheirJointRates) {

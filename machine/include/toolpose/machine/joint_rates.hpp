@@ -26,9 +26,9 @@ class JointRates {
   /// A measured rate (a velocity signal's sample) of value `index` at `t_ns`.
   void measured(int index, double rate, std::int64_t t_ns);
 
-  /// The rates at a pose formed at `pose_time_ns` from these axis states (one per value).
-  /// Allocates nothing.
-  std::span<const double> at_pose(std::int64_t pose_time_ns, std::span<const AxisState> axes);
+  /// The rates at a pose formed at `pose_time_ns` from these axis states (one per value), into
+  /// `rates` (as many). Allocates nothing.
+  void at_pose(std::int64_t pose_time_ns, std::span<const AxisState> axes, std::span<double> rates);
 
   /// Value `index` takes its rate from a velocity signal (measured()), not from its samples.
   void set_measured(int index) { values_[index].measured = true; }
@@ -47,7 +47,6 @@ class JointRates {
     bool have_measured = false;
   };
   std::vector<Value> values_;
-  std::vector<double> rates_;
   std::int64_t stale_ns_;
 };
 

@@ -139,6 +139,9 @@ void to_configuration_rates(const Machine& m, std::span<const double> rates,
 /// (frames: base, spindle, ...)`.
 int frame_index(const Machine& m, std::string_view name);
 
+/// The tree's leaf frames by name, comma-separated ("caster_fork, camera_link, ...").
+std::string leaf_frame_list(const kinematics::Model& model);
+
 /// Throws std::invalid_argument when the machine has no tool frame yet (a URDF with several
 /// leaf links, loaded directly), naming the leaves.
 void require_frames(const Machine& m);

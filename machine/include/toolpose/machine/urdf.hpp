@@ -21,7 +21,6 @@ struct UrdfRobot {
   std::string name;
   std::vector<JointDescription> joints;  ///< in interface units (mm, deg)
   std::string root_link;
-  std::vector<std::string> leaf_links;  ///< links that are no joint's parent, by name
 };
 
 /// Parses URDF text. Throws InputFileError `SOURCE: reason`, the reason urdfdom's own message
