@@ -21,9 +21,14 @@ void add_decode_options(CLI::App& cmd, DecodeOptions& o) {
   cmd.add_option("--machine", o.machine_path, "Machine whose DBC to use (default: embedded)");
   cmd.add_flag("--all", o.all,
                "Also print frames of ids the DBC does not know (\"message\": null)");
+  cmd.add_option("--eds", o.eds_path,
+                 "One CANopen drive's EDS/DCF file: decode (or --check) with its transmit PDOs");
+  cmd.add_option("--node", o.node,
+                 "The node id of the --eds drive (default: a DCF's commissioned one, else 1)")
+      ->check(CLI::Range(1u, 127u));
   cmd.add_flag("--check", o.check,
                "Load the DBC (and the machine's axes) and print one JSON object: its messages, "
-               "signals and every warning; no FILE");
+               "signals and every warning (for CANopen, every node's TPDOs); no FILE");
 }
 
 namespace {
@@ -162,20 +167,103 @@ bool append_canopen_frame(std::string& out, const can::CanFrame& f, const can::C
   return true;
 }
 
-// decode --check: {"dbc", "messages", "signals", "warnings": [...]} (machine warnings included).
-Exit run_check(const DecodeOptions& o, const Io& io) {
-  std::string name = o.dbc_path;
+// What decode reads frames with: a DBC, a machine's setup, or one drive's EDS/DCF as a bus of
+// one node.
+struct DecodeSetup {
   std::shared_ptr<const can::Database> db;
-  std::vector<std::string> warnings;
-  if (!o.dbc_path.empty()) {
-    db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
+  std::shared_ptr<const can::CanopenBus> bus;
+  std::string name;                   ///< the DBC's name, as --check prints it
+  std::vector<std::string> warnings;  ///< the machine's (axes) warnings, named by its file
+  std::vector<std::string> notices;   ///< what decoding prints on stderr (MachineSetup::warnings)
+};
+
+DecodeSetup load_decode_setup(const DecodeOptions& o) {
+  DecodeSetup d;
+  const int sources = !o.dbc_path.empty() + !o.machine_path.empty() + !o.eds_path.empty();
+  if (sources > 1) throw UsageError("decode: give one of --dbc, --machine and --eds");
+  if (!o.eds_path.empty()) {
+    const can::EdsFile eds = can::load_eds_file(o.eds_path);
+    const std::optional<can::CommissionedNode> dcf = can::commissioned_node(eds);
+    if (dcf && o.node && *o.node != dcf->id) {
+      throw can::EdsError(eds.source + ":" + std::to_string(dcf->line) +
+                          ": [DeviceComissioning] NodeID is " + std::to_string(dcf->id) +
+                          ", but --node is " + std::to_string(*o.node));
+    }
+    can::CanopenBus bus;
+    can::CanopenNode node;
+    node.id = o.node ? *o.node : dcf ? dcf->id : 1;
+    node.eds = node.eds_path = o.eds_path;
+    node.tpdos = can::eds_tpdos(eds, node.id);
+    bus.nodes.push_back(std::move(node));
+    try {
+      d.db = std::make_shared<const can::Database>(can::pdo_database(bus));
+    } catch (const std::invalid_argument& e) {
+      throw can::EdsError(o.eds_path + ": " + e.what());
+    }
+    d.bus = std::make_shared<const can::CanopenBus>(std::move(bus));
+    d.name = "<CANopen TPDOs>";
+  } else if (!o.dbc_path.empty()) {
+    d.db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
+    d.name = o.dbc_path;
   } else {
-    machine::MachineSetup setup = machine::load_setup(o.machine_path);
-    db = setup.dbc;
-    name = setup.dbc_name;
+    const machine::MachineSetup setup = machine::load_setup(o.machine_path);
+    d.db = setup.dbc;
+    d.bus = setup.canopen;
+    d.name = setup.dbc_name;
     for (const std::string& w : setup.decoder->warnings())
-      warnings.push_back(setup.machine->source + ": " + w);
+      d.warnings.push_back(setup.machine->source + ": " + w);
+    d.notices = setup.warnings;
   }
+  return d;
+}
+
+// `"canopen":{"sync_cob_id","nodes":[{"id","eds","tpdos":[...]}]}`: every node's transmit PDOs
+// as toolpose laid them out (docs/interface.md, "CANopen drives").
+void append_canopen_layout(std::string& out, const can::CanopenBus& bus) {
+  out += ",\"canopen\":{\"sync_cob_id\":" + std::to_string(bus.sync_cob_id) + ",\"nodes\":[";
+  for (std::size_t n = 0; n < bus.nodes.size(); ++n) {
+    const can::CanopenNode& node = bus.nodes[n];
+    if (n) out += ',';
+    out += "{\"id\":" + std::to_string(node.id) + ",\"eds\":";
+    if (node.eds.empty()) {
+      out += "null";
+    } else {
+      append_string(out, node.eds);
+    }
+    out += ",\"tpdos\":[";
+    for (std::size_t k = 0; k < node.tpdos.size(); ++k) {
+      const can::Tpdo& t = node.tpdos[k];
+      if (k) out += ',';
+      out += "{\"number\":" + std::to_string(t.number) + ",\"cob_id\":" + std::to_string(t.cob_id) +
+             (t.extended ? ",\"extended\":true" : ",\"extended\":false") +
+             ",\"transmission_type\":" + std::to_string(t.transmission_type) + ",\"mapping\":[";
+      for (std::size_t e = 0; e < t.mapping.size(); ++e) {
+        const can::PdoEntry& m = t.mapping[e];
+        if (e) out += ',';
+        out += "{\"object\":";
+        if (m.dummy) {
+          out += "null";
+        } else {
+          append_string(out, can::canopen_object_name(m.index, m.sub));
+        }
+        out += ",\"bits\":" + std::to_string(m.bits) + ",\"type\":";
+        append_string(out, can::canopen_type_name(m.data_type));
+        out += '}';
+      }
+      out += "]}";
+    }
+    out += "]}";
+  }
+  out += "]}";
+}
+
+// decode --check: {"dbc", "messages", "signals", "warnings": [...]} (machine warnings included),
+// and a CANopen bus's "canopen" layout.
+Exit run_check(const DecodeOptions& o, const Io& io) {
+  const DecodeSetup d = load_decode_setup(o);
+  const std::string& name = d.name;
+  const std::shared_ptr<const can::Database>& db = d.db;
+  std::vector<std::string> warnings = d.warnings;
   for (const std::string& w : db->warnings) warnings.push_back(name + ":" + w);
   std::size_t signals = 0;
   for (const can::Message& m : db->messages) signals += m.signals.size();
@@ -188,7 +276,9 @@ Exit run_check(const DecodeOptions& o, const Io& io) {
     if (k) out += ',';
     append_string(out, warnings[k]);
   }
-  out += "]}\n";
+  out += ']';
+  if (d.bus) append_canopen_layout(out, *d.bus);
+  out += "}\n";
   io.out << out;
   return Exit::success;
 }
@@ -201,16 +291,10 @@ Exit run_decode(const DecodeOptions& o, const Io& io) {
     return run_check(o, io);
   }
   if (o.file.empty()) throw UsageError("decode: FILE is required (or --check)");
-  std::shared_ptr<const can::Database> db;
-  std::shared_ptr<const can::CanopenBus> bus;
-  if (!o.dbc_path.empty()) {
-    db = std::make_shared<const can::Database>(can::load_dbc_file(o.dbc_path));
-  } else {
-    const machine::MachineSetup setup = machine::load_setup(o.machine_path);
-    print_warnings(setup.warnings, io.err);
-    db = setup.dbc;
-    bus = setup.canopen;
-  }
+  const DecodeSetup d = load_decode_setup(o);
+  print_warnings(d.notices, io.err);
+  const std::shared_ptr<const can::Database>& db = d.db;
+  const std::shared_ptr<const can::CanopenBus>& bus = d.bus;
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), false);
   std::string out;

@@ -2,6 +2,7 @@
 /// `toolpose decode FILE [--dbc DBC] [--all]` — one JSON object per decoded frame.
 /// `toolpose decode --check [--dbc DBC | --machine FILE]` — what the DBC holds and its warnings.
 
+#include <optional>
 #include <string>
 
 #include <CLI/App.hpp>
@@ -16,6 +17,8 @@ struct DecodeOptions {
   std::string file;
   std::string dbc_path;
   std::string machine_path;
+  std::string eds_path;          ///< one drive's EDS/DCF instead of a DBC or machine
+  std::optional<unsigned> node;  ///< that drive's node id (default: a DCF's own, else 1)
   bool all = false;
   bool check = false;
 };

@@ -345,6 +345,23 @@ unsigned Tpdo::bits() const {
   return n;
 }
 
+namespace {
+
+// Sub 0 of a mapping record: the number of mapped objects. Written without a value (node-canopen
+// writes "Max sub-index" so, the count following from the sub-objects present), it is the highest
+// sub-index the file has for the record.
+std::int64_t mapping_count(const EdsFile& eds, std::uint16_t map, unsigned node_id) {
+  const EdsSection* sub0 = eds.find_object(map, 0);
+  if (sub0->find("parametervalue") || sub0->find("defaultvalue"))
+    return eds.integer(map, 0, node_id);
+  std::int64_t count = 0;
+  for (unsigned k = 1; k <= 64; ++k)
+    if (eds.find_object(map, static_cast<std::uint8_t>(k))) count = k;
+  return count;
+}
+
+}  // namespace
+
 std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id) {
   std::vector<Tpdo> out;
   for (unsigned n = 0; n < 4; ++n) {
@@ -369,7 +386,7 @@ std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id) {
       p.transmission_type = static_cast<std::uint8_t>(t);
     }
     if (!has_map) require_object(eds, map, 0, "the mapping of a valid TPDO");
-    const std::int64_t count = eds.integer(map, 0, node_id);
+    const std::int64_t count = mapping_count(eds, map, node_id);
     if (count < 0 || count > 64) {
       throw EdsError(eds.source + ": " + section_label(map, 0, true) + ": " +
                      std::to_string(count) + " mapping entries (0–64)");
@@ -414,6 +431,24 @@ std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id) {
     out.push_back(std::move(p));
   }
   return out;
+}
+
+std::optional<CommissionedNode> commissioned_node(const EdsFile& eds) {
+  const auto section = eds.sections.find("devicecomissioning");
+  if (section == eds.sections.end()) return std::nullopt;
+  const EdsEntry* e = section->second.find("nodeid");
+  if (!e || lower(e->value).find("$nodeid") != std::string::npos) return std::nullopt;
+  const std::string where =
+      eds.source + ":" + std::to_string(e->line) + ": [DeviceComissioning] NodeID";
+  std::int64_t id = 0;
+  try {
+    id = eds_number(e->value, 0);
+  } catch (const std::invalid_argument& err) {
+    throw EdsError(where + ": " + err.what());
+  }
+  if (id < 1 || id > 127)
+    throw EdsError(where + " is " + std::to_string(id) + ", not a node id 1-127");
+  return CommissionedNode{static_cast<unsigned>(id), e->line};
 }
 
 std::string canopen_object_name(std::uint16_t index, std::uint8_t sub) {

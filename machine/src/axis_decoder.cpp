@@ -323,20 +323,10 @@ namespace {
 // A DCF commissioned for another node id ([DeviceComissioning] NodeID) is most likely the wrong
 // file for this node.
 void check_commissioned_node(const can::EdsFile& eds, unsigned node_id) {
-  const auto section = eds.sections.find("devicecomissioning");
-  if (section == eds.sections.end()) return;
-  const can::EdsEntry* e = section->second.find("nodeid");
-  if (!e) return;
-  std::int64_t id = 0;
-  try {
-    id = can::eds_number(e->value, node_id);
-  } catch (const std::invalid_argument& err) {
-    throw can::EdsError(eds.source + ":" + std::to_string(e->line) +
-                        ": [DeviceComissioning] NodeID: " + err.what());
-  }
-  if (id != static_cast<std::int64_t>(node_id)) {
-    throw can::EdsError(eds.source + ":" + std::to_string(e->line) +
-                        ": [DeviceComissioning] NodeID is " + std::to_string(id) +
+  const std::optional<can::CommissionedNode> dcf = can::commissioned_node(eds);
+  if (dcf && dcf->id != node_id) {
+    throw can::EdsError(eds.source + ":" + std::to_string(dcf->line) +
+                        ": [DeviceComissioning] NodeID is " + std::to_string(dcf->id) +
                         ", but the machine file uses it for node " + std::to_string(node_id));
   }
 }

@@ -14,3 +14,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME can.dbc_against_canmatrix COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dbc_canmatrix_test.py)
 set_tests_properties(can.dbc_against_canmatrix PROPERTIES
   ENVIRONMENT "TOOLPOSE=$<TARGET_FILE:toolpose>;TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 300)
+# Another CANopen implementation (node-canopen from npm, installed by scripts/install-deps).
+add_test(NAME can.eds_against_node_canopen COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/eds_node_canopen_test.py)
+set_tests_properties(can.eds_against_node_canopen PROPERTIES
+  ENVIRONMENT "TOOLPOSE=$<TARGET_FILE:toolpose>;TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 120)

@@ -1,7 +1,7 @@
 // The EDS/DCF reader (CiA 306) on drive descriptions laid out the way three vendors write them
 // (examples/machines/drives/: a CANeds-style EDS, a commissioning tool's DCF with CRLF and
-// lower-case hex, a configurator's EDS with blanks around '=' and octal numbers), and on broken
-// ones.
+// lower-case hex, a configurator's EDS with blanks around '=' and octal numbers), on one that
+// node-canopen wrote (tests/data/eds/), and on broken ones.
 #include "toolpose/can/eds.hpp"
 
 #include <string>
@@ -111,6 +111,54 @@ TEST(EdsTpdos, ALargeNodeIdShiftsEveryNodeIdExpression) {
   const std::vector<Tpdo> pdos = eds_tpdos(example("x-drive.eds"), 0x7F);
   ASSERT_EQ(pdos.size(), 1u);
   EXPECT_EQ(pdos[0].cob_id, 0x1FFu);
+}
+
+// As node-canopen 6.2 writes a drive (tests/node/eds_oracle.js): decimal values, lower-case hex in
+// section names ([1a00sub1]) and each mapping's sub 0 "Max sub-index" without a value.
+TEST(EdsTpdos, AFileNodeCanopenWrote) {
+  const EdsFile eds =
+      load_eds_file(std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/eds/node-canopen-servo.eds");
+  ASSERT_EQ(eds.find_object(0x1A00, 0)->find("defaultvalue"), nullptr);
+  const std::vector<Tpdo> pdos = eds_tpdos(eds, 5);  // fixed COB-IDs: the node id changes none
+  ASSERT_EQ(pdos.size(), 2u);
+  EXPECT_EQ(pdos[0].cob_id, 0x181u);
+  ASSERT_EQ(pdos[0].mapping.size(), 2u);  // sub 0 without a value: the sub-objects present
+  EXPECT_EQ(pdos[0].mapping[0].index, 0x6064);
+  EXPECT_EQ(pdos[0].mapping[1].index, 0x6041);
+  EXPECT_EQ(pdos[1].cob_id, 0x281u);
+  ASSERT_EQ(pdos[1].mapping.size(), 3u);
+  EXPECT_EQ(pdos[1].mapping[2].index, 0x6077);
+  EXPECT_EQ(pdos[1].mapping[2].data_type, 0x0003);  // INTEGER16
+  EXPECT_EQ(pdos[1].bits(), 56u);
+}
+
+TEST(EdsTpdos, AMappingCountWithoutValueIsTheHighestSubObject) {
+  const std::vector<Tpdo> pdos = eds_tpdos(
+      parse_eds("[1800sub1]\nDefaultValue=0x181\n[1a00sub0]\nParameterName=Max sub-index\n"
+                "[1a00sub1]\nDefaultValue=0x60640020\n[1a00sub2]\nDefaultValue=0x00050008\n"
+                "[6064]\nDataType=0x0004\n",
+                "drive.eds"),
+      1);
+  ASSERT_EQ(pdos.size(), 1u);
+  ASSERT_EQ(pdos[0].mapping.size(), 2u);
+  EXPECT_TRUE(pdos[0].mapping[1].dummy);
+}
+
+TEST(EdsFile, TheCommissionedNodeOfADcf) {
+  EXPECT_EQ(commissioned_node(example("x-drive.eds")), std::nullopt);  // an EDS
+  const auto y = commissioned_node(example("y-drive.dcf"));
+  ASSERT_TRUE(y);
+  EXPECT_EQ(y->id, 2u);
+  EXPECT_GT(y->line, 0u);
+  EXPECT_EQ(commissioned_node(parse_eds("[DeviceComissioning]\nNodeID=$NODEID\n", "t.dcf")),
+            std::nullopt);  // a template
+  EXPECT_EQ(commissioned_node(parse_eds("[DeviceComissioning]\nNodeID=0x10\n", "t.dcf"))->id, 16u);
+  try {
+    commissioned_node(parse_eds("[DeviceComissioning]\nNodeID=200\n", "t.dcf"));
+    ADD_FAILURE() << "NodeID 200 accepted";
+  } catch (const EdsError& e) {
+    EXPECT_STREQ(e.what(), "t.dcf:2: [DeviceComissioning] NodeID is 200, not a node id 1-127");
+  }
 }
 
 constexpr std::string_view kComm =

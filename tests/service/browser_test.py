@@ -16,8 +16,6 @@ CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = os.environ.get("TOOLPOSE_ARTIFACTS", os.path.join(tempfile.gettempdir(), "toolpose-artifacts"))
 
 
-
-
 class Browser:
     """Headless Chromium driven over the DevTools protocol, on one page."""
 
@@ -68,6 +66,8 @@ class Browser:
         print(f"screenshot: {path}")
 
     def close(self):
+        if self.tools is not None:
+            self.tools.close()
         self.process.terminate()
         try:
             self.process.wait(timeout=10)

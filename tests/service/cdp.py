@@ -78,3 +78,6 @@ class DevTools:
     def evaluate(self, expression):
         r = self.call("Runtime.evaluate", expression=expression, returnByValue=True, awaitPromise=True)
         return r["result"].get("value")
+
+    def close(self):
+        self.sock.close()

@@ -104,11 +104,26 @@ class EndToEnd(unittest.TestCase):
         vcan()
         log = os.path.join(TMP, "circle.log")
         sh(TOOLPOSE, "sim", "circle", "--rate", "100", "--duration", "2", "--out", log)
-        expected = replay_jsonl(log)
+        with open(log) as f:
+            sent = [l.split()[2] for l in f]
         svc = Service("--can", "vcan0")
         try:
             self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
-            sh("canplayer", "vcan0=can0", "-I", log, timeout=60)
+            # can-utils' candump records what the bus carried, with the kernel's receive times:
+            # the service saw those frames at those times, so its poses are the replay of that
+            # capture (canplayer's pacing in a loaded guest may stretch a gap past a burst
+            # boundary or the cycle timeout, so the original file's timing is not the oracle).
+            capture = os.path.join(TMP, "circle-captured.log")
+            with open(capture, "w") as out:
+                dump = subprocess.Popen(["candump", "-L", "-n", str(len(sent)), "-T", "30000", "vcan0"],
+                                        stdout=out, stderr=subprocess.PIPE, text=True)
+                time.sleep(0.5)  # candump has bound its socket
+                sh("canplayer", "vcan0=can0", "-I", log, timeout=60)
+                dump.wait(timeout=40)
+            with open(capture) as f:
+                captured = [l.split()[2] for l in f]
+            self.assertEqual(captured, sent)  # every frame went over the bus, in order
+            expected = replay_jsonl(capture)
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= len(expected)))
             status, pose = svc.json("/api/v1/pose")
             geometry = ["sequence", "position", "rotation_matrix", "quaternion", "euler", "axis_angle", "tool_axis"]

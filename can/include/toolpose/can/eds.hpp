@@ -142,6 +142,15 @@ PdoEntry pdo_entry(std::uint32_t value);
 /// basic one, a length that does not match the type.
 std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id);
 
+/// The node id a DCF was commissioned for ([DeviceComissioning] NodeID) and the line saying it.
+struct CommissionedNode {
+  unsigned id = 1;
+  unsigned line = 0;
+};
+/// Nullopt for a file without one (an EDS) or one written as `$NODEID` (a template). Throws
+/// EdsError naming the line when the value is not a node id 1–127.
+std::optional<CommissionedNode> commissioned_node(const EdsFile& eds);
+
 /// The object name used at the interface: "0x6064" for sub 0, "0x2000sub1" otherwise (the
 /// sub-index in hex, as in EDS section names: "0x2000subA" is sub 10).
 std::string canopen_object_name(std::uint16_t index, std::uint8_t sub);
