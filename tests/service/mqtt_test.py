@@ -248,6 +248,13 @@ class Publishing(unittest.TestCase):
                 self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > 50000, timeout=30))
                 self.assertEqual(svc.json("/healthz")[1]["mqtt"]["state"], "connected")
                 self.assertGreater(metric(svc, "toolpose_mqtt_messages_published_total"), 1000)
+                # The publisher's thread alone yields to the data path: nice +10, the others 0.
+                nice = []
+                for tid in os.listdir(f"/proc/{svc.proc.pid}/task"):
+                    with open(f"/proc/{svc.proc.pid}/task/{tid}/stat") as f:
+                        nice.append(int(f.read().rsplit(")", 1)[1].split()[16]))
+                self.assertEqual(nice.count(10), 1, nice)
+                self.assertEqual(nice.count(0), len(nice) - 1, nice)
             finally:
                 self.assertEqual(svc.stop(), 0)
         finally:
