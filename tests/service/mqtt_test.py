@@ -247,7 +247,10 @@ class Publishing(unittest.TestCase):
             try:
                 self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > 50000, timeout=30))
                 self.assertEqual(svc.json("/healthz")[1]["mqtt"]["state"], "connected")
-                self.assertGreater(metric(svc, "toolpose_mqtt_messages_published_total"), 1000)
+                # The publisher goes on (at its lower priority it may trail a full-speed replay
+                # on a loaded machine, so it is given time rather than a share of the poses).
+                self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_mqtt_messages_published_total") > 1000,
+                                             timeout=30))
                 # The publisher's thread alone yields to the data path: nice +10, the others 0.
                 nice = []
                 for tid in os.listdir(f"/proc/{svc.proc.pid}/task"):
