@@ -14,7 +14,6 @@
 #include <poll.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include "toolpose/can/time_format.hpp"
@@ -350,11 +349,6 @@ struct MqttPublisher::Impl {
   }
 
   void run() {
-    // The publisher yields the CPU to the data path: at a lower priority (nice +10 for this
-    // thread alone) it is preempted when a frame comes, and under load it drops poses (counted)
-    // instead of delaying them (docs/interface.md, "MQTT").
-    if (setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10) != 0)
-      spdlog::debug("MQTT: publisher priority not lowered: {}", std::strerror(errno));
     while (!stopping.load()) {
       const auto now = Clock::now();
       if (!connected_socket && now >= retry_at) connect();

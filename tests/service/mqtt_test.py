@@ -247,17 +247,10 @@ class Publishing(unittest.TestCase):
             try:
                 self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > 50000, timeout=30))
                 self.assertEqual(svc.json("/healthz")[1]["mqtt"]["state"], "connected")
-                # The publisher goes on (at its lower priority it may trail a full-speed replay
-                # on a loaded machine, so it is given time rather than a share of the poses).
+                # The publisher goes on (on a loaded machine it may trail a full-speed replay, so
+                # it is given time rather than a share of the poses).
                 self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_mqtt_messages_published_total") > 1000,
                                              timeout=30))
-                # The publisher's thread alone yields to the data path: nice +10, the others 0.
-                nice = []
-                for tid in os.listdir(f"/proc/{svc.proc.pid}/task"):
-                    with open(f"/proc/{svc.proc.pid}/task/{tid}/stat") as f:
-                        nice.append(int(f.read().rsplit(")", 1)[1].split()[16]))
-                self.assertEqual(nice.count(10), 1, nice)
-                self.assertEqual(nice.count(0), len(nice) - 1, nice)
             finally:
                 self.assertEqual(svc.stop(), 0)
         finally:
