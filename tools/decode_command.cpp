@@ -183,15 +183,9 @@ DecodeSetup load_decode_setup(const DecodeOptions& o) {
   if (sources > 1) throw UsageError("decode: give one of --dbc, --machine and --eds");
   if (!o.eds_path.empty()) {
     const can::EdsFile eds = can::load_eds_file(o.eds_path);
-    const std::optional<can::CommissionedNode> dcf = can::commissioned_node(eds);
-    if (dcf && o.node && *o.node != dcf->id) {
-      throw can::EdsError(eds.source + ":" + std::to_string(dcf->line) +
-                          ": [DeviceComissioning] NodeID is " + std::to_string(dcf->id) +
-                          ", but --node is " + std::to_string(*o.node));
-    }
     can::CanopenBus bus;
     can::CanopenNode node;
-    node.id = o.node ? *o.node : dcf ? dcf->id : 1;
+    node.id = can::eds_node_id(eds, o.node, "--node is");
     node.eds = node.eds_path = o.eds_path;
     node.tpdos = can::eds_tpdos(eds, node.id);
     bus.nodes.push_back(std::move(node));

@@ -451,6 +451,16 @@ std::optional<CommissionedNode> commissioned_node(const EdsFile& eds) {
   return CommissionedNode{static_cast<unsigned>(id), e->line};
 }
 
+unsigned eds_node_id(const EdsFile& eds, std::optional<unsigned> given, std::string_view given_as) {
+  const std::optional<CommissionedNode> dcf = commissioned_node(eds);
+  if (dcf && given && *given != dcf->id) {
+    throw EdsError(eds.source + ":" + std::to_string(dcf->line) +
+                   ": [DeviceComissioning] NodeID is " + std::to_string(dcf->id) + ", but " +
+                   std::string(given_as) + " " + std::to_string(*given));
+  }
+  return given ? *given : dcf ? dcf->id : 1;
+}
+
 std::string canopen_object_name(std::uint16_t index, std::uint8_t sub) {
   char buf[16];
   if (sub == 0) {

@@ -318,21 +318,6 @@ std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup) {
   return std::make_shared<const AxisDecoder>(*setup.machine, *setup.dbc);
 }
 
-namespace {
-
-// A DCF commissioned for another node id ([DeviceComissioning] NodeID) is most likely the wrong
-// file for this node.
-void check_commissioned_node(const can::EdsFile& eds, unsigned node_id) {
-  const std::optional<can::CommissionedNode> dcf = can::commissioned_node(eds);
-  if (dcf && dcf->id != node_id) {
-    throw can::EdsError(eds.source + ":" + std::to_string(dcf->line) +
-                        ": [DeviceComissioning] NodeID is " + std::to_string(dcf->id) +
-                        ", but the machine file uses it for node " + std::to_string(node_id));
-  }
-}
-
-}  // namespace
-
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override) {
   MachineSetup s;
   if (machine_path.empty()) {
@@ -351,8 +336,8 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
     for (can::CanopenNode& node : bus->nodes) {
       if (node.eds_path.empty()) continue;
       const can::EdsFile eds = can::load_eds_file(node.eds_path);
-      check_commissioned_node(eds, node.id);
-      node.tpdos = can::eds_tpdos(eds, node.id);
+      node.tpdos =
+          can::eds_tpdos(eds, can::eds_node_id(eds, node.id, "the machine file uses it for node"));
     }
     try {
       s.dbc = std::make_shared<const can::Database>(can::pdo_database(*bus));

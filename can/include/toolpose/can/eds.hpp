@@ -151,6 +151,11 @@ struct CommissionedNode {
 /// EdsError naming the line when the value is not a node id 1–127.
 std::optional<CommissionedNode> commissioned_node(const EdsFile& eds);
 
+/// The node id to read `eds` for: `given` when there is one, else a DCF's commissioned node, else
+/// 1. A `given` id that contradicts the DCF's is most likely the wrong file: EdsError "FILE:LINE:
+/// [DeviceComissioning] NodeID is 2, but <given_as> 3".
+unsigned eds_node_id(const EdsFile& eds, std::optional<unsigned> given, std::string_view given_as);
+
 /// The object name used at the interface: "0x6064" for sub 0, "0x2000sub1" otherwise (the
 /// sub-index in hex, as in EDS section names: "0x2000subA" is sub 10).
 std::string canopen_object_name(std::uint16_t index, std::uint8_t sub);
