@@ -13,6 +13,7 @@ toolpose_library(machine
   src/pose_assembler.cpp
   src/pose_pipeline.cpp
   src/pose_json.cpp
+  src/rate.cpp
   src/units.cpp
   src/urdf.cpp
 )

@@ -5,6 +5,7 @@ toolpose_library(service
   src/api.cpp
   src/routes.cpp
   src/app.cpp
+  src/cli.cpp
   src/data_path.cpp
   src/history.cpp
   src/metrics.cpp

@@ -12,10 +12,6 @@
 
 namespace toolpose::tools {
 
-/// " (did you mean 'replay'?)" when one of the comma-separated `names` is within two edits of
-/// `word`, else "".
-std::string closest_word(std::string_view word, std::string_view names);
-
 /// Writes a loaded setup's warnings to stderr, `toolpose: warning: ...` each.
 void print_warnings(const std::vector<std::string>& warnings, std::ostream& err);
 

@@ -27,7 +27,7 @@ class MalformedReport {
   /// Reports one malformed line; throws StrictError under --strict.
   void report(std::uint64_t line, std::string_view reason);
   /// Writes the count of lines not shown, and how many lines were skipped or malformed when
-  /// there are more than kFew of them.
+  /// there are more than kFew of them; `FILE: empty` for an input without a single line.
   void finish(const can::LineCounts& counts);
 
   static constexpr std::uint64_t kShown = 20;

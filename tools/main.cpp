@@ -10,6 +10,8 @@
 #include "mtconnect_command.hpp"
 #include "replay_command.hpp"
 #include "sim_command.hpp"
+#include "toolpose/machine/names.hpp"
+#include "toolpose/service/cli.hpp"
 #include "toolpose/version.hpp"
 
 int main(int argc, char** argv) {
@@ -45,6 +47,8 @@ int main(int argc, char** argv) {
       "mtconnect-devices", "The MTConnect device document for toolposed's SHDR adapter");
   add_mtconnect_options(*mtconnect_cmd, mtconnect);
 
+  toolpose::service::cli::one_value_per_occurrence(app);
+
   // An unknown command is named, with the list and the closest one (CLI11 alone would say only
   // that a subcommand is required).
   if (argc > 1 && argv[1][0] != '-') {
@@ -55,8 +59,9 @@ int main(int argc, char** argv) {
       known = known || sub->get_name() == argv[1];
     }
     if (!known) {
-      std::cerr << "toolpose: unknown command '" << argv[1] << "'" << closest_word(argv[1], names)
-                << " (commands: " << names << ")\nRun with --help for more information.\n";
+      std::cerr << "toolpose: unknown command '" << argv[1] << "'"
+                << toolpose::machine::closest_word(argv[1], names) << " (commands: " << names
+                << ")\nRun with --help for more information.\n";
       return static_cast<int>(Exit::usage);
     }
   }
@@ -69,8 +74,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);  // prints the message and a hint to --help
-    return static_cast<int>(Exit::usage);
+    return toolpose::service::cli::report_usage_error(app, e, "toolpose", std::cerr);
   }
 
   const Io io{std::cout, std::cerr};

@@ -176,6 +176,11 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     pipeline.finish(on_pose);
   }
   if (show_progress) io.err << "\r\033[K" << std::flush;
+  // A run that ends without a pose says which axes it waited for (docs/interface.md).
+  if (const std::string unheard = pipeline.unheard_axes();
+      !unheard.empty() && file.counts().lines > 0) {
+    io.err << file.reader().name() << ": " << unheard << '\n';
+  }
 
   if (format == Format::summary) {
     const can::LineCounts& lc = file.counts();

@@ -3,6 +3,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -16,6 +17,7 @@
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose.hpp"
+#include "toolpose/machine/pose_json.hpp"
 
 namespace toolpose::tools {
 
@@ -72,6 +74,13 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
       ->capture_default_str();
   cmd.add_option("--tilt", p.tilt_deg, "five-axis: B swings between −tilt and +tilt (deg)")
       ->capture_default_str();
+  // Which program parameters were given, to refuse those the program does not take.
+  for (const char* name :
+       {"--distance", "--length", "--radius", "--center-x", "--center-y", "--holes", "--start-x",
+        "--depth-x", "--offset-y", "--rpm", "--x", "--feed", "--helix-radius", "--helix-z-start",
+        "--helix-z-end", "--tilt"}) {
+    cmd.get_option(name)->each([&o, name](const std::string&) { o.given_params.push_back(name); });
+  }
   cmd.add_option("--fault", o.faults,
                  "CANopen machines, AXIS@SECONDS: that axis's drive sends an EMCY (0x7305) and "
                  "goes to fault at that time (repeatable)");
@@ -99,9 +108,48 @@ struct Message {
 
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
-// "X@1.5" → per node of the axis X, the time (ns after the start) of the event.
+// The parameters each program takes (their options), as the help lists them.
+const char* program_params(SimProgram p) {
+  switch (p) {
+    case SimProgram::flat:
+      return "--distance, --length";
+    case SimProgram::circle:
+      return "--radius, --center-x, --center-y";
+    case SimProgram::radial_drill:
+      return "--holes, --start-x, --depth-x";
+    case SimProgram::y_drill:
+      return "--holes, --start-x, --depth-x, --offset-y";
+    case SimProgram::turn:
+      return "--rpm, --x, --feed";
+    case SimProgram::five_axis:
+      return "--rpm, --helix-radius, --helix-z-start, --helix-z-end, --tilt";
+    case SimProgram::sweep:
+      break;
+  }
+  return "";
+}
+
+void check_params(SimProgram program, const SimOptions& o) {
+  const std::string takes = program_params(program);
+  for (const std::string& given : o.given_params) {
+    bool taken = false;
+    for (std::size_t at = takes.find(given); at != std::string::npos;
+         at = takes.find(given, at + 1)) {
+      const std::size_t end = at + given.size();
+      taken = taken || end == takes.size() || takes[end] == ',';
+    }
+    if (!taken) {
+      throw UsageError(given + ": not a parameter of " + o.program + " (" + o.program + " takes " +
+                       (takes.empty() ? std::string("none") : takes) + ")");
+    }
+  }
+}
+
+// "X@1.5" → per node of the axis X, the time (ns after the start) of the event; refused past the
+// program's end (`duration_s`), where it could not happen.
 void parse_node_events(const std::vector<std::string>& specs, const char* option,
-                       const machine::MachineSetup& setup, std::vector<std::int64_t>& at_ns) {
+                       const machine::MachineSetup& setup, double duration_s,
+                       std::vector<std::int64_t>& at_ns) {
   for (const std::string& spec : specs) {
     const auto sign = spec.rfind('@');
     if (!setup.canopen) {
@@ -120,6 +168,12 @@ void parse_node_events(const std::vector<std::string>& specs, const char* option
     }
     if (!(seconds >= 0) || seconds > 1e7) {
       throw UsageError(std::string(option) + ": expected AXIS@SECONDS, got '" + spec + "'");
+    }
+    if (seconds > duration_s) {
+      char end[32];
+      std::snprintf(end, sizeof end, "%g", duration_s);
+      throw UsageError(std::string(option) + ": " + spec + " is after the end of the program (" +
+                       end + " s: give a time up to --duration)");
     }
     const auto mapping =
         std::find_if(setup.machine->axes.begin(), setup.machine->axes.end(),
@@ -231,10 +285,12 @@ class TipControl {
   std::vector<double> zero_;
 };
 
-void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup,
-                         const std::function<void(const can::CanFrame&)>& on_frame) {
+std::vector<std::string> generate_sim_frames(
+    const SimOptions& o, const machine::MachineSetup& setup,
+    const std::function<void(const can::CanFrame&)>& on_frame) {
   const auto program = parse_sim_program(o.program);
   if (!program) throw UsageError("unknown program '" + o.program + "'");
+  check_params(*program, o);
   if (!(o.rate_hz > 0) || o.rate_hz > 1e6) throw UsageError("--rate: must be in (0, 1000000]");
   if (!(o.duration_s >= 0) || o.duration_s > 1e7) throw UsageError("--duration: must be ≥ 0");
   if (o.params.holes < 1) throw UsageError("--holes: must be at least 1");
@@ -284,8 +340,8 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
   const can::CanopenBus* bus = setup.canopen.get();
   std::vector<std::int64_t> fault_ns(bus ? bus->nodes.size() : 0, kNever);
   std::vector<std::int64_t> silence_ns = fault_ns;
-  parse_node_events(o.faults, "--fault", setup, fault_ns);
-  parse_node_events(o.silences, "--silence", setup, silence_ns);
+  parse_node_events(o.faults, "--fault", setup, o.duration_s, fault_ns);
+  parse_node_events(o.silences, "--silence", setup, o.duration_s, silence_ns);
   if (bus) {
     // Every synchronous TPDO goes on the bus, those without an axis too (the statusword).
     for (const can::Message& pdo : setup.dbc->messages) {
@@ -380,9 +436,14 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
     }
     on_frame(protocol(0x000, start_ns - 1'000'000, {0x01, 0x00}));
   }
+  std::vector<std::int64_t> outside(m.values.size(), 0);  // cycles outside each joint's limits
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
     program_values(t, previous_c, values);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const auto& lim = m.values[i].limits;
+      if (lim && (values[i] < lim->lower - 1e-9 || values[i] > lim->upper + 1e-9)) ++outside[i];
+    }
     if (have_rates) {
       constexpr double h = 1e-6;
       program_values(t + h, values[c >= 0 ? c : 0], ahead);
@@ -453,6 +514,20 @@ void generate_sim_frames(const SimOptions& o, const machine::MachineSetup& setup
     }
   }
   emit_until(kNever);
+  std::vector<std::string> warnings;
+  for (std::size_t i = 0; i < outside.size(); ++i) {
+    if (outside[i] == 0) continue;
+    const machine::Limits& lim = *m.values[i].limits;
+    std::string w = o.program + ": " + std::to_string(outside[i]) + " of " +
+                    std::to_string(cycles) + " cycles put " + m.values[i].name +
+                    " outside its limits [";
+    machine::append_number(w, lim.lower);
+    w += ", ";
+    machine::append_number(w, lim.upper);
+    w += "] " + m.values[i].unit + " (the poses are marked invalid)";
+    warnings.push_back(std::move(w));
+  }
+  return warnings;
 }
 
 Exit run_sim(const SimOptions& o, const Io& io) {
@@ -471,7 +546,7 @@ Exit run_sim(const SimOptions& o, const Io& io) {
     }
     std::string buf;
     std::array<char, can::kMaxLogLineLength> line;
-    generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
+    const auto warnings = generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
       buf.append(line.data(), can::format_log_line(f, line));
       if (buf.size() > (1u << 20)) {
         out->write(buf.data(), static_cast<std::streamsize>(buf.size()));
@@ -481,17 +556,19 @@ Exit run_sim(const SimOptions& o, const Io& io) {
     out->write(buf.data(), static_cast<std::streamsize>(buf.size()));
     out->flush();
     if (!*out) throw machine::InputFileError(o.out_path + ": write error");
+    print_warnings(warnings, io.err);
     return Exit::success;
   }
   // Live: frames at real time, paced by their own timestamps.
   can::SocketCanWriter writer(o.can_interface);
   std::int64_t first = -1;
   const auto t0 = std::chrono::steady_clock::now();
-  generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
+  const auto warnings = generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
     if (first < 0) first = f.timestamp_ns;
     std::this_thread::sleep_until(t0 + std::chrono::nanoseconds(f.timestamp_ns - first));
     writer.send(f);
   });
+  print_warnings(warnings, io.err);
   return Exit::success;
 }
 

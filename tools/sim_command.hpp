@@ -34,14 +34,20 @@ struct SimOptions {
   /// CANopen machines: "AXIS@SECONDS" — that axis's drive falls silent (no heartbeat, no PDOs),
   /// as a node that lost power or went bus-off.
   std::vector<std::string> silences;
+  /// The program parameters given on the command line (`--radius`, ...), in order: a parameter
+  /// the program does not take is a usage error.
+  std::vector<std::string> given_params;
 };
 
 void add_sim_options(CLI::App& cmd, SimOptions& options);
 
 /// Generates the program's frames in time order (pure: no clock, no IO). Throws UsageError for
-/// options that make no program, machine::InputFileError for a machine sim cannot drive.
-void generate_sim_frames(const SimOptions& options, const machine::MachineSetup& setup,
-                         const std::function<void(const can::CanFrame&)>& on_frame);
+/// options that make no program (a parameter of another program, a fault or silence after the
+/// end), machine::InputFileError for a machine sim cannot drive. Returns warnings for the user:
+/// one per joint the program drives outside its limits, with the count of cycles.
+std::vector<std::string> generate_sim_frames(
+    const SimOptions& options, const machine::MachineSetup& setup,
+    const std::function<void(const can::CanFrame&)>& on_frame);
 
 Exit run_sim(const SimOptions& options, const Io& io);
 

@@ -352,7 +352,15 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
   } else if (path.empty()) {
     throw InputFileError(s.machine->source + ": can: missing: no can.dbc names the DBC file");
   } else {
-    s.dbc = std::make_shared<const can::Database>(can::load_dbc_file(path));
+    try {
+      s.dbc = std::make_shared<const can::Database>(can::load_dbc_file(path));
+    } catch (const can::DbcError& e) {
+      // A DBC the machine file names but that is not there: name the machine file and key too.
+      if (!dbc_override.empty() ||
+          std::string_view(e.what()).find(": cannot open DBC file") == std::string_view::npos)
+        throw;
+      throw InputFileError(s.machine->source + ": can.dbc: " + e.what());
+    }
     s.dbc_name = path;
   }
   s.decoder = std::make_shared<const AxisDecoder>(*s.machine, *s.dbc);

@@ -48,9 +48,11 @@ can::CanopenKind DriveMonitor::on_frame(const can::CanFrame& frame) {
   const can::CanopenFrame c = can::classify_canopen(frame, bus_.sync_cob_id);
   const auto payload = frame.payload();
   const int node = c.node ? index_of(c.node) : -1;
+  last_read_ = false;
   switch (c.kind) {
     case can::CanopenKind::sync:
       ++counters_.sync_frames;
+      last_read_ = true;
       break;
     case can::CanopenKind::heartbeat: {
       ++counters_.heartbeat_frames;
@@ -59,6 +61,7 @@ can::CanopenKind DriveMonitor::on_frame(const can::CanFrame& frame) {
         break;
       }
       if (node < 0) break;
+      last_read_ = true;
       DriveSample& d = nodes_[static_cast<std::size_t>(node)];
       d.nmt = can::nmt_state_of(payload[0]);
       d.heartbeat_ns = frame.timestamp_ns;
@@ -77,6 +80,7 @@ can::CanopenKind DriveMonitor::on_frame(const can::CanFrame& frame) {
         break;
       }
       if (node < 0) break;
+      last_read_ = true;
       ++emcy_counts_[static_cast<std::size_t>(node)];
       DriveSample& d = nodes_[static_cast<std::size_t>(node)];
       d.emcy_active = e->code != 0x0000;  // 0x0000: error reset / no error
@@ -95,6 +99,7 @@ can::CanopenKind DriveMonitor::on_frame(const can::CanFrame& frame) {
       // The command says what the master wants; the node's own heartbeat says what it is. Until
       // that heartbeat comes, the commanded state is the best knowledge (a stopped node stops
       // sending PDOs at once).
+      last_read_ = true;
       for (std::size_t k = 0; k < nodes_.size(); ++k) {
         if (cmd->node == 0 || bus_.nodes[k].id == cmd->node) nodes_[k].nmt = cmd->resulting_state();
       }
@@ -111,6 +116,7 @@ can::CanopenKind DriveMonitor::on_frame(const can::CanFrame& frame) {
           DriveSample& d = nodes_[s.node];
           d.statusword = static_cast<std::uint16_t>(v.raw);
           d.has_statusword = true;
+          last_read_ = true;
         }
       }
       break;

@@ -310,8 +310,23 @@ void take_file_joints(const Reader& r, const json& doc, Machine& m) {
 Machine parse_machine(std::string_view text, const std::string& source_name,
                       const std::filesystem::path& base_dir) {
   const Reader r(source_name);
-  const json doc = parse_json_text(text, source_name);
+  json doc;
+  try {
+    doc = parse_json_text(text, source_name);
+  } catch (const InputFileError& e) {
+    // A DBC (or other text) given where a machine file goes: say what was expected.
+    const std::size_t start = std::min(text.find_first_not_of(" \t\r\n"), text.size());
+    const bool dbc =
+        text.find("BO_ ") != std::string_view::npos || text.substr(start, 7) == "VERSION";
+    if (!dbc) throw;
+    throw InputFileError(std::string(e.what()) +
+                         " (this looks like a DBC file: --machine takes a machine file (JSON), "
+                         "--dbc takes DBC files)");
+  }
   r.expect_object(doc, "");
+  // What GET /api/v1/machine adds to the file: a saved copy loads, the layout read from the DBC
+  // as always (docs/interface.md, "HTTP API").
+  doc.erase("can_layout");
   const bool from_urdf = doc.is_object() && doc.contains("urdf");
   if (from_urdf) {  // docs/interface.md, "URDF": the joints are the URDF's
     r.only_keys(doc, "",

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -123,6 +124,24 @@ void PosePipeline::capture(const FormedPose& formed) {
 void PosePipeline::solve() {
   solver_.solve(values_, info_.rates, options_.euler_order, pose_);
   pose_solved_ = true;
+}
+
+std::string PosePipeline::unheard_axes() const {
+  if (assembler_.all_seen()) return {};
+  std::string out = "no pose: never heard ";
+  bool first = true;
+  const auto& bound = decoder_.bound();
+  for (std::size_t k = 0; k < bound.size() && k < setup_.machine->values.size(); ++k) {
+    if (assembler_.seen(k)) continue;
+    if (!first) out += ", ";
+    first = false;
+    char id[16];
+    const can::Message& m = *bound[k].message;
+    std::snprintf(id, sizeof id, m.extended ? "0x%08X" : "0x%03X", m.id);
+    out += setup_.machine->values[k].name + " (id " + id + ", signal " + m.name + "." +
+           bound[k].signal->name + ")";
+  }
+  return out;
 }
 
 const Pose* PosePipeline::last_pose() {

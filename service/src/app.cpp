@@ -14,6 +14,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 
+#include "toolpose/can/candump.hpp"
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/data_path.hpp"
@@ -41,6 +42,28 @@ void raise_file_limit() {
   }
 }
 
+// --demo plays the default machine's recording: another machine is refused when that recording
+// never carries some of its axes, naming them (rather than serving no_pose for ever).
+std::string demo_mismatch(const machine::MachineSetup& setup,
+                          const machine::PipelineOptions& options) {
+  machine::PosePipeline pipeline(setup, options);
+  std::string_view text = embedded::demo_recording;
+  can::CanFrame frame;
+  while (!text.empty()) {
+    const std::size_t nl = text.find('\n');
+    if (can::parse_candump_line(text.substr(0, nl), frame).kind == can::LineKind::frame)
+      pipeline.on_frame(frame);
+    text = nl == std::string_view::npos ? std::string_view() : text.substr(nl + 1);
+  }
+  const std::string unheard = pipeline.unheard_axes();
+  if (unheard.empty()) return {};
+  return "--demo plays examples/recordings/circle.log, a recording of the default machine "
+         "mill-turn-xyc (X, Y, C at 0x181-0x183); for machine '" +
+         setup.machine->name + "' it forms " + unheard.substr(0, unheard.find(':')) + " (" +
+         unheard.substr(unheard.find(':') + 2) +
+         "): give --replay FILE with a recording of this machine (toolpose sim makes one)";
+}
+
 }  // namespace
 
 int run_service(const ServiceOptions& o) {
@@ -66,6 +89,12 @@ int run_service(const ServiceOptions& o) {
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
     pipeline_options = machine::resolve_pipeline_options(setup, pipeline_options);
+    if (o.demo && !o.machine_path.empty()) {
+      if (const std::string why = demo_mismatch(setup, pipeline_options); !why.empty()) {
+        std::cerr << "toolposed: " << why << '\n';
+        return 2;
+      }
+    }
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;

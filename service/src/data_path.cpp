@@ -65,6 +65,27 @@ void DataPath::publish_counts() {
   if (const machine::DriveMonitor* drives = pipeline_.drives()) telemetry_.update_drives(*drives);
   if (pipeline_.counters().sync_frames > 0)
     telemetry_.update_sync(pipeline_.counters().sync_frames, pipeline_.assembler().sync_counts());
+  if (seen_axes_ != 0) note_unheard_axes(false);
+}
+
+void DataPath::note_unheard_axes(bool at_end) {
+  const machine::PoseAssembler& a = pipeline_.assembler();
+  if (a.all_seen()) {
+    if (seen_axes_ != 0) telemetry_.set_unheard_axes({});
+    seen_axes_ = 0;  // never again: the data path stays free of this once a pose can form
+    return;
+  }
+  if (first_frame_steady_ns_ == 0) first_frame_steady_ns_ = receipt_steady_ns_;
+  std::size_t seen = 0;
+  for (std::size_t k = 0; k < a.axes().size(); ++k) seen += a.seen(k) ? 1 : 0;
+  if (seen != seen_axes_) telemetry_.set_unheard_axes(pipeline_.unheard_axes());
+  seen_axes_ = seen;
+  // Said in the log once frames have come for 2 s (or the input ended) without a pose.
+  constexpr std::int64_t kPatience_ns = 2'000'000'000;
+  if (!unheard_logged_ && (at_end || receipt_steady_ns_ - first_frame_steady_ns_ > kPatience_ns)) {
+    unheard_logged_ = true;
+    spdlog::warn("{}", pipeline_.unheard_axes());
+  }
 }
 
 void DataPath::on_state(can::SourceState state, std::string_view detail) {
@@ -105,6 +126,7 @@ void DataPath::finish() {
     telemetry_.publish_pose(pose, info);
   });
   publish_counts();
+  if (seen_axes_ != 0) note_unheard_axes(true);
   telemetry_.announce_poses();
 }
 

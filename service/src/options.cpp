@@ -5,6 +5,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "toolpose/service/cli.hpp"
+
 namespace toolpose::service {
 
 bool split_host_port(const std::string& listen, std::string& host, unsigned short& port) {
@@ -42,7 +44,8 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   replay->excludes(demo);
   auto* rate =
       app.add_option("--rate", o.rate, "Replay speed factor (1 real time, 0 as fast as possible)")
-          ->capture_default_str();
+          ->capture_default_str()
+          ->check(cli::rate("as fast as possible"));
   auto* loop = app.add_flag("--loop", o.loop, "Replay the file again and again");
   rate->needs(replay);
   loop->needs(replay);
@@ -61,7 +64,7 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--mqtt-rate-hz", o.mqtt_rate_hz,
                  "Pose messages per second at most, the newest pose wins (0: every pose)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e6))
+      ->check(cli::rate("every pose"))
       ->needs(mqtt);
   app.add_option("--mqtt-qos", o.mqtt_qos, "QoS of the pose messages")
       ->capture_default_str()
@@ -81,7 +84,7 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--shdr-rate-hz", o.shdr_rate_hz,
                  "SHDR value updates per second at most, the newest pose wins (0: every pose)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e6))
+      ->check(cli::rate("every pose"))
       ->needs(shdr);
   app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
                  "uuid of the MTConnect Device (default: toolpose-<machine name>)");
@@ -108,6 +111,7 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
+  cli::one_value_per_occurrence(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -115,22 +119,24 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
+    return cli::report_usage_error(app, e, "toolposed", std::cerr);
   }
   if (o.can_interface.empty() && o.replay_file.empty() && !o.demo) {
     std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help "
                  "for more information.\n";
     return 2;
   }
-  if (!(o.rate >= 0)) {
-    std::cerr << "toolposed: --rate must be ≥ 0\n";
-    return 2;
-  }
   std::string host;
   unsigned short port = 0;
   if (!split_host_port(o.listen, host, port)) {
-    std::cerr << "toolposed: --listen: expected HOST:PORT, got '" << o.listen << "'\n";
+    const std::string p = o.listen.substr(o.listen.rfind(':') + 1);
+    const bool digits = !p.empty() && p.size() < 12 && p.find_first_not_of("0123456789") == p.npos;
+    if (o.listen.find(':') != std::string::npos && digits && std::stoll(p) > 65535) {
+      std::cerr << "toolposed: --listen: port " << p
+                << " is out of range: give 1-65535, or 0 for a free port\n";
+    } else {
+      std::cerr << "toolposed: --listen: expected HOST:PORT, got '" << o.listen << "'\n";
+    }
     return 2;
   }
   return std::nullopt;

@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/machine/rate.hpp"
 #include "toolpose/service/api.hpp"
 
 namespace toolpose::service {
@@ -94,7 +95,7 @@ const std::vector<RouteSpec>& routes() {
        {{"reference", ParamType::frame, ""},
         {"tool", ParamType::frame, ""},
         {"from", ParamType::integer, "from must be a sequence number"},
-        {"max_rate_hz", ParamType::rate, "max_rate_hz must be a number ≥ 0"}}},
+        {"max_rate_hz", ParamType::rate, "every pose"}}},
       {"/healthz", Resource::healthz, {}},
       {"/api/v1/mtconnect/devices", Resource::mtconnect_devices, {}},
       {"/metrics", Resource::metrics, {}},
@@ -180,13 +181,13 @@ Routed route_request(const ApiRequest& request) {
     } else if (spec->type == ParamType::frame) {
       out.strings.emplace_back(spec->name, text);
     } else {
-      char* end = nullptr;
-      const double v = std::strtod(text.c_str(), &end);
-      if (text.empty() || *end != '\0' || !(v >= 0) || v > 1e6) {
-        out.error = error_response(400, "bad_request", std::string(spec->error));
+      const std::optional<double> v = machine::parse_rate(text);
+      if (!v) {
+        out.error =
+            error_response(400, "bad_request", machine::rate_error(spec->name, text, spec->error));
         return out;
       }
-      out.numbers.emplace_back(spec->name, v);
+      out.numbers.emplace_back(spec->name, *v);
     }
   }
   out.route = &*it;

@@ -345,6 +345,14 @@ void Session::on_read(beast::error_code ec) {
     std::optional<std::uint64_t> resume;
     if (auto it = req.find("Last-Event-ID"); it != req.end()) resume = parse_count(sv(it->value()));
     if (auto f = routed.integer("from")) {
+      // Past the next sequence is a pose that is not coming: out_of_range, as on /poses.
+      if (*f > b.last_sequence + 1) {
+        respond(error_response(400, "out_of_range",
+                               "from=" + std::to_string(*f) + " is after the next sequence " +
+                                   std::to_string(b.last_sequence + 1)),
+                req.keep_alive() && !stopping_);
+        return;
+      }
       resume = *f - (*f > 0 ? 1 : 0);  // ?from= is the first to send; Last-Event-ID the last seen
     }
     if (resume) {

@@ -112,9 +112,15 @@ std::vector<AxisSnapshot> Telemetry::axes() const {
   return axes_;
 }
 
+void Telemetry::set_unheard_axes(std::string unheard) {
+  std::lock_guard lock(mu_);
+  unheard_axes_ = std::move(unheard);
+}
+
 std::pair<can::SourceState, std::string> Telemetry::source_state() const {
   std::lock_guard lock(mu_);
-  return {state_, state_detail_};
+  if (unheard_axes_.empty()) return {state_, state_detail_};
+  return {state_, state_detail_ + "; " + unheard_axes_};
 }
 
 std::int64_t Telemetry::source_now_ns(std::int64_t steady_now_ns) const {

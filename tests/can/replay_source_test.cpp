@@ -83,30 +83,79 @@ TEST(ReplaySource, RateFactorAndAsFastAsPossible) {
   EXPECT_EQ(fast.stamps.size(), 4u);
 }
 
-TEST(ReplaySource, LoopingKeepsTimeIncreasing) {
+// Plays `path` looped as fast as possible until `frames` frames came: their times and first bytes.
+struct Looped {
+  std::vector<std::int64_t> stamps;
+  std::vector<int> values;
+  std::uint64_t passes;
+};
+Looped play_looped(const std::string& path, std::size_t frames) {
   FakeClock clock;
   struct StopAfter : Sink {
-    std::atomic<bool>* stop;
+    std::atomic<bool>* stop = nullptr;
+    std::size_t frames = 0;
+    std::vector<int> values;
     void on_frames(std::span<const CanFrame> f) override {
       Sink::on_frames(f);
-      if (stamps.size() >= 10) stop->store(true);
+      for (const CanFrame& x : f) values.push_back(x.data[0]);
+      if (stamps.size() >= frames) stop->store(true);
     }
   } sink;
   sink.clock = &clock;
   std::atomic<bool> stop{false};
   sink.stop = &stop;
+  sink.frames = frames;
   ReplayOptions o;
   o.rate = 0;
   o.loop = true;
   o.batch = 1;
-  ReplaySource src(write_log("loop.log"), o, clock);
+  ReplaySource src(path, o, clock);
   src.run(sink, stop);
-  ASSERT_GE(sink.stamps.size(), 10u);
-  for (std::size_t i = 1; i < sink.stamps.size(); ++i)
-    EXPECT_GT(sink.stamps[i], sink.stamps[i - 1]);
-  // Pass 2 starts one first-gap (10 ms) after pass 1 ended.
-  EXPECT_EQ(sink.stamps[4], 130'040'000'000 + 10'000'000);
-  EXPECT_GE(src.passes(), 2u);
+  return {sink.stamps, sink.values, src.passes()};
+}
+
+std::string write_text(const char* name, const char* text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(ReplaySource, LoopingKeepsTimeIncreasing) {
+  const Looped l = play_looped(write_log("loop.log"), 10);
+  ASSERT_GE(l.stamps.size(), 10u);
+  for (std::size_t i = 1; i < l.stamps.size(); ++i) EXPECT_GT(l.stamps[i], l.stamps[i - 1]);
+  // The first id repeats after 30.04 s, the period; pass 2 starts one period after the last
+  // burst (182, 183, 181 from 100.01 s): at 130.05 s.
+  EXPECT_EQ(l.stamps[4], 130'040'000'000 + 10'000'000);
+  EXPECT_GE(l.passes, 2u);
+}
+
+// A closed program ends where it starts (sim's programs do): looped, its last burst is the next
+// pass's first, so the next pass plays on from its second burst, one period later — the wrap
+// repeats no pose. Another recording plays again whole, its first burst one period after its
+// last.
+TEST(ReplaySource, LoopsOnePeriodOnWithoutRepeatingAClosedProgramsEnd) {
+  const Looped closed = play_looped(write_text("closed.log",
+                                               "(1.000000) can0 181#00\n(1.000100) can0 182#00\n"
+                                               "(1.005000) can0 181#01\n(1.005100) can0 182#01\n"
+                                               "(1.010000) can0 181#00\n(1.010100) can0 182#00\n"),
+                                    14);
+  ASSERT_GE(closed.stamps.size(), 14u);
+  for (std::size_t i = 0; i < 14; ++i) {
+    const auto burst = static_cast<std::int64_t>(i / 2);
+    EXPECT_EQ(closed.stamps[i],
+              1'000'000'000 + burst * 5'000'000 + static_cast<std::int64_t>(i % 2) * 100'000)
+        << i;
+    EXPECT_EQ(closed.values[i], burst % 2) << i;  // 0, 1, 0, 1, ...: no burst twice in a row
+  }
+  const Looped open = play_looped(write_text("open.log",
+                                             "(1.000000) can0 181#00\n(1.000100) can0 182#00\n"
+                                             "(1.005000) can0 181#01\n(1.005100) can0 182#01\n"),
+                                  8);
+  ASSERT_GE(open.stamps.size(), 8u);
+  EXPECT_EQ(open.stamps[4], 1'010'000'000);  // one period after the last burst
+  EXPECT_EQ(open.stamps[5], 1'010'100'000);
+  EXPECT_EQ(open.values[4], 0);
 }
 
 }  // namespace

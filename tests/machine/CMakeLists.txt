@@ -1,6 +1,7 @@
 toolpose_add_test(machine_file_test LIBS toolpose::machine)
 toolpose_add_test(pose_test LIBS toolpose::machine)
 toolpose_add_test(axis_decoder_test LIBS toolpose::machine)
+toolpose_add_test(rate_test LIBS toolpose::machine)
 toolpose_add_test(pose_assembler_test LIBS toolpose::machine)
 toolpose_add_test(pose_pipeline_test LIBS toolpose::machine)
 toolpose_add_test(drive_monitor_test LIBS toolpose::machine)

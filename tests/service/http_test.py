@@ -8,7 +8,7 @@ import threading
 import time
 import unittest
 
-from harness import Service, data, raw_request, replay_jsonl
+from harness import SOURCE_DIR, Service, data, raw_request, replay_jsonl
 
 CIRCLE = data("examples/recordings/circle.log")
 EXAMPLE = data("tests/data/xyc-example.log")
@@ -164,6 +164,23 @@ class ReplayedValues(unittest.TestCase):
         self.assertEqual(layout["X"]["id"], 0x181)
         self.assertEqual(layout["C"]["signal"], "C_ActualPosition")
         self.assertEqual(layout["C"]["factor"], 0.0001)
+        # Saved and loaded back (can_layout is ignored on load): the same machine, the same pose.
+        import shutil, subprocess, tempfile
+        from harness import TOOLPOSE
+        with tempfile.TemporaryDirectory() as d:
+            saved = os.path.join(d, "served.json")
+            with open(saved, "w") as f:
+                json.dump(m, f)
+            if "dbc" in m.get("can", {}):
+                shutil.copy(os.path.join(SOURCE_DIR, "examples", "mill-turn.dbc"), os.path.join(d, m["can"]["dbc"]))
+            args = ["fk", "X=40", "Y=5", "C=90"]
+            again = subprocess.run([TOOLPOSE, *args, "--machine", saved], capture_output=True, text=True)
+            self.assertEqual(again.returncode, 0, again.stderr)
+            self.assertEqual(again.stdout, subprocess.run([TOOLPOSE, *args], capture_output=True, text=True).stdout)
+            replayed = subprocess.run([TOOLPOSE, "replay", CIRCLE, "--machine", saved, "--format", "summary"],
+                                      capture_output=True, text=True)
+            self.assertEqual(replayed.returncode, 0, replayed.stderr)
+            self.assertEqual(json.loads(replayed.stdout)["poses"], 1201)
         status, h = self.svc.json("/healthz")
         self.assertEqual(status, 200)
         self.assertEqual(h["source"], {"kind": "replay", "name": CIRCLE, "state": "finished", "detail": CIRCLE})
@@ -266,8 +283,13 @@ class BeforeTheFirstPose(unittest.TestCase):
             self.assertIsNone(axes["axes"]["C"]["value"])
             status, page = svc.json("/api/v1/poses")
             self.assertEqual((page["first_sequence"], page["last_sequence"], page["next_sequence"]), (1, 0, 1))
+            # The detail and the log name the axes it waits for, and the frames that carry them.
+            unheard = ("no pose: never heard C (id 0x183, signal C_AXIS.C_ActualPosition), "
+                       "Y (id 0x182, signal Y_AXIS.Y_ActualPosition)")
+            self.assertEqual(h["source"]["detail"], path + "; " + unheard)
         finally:
             svc.stop()
+        self.assertIn("[warning] " + unheard, svc.proc_stderr)
 
 
 def read_events(sock, count, timeout=10):

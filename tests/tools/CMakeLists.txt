@@ -1,6 +1,6 @@
 toolpose_add_test(fk_command_test LIBS toolpose::tools DEFINITIONS TOOLPOSE_EXE="$<TARGET_FILE:toolpose>" DEPENDS toolpose)
 toolpose_add_test(dh_command_test LIBS toolpose::tools DEFINITIONS TOOLPOSE_EXE="$<TARGET_FILE:toolpose>" DEPENDS toolpose)
-toolpose_add_test(cli_test LIBS toolpose::tools DEFINITIONS TOOLPOSE_EXE="$<TARGET_FILE:toolpose>" TOOLPOSE_VERSION="${PROJECT_VERSION}" DEPENDS toolpose)
+toolpose_add_test(cli_test LIBS toolpose::tools DEFINITIONS TOOLPOSE_EXE="$<TARGET_FILE:toolpose>" TOOLPOSED_EXE="$<TARGET_FILE:toolposed>" TOOLPOSE_VERSION="${PROJECT_VERSION}" DEPENDS toolpose toolposed)
 toolpose_add_test(replay_command_test LIBS toolpose::tools ZLIB::ZLIB)
 toolpose_add_test(decode_command_test LIBS toolpose::tools)
 toolpose_add_test(sim_command_test LIBS toolpose::tools)

@@ -101,8 +101,14 @@ TEST(ReplayCommand, FirstTwentyMalformedLinesThenACount) {
   std::istringstream lines(r.err);
   std::vector<std::string> err;
   for (std::string l; std::getline(lines, l);) err.push_back(l);
-  ASSERT_EQ(err.size(), 22u);
+  ASSERT_EQ(err.size(), 23u);
   EXPECT_EQ(err[0], o.file + ":1: CAN id must have 3 or 8 hex digits");
+  // The one X frame is too short to decode: the run says which axes it waited for.
+  EXPECT_EQ(err[22], o.file +
+                         ": no pose: never heard C (id 0x183, signal "
+                         "C_AXIS.C_ActualPosition), X (id 0x181, signal "
+                         "X_AXIS.X_ActualPosition), Y (id 0x182, signal "
+                         "Y_AXIS.Y_ActualPosition)");
   EXPECT_EQ(err[19], o.file + ":20: CAN id must have 3 or 8 hex digits");
   EXPECT_EQ(err[20], o.file + ": 5 more malformed lines");
   EXPECT_EQ(err[21], o.file +

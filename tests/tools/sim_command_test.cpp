@@ -229,13 +229,14 @@ TEST(Sim, SweepDrivesEveryExampleMachineOnItsLayout) {
     EXPECT_EQ(pipeline.counters().decode_errors, 0u);
     if (const machine::DriveMonitor* drives = pipeline.drives()) {
       // A CANopen bus: one SYNC per cycle, a period per SYNC, each complete; the frames without
-      // an axis are the protocol's and the PDO that maps only the spindle's status.
+      // an axis (the protocol's, the PDO that maps only the spindle's status) are read by the
+      // drive monitor, so they count as decoded: nothing is unmapped.
       EXPECT_EQ(pipeline.counters().sync_frames, 101u);
       EXPECT_EQ(pipeline.assembler().sync_counts().periods, 101u);
       EXPECT_EQ(pipeline.assembler().sync_counts().incomplete, 0u);
       const auto& dc = drives->counters();
-      EXPECT_EQ(pipeline.counters().unmapped,
-                dc.sync_frames + dc.heartbeat_frames + dc.nmt_frames + 101u);
+      EXPECT_EQ(pipeline.counters().unmapped, 0u);
+      EXPECT_GT(dc.sync_frames + dc.heartbeat_frames + dc.nmt_frames, 101u);
       for (const machine::DriveSample& d : drives->nodes()) {
         EXPECT_EQ(d.nmt, can::NmtState::operational);
         EXPECT_EQ(can::cia402_state(d.statusword), can::Cia402State::operation_enabled);

@@ -1,5 +1,6 @@
 #include "toolpose/can/replay_source.hpp"
 
+#include <array>
 #include <optional>
 #include <vector>
 
@@ -29,6 +30,29 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
     batch.clear();
   };
 
+  // Looping (docs/interface.md, "Replay"): the first burst of the recording (its frames up to
+  // the first id's second report, which gives the period) and the last burst of each pass. The
+  // next pass goes on one period after the last burst; a recording whose last burst repeats its
+  // first (a closed program, which ends where it starts) plays on from its second burst, so
+  // the wrap forms no pose of its own.
+  struct Key {
+    std::uint32_t id;
+    bool extended;
+    std::uint8_t length;
+    decltype(CanFrame::data) data;
+    bool operator==(const Key&) const = default;
+  };
+  auto key_of = [](const CanFrame& f) { return Key{f.id, f.extended, f.length, f.data}; };
+  constexpr std::size_t kMaxBurst = 64;  // a first id that does not repeat soon gives no period
+  std::vector<Key> first_burst;
+  bool first_burst_done = false;
+  std::int64_t period_ns = 0;
+  std::size_t skip_first = 0;  // frames at the start of later passes not played again
+  struct Seen {
+    Key key;
+    std::int64_t ns;
+  };
+  std::vector<Seen> tail;  // the pass's last first_burst.size() frames, oldest first
   do {
     std::optional<CandumpFile> opened;
     if (in_memory_) {
@@ -40,6 +64,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
     CanFrame f;
     std::int64_t first_ns = 0, last_ns = 0, first_gap_ns = 0;
     bool any = false;
+    std::size_t index = 0;  // of the frame in this pass
     for (;;) {
       if (stop.load(std::memory_order_relaxed)) {
         flush();
@@ -55,6 +80,25 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
       // is stamped with the wall clock when it is handed over, as a live bus would be.
       const bool untimed = f.timestamp_ns == kNoTimestamp;
       if (untimed) f.timestamp_ns = (any ? last_ns : 0) + 1'000'000;
+      if (options_.loop && passes_ == 0 && !first_burst_done && first_burst.size() <= kMaxBurst) {
+        if (!first_burst.empty() && f.id == first_burst.front().id &&
+            f.extended == first_burst.front().extended) {
+          first_burst_done = true;
+          period_ns = f.timestamp_ns - first_ns;
+        } else {
+          first_burst.push_back(key_of(f));
+        }
+      }
+      if (options_.loop && tail.size() <= kMaxBurst) {
+        tail.push_back({key_of(f), f.timestamp_ns});
+        if (first_burst_done && tail.size() > first_burst.size()) tail.erase(tail.begin());
+      }
+      if (index++ < skip_first) {
+        if (!any) first_ns = f.timestamp_ns;
+        any = true;
+        last_ns = f.timestamp_ns;
+        continue;  // the closed program's first burst: played as the last one of the pass before
+      }
       if (!any) first_ns = f.timestamp_ns;
       if (any && first_gap_ns == 0) first_gap_ns = f.timestamp_ns - first_ns;
       any = true;
@@ -84,8 +128,20 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
     flush();
     ++passes_;
     if (!any) break;  // an empty file does not loop forever
-    // The next pass continues one first-gap after this one's last frame.
-    shift_ns += (last_ns - first_ns) + (first_gap_ns > 0 ? first_gap_ns : 1'000'000);
+    if (first_burst_done && passes_ == 1) {
+      bool closed = tail.size() == first_burst.size();  // the last burst equals the first one
+      for (std::size_t k = 0; closed && k < first_burst.size(); ++k)
+        closed = tail[k].key == first_burst[k];
+      skip_first = closed ? first_burst.size() : 0;
+    }
+    if (first_burst_done && tail.size() == first_burst.size()) {
+      // The next pass's first burst (or, closed, its second) one period after the last burst.
+      const std::int64_t last_burst_ns = tail.front().ns;
+      shift_ns += (last_burst_ns - first_ns) + (skip_first > 0 ? 0 : period_ns);
+    } else {
+      // No period (no id reported twice): the next pass one first-gap after the last frame.
+      shift_ns += (last_ns - first_ns) + (first_gap_ns > 0 ? first_gap_ns : 1'000'000);
+    }
   } while (options_.loop && !stop.load());
   sink.on_state(SourceState::finished, path_);
 }

@@ -61,6 +61,10 @@ class DriveMonitor {
   /// Reads one frame: heartbeat, EMCY, NMT and SYNC frames, and the statusword from the TPDOs
   /// that map it. Returns what the frame was.
   can::CanopenKind on_frame(const can::CanFrame& frame);
+  /// Whether the last frame given to on_frame was used: a SYNC, a well-formed NMT command, a
+  /// heartbeat or EMCY of a node on the bus, a statusword. Such frames count as decoded
+  /// (docs/interface.md, "What the interfaces show").
+  bool last_frame_read() const { return last_read_; }
 
   /// Per node, in the bus's order (CanopenBus::nodes).
   std::span<const DriveSample> nodes() const { return nodes_; }
@@ -72,6 +76,7 @@ class DriveMonitor {
   const DriveCounters& counters() const { return counters_; }
 
  private:
+  bool last_read_ = false;
   struct Status {
     std::uint32_t key;  // id | extended << 31
     const can::Message* message;

@@ -92,6 +92,8 @@ class PoseAssembler {
 
   std::span<const AxisState> axes() const { return axes_; }
   bool all_seen() const { return seen_count_ == axes_.size(); }
+  /// Whether axis `axis` has reported at least once.
+  bool seen(std::size_t axis) const { return seen_[axis] != 0; }
   std::uint64_t poses() const { return sequence_; }
 
   /// Sync mode: SYNC frames seen, periods that ended with a pose or without one, and of those

@@ -96,6 +96,10 @@ class PosePipeline {
   }
 
   const FrameCounters& counters() const { return counters_; }
+  /// Why no pose has been formed yet: "" once every axis has been heard, else `no pose: never
+  /// heard q4 (id 0x184, signal Q4_AXIS.q4_ActualPosition), ...` naming each silent axis and the
+  /// frame it waits for (docs/interface.md, "Axes never heard").
+  std::string unheard_axes() const;
   const PoseAssembler& assembler() const { return assembler_; }
   /// A CANopen machine's drive states; nullptr for other machines.
   const DriveMonitor* drives() const { return drives_ ? &*drives_ : nullptr; }
@@ -137,10 +141,13 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
   ++counters_.frames;
   auto cb = [&](const FormedPose& p) { emit(p, on_pose); };
   bool sync = false;
+  bool read_by_drives = false;  // a CANopen frame the drive monitor used: decoded, not unmapped
   if (drives_) {
     sync = drives_->on_frame(frame) == can::CanopenKind::sync;
+    read_by_drives = drives_->last_frame_read();
   } else if (sync_cob_id_) {
     sync = frame.id == *sync_cob_id_ && !frame.extended && !frame.remote && !frame.error;
+    read_by_drives = sync;
   }
   if (sync) {
     ++counters_.sync_frames;
@@ -152,7 +159,7 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
       ++counters_.decoded;
       break;
     case FrameClass::unmapped:
-      ++counters_.unmapped;
+      ++(read_by_drives ? counters_.decoded : counters_.unmapped);
       break;
     case FrameClass::decode_error: {
       ++counters_.decode_errors;

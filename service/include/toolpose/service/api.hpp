@@ -59,7 +59,8 @@ enum class ParamType { integer, rate, frame };
 struct ParamSpec {
   std::string_view name;
   ParamType type;
-  std::string_view error;  ///< the bad_request message for a value that does not read
+  std::string_view error;  ///< the bad_request message for a value that does not read (a rate:
+                           ///< what 0 means)
   std::uint64_t max = UINT64_MAX;
 };
 

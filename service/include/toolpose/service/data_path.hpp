@@ -3,6 +3,7 @@
 /// own thread, never waits on a client, and allocates nothing per frame.
 
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <thread>
@@ -45,8 +46,14 @@ class DataPath : public can::FrameSink {
   Telemetry& telemetry_;
   double rate_;
   std::optional<can::SourceState> logged_state_;  // the state the log last said
-  std::int64_t receipt_steady_ns_ = 0;            // steady clock: when the newest batch arrived
-  std::int64_t last_frame_source_ns_ = 0;         // source clock: the newest timed frame's stamp
+  // Until every axis is heard: how many were when the health detail was last set, when the first
+  // frame came (steady clock), and whether the log has named the silent axes.
+  std::size_t seen_axes_ = SIZE_MAX;
+  std::int64_t first_frame_steady_ns_ = 0;
+  bool unheard_logged_ = false;
+  void note_unheard_axes(bool at_end);
+  std::int64_t receipt_steady_ns_ = 0;     // steady clock: when the newest batch arrived
+  std::int64_t last_frame_source_ns_ = 0;  // source clock: the newest timed frame's stamp
 };
 
 /// What to read frames from.

@@ -108,6 +108,9 @@ class Telemetry {
   /// source time runs against the steady clock (1 live; the replay rate; 0 frozen).
   void note_frame_time(std::int64_t frame_ns, std::int64_t steady_ns, double rate);
   void set_source_state(can::SourceState state, std::string detail);
+  /// Why no pose has been formed (machine::PosePipeline::unheard_axes), "" once one has:
+  /// /healthz adds it to the source's detail.
+  void set_unheard_axes(std::string unheard);
   /// New poses are in the history: calls each listener, coalesced — once until that listener's
   /// side calls poses_taken(). A listener must only hand the news over (post it), not block.
   void announce_poses() {
@@ -169,6 +172,7 @@ class Telemetry {
   std::vector<std::int64_t> times_scratch_;
   can::SourceState state_ = can::SourceState::missing;
   std::string state_detail_ = "starting";
+  std::string unheard_axes_;
   std::int64_t last_frame_ns_ = 0;
   std::int64_t last_frame_steady_ns_ = 0;
   double rate_ = 1;

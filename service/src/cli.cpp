@@ -1,0 +1,68 @@
+#include "toolpose/service/cli.hpp"
+
+#include <ostream>
+
+#include <CLI/CLI.hpp>
+
+#include "toolpose/machine/names.hpp"
+#include "toolpose/machine/rate.hpp"
+
+namespace toolpose::service::cli {
+
+void one_value_per_occurrence(CLI::App& app) {
+  for (CLI::Option* o : app.get_options()) {
+    // A vector option takes every following word by default (CLI11's expected_max is large):
+    // positionals after it would be swallowed.
+    if (!o->get_positional() && o->get_expected_max() > 1) o->allow_extra_args(false);
+  }
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    one_value_per_occurrence(*sub);
+  }
+}
+
+CLI::Validator rate(std::string zero_means) {
+  return CLI::Validator(
+      [zero_means](std::string& text) -> std::string {
+        if (machine::parse_rate(text)) return {};
+        return machine::rate_error("value", text, zero_means).substr(7);  // without "value: "
+      },
+      "RATE");
+}
+
+namespace {
+
+// The option names of `app` (long and short, with their dashes), comma separated.
+std::string option_names(const CLI::App& app) {
+  std::string names;
+  for (const CLI::Option* o : app.get_options()) {
+    for (const std::string& n : o->get_lnames()) names += (names.empty() ? "--" : ", --") + n;
+    for (const std::string& n : o->get_snames()) names += (names.empty() ? "-" : ", -") + n;
+  }
+  return names;
+}
+
+// The command being parsed when the error came: the deepest subcommand given.
+const CLI::App& parsed_command(const CLI::App& app) {
+  for (const CLI::App* sub : app.get_subcommands()) return parsed_command(*sub);
+  return app;
+}
+
+}  // namespace
+
+int report_usage_error(const CLI::App& app, const CLI::ParseError& e, std::string_view program,
+                       std::ostream& err) {
+  std::string message = e.what();
+  const CLI::App& command = parsed_command(app);
+  const std::vector<std::string> extras = command.remaining();
+  for (const std::string& word : extras.empty() ? app.remaining() : extras) {
+    if (word.size() < 2 || word[0] != '-') continue;
+    // An unknown option is named as such, with the closest one the command has.
+    const std::string name = word.substr(0, word.find('='));
+    message = "unknown option '" + name + "'" + machine::closest_word(name, option_names(command));
+    break;
+  }
+  err << program << ": " << message << "\nRun with --help for more information.\n";
+  return 2;
+}
+
+}  // namespace toolpose::service::cli
