@@ -25,8 +25,11 @@ if(TOOLPOSE_SANITIZE)
   endif()
 endif()
 
+# ccache is used when it is installed (scripts/install-deps installs it): -DTOOLPOSE_CCACHE=OFF
+# at configure time, or CCACHE_DISABLE=1 in the environment of a build, turns it off.
+option(TOOLPOSE_CCACHE "Compile through ccache when it is installed" ON)
 find_program(CCACHE_PROGRAM ccache)
-if(CCACHE_PROGRAM)
+if(CCACHE_PROGRAM AND TOOLPOSE_CCACHE)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 

@@ -30,6 +30,7 @@ set(TOOLPOSE_UNIT_DIR "lib/systemd/system" CACHE STRING "Where the systemd unit 
 install(CODE "
   file(READ \"${PROJECT_SOURCE_DIR}/deploy/toolposed.service\" unit)
   string(REPLACE \"/usr/local/bin/toolposed\" \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/toolposed\" unit \"\${unit}\")
+  string(REPLACE \"/usr/local/share/doc/toolpose/\" \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/doc/toolpose/\" unit \"\${unit}\")
   set(dest \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${TOOLPOSE_UNIT_DIR}\")
   file(MAKE_DIRECTORY \"\${dest}\")
   file(WRITE \"\${dest}/toolposed.service\" \"\${unit}\")
@@ -39,21 +40,86 @@ install(CODE "
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/toolpose/examples
         COMPONENT programs)
 
-# Man pages from --help (help2man, when installed; scripts/install-deps installs it).
+# Man pages from --help (help2man, when installed; scripts/install-deps installs it): toolposed(1),
+# toolpose(1) and one page per subcommand, toolpose-replay(1) and so on, as git does. Each
+# subcommand's page is made through a two-line wrapper that runs `toolpose SUBCOMMAND`.
 find_program(HELP2MAN help2man)
 if(HELP2MAN)
+  set(TOOLPOSE_SUBCOMMANDS fk dh replay decode sim mtconnect-devices)
+  set(toolpose_name_fk "forward kinematics: the tool pose for given joint values")
+  set(toolpose_name_dh "classic Denavit-Hartenberg parameters from joint axis lines")
+  set(toolpose_name_replay "tool poses from a candump log")
+  set(toolpose_name_decode "decode the signals of a candump log with a DBC or EDS file")
+  set(toolpose_name_sim "CAN traffic of a machining program, as a candump log or live")
+  set(toolpose_name_mtconnect-devices "the MTConnect device document for toolposed's SHDR adapter")
+  set(toolpose_name_toolpose "the tool pose of a mill-turn machine relative to its spindle")
+  set(toolpose_name_toolposed "live tool pose of a mill-turn machine over HTTP/JSON")
+  set(man_dir ${PROJECT_BINARY_DIR}/man)
+  set(pages)
   foreach(program toolpose toolposed)
-    set(page ${PROJECT_BINARY_DIR}/man/${program}.1)
-    add_custom_command(OUTPUT ${page}
-      COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/man
+    list(APPEND pages ${program})
+  endforeach()
+  foreach(sub ${TOOLPOSE_SUBCOMMANDS})
+    list(APPEND pages toolpose-${sub})
+  endforeach()
+  # toolpose(1) points to each subcommand's page.
+  set(see_also)
+  foreach(sub ${TOOLPOSE_SUBCOMMANDS})
+    list(APPEND see_also "\\fBtoolpose-${sub}\\fR(1)")
+  endforeach()
+  list(JOIN see_also ", " see_also)
+  file(WRITE ${man_dir}/toolpose.h2m "[SEE ALSO]\nEach command's options: ${see_also}; the service: \\fBtoolposed\\fR(1).\n")
+  foreach(page ${pages})
+    set(include)
+    if(page STREQUAL "toolpose")
+      set(include "--include=${man_dir}/toolpose.h2m")
+    endif()
+    if(page STREQUAL "toolposed")
+      set(exe $<TARGET_FILE:toolposed>)
+      set(name ${toolpose_name_toolposed})
+      set(target toolposed)
+    elseif(page STREQUAL "toolpose")
+      set(exe $<TARGET_FILE:toolpose>)
+      set(name ${toolpose_name_toolpose})
+      set(target toolpose)
+    else()
+      string(REPLACE "toolpose-" "" sub ${page})
+      set(exe ${man_dir}/bin/${page})
+      file(GENERATE OUTPUT ${exe} CONTENT "#!/bin/sh\nexec '$<TARGET_FILE:toolpose>' ${sub} \"$@\"\n"
+           FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+      set(name ${toolpose_name_${sub}})
+      set(target toolpose)
+    endif()
+    set(out ${man_dir}/${page}.1)
+    add_custom_command(OUTPUT ${out}
       COMMAND ${HELP2MAN} --no-info --no-discard-stderr --version-string=${PROJECT_VERSION}
-              --name=${PROJECT_DESCRIPTION} --output=${page} $<TARGET_FILE:${program}>
-      DEPENDS ${program} COMMENT "man page of ${program}")
-    list(APPEND TOOLPOSE_MAN_PAGES ${page})
+              "--name=${name}" ${include} --output=${out} ${exe}
+      DEPENDS ${target} COMMENT "man page ${page}(1)" VERBATIM)
+    list(APPEND TOOLPOSE_MAN_PAGES ${out})
   endforeach()
   add_custom_target(toolpose_man ALL DEPENDS ${TOOLPOSE_MAN_PAGES})
   install(FILES ${TOOLPOSE_MAN_PAGES} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1 COMPONENT programs)
 endif()
+
+# The users' guide and the copyright, where Debian keeps them (the unit's Documentation= points
+# there).
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/interface.md
+        ${PROJECT_SOURCE_DIR}/deploy/copyright
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/toolpose COMPONENT programs)
+
+# The static libraries keep their debug info in the build tree (RelWithDebInfo); installed with
+# --strip (and in the packages) they lose it, as the programs do: 96 MB → a few MB.
+install(CODE "
+  if(CMAKE_INSTALL_DO_STRIP)
+    foreach(lib ${TOOLPOSE_LIBRARIES})
+      set(archive \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/lib\${lib}.a\")
+      execute_process(COMMAND \"${CMAKE_STRIP}\" --strip-debug \"\${archive}\" RESULT_VARIABLE rc)
+      if(NOT rc EQUAL 0)
+        message(FATAL_ERROR \"strip --strip-debug \${archive} failed\")
+      endif()
+    endforeach()
+  endif()
+" COMPONENT development)
 
 # cpack -G DEB: binaries stripped, dependencies from dpkg-shlibdeps; the unit runs as a
 # DynamicUser, so the package makes no system user.

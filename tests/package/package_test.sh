@@ -18,6 +18,29 @@ for f in bin/toolpose bin/toolposed lib/cmake/toolpose/toolposeConfig.cmake lib/
 done
 grep -q "^ExecStart=$work/prefix/bin/toolposed " "$work/prefix/lib/systemd/system/toolposed.service" ||
   fail "the installed unit does not start the installed toolposed"
+# The unit's documentation is what the install put there.
+doc=$(sed -n 's|^Documentation=.*file://\([^ ]*\).*|\1|p' "$work/prefix/lib/systemd/system/toolposed.service")
+[[ $doc == "$work/prefix/share/doc/toolpose/README.md" && -f $doc ]] || fail "the unit's Documentation= ($doc) is not installed"
+[[ -f $work/prefix/share/doc/toolpose/copyright ]] || fail "no copyright file installed"
+# Man pages: a name in NAME (help2man's --name), and one page per subcommand with its options.
+for page in toolpose toolposed toolpose-fk toolpose-dh toolpose-replay toolpose-decode toolpose-sim toolpose-mtconnect-devices; do
+  f=$work/prefix/share/man/man1/$page.1
+  [[ -f $f ]] || fail "no man page $page(1)"
+  name=$(sed -n '/^\.SH NAME/{n;p;q}' "$f")
+  [[ $name == "$page \\- "* && $name != *"???"* ]] || fail "$page(1) NAME is '$name'"
+done
+grep -q '\\-\\-format' "$work/prefix/share/man/man1/toolpose-replay.1" || fail "toolpose-replay(1) lacks --format"
+grep -q '\\-\\-fault' "$work/prefix/share/man/man1/toolpose-sim.1" || fail "toolpose-sim(1) lacks --fault"
+grep -q 'toolpose-replay' "$work/prefix/share/man/man1/toolpose.1" || fail "toolpose(1) does not point to toolpose-replay(1)"
+# The static libraries lose their debug info with --strip, as the programs do (each was up to 96 MB).
+for lib in "$work"/prefix/lib/libtoolpose_*.a; do
+  size=$(stat -c %s "$lib")
+  ((size < 16 * 1024 * 1024)) || fail "$(basename "$lib") is $size bytes installed with --strip"
+  readelf --debug-dump=info "$lib" 2>/dev/null | grep -q DW_TAG_compile_unit && fail "$(basename "$lib") keeps debug info"
+done
+total=$(du -sk "$work/prefix" | cut -f1)
+((total < 40 * 1024)) || fail "the --strip install is $total KiB"
+echo "install: $total KiB in all"
 "$work/prefix/bin/toolpose" --version | grep -q '^toolpose ' || fail "installed toolpose --version"
 
 echo "== an outside project with find_package(toolpose)"
@@ -32,7 +55,9 @@ deb=$(ls "$work"/toolpose_*.deb)
 dev=$(ls "$work"/toolpose-dev_*.deb)
 contents=$(dpkg-deb -c "$deb")
 for f in ./usr/bin/toolpose ./usr/bin/toolposed ./usr/lib/systemd/system/toolposed.service \
-         ./usr/share/man/man1/toolposed.1 ./usr/share/toolpose/examples/machines/mill-turn-xyc.json; do
+         ./usr/share/man/man1/toolposed.1 ./usr/share/man/man1/toolpose-replay.1 \
+         ./usr/share/doc/toolpose/copyright ./usr/share/doc/toolpose/README.md \
+         ./usr/share/toolpose/examples/machines/mill-turn-xyc.json; do
   grep -q " $f\$" <<<"$contents" || fail "the package lacks $f"
 done
 grep -q "\.a\$" <<<"$contents" && fail "the programs' package carries static libraries"
@@ -51,6 +76,20 @@ file "$work/deb/usr/bin/toolposed" | grep -q "not stripped" && fail "toolposed i
 grep -q "^ExecStart=/usr/bin/toolposed " "$work/deb/usr/lib/systemd/system/toolposed.service" ||
   fail "the packaged unit does not start /usr/bin/toolposed"
 grep -q "^DynamicUser=yes" "$work/deb/usr/lib/systemd/system/toolposed.service" || fail "the unit lost DynamicUser"
+grep -q "^Documentation=man:toolposed(1) file:///usr/share/doc/toolpose/README.md$" "$work/deb/usr/lib/systemd/system/toolposed.service" ||
+  fail "the packaged unit's Documentation= is not the packaged README"
+# The sizes the README states are the sizes of these packages (within 15 %).
+readme_size() { grep -o "$1" "$SOURCE_DIR/README.md" | head -1 | grep -o '[0-9.]* MB' | cut -d' ' -f1; }
+check_size() {  # FILE STATED_MB
+  local bytes=$1 stated=$2
+  [[ -n $stated ]] || fail "the README states no size for $(basename "$3")"
+  awk -v b="$bytes" -v s="$stated" 'BEGIN { m = b / 1e6; exit !(m > 0.85 * s && m < 1.15 * s) }' ||
+    fail "$(basename "$3") is $bytes bytes; the README says about $stated MB"
+}
+check_size "$(stat -c %s "$deb")" "$(readme_size 'binaries stripped, about [0-9.]* MB')" "$deb"
+check_size "$(stat -c %s "$dev")" "$(readme_size 'toolpose-dev` ([^)]*about [0-9.]* MB')" "$dev"
+dpkg-deb -c "$dev" | awk '/\.a$/ && $3 > 16 * 1024 * 1024 { print; bad = 1 } END { exit bad }' ||
+  fail "toolpose-dev carries a static library over 16 MB"
 size=$(stat -c %s "$work/deb/usr/bin/toolposed")
 echo "package $(basename "$deb"): $(stat -c %s "$deb") bytes; toolposed $size bytes; Depends: $depends"
 echo "package $(basename "$dev"): $(stat -c %s "$dev") bytes"

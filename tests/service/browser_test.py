@@ -142,6 +142,9 @@ class Dashboard(unittest.TestCase):
                   for (let i = 0; i < side.length; i += 4)
                     if (side[i] > 200 && side[i + 1] > 130 && side[i + 1] < 190 && side[i + 2] < 120) tool++;
                   out.side_tool_pixels = tool;
+                  out.ranges = {};
+                  for (const s of JSON.parse(c.dataset.strips)) out.ranges[s.name] = [s.lo, s.hi];
+                  out.labels = ['view', 'side'].map((id) => JSON.parse(document.getElementById(id).dataset.label || 'null'));
                   const feed = document.getElementById('p-feed').dataset.value;
                   if (!feed) return null;  // the first pose of a loop has no velocity yet
                   out.feed = Number(feed);
@@ -154,6 +157,15 @@ class Dashboard(unittest.TestCase):
                 self.assertGreater(pixels, 100, f"strip {name} drew nothing")
             self.assertGreater(drawn["side_tool_pixels"], 50, "the side view shows no tool")
             self.assertAlmostEqual(drawn["feed"], 7563.7, delta=80)  # the helix's feed
+            # Y stands still on the helix (its last digit flickers): drawn over at least 1 mm, not
+            # stretched to fill its strip; the feed's range starts at zero, never below.
+            y_lo, y_hi = drawn["ranges"]["Y"]
+            self.assertGreaterEqual(y_hi - y_lo, 1.0, drawn["ranges"])
+            self.assertEqual(drawn["ranges"]["feed"][0], 0, drawn["ranges"])
+            # The point's label overlaps no scale or axis label in either view.
+            for label in drawn["labels"]:
+                self.assertIsNotNone(label)
+                self.assertFalse(label["overlaps"], drawn["labels"])
             browser.screenshot("dashboard-5axis.png", full_page=True)
             browser.tools.evaluate("document.querySelector('#windows button[data-s=\"60\"]').click()")
             self.assertEqual(browser.tools.evaluate("document.getElementById('window-s').textContent"), "60")
