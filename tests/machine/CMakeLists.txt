@@ -11,3 +11,4 @@ find_program(DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 add_test(NAME machine.urdf_against_kdl COMMAND ${DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/urdf_kdl_test.py)
 set_tests_properties(machine.urdf_against_kdl PROPERTIES
   ENVIRONMENT "TOOLPOSE=$<TARGET_FILE:toolpose>;TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1" TIMEOUT 300)
+toolpose_add_test(pose_formation_property_test LIBS toolpose::machine)

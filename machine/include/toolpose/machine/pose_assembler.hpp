@@ -7,11 +7,19 @@
 ///   first report of the open cycle (silent axes keep their last value). An axis that reports a
 ///   second time in an open cycle belongs to the next cycle, so the open one is formed first.
 ///   At the end of the input the open cycle is formed.
-///   Phase lock: once the axes' report interval is known (the median of their last intervals, the
-///   bus's cycle period), a silence of more than half that period between two axis frames is the
-///   boundary between two bursts, and closes the open cycle too. So a capture that starts in the
-///   middle of a burst is back in phase from its second full cycle on (docs/interface.md, "Phase
-///   lock"), and a pose never mixes two bursts once the period is known.
+///   Phase lock (docs/interface.md, "Phase lock"): once some axis has reported three times, the
+///   bus's period P is known (the smallest of the axes' median report intervals, refined by the
+///   mean of every interval since). A bus whose axes report within a small part of the period
+///   of each other (the spread of their median offsets at most 3P/8) is bursty: the phases of
+///   its recent frames, taken modulo P, leave a silence, and a burst boundary is put in the
+///   middle of the widest gap between them (measured at every burst of the first 32, then at
+///   every 8th; the spread every 64th). A frame after that boundary closes the open cycle
+///   like an axis reporting again. Delays never make a frame early, so the middle of the
+///   observed silence stays inside the true one for any delay up to half the silence: poses
+///   do not depend on the adapter's jitter, on frames handed over in groups, or on the order in
+///   which the drives of one burst answer. A capture that starts in the middle of a burst is
+///   back in phase from its third burst on. Buses spread wider are formed by the rules above
+///   alone, which delays that keep the order do not change.
 /// - sync: a SYNC frame (sync()) opens sampling period k; samples that follow carry values sampled
 ///   at that SYNC, and get its time. The pose of period k is formed when every axis has reported
 ///   in it, or else when SYNC k+1 arrives (counted incomplete; silent axes keep their last value;
@@ -105,7 +113,11 @@ class PoseAssembler {
   };
   const SyncCounts& sync_counts() const { return sync_counts_; }
   /// The cycle period phase lock has learnt (ns), 0 while unknown.
-  std::int64_t learnt_period_ns() const { return period_ns_; }
+  std::int64_t learnt_period_ns() const { return static_cast<std::int64_t>(period_ns_ + 0.5); }
+  /// Whether phase lock cuts bursts (the bus is bursty and its period known).
+  bool phase_locked() const { return locked_; }
+  /// The next burst boundary (frame time) while phase-locked.
+  std::int64_t next_cut_ns() const { return next_cut_ns_; }
 
  private:
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
@@ -137,12 +149,34 @@ class PoseAssembler {
   bool cycle_open_ = false;
   std::int64_t cycle_start_ns_ = 0;
   std::uint64_t sequence_ = 0;
-  // Phase lock: per axis the last report time; the last intervals between reports of one axis.
-  std::vector<std::int64_t> last_report_ns_;
+  // Phase lock. Per axis: the last report time, the last report intervals and offsets from the
+  // reference axis (rings of kRing), how many of each.
+  static constexpr std::size_t kRing = 8;
+  struct AxisTiming {
+    std::int64_t last_ns = can::kNoTimestamp;
+    std::array<std::int64_t, kRing> intervals{};
+    std::size_t interval_count = 0;
+    std::array<std::int64_t, kRing> offsets{};  // from the reference axis's last report
+    std::size_t offset_count = 0;
+  };
+  std::vector<AxisTiming> timing_;
   std::int64_t last_sample_ns_ = can::kNoTimestamp;
-  std::array<std::int64_t, 8> intervals_{};
-  std::size_t interval_count_ = 0;
-  std::int64_t period_ns_ = 0;
+  int reference_axis_ = -1;      // the first axis heard: offsets are measured from its reports
+  double period_ns_ = 0;         // 0 while unknown
+  double coarse_period_ns_ = 0;  // the smallest per-axis median interval
+  double interval_sum_ns_ = 0;   // every interval since the coarse period was set, in periods:
+  double interval_periods_ = 0;
+  // The last frame times (a ring), whose phases modulo the period show the silence.
+  static constexpr std::size_t kPhaseWindow = 16;
+  std::array<std::int64_t, kPhaseWindow> recent_ns_{};
+  std::size_t recent_count_ = 0;
+  bool locked_ = false;  // bursty and the period known: bursts are cut
+  std::int64_t next_cut_ns_ = 0;
+  std::uint64_t cuts_ = 0;
+  std::uint64_t intervals_since_coarse_ = 0;
+  void learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples);
+  void place_next_cut(std::int64_t after_ns);  // the first boundary after `after_ns`
+  bool bursty() const;
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
   std::int64_t period_ns_start_ = kNoPeriod;
