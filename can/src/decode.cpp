@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 
 namespace toolpose::can {
 
@@ -38,6 +39,8 @@ std::uint64_t extract_raw_bitwise(const Signal& s, std::span<const std::uint8_t>
 }
 
 std::uint64_t raw_from_physical(const Signal& s, double physical) {
+  // NaN has no raw value (casting it to an integer is undefined behaviour).
+  if (std::isnan(physical)) throw std::invalid_argument(s.name + ": no raw value for NaN");
   const double shifted = physical - s.offset;
   const double scaled = s.factor_divisor != 0 ? shifted * s.factor_divisor : shifted / s.factor;
   switch (s.value_type) {

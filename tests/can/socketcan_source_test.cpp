@@ -179,6 +179,20 @@ TEST_F(SocketPair, DropCounterIsCumulativeSoDeltasAreReported) {
   EXPECT_EQ(source.dropped(), 10u);
 }
 
+TEST_F(SocketPair, DropCounterThatWrapsAt32BitsIsCountedAcrossTheWrap) {
+  boost::asio::io_context io;
+  RecordingSink sink;
+  auto inject = std::make_shared<InjectingReceive>();
+  inject->drop_counter = {0xFFFFFFF0, 0xFFFFFFFE, 0x00000004};  // 14, then 6 across the wrap
+  SocketCanSource source(io, fds_[0], "can0", sink,
+                         [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
+  source.start();
+  for (int i = 0; i < 3; ++i) send(classic_struct(0x181, {static_cast<std::uint8_t>(i)}));
+  run_until(io, [&] { return sink.frames.size() == 3; });
+  EXPECT_EQ(sink.dropped, std::uint64_t{0xFFFFFFF0} + 14 + 6);  // the first: drops since the open
+  EXPECT_EQ(source.dropped(), std::uint64_t{0xFFFFFFF0} + 20);
+}
+
 TEST_F(SocketPair, NetworkDownReportsDownUntilFramesFlowAgain) {
   boost::asio::io_context io;
   RecordingSink sink;

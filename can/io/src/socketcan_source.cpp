@@ -261,11 +261,13 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     if (f.timestamp_ns == 0) f.timestamp_ns = now != 0 ? now : (now = realtime_now_ns());
     f.set_interface(options_.interface);
     if (has_drops) {
-      // SO_RXQ_OVFL is cumulative since the socket opened: report only what is new.
+      // SO_RXQ_OVFL is cumulative since the socket opened and wraps at 2^32: report only what
+      // is new, the unsigned difference (as candump does).
       const std::uint32_t base = has_drop_base_ ? last_drop_counter_ : 0;
-      if (counter > base) {
-        dropped_ += counter - base;
-        sink_.on_dropped(counter - base);
+      const std::uint32_t fresh = counter - base;
+      if (fresh != 0) {
+        dropped_ += fresh;
+        sink_.on_dropped(fresh);
       }
       has_drop_base_ = true;
       last_drop_counter_ = counter;

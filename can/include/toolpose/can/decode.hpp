@@ -77,7 +77,7 @@ inline double physical_value(const Signal& s, std::uint64_t raw) {
 double exact_divisor(double factor);
 
 /// The inverse of physical_value: the raw bits for a physical value, rounded to the nearest
-/// step and saturated to the signal's integer range.
+/// step and saturated to the signal's integer range. Throws std::invalid_argument for NaN.
 std::uint64_t raw_from_physical(const Signal& signal, double physical);
 
 /// Writes raw bits into the payload at the signal's position (the inverse of extract_raw).
