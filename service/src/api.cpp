@@ -387,6 +387,10 @@ ApiResponse Api::health() {
   append_string(r.body, config_.source_name);
   r.body += ",\"state\":\"" + std::string(can::to_string(state)) + "\",\"detail\":";
   append_string(r.body, detail);
+  if (const std::string clock = telemetry_.timestamps(); !clock.empty()) {
+    r.body += ",\"timestamps\":";  // one clock per source (docs/interface.md)
+    append_string(r.body, clock);
+  }
   r.body += "},\"axes\":" + axes_json + canopen_json + mqtt_json;
   if (!telemetry_.shdr_listen.empty()) {
     r.body += ",\"shdr\":{\"listen\":";

@@ -104,6 +104,16 @@ void DataPath::on_dropped(std::uint64_t frames) {
   telemetry_.counters.frames_dropped.fetch_add(frames, std::memory_order_relaxed);
 }
 
+void DataPath::on_clock(std::string_view timestamps, std::uint64_t restamped,
+                        std::uint64_t held_back) {
+  if (telemetry_.timestamps() != timestamps) {
+    spdlog::info("source stamps frames from the {} clock", timestamps);
+    telemetry_.set_timestamps(std::string(timestamps));
+  }
+  telemetry_.counters.frames_restamped.fetch_add(restamped, std::memory_order_relaxed);
+  telemetry_.counters.frames_held_back.fetch_add(held_back, std::memory_order_relaxed);
+}
+
 void DataPath::on_malformed(std::uint64_t line, std::string_view reason) {
   telemetry_.counters.malformed_lines.fetch_add(1, std::memory_order_relaxed);
   spdlog::debug("replay line {}: {}", line, reason);
@@ -182,6 +192,13 @@ struct SourceRunner::Impl {
       data.on_state(state, detail);
     }
     void on_dropped(std::uint64_t frames) override { data.on_dropped(frames); }
+    void on_clock(std::string_view timestamps, std::uint64_t restamped,
+                  std::uint64_t held_back) override {
+      data.on_clock(timestamps, restamped, held_back);
+    }
+    void on_malformed(std::uint64_t line, std::string_view reason) override {
+      data.on_malformed(line, reason);
+    }
     void arm() {
       if (armed) return;
       const auto deadline = data.cycle_deadline_steady_ns();

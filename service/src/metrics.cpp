@@ -111,6 +111,12 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_frames_dropped_total",
           "Frames the kernel dropped before they were read (SO_RXQ_OVFL).",
           c.frames_dropped.load());
+  counter(out, "toolpose_frames_restamped_total",
+          "Frames without a stamp of the source's clock, stamped from the same clock's domain.",
+          c.frames_restamped.load());
+  counter(out, "toolpose_frames_held_back_total",
+          "Frames stamped before the previous one, held back to its time (never backwards).",
+          c.frames_held_back.load());
   counter(out, "toolpose_decode_errors_total",
           "Frames of mapped messages too short for their signals.", c.decode_errors.load());
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());

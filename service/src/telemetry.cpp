@@ -112,6 +112,16 @@ std::vector<AxisSnapshot> Telemetry::axes() const {
   return axes_;
 }
 
+void Telemetry::set_timestamps(std::string clock) {
+  std::lock_guard lock(mu_);
+  timestamps_ = std::move(clock);
+}
+
+std::string Telemetry::timestamps() const {
+  std::lock_guard lock(mu_);
+  return timestamps_;
+}
+
 void Telemetry::set_unheard_axes(std::string unheard) {
   std::lock_guard lock(mu_);
   unheard_axes_ = std::move(unheard);

@@ -26,6 +26,13 @@ struct RecordingSink : FrameSink {
     states.emplace_back(s, std::string(d));
   }
   void on_dropped(std::uint64_t n) override { dropped += n; }
+  std::string clock;
+  std::uint64_t restamped = 0, held_back = 0;
+  void on_clock(std::string_view c, std::uint64_t r, std::uint64_t h) override {
+    clock = c;
+    restamped += r;
+    held_back += h;
+  }
 };
 
 // The kernel's struct can_frame, written byte by byte: can_id (LE), len, pad, res0, len8_dlc,
@@ -161,8 +168,53 @@ TEST_F(SocketPair, KernelTimestampsHardwareFirst) {
   send(classic_struct(0x182, {2}));
   run_until(io, [&] { return sink.frames.size() == 2; });
   ASSERT_EQ(sink.frames.size(), 2u);
-  EXPECT_EQ(sink.frames[0].timestamp_ns, 1765000000000125000);  // software stamp
-  EXPECT_EQ(sink.frames[1].timestamp_ns, 1765000000000199000);  // hardware wins
+  // One clock per source: the first frame had no hardware stamp, so the software clock times
+  // every frame, the second's hardware stamp notwithstanding.
+  EXPECT_EQ(sink.frames[0].timestamp_ns, 1765000000000125000);
+  EXPECT_EQ(sink.frames[1].timestamp_ns, 1765000000000200000);
+  EXPECT_STREQ(source.clock().name(), "software");
+  EXPECT_EQ(source.clock().restamped(), 0u);
+}
+
+TEST_F(SocketPair, TheFirstFramesHardwareStampChoosesTheHardwareClockForAll) {
+  boost::asio::io_context io;
+  RecordingSink sink;
+  auto inject = std::make_shared<InjectingReceive>();
+  // Hardware and software 1 ms apart on the first frame; the second lacks its hardware stamp
+  // (restamped from its software stamp in the hardware domain); the third is stamped before the
+  // second (held back to it).
+  inject->software_ns = {1765000000001000000, 1765000000001400000, 1765000000001500000};
+  inject->hardware_ns = {1765000000000000000, 0, 1765000000000200000};
+  SocketCanSource source(io, fds_[0], "can0", sink,
+                         [inject](int fd, mmsghdr* m, unsigned n) { return (*inject)(fd, m, n); });
+  source.start();
+  for (int i = 0; i < 3; ++i) send(classic_struct(0x181, {static_cast<std::uint8_t>(i)}));
+  run_until(io, [&] { return sink.frames.size() == 3; });
+  ASSERT_EQ(sink.frames.size(), 3u);
+  EXPECT_EQ(sink.frames[0].timestamp_ns, 1765000000000000000);
+  EXPECT_EQ(sink.frames[1].timestamp_ns, 1765000000000400000);  // 1.4 ms software − 1 ms
+  EXPECT_EQ(sink.frames[2].timestamp_ns, 1765000000000400000);  // never backwards
+  EXPECT_STREQ(source.clock().name(), "hardware");
+  EXPECT_EQ(source.clock().restamped(), 1u);
+  EXPECT_EQ(source.clock().held_back(), 1u);
+  EXPECT_EQ(sink.clock, "hardware");
+  EXPECT_EQ(sink.restamped, 1u);
+  EXPECT_EQ(sink.held_back, 1u);
+}
+
+TEST(FrameClock, ASoftwareClockWithoutStampsTakesTheWallClockAndCountsIt) {
+  FrameClock c;
+  int wall_reads = 0;
+  auto wall = [&] {
+    ++wall_reads;
+    return std::int64_t{1765000000000000000};
+  };
+  EXPECT_EQ(c.stamp({0, 0}, wall), 1765000000000000000);
+  EXPECT_EQ(c.stamp({1764000000000000000, 0}, wall), 1765000000000000000);  // held back
+  EXPECT_EQ(wall_reads, 1);
+  EXPECT_STREQ(c.name(), "software");
+  EXPECT_EQ(c.restamped(), 1u);
+  EXPECT_EQ(c.held_back(), 1u);
 }
 
 TEST_F(SocketPair, DropCounterIsCumulativeSoDeltasAreReported) {

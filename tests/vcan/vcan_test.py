@@ -103,10 +103,16 @@ class EndToEnd(unittest.TestCase):
     def test_service_on_vcan_matches_replay_of_the_same_file(self):
         vcan()
         log = os.path.join(TMP, "circle.log")
-        sh(TOOLPOSE, "sim", "circle", "--rate", "100", "--duration", "2", "--out", log)
+        # 20 cycles a second: canplayer's pacing in a loaded guest shifts frames by up to about
+        # 10 ms, inside the bound of half the silence (25 ms) that poses are promised not to
+        # depend on (docs/interface.md, "Phase lock"); at 100 Hz it exceeds that bound.
+        sh(TOOLPOSE, "sim", "circle", "--rate", "20", "--duration", "5", "--out", log)
         with open(log) as f:
             sent = [l.split()[2] for l in f]
-        svc = Service("--can", "vcan0")
+        # A cycle timeout longer than the bound below, so that a burst stretched by the pacing
+        # is closed by the phase lock, not timed out (both oracles are replayed with it too).
+        timeout = ["--cycle-timeout", "40"]
+        svc = Service("--can", "vcan0", *timeout)
         try:
             self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
             # can-utils' candump records what the bus carried, with the kernel's receive times:
@@ -123,7 +129,7 @@ class EndToEnd(unittest.TestCase):
             with open(capture) as f:
                 captured = [l.split()[2] for l in f]
             self.assertEqual(captured, sent)  # every frame went over the bus, in order
-            expected = replay_jsonl(capture)
+            expected = replay_jsonl(capture, *timeout)
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") >= len(expected)))
             status, pose = svc.json("/api/v1/pose")
             geometry = ["sequence", "position", "rotation_matrix", "quaternion", "euler", "axis_angle", "tool_axis"]
@@ -137,6 +143,30 @@ class EndToEnd(unittest.TestCase):
                 for key in geometry:
                     self.assertEqual(got[key], want[key], (got["sequence"], key))
             self.assertEqual(metric(svc, "toolpose_frames_dropped_total"), 0)
+            # The first oracle: the recording canplayer played. Poses do not depend on the
+            # pacing (docs/interface.md, "Phase lock") while it shifts frames by less than half
+            # the silence, (50 − 0.24)/2 ms: the same number, the same values. A guest that
+            # stalled longer (seen: 63 ms under a parallel build) is beyond that promise, and
+            # said.
+            def times(path):
+                with open(path) as f:
+                    return [float(l.split()[0].strip("()")) for l in f]
+            shift = [c - s for s, c in zip(times(log), times(capture))]
+            spread_ms = (max(shift) - min(shift)) * 1e3
+            if spread_ms > (50 - 0.24) / 2:
+                print(f"vcan: canplayer's pacing shifted frames by up to {spread_ms:.1f} ms, beyond "
+                      "the bound: the recording is not compared")
+                return
+            played = replay_jsonl(log, *timeout)
+            self.assertEqual(len(page["poses"]), len(played))
+            self.assertEqual(metric(svc, "toolpose_poses_total"), len(played))
+            for got, want in zip(page["poses"], played):
+                self.assertEqual({k: v["value"] for k, v in got["joints"].items()},
+                                 {k: v["value"] for k, v in want["joints"].items()}, got["sequence"])
+                self.assertEqual(got["position"], want["position"], got["sequence"])
+            # One clock per source: vcan stamps in software.
+            self.assertEqual(health(svc)[1]["source"]["timestamps"], "software")
+            self.assertEqual(metric(svc, "toolpose_frames_held_back_total"), 0)
         finally:
             self.assertEqual(svc.stop(), 0)
 

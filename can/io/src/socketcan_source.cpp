@@ -26,7 +26,7 @@ std::string errno_text(int e) {
 
 }  // namespace
 
-bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFrame& frame,
+bool decode_received(const ReceivedMessage& m, CanFrame& frame, ReceivedStamps& stamps,
                      bool& has_drop_counter, std::uint32_t& drop_counter) {
   if (!frame_from_kernel(m.bytes, frame)) return false;
   std::int64_t software = 0, hardware = 0;
@@ -48,7 +48,7 @@ bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFram
       has_drop_counter = true;
     }
   }
-  frame.timestamp_ns = hardware != 0 ? hardware : software != 0 ? software : fallback_ns;
+  stamps = {software, hardware};
   return true;
 }
 
@@ -257,8 +257,14 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     bool has_drops = false;
     std::uint32_t counter = 0;
     const ReceivedMessage m{{buffers_[i].data(), headers_[i].msg_len}, &headers_[i].msg_hdr};
-    if (!decode_received(m, 0, f, has_drops, counter)) continue;
-    if (f.timestamp_ns == 0) f.timestamp_ns = now != 0 ? now : (now = realtime_now_ns());
+    ReceivedStamps stamps;
+    if (!decode_received(m, f, stamps, has_drops, counter)) {
+      ++undecodable_;  // not a CAN frame struct: counted and said, not used
+      sink_.on_malformed(0, "received message is not a CAN frame");
+      continue;
+    }
+    f.timestamp_ns =
+        clock_.stamp(stamps, [&] { return now != 0 ? now : (now = realtime_now_ns()); });
     f.set_interface(options_.interface);
     if (has_drops) {
       // SO_RXQ_OVFL is cumulative since the socket opened and wraps at 2^32: report only what
@@ -277,6 +283,16 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     batch_.push_back(f);
   }
   set_state(SourceState::up, options_.interface);
+  if (!reported_clock_ || clock_.restamped() != reported_restamped_ ||
+      clock_.held_back() != reported_held_back_) {
+    if (clock_.kind() != FrameClock::Kind::unknown) {
+      sink_.on_clock(clock_.name(), clock_.restamped() - reported_restamped_,
+                     clock_.held_back() - reported_held_back_);
+      reported_clock_ = true;
+      reported_restamped_ = clock_.restamped();
+      reported_held_back_ = clock_.held_back();
+    }
+  }
   if (!batch_.empty()) sink_.on_frames(batch_);
   return static_cast<unsigned>(n) < kBatch ? ReadResult::drained : ReadResult::more;
 }

@@ -23,6 +23,8 @@ class DataPath : public can::FrameSink {
   void on_frames(std::span<const can::CanFrame> frames) override;
   void on_state(can::SourceState state, std::string_view detail) override;
   void on_dropped(std::uint64_t frames) override;
+  void on_clock(std::string_view timestamps, std::uint64_t restamped,
+                std::uint64_t held_back) override;
   void on_malformed(std::uint64_t line, std::string_view reason) override;
 
   /// Time passes without frames (live sources): closes a timed-out cycle. The time is judged on

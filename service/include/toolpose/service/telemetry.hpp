@@ -45,6 +45,8 @@ struct Counters {
   std::atomic<std::uint64_t> frames_decoded{0};
   std::atomic<std::uint64_t> frames_unmapped{0};
   std::atomic<std::uint64_t> frames_dropped{0};
+  std::atomic<std::uint64_t> frames_restamped{0};  ///< lacked the source clock's stamp
+  std::atomic<std::uint64_t> frames_held_back{0};  ///< stamped before the previous frame
   std::atomic<std::uint64_t> decode_errors{0};
   std::atomic<std::uint64_t> error_frames{0};
   std::atomic<std::uint64_t> malformed_lines{0};
@@ -111,6 +113,9 @@ class Telemetry {
   /// Why no pose has been formed (machine::PosePipeline::unheard_axes), "" once one has:
   /// /healthz adds it to the source's detail.
   void set_unheard_axes(std::string unheard);
+  /// The clock a live source stamps from ("hardware" or "software"; "" for a replay).
+  void set_timestamps(std::string clock);
+  std::string timestamps() const;
   /// New poses are in the history: calls each listener, coalesced — once until that listener's
   /// side calls poses_taken(). A listener must only hand the news over (post it), not block.
   void announce_poses() {
@@ -173,6 +178,7 @@ class Telemetry {
   can::SourceState state_ = can::SourceState::missing;
   std::string state_detail_ = "starting";
   std::string unheard_axes_;
+  std::string timestamps_;
   std::int64_t last_frame_ns_ = 0;
   std::int64_t last_frame_steady_ns_ = 0;
   double rate_ = 1;

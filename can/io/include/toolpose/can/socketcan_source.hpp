@@ -50,11 +50,73 @@ struct ReceivedMessage {
   const msghdr* header;  ///< for CMSG_FIRSTHDR/NXTHDR
 };
 
-/// Decodes one received message: the frame from its bytes, its time from the control messages
-/// (hardware, else software kernel stamp, else `fallback_ns`) and the cumulative drop counter if
-/// present. False when the bytes are not a frame struct.
-bool decode_received(const ReceivedMessage& m, std::int64_t fallback_ns, CanFrame& frame,
+/// The kernel's stamps of one received frame (ns since the Unix epoch; 0 when absent).
+struct ReceivedStamps {
+  std::int64_t software = 0;
+  std::int64_t hardware = 0;
+};
+
+/// Decodes one received message: the frame from its bytes, its stamps from the control messages
+/// and the cumulative drop counter if present. The frame's time is left for the source to choose
+/// (one clock per source). False when the bytes are not a frame struct.
+bool decode_received(const ReceivedMessage& m, CanFrame& frame, ReceivedStamps& stamps,
                      bool& has_drop_counter, std::uint32_t& drop_counter);
+
+/// One clock per source (docs/interface.md): the first frame's stamps choose the hardware clock
+/// when it has a hardware stamp, else the kernel's software clock; every later frame is timed
+/// from the chosen clock. A frame without that stamp is restamped — from its other stamp and the
+/// offset between the two clocks last seen on a frame that had both, else (software clock) the
+/// wall clock, else the last time — and counted; a time before the previous frame's is held
+/// back to it and counted. Pure: the source's tests feed it directly.
+class FrameClock {
+ public:
+  enum class Kind { unknown, hardware, software };
+  /// The frame's time; `wall_ns()` is called only when the software clock has nothing better.
+  template <class WallNs>
+  std::int64_t stamp(const ReceivedStamps& s, WallNs&& wall_ns);
+  Kind kind() const { return kind_; }
+  const char* name() const {
+    return kind_ == Kind::hardware ? "hardware" : kind_ == Kind::software ? "software" : "none";
+  }
+  std::uint64_t restamped() const { return restamped_; }
+  std::uint64_t held_back() const { return held_back_; }
+
+ private:
+  Kind kind_ = Kind::unknown;
+  std::int64_t last_ns_ = 0;
+  std::int64_t hardware_minus_software_ = 0;
+  bool have_offset_ = false;
+  std::uint64_t restamped_ = 0;
+  std::uint64_t held_back_ = 0;
+};
+
+template <class WallNs>
+std::int64_t FrameClock::stamp(const ReceivedStamps& s, WallNs&& wall_ns) {
+  if (kind_ == Kind::unknown) kind_ = s.hardware != 0 ? Kind::hardware : Kind::software;
+  if (s.hardware != 0 && s.software != 0) {
+    hardware_minus_software_ = s.hardware - s.software;
+    have_offset_ = true;
+  }
+  std::int64_t t = kind_ == Kind::hardware ? s.hardware : s.software;
+  if (t == 0) {
+    ++restamped_;
+    if (kind_ == Kind::hardware && s.software != 0 && have_offset_) {
+      t = s.software + hardware_minus_software_;
+    } else if (kind_ == Kind::software && s.hardware != 0 && have_offset_) {
+      t = s.hardware - hardware_minus_software_;
+    } else if (kind_ == Kind::software) {
+      t = wall_ns();  // the software stamps are CLOCK_REALTIME's
+    } else {
+      t = last_ns_;  // a hardware clock of unknown offset: as late as the last frame
+    }
+  }
+  if (t < last_ns_) {
+    ++held_back_;
+    t = last_ns_;
+  }
+  last_ns_ = t;
+  return t;
+}
 
 /// Sets the socket options a source needs — kernel filters for `options.filters` (plus error
 /// frames), nanosecond and hardware timestamps, drop counts, the receive buffer — and returns one
@@ -82,6 +144,10 @@ class SocketCanSource {
   std::uint64_t frames() const { return frames_; }
   std::uint64_t error_frames() const { return error_frames_; }
   std::uint64_t dropped() const { return dropped_; }
+  /// The clock its frames are stamped from, and the frames restamped or held back (FrameClock).
+  const FrameClock& clock() const { return clock_; }
+  /// Received messages that were not CAN frame structs (counted, not used).
+  std::uint64_t undecodable() const { return undecodable_; }
   /// The socket's effective SO_RCVBUF (the kernel doubles what was asked), 0 before opening.
   int receive_buffer_bytes() const { return receive_buffer_; }
 
@@ -115,6 +181,10 @@ class SocketCanSource {
   std::uint64_t frames_ = 0;
   std::uint64_t error_frames_ = 0;
   std::uint64_t dropped_ = 0;
+  std::uint64_t undecodable_ = 0;
+  FrameClock clock_;
+  std::uint64_t reported_restamped_ = 0, reported_held_back_ = 0;
+  bool reported_clock_ = false;
   int receive_buffer_ = 0;
 
   // recvmmsg buffers, allocated once.

@@ -30,6 +30,15 @@ class FrameSink {
   virtual void on_state(SourceState state, std::string_view detail) = 0;
   /// Frames lost before they reached the source (kernel receive queue overflow): a delta.
   virtual void on_dropped(std::uint64_t frames) { (void)frames; }
+  /// The clock a live source stamps its frames from ("hardware" or "software", docs/interface.md,
+  /// "One clock per source"), with the frames restamped since the last call (they lacked that
+  /// clock's stamp) and those whose time was held back so that times never go backwards.
+  virtual void on_clock(std::string_view timestamps, std::uint64_t restamped,
+                        std::uint64_t held_back) {
+    (void)timestamps;
+    (void)restamped;
+    (void)held_back;
+  }
   /// A malformed line in a replayed file.
   virtual void on_malformed(std::uint64_t line, std::string_view reason) {
     (void)line;
