@@ -1,5 +1,7 @@
 #include "toolpose/can/eds.hpp"
 
+#include <cstdint>
+
 #include "read_file.hpp"
 
 #include <algorithm>
@@ -68,7 +70,8 @@ std::int64_t parse_term(std::string_view t, unsigned node_id) {
   }
   std::uint64_t v = 0;
   const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v, base);
-  if (ec == std::errc::result_out_of_range)
+  if (ec == std::errc::result_out_of_range ||
+      (ec == std::errc() && v > static_cast<std::uint64_t>(INT64_MAX)))
     throw std::invalid_argument("'" + std::string(t) + "' is too large");
   if (ec != std::errc() || end != digits.data() + digits.size()) {
     throw std::invalid_argument("'" + std::string(t) + "' is not a number" +
@@ -109,7 +112,12 @@ std::int64_t eds_number(std::string_view text, unsigned node_id) {
     std::size_t j = i;
     while (j < text.size() && text[j] != '+' && text[j] != '-' && text[j] != ' ' && text[j] != '\t')
       ++j;
-    total += sign * parse_term(text.substr(i, j - i), node_id);
+    const std::int64_t term = parse_term(text.substr(i, j - i), node_id);
+    // The sum of the terms must fit: 0x7FFFFFFFFFFFFFFF+1 is refused, never wrapped.
+    if (sign > 0 ? __builtin_add_overflow(total, term, &total)
+                 : __builtin_sub_overflow(total, term, &total)) {
+      throw std::invalid_argument("'" + std::string(text) + "' is too large");
+    }
     expect_term = false;
     i = j;
   }
@@ -227,6 +235,19 @@ const EdsSection& require_object(const EdsFile& eds, std::uint16_t index, std::u
 }
 
 }  // namespace
+
+std::int64_t EdsFile::integer_in(std::uint16_t index, std::uint8_t sub, unsigned node_id,
+                                 std::int64_t lowest, std::int64_t highest,
+                                 std::string_view what) const {
+  const std::int64_t v = integer(index, sub, node_id);
+  if (v >= lowest && v <= highest) return v;
+  const EdsSection& s = require_object(*this, index, sub, "needed for its value");
+  const EdsEntry* e = s.find("parametervalue");
+  if (!e) e = s.find("defaultvalue");
+  throw EdsError(source + ":" + std::to_string(e->line) + ": [" + s.name + "] " +
+                 std::string(what) + " " + std::to_string(v) + " is out of range (" +
+                 std::to_string(lowest) + " to " + std::to_string(highest) + ")");
+}
 
 std::int64_t EdsFile::integer(std::uint16_t index, std::uint8_t sub, unsigned node_id) const {
   const EdsSection& s = require_object(*this, index, sub, "needed for its value");
@@ -371,7 +392,8 @@ std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id) {
     const bool has_map = eds.find_object(map, 0) != nullptr;
     if (!has_comm && !has_map) continue;  // the device has fewer TPDOs
     if (!has_comm) require_object(eds, comm, 1, "the COB-ID of a TPDO whose mapping is given");
-    const auto cob = static_cast<std::uint32_t>(eds.integer(comm, 1, node_id));
+    const auto cob =
+        static_cast<std::uint32_t>(eds.integer_in(comm, 1, node_id, 0, 0xFFFFFFFF, "COB-ID"));
     if (cob & 0x80000000u) continue;  // not valid: the PDO is not sent
     Tpdo p;
     p.number = n + 1;
@@ -401,7 +423,8 @@ std::vector<Tpdo> eds_tpdos(const EdsFile& eds, unsigned node_id) {
       }
       PdoEntry e;
       try {
-        e = pdo_entry(static_cast<std::uint32_t>(eds.integer(map, sub, node_id)));
+        e = pdo_entry(static_cast<std::uint32_t>(
+            eds.integer_in(map, sub, node_id, 0, 0xFFFFFFFF, "mapping entry")));
       } catch (const std::invalid_argument& err) {
         throw EdsError(where + ": " + err.what());
       }

@@ -97,6 +97,11 @@ struct EdsFile {
   /// resolved to `node_id`. Throws EdsError naming the section when the object or both entries
   /// are missing, or the value is not a number.
   std::int64_t integer(std::uint16_t index, std::uint8_t sub, unsigned node_id) const;
+  /// integer(), which must lie in [lowest, highest]: else EdsError naming the file, its line,
+  /// the section, `what` and the range (a COB-ID or mapping entry of −1 is refused, not read
+  /// as 0xFFFFFFFF).
+  std::int64_t integer_in(std::uint16_t index, std::uint8_t sub, unsigned node_id,
+                          std::int64_t lowest, std::int64_t highest, std::string_view what) const;
   /// The object's DataType code; throws EdsError when missing.
   std::uint16_t data_type(std::uint16_t index, std::uint8_t sub) const;
 };
