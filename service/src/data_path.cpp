@@ -225,7 +225,19 @@ struct SourceRunner::Impl {
     CycleTimer sink(data, io);
     can::SocketCanSource source(io, o, sink);
     source.start();
-    io.run();
+    // An exception out of the source or the data path does not take the process down: the
+    // source is reported down (the log says it once) and opened again, as for a missing
+    // interface.
+    for (;;) {
+      try {
+        io.run();
+        return;  // stopped
+      } catch (const std::exception& e) {
+        if (stop.load()) return;
+        io.restart();
+        source.recover(std::string(config.name) + ": the source failed: " + e.what());
+      }
+    }
   }
 };
 

@@ -202,6 +202,27 @@ TEST_F(SocketPair, TheFirstFramesHardwareStampChoosesTheHardwareClockForAll) {
   EXPECT_EQ(sink.held_back, 1u);
 }
 
+TEST_F(SocketPair, AnExceptionFromTheSinkLeavesASourceThatRecoversAsDown) {
+  boost::asio::io_context io;
+  struct Throwing : RecordingSink {
+    void on_frames(std::span<const CanFrame> f) override {
+      RecordingSink::on_frames(f);
+      throw std::runtime_error("the data path failed");
+    }
+  } sink;
+  SocketCanSource source(io, fds_[0], "can0", sink);
+  source.start();
+  send(classic_struct(0x181, {1}));
+  EXPECT_THROW(io.run(), std::runtime_error);  // what the runner catches
+  io.restart();
+  source.recover("can0: the source failed: the data path failed");
+  ASSERT_FALSE(sink.states.empty());
+  EXPECT_EQ(sink.states.back().first, SourceState::down);
+  EXPECT_EQ(sink.states.back().second, "can0: the source failed: the data path failed (retrying)");
+  io.run_for(std::chrono::milliseconds(20));  // the queued handlers run against a live source
+  EXPECT_EQ(sink.frames.size(), 1u);
+}
+
 TEST(FrameClock, ASoftwareClockWithoutStampsTakesTheWallClockAndCountsIt) {
   FrameClock c;
   int wall_reads = 0;

@@ -145,12 +145,29 @@ std::vector<std::string> configure_can_socket(int fd, const SocketCanOptions& op
   return failed;
 }
 
+void SocketCanSource::recover(std::string_view why) {
+  boost::system::error_code ignored;
+  socket_.close(ignored);
+  set_state(SourceState::down, std::string(why) + " (retrying)");
+  schedule_reopen();
+}
+
 void SocketCanSource::open_socket() {
   if (stopped_) return;
+  int fd = -1;
   try {
-    const int fd = open_can_socket(options_.interface);
+    fd = open_can_socket(options_.interface);
     const std::vector<std::string> failed = configure_can_socket(fd, options_);
-    socket_.assign(fd);
+    boost::system::error_code assigned;
+    socket_.assign(fd, assigned);
+    if (assigned) {
+      ::close(fd);  // not the socket's yet: closed here, never leaked
+      set_state(SourceState::down, options_.interface + ": cannot watch the socket: " +
+                                       assigned.message() + " (retrying)");
+      schedule_reopen();
+      return;
+    }
+    fd = -1;  // the socket's now
     has_drop_base_ = false;
     backoff_ = options_.min_backoff;
     int rcvbuf = 0;
@@ -164,6 +181,7 @@ void SocketCanSource::open_socket() {
     set_state(SourceState::up, detail + ")");
     wait_readable();
   } catch (const SocketCanError& e) {
+    if (fd >= 0) ::close(fd);
     set_state(SourceState::missing, std::string(e.what()) + "; waiting for it (retrying)");
     schedule_reopen();
   }

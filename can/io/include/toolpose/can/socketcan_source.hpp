@@ -139,6 +139,11 @@ class SocketCanSource {
 
   void start();
   void stop();
+  /// After an exception escaped io.run() (from the sink, or the system): closes the socket,
+  /// reports the source down with `why` and opens it again after the backoff, as for an
+  /// interface that went missing. Call io.restart() first; the handlers still queued stay
+  /// valid, since the source lives on.
+  void recover(std::string_view why);
 
   SourceState state() const { return state_; }
   std::uint64_t frames() const { return frames_; }
