@@ -106,6 +106,9 @@ void DataPath::on_dropped(std::uint64_t frames) {
 
 void DataPath::on_clock(std::string_view timestamps, std::uint64_t restamped,
                         std::uint64_t held_back) {
+  // Frames stamped on a live clock (a socket's, or the wall clock for a replay's untimed
+  // frames): the source's time runs at real time, never scaled by a replay rate.
+  rate_ = 1;
   if (telemetry_.timestamps() != timestamps) {
     spdlog::info("source stamps frames from the {} clock", timestamps);
     telemetry_.set_timestamps(std::string(timestamps));

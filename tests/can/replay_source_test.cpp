@@ -130,6 +130,33 @@ TEST(ReplaySource, LoopingKeepsTimeIncreasing) {
   EXPECT_GE(l.passes, 2u);
 }
 
+// A capture without times (`candump can0`) is stamped from the wall clock as it is handed over:
+// the sink is told, so that it does not scale that clock by the replay's rate.
+TEST(ReplaySource, UntimedFramesAreStampedFromTheWallClockAndSaySo) {
+  struct ClockSink : Sink {
+    std::vector<std::string> clocks;
+    void on_clock(std::string_view c, std::uint64_t, std::uint64_t) override {
+      clocks.emplace_back(c);
+    }
+  } sink;
+  FakeClock clock;
+  sink.clock = &clock;
+  ReplayOptions o;
+  o.rate = 4;
+  ReplaySource src(write_text("untimed.log", "  can0  181   [1]  01\n  can0  182   [1]  02\n"), o,
+                   clock);
+  std::atomic<bool> stop{false};
+  src.run(sink, stop);
+  ASSERT_EQ(sink.stamps.size(), 2u);
+  EXPECT_GT(sink.stamps[0], 1'600'000'000'000'000'000);  // the wall clock's time
+  EXPECT_EQ(sink.clocks, std::vector<std::string>{"software"});
+  // Timed recordings say nothing: their times are the recording's.
+  ClockSink timed;
+  timed.clock = &clock;
+  ReplaySource(write_log("timed.log"), o, clock).run(timed, stop);
+  EXPECT_TRUE(timed.clocks.empty());
+}
+
 // A closed program ends where it starts (sim's programs do): looped, its last burst is the next
 // pass's first, so the next pass plays on from its second burst, one period later — the wrap
 // repeats no pose. Another recording plays again whole, its first burst one period after its

@@ -25,6 +25,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   std::int64_t previous_ns = 0;
   bool have_previous = false;
   const std::int64_t start_wall = clock_.now_ns();
+  bool said_wall_clock = false;
   auto flush = [&] {
     if (!batch.empty()) sink.on_frames(batch);
     batch.clear();
@@ -120,7 +121,13 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
           clock_.sleep_until(due);
         }
       }
-      if (untimed) f.timestamp_ns = realtime_now_ns();
+      if (untimed) {
+        f.timestamp_ns = realtime_now_ns();
+        // Stamped from the wall clock, which runs at real time whatever the replay's rate:
+        // the sink must not scale it (docs/interface.md, "One clock per source").
+        if (!said_wall_clock) sink.on_clock("software", 0, 0);
+        said_wall_clock = true;
+      }
       batch.push_back(f);
       ++frames_;
       if (batch.size() >= options_.batch) flush();
