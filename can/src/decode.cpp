@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 
@@ -49,15 +50,25 @@ std::uint64_t raw_from_physical(const Signal& s, double physical) {
     case ValueType::float64:
       return std::bit_cast<std::uint64_t>(scaled);
     case ValueType::unsigned_integer: {
-      const double max = s.length == 64 ? 18446744073709549568.0 : std::ldexp(1.0, s.length) - 1;
-      const double r = std::clamp(std::nearbyint(scaled), 0.0, max);
-      return static_cast<std::uint64_t>(r);
+      // Saturated in integers: 2^n − 1 has no double for n > 53 (it would round up to 2^n,
+      // which the field cannot hold). Powers of two are exact, so the comparisons are.
+      const std::uint64_t max = s.length == 64 ? UINT64_MAX : (std::uint64_t{1} << s.length) - 1;
+      const double r = std::nearbyint(scaled);
+      if (r <= 0) return 0;
+      if (r >= std::ldexp(1.0, s.length)) return max;
+      return std::min(static_cast<std::uint64_t>(r), max);
     }
     case ValueType::signed_integer: {
-      const double half = std::ldexp(1.0, s.length - 1);
-      const double r =
-          std::clamp(std::nearbyint(scaled), -half, half - 1 > 9.2e18 ? 9.2e18 : half - 1);
-      const auto v = static_cast<std::uint64_t>(static_cast<std::int64_t>(r));
+      const double half = std::ldexp(1.0, s.length - 1);  // exact
+      const std::int64_t highest =
+          s.length == 64 ? INT64_MAX : (std::int64_t{1} << (s.length - 1)) - 1;
+      const std::int64_t lowest = s.length == 64 ? INT64_MIN : -(std::int64_t{1} << (s.length - 1));
+      const double r = std::nearbyint(scaled);
+      const std::int64_t i = r >= half ? highest
+                             : r < -half
+                                 ? lowest
+                                 : std::clamp(static_cast<std::int64_t>(r), lowest, highest);
+      const auto v = static_cast<std::uint64_t>(i);
       return s.length == 64 ? v : v & ((std::uint64_t{1} << s.length) - 1);
     }
   }

@@ -179,6 +179,22 @@ TEST(Encode, PhysicalToRawRoundsAndSaturates) {
   EXPECT_EQ(raw_from_physical(u8, 300), 255u);
   const Signal f = sig(0, 32, ByteOrder::intel, ValueType::float32);
   EXPECT_EQ(physical_value(f, raw_from_physical(f, 2.5)), 2.5);
+  // 54–63-bit signals saturate to their own largest value, not to 2^n (which wrapped to 0).
+  for (int n = 54; n <= 64; ++n) {
+    const Signal u =
+        sig(0, static_cast<std::uint16_t>(n), ByteOrder::intel, ValueType::unsigned_integer);
+    const std::uint64_t max = n == 64 ? UINT64_MAX : (std::uint64_t{1} << n) - 1;
+    EXPECT_EQ(raw_from_physical(u, 1e30), max) << n;
+    EXPECT_EQ(raw_from_physical(u, std::ldexp(1.0, n)), max) << n;
+    EXPECT_EQ(raw_from_physical(u, 12345678901234.0), 12345678901234u) << n;  // exact
+    const Signal i =
+        sig(0, static_cast<std::uint16_t>(n), ByteOrder::intel, ValueType::signed_integer);
+    const std::int64_t hi = n == 64 ? INT64_MAX : (std::int64_t{1} << (n - 1)) - 1;
+    EXPECT_EQ(raw_as_integer(i, raw_from_physical(i, 1e30)), hi) << n;
+    EXPECT_EQ(raw_as_integer(i, raw_from_physical(i, -1e30)), -hi - 1) << n;
+    EXPECT_EQ(raw_as_integer(i, raw_from_physical(i, -12345678901234.0)), -12345678901234) << n;
+  }
+  EXPECT_THROW(raw_from_physical(x, std::nan("")), std::invalid_argument);
 }
 
 }  // namespace
