@@ -79,6 +79,16 @@ void PoseAssembler::place_next_cut(std::int64_t after_ns) {
   next_cut_ns_ = cut;
 }
 
+void PoseAssembler::count_interval(double interval_ns, double period_ns) {
+  // Counted as the whole number of periods it spans (a skipped report spans two): delays cancel
+  // in the sum, so the mean of every interval is the exact period.
+  const double periods = std::round(interval_ns / period_ns);
+  if (periods >= 1) {
+    interval_sum_ns_ += interval_ns;
+    interval_periods_ += periods;
+  }
+}
+
 void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples) {
   bool new_interval = false;
   for (const AxisSample& s : samples) {
@@ -87,15 +97,7 @@ void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> 
       const std::int64_t interval = t_ns - a.last_ns;
       a.intervals[a.interval_count++ % kRing] = interval;
       new_interval = true;
-      if (coarse_period_ns_ > 0) {
-        // The mean of every interval, each counted as the whole number of periods it spans (a
-        // skipped report spans two): delays cancel in the sum, so the period is exact.
-        const double periods = std::round(static_cast<double>(interval) / coarse_period_ns_);
-        if (periods >= 1) {
-          interval_sum_ns_ += static_cast<double>(interval);
-          interval_periods_ += periods;
-        }
-      }
+      if (period_ns_ > 0) count_interval(static_cast<double>(interval), period_ns_);
     }
     a.last_ns = t_ns;
   }
@@ -111,27 +113,18 @@ void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> 
     }
     // A median a third away from the period in use is a new bus rate: the mean starts again.
     // Otherwise the mean is the period, and the measure by which later intervals are counted.
-    if (coarse > 0 && (coarse_period_ns_ == 0 || std::abs(coarse - period_ns_) > period_ns_ / 3)) {
-      // Counted from the intervals each axis still holds.
-      coarse_period_ns_ = coarse;
+    if (coarse > 0 && (period_ns_ == 0 || std::abs(coarse - period_ns_) > period_ns_ / 3)) {
+      // Counted again from the intervals each axis still holds.
       interval_sum_ns_ = 0;
       interval_periods_ = 0;
       for (const AxisTiming& a : timing_) {
-        for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k) {
-          const auto interval = static_cast<double>(a.intervals[k]);
-          const double periods = std::round(interval / coarse);
-          if (periods >= 1) {
-            interval_sum_ns_ += interval;
-            interval_periods_ += periods;
-          }
-        }
+        for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k)
+          count_interval(static_cast<double>(a.intervals[k]), coarse);
       }
+      period_ns_ = coarse;
     }
   }
-  if (new_interval && coarse_period_ns_ > 0) {
-    period_ns_ = interval_periods_ > 0 ? interval_sum_ns_ / interval_periods_ : coarse_period_ns_;
-    coarse_period_ns_ = period_ns_;
-  }
+  if (new_interval && interval_periods_ > 0) period_ns_ = interval_sum_ns_ / interval_periods_;
   // Offsets from the reference axis's last report (the first axis heard), for the spread:
   // reduced modulo the period when the spread is measured.
   if (reference_axis_ < 0) reference_axis_ = samples.front().axis;

@@ -161,10 +161,9 @@ class PoseAssembler {
   };
   std::vector<AxisTiming> timing_;
   std::int64_t last_sample_ns_ = can::kNoTimestamp;
-  int reference_axis_ = -1;      // the first axis heard: offsets are measured from its reports
-  double period_ns_ = 0;         // 0 while unknown
-  double coarse_period_ns_ = 0;  // the smallest per-axis median interval
-  double interval_sum_ns_ = 0;   // every interval since the coarse period was set, in periods:
+  int reference_axis_ = -1;     // the first axis heard: offsets are measured from its reports
+  double period_ns_ = 0;        // 0 while unknown
+  double interval_sum_ns_ = 0;  // every interval since the bus rate was set, and in periods:
   double interval_periods_ = 0;
   // The last frame times (a ring), whose phases modulo the period show the silence.
   static constexpr std::size_t kPhaseWindow = 16;
@@ -175,7 +174,8 @@ class PoseAssembler {
   std::uint64_t cuts_ = 0;
   std::uint64_t intervals_since_coarse_ = 0;
   void learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples);
-  void place_next_cut(std::int64_t after_ns);  // the first boundary after `after_ns`
+  void count_interval(double interval_ns, double period_ns);  // into the mean
+  void place_next_cut(std::int64_t after_ns);                 // the first boundary after `after_ns`
   bool bursty() const;
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
