@@ -1,5 +1,6 @@
 #include "sim_command.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <limits>
 #include <optional>
 #include <ostream>
+#include <string_view>
 #include <thread>
 
 #include "toolpose/can/candump.hpp"
@@ -109,39 +111,34 @@ struct Message {
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 // The parameters each program takes (their options), as the help lists them.
-const char* program_params(SimProgram p) {
+std::vector<std::string_view> program_params(SimProgram p) {
   switch (p) {
     case SimProgram::flat:
-      return "--distance, --length";
+      return {"--distance", "--length"};
     case SimProgram::circle:
-      return "--radius, --center-x, --center-y";
+      return {"--radius", "--center-x", "--center-y"};
     case SimProgram::radial_drill:
-      return "--holes, --start-x, --depth-x";
+      return {"--holes", "--start-x", "--depth-x"};
     case SimProgram::y_drill:
-      return "--holes, --start-x, --depth-x, --offset-y";
+      return {"--holes", "--start-x", "--depth-x", "--offset-y"};
     case SimProgram::turn:
-      return "--rpm, --x, --feed";
+      return {"--rpm", "--x", "--feed"};
     case SimProgram::five_axis:
-      return "--rpm, --helix-radius, --helix-z-start, --helix-z-end, --tilt";
+      return {"--rpm", "--helix-radius", "--helix-z-start", "--helix-z-end", "--tilt"};
     case SimProgram::sweep:
       break;
   }
-  return "";
+  return {};
 }
 
 void check_params(SimProgram program, const SimOptions& o) {
-  const std::string takes = program_params(program);
+  const std::vector<std::string_view> takes = program_params(program);
   for (const std::string& given : o.given_params) {
-    bool taken = false;
-    for (std::size_t at = takes.find(given); at != std::string::npos;
-         at = takes.find(given, at + 1)) {
-      const std::size_t end = at + given.size();
-      taken = taken || end == takes.size() || takes[end] == ',';
-    }
-    if (!taken) {
-      throw UsageError(given + ": not a parameter of " + o.program + " (" + o.program + " takes " +
-                       (takes.empty() ? std::string("none") : takes) + ")");
-    }
+    if (std::find(takes.begin(), takes.end(), given) != takes.end()) continue;
+    std::string list;
+    for (std::string_view t : takes) list += (list.empty() ? "" : ", ") + std::string(t);
+    throw UsageError(given + ": not a parameter of " + o.program + " (" + o.program + " takes " +
+                     (list.empty() ? std::string("none") : list) + ")");
   }
 }
 

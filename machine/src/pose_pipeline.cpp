@@ -128,7 +128,11 @@ void PosePipeline::solve() {
 
 std::string PosePipeline::unheard_axes() const {
   if (assembler_.all_seen()) return {};
-  std::string out = "no pose: never heard ";
+  return "no pose: never heard " + unheard_axis_list();
+}
+
+std::string PosePipeline::unheard_axis_list() const {
+  std::string out;
   bool first = true;
   const auto& bound = decoder_.bound();
   for (std::size_t k = 0; k < bound.size() && k < setup_.machine->values.size(); ++k) {

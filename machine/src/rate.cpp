@@ -19,9 +19,13 @@ std::optional<double> parse_rate(std::string_view text) {
   return v;
 }
 
+std::string rate_reason(std::string_view text, std::string_view zero_means) {
+  return "'" + std::string(text) + "' is not a rate: give 0 (" + std::string(zero_means) +
+         ") or a number from 0.001 to 1000000";
+}
+
 std::string rate_error(std::string_view name, std::string_view text, std::string_view zero_means) {
-  return std::string(name) + ": '" + std::string(text) + "' is not a rate: give 0 (" +
-         std::string(zero_means) + ") or a number from 0.001 to 1000000";
+  return std::string(name) + ": " + rate_reason(text, zero_means);
 }
 
 }  // namespace toolpose::machine

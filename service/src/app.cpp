@@ -55,12 +55,10 @@ std::string demo_mismatch(const machine::MachineSetup& setup,
       pipeline.on_frame(frame);
     text = nl == std::string_view::npos ? std::string_view() : text.substr(nl + 1);
   }
-  const std::string unheard = pipeline.unheard_axes();
-  if (unheard.empty()) return {};
+  if (pipeline.assembler().all_seen()) return {};
   return "--demo plays examples/recordings/circle.log, a recording of the default machine "
          "mill-turn-xyc (X, Y, C at 0x181-0x183); for machine '" +
-         setup.machine->name + "' it forms " + unheard.substr(0, unheard.find(':')) + " (" +
-         unheard.substr(unheard.find(':') + 2) +
+         setup.machine->name + "' it forms no pose (never heard " + pipeline.unheard_axis_list() +
          "): give --replay FILE with a recording of this machine (toolpose sim makes one)";
 }
 

@@ -24,7 +24,7 @@ CLI::Validator rate(std::string zero_means) {
   return CLI::Validator(
       [zero_means](std::string& text) -> std::string {
         if (machine::parse_rate(text)) return {};
-        return machine::rate_error("value", text, zero_means).substr(7);  // without "value: "
+        return machine::rate_reason(text, zero_means);
       },
       "RATE");
 }

@@ -100,6 +100,8 @@ class PosePipeline {
   /// heard q4 (id 0x184, signal Q4_AXIS.q4_ActualPosition), ...` naming each silent axis and the
   /// frame it waits for (docs/interface.md, "Axes never heard").
   std::string unheard_axes() const;
+  /// The axes of unheard_axes() alone: `q4 (id 0x184, signal Q4_AXIS.q4_ActualPosition), ...`.
+  std::string unheard_axis_list() const;
   const PoseAssembler& assembler() const { return assembler_; }
   /// A CANopen machine's drive states; nullptr for other machines.
   const DriveMonitor* drives() const { return drives_ ? &*drives_ : nullptr; }

@@ -19,7 +19,10 @@ std::optional<double> parse_rate(std::string_view text);
 /// True for 0 and for finite values in [kMinRate, kMaxRate].
 bool valid_rate(double value);
 
-/// "NAME: 'TEXT' is not a rate: give 0 (ZERO_MEANS) or a number from 0.001 to 1000000".
+/// "'TEXT' is not a rate: give 0 (ZERO_MEANS) or a number from 0.001 to 1000000".
+std::string rate_reason(std::string_view text, std::string_view zero_means);
+
+/// "NAME: " and rate_reason().
 std::string rate_error(std::string_view name, std::string_view text, std::string_view zero_means);
 
 }  // namespace toolpose::machine
