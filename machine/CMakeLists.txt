@@ -14,6 +14,7 @@ toolpose_library(machine
   src/pose_pipeline.cpp
   src/pose_json.cpp
   src/rate.cpp
+  src/tools.cpp
   src/units.cpp
   src/urdf.cpp
 )

@@ -8,6 +8,7 @@
 #include "toolpose/kinematics/euler.hpp"
 #include "toolpose/machine/pose.hpp"
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/service/cli.hpp"
 
 namespace toolpose::tools {
 namespace {
@@ -92,6 +93,9 @@ void add_fk_options(CLI::App& cmd, FkOptions& options) {
   cmd.add_option("--rate", options.rates,
                  "A joint rate NAME=RATE in mm/s or deg/s (repeatable; joints not named have "
                  "rate 0): the pose gains \"velocity\"");
+  service::cli::add_tool_number(cmd, options.tool_number,
+                                "The tool in the mount (docs/interface.md, \"Tools\"; default 0, "
+                                "none): the tip frame is at its offset");
   cmd.add_flag("--jacobian", options.jacobian,
                "Add \"jacobian\": 6 rows (vx, vy, vz in mm/s; wx, wy, wz in deg/s) by one column "
                "per joint value (per mm/s or deg/s)");
@@ -106,6 +110,12 @@ Exit run_fk(const FkOptions& options, const Io& io) {
   const auto m = with_frames(select_machine(options.machine_path), options.reference, options.tool);
   const std::vector<double> values = parse_assignments(*m, options.assignments);
   machine::PoseSolver solver(*m);
+  if (options.tool_number && !m->tools) {
+    throw UsageError("--tool-number: machine '" + m->name +
+                     "' has no tools (give \"tools\" in its machine file)");
+  }
+  const std::int32_t tool_number = options.tool_number.value_or(0);
+  if (m->tools) solver.set_tool(m->tools->table.find(tool_number));
   machine::Pose pose;
   if (options.rates.empty()) {
     solver.solve(values, *order, pose);
@@ -113,7 +123,7 @@ Exit run_fk(const FkOptions& options, const Io& io) {
     std::vector<bool> given;
     solver.solve(values, parse_named(*m, options.rates, "--rate: ", given), *order, pose);
   }
-  std::string out = machine::fk_pose_json(*m, pose);
+  std::string out = machine::fk_pose_json(*m, pose, tool_number);
   if (options.jacobian) {
     Eigen::Matrix<double, 6, Eigen::Dynamic> J;
     solver.jacobian(values, J);

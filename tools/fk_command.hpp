@@ -2,6 +2,8 @@
 /// `toolpose fk [--machine FILE] [--euler ORDER] [--reference FRAME] [--tool FRAME]
 /// [--rate NAME=RATE]... [--jacobian] NAME=VALUE...` — one pose object on stdout.
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,7 @@ struct FkOptions {
   std::string tool;                      ///< empty: the machine's tool_frame
   std::vector<std::string> rates;        ///< NAME=RATE (mm/s, deg/s); others 0
   bool jacobian = false;
+  std::optional<std::int32_t> tool_number;  ///< --tool-number (machines with tools; default 0)
 };
 
 /// Registers the subcommand's options on `cmd`, bound to `options`.

@@ -8,6 +8,7 @@
 
 #include "input.hpp"
 #include "options.hpp"
+#include "toolpose/service/cli.hpp"
 #include "toolpose/can/canopen.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
@@ -41,11 +42,13 @@ class Output {
 void append_csv_header(std::string& out, const machine::Machine& m, bool velocity) {
   out += "sequence,time,timestamp_ns";
   for (const auto& v : m.values) out += "," + v.name;
+  if (m.tools) out += ",tool";  // docs/interface.md, "Tools"
   out += ",x,y,z,qw,qx,qy,qz";
   out += velocity ? ",vx,vy,vz,feed\n" : "\n";
 }
 
-void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info, bool velocity) {
+void append_csv_row(std::string& out, const machine::Machine& m, const Pose& pose,
+                    const LivePoseInfo& info, bool velocity) {
   char time[can::kIsoTimeLength];
   out += std::to_string(info.sequence);
   out += ',';
@@ -59,6 +62,10 @@ void append_csv_row(std::string& out, const Pose& pose, const LivePoseInfo& info
   for (double v : pose.values) {
     out += ',';
     machine::append_number(out, v);
+  }
+  if (m.tools) {  // empty before the first tool number
+    out += ',';
+    if (info.tool_number != machine::kNoToolYet) out += std::to_string(info.tool_number);
   }
   const Eigen::Vector3d& p = pose.T_reference_tool.p;
   const double numbers[] = {p.x(),
@@ -104,17 +111,26 @@ void add_replay_options(CLI::App& cmd, ReplayOptions& o) {
   cmd.add_flag("--velocity", o.velocity,
                "csv: append vx,vy,vz (mm/s) and feed (mm/min) — jsonl poses always carry them");
   cmd.add_flag("!--no-progress", o.progress, "No progress bar on stderr");
+  service::cli::add_tool_number(cmd, o.tool_number,
+                                "The active tool (docs/interface.md, \"Tools\"; default 0, none) "
+                                "of a machine whose tool comes from no signal");
 }
 
 Exit run_replay(const ReplayOptions& o, const Io& io) {
-  const machine::PipelineOptions pipeline_options =
+  machine::PipelineOptions pipeline_options =
       pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
+  pipeline_options.tool_number = o.tool_number;
   if (o.velocity && o.format != "csv") {
     throw UsageError("--velocity: only with --format csv (every pose object carries \"velocity\")");
   }
   machine::MachineSetup setup = machine::load_setup(o.machine_path);
   setup.machine = with_frames(setup.machine, o.reference, o.tool);
   print_warnings(setup.warnings, io.err);
+  if (o.tool_number && setup.machine->tools &&
+      setup.machine->tools->active.kind != machine::ActiveToolSource::Kind::option) {
+    throw UsageError("--tool-number: machine '" + setup.machine->name +
+                     "' takes its active tool from the recording (tools.active)");
+  }
   machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);
@@ -142,7 +158,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
       out.buffer() += '\n';
       out.maybe_flush();
     } else if (format == Format::csv) {
-      append_csv_row(out.buffer(), pose, info, o.velocity);
+      append_csv_row(out.buffer(), m, pose, info, o.velocity);
       out.maybe_flush();
     }
   };

@@ -3,6 +3,8 @@
 ///  [--pose-on cycle|frame|sync] [--cycle-timeout MS] [--reference FRAME] [--tool FRAME]
 ///  [--velocity]` — poses from a candump log.
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include <CLI/App.hpp>
@@ -23,6 +25,7 @@ struct ReplayOptions {
   std::string tool;       ///< empty: the machine's tool_frame
   bool velocity = false;  ///< csv: append vx,vy,vz,feed
   bool progress = true;   ///< a progress bar on stderr when it is a terminal and the file is large
+  std::optional<std::int32_t> tool_number;  ///< machines whose tools name no `active` source
 };
 
 void add_replay_options(CLI::App& cmd, ReplayOptions& options);

@@ -1,6 +1,7 @@
 #include "sim_command.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -86,6 +87,11 @@ void add_sim_options(CLI::App& cmd, SimOptions& o) {
   cmd.add_option("--fault", o.faults,
                  "CANopen machines, AXIS@SECONDS: that axis's drive sends an EMCY (0x7305) and "
                  "goes to fault at that time (repeatable)");
+  cmd.add_option("--tools", o.tools,
+                 "Machines whose tool comes from a DBC signal: the tools put in the spindle, "
+                 "N[@SECONDS],N@SECONDS,... (the first at 0 unless given; default: the table's "
+                 "first tool); the tip stays on the program's path across each change")
+      ->type_name("LIST");
   cmd.add_option("--silence", o.silences,
                  "CANopen machines, AXIS@SECONDS: that axis's drive stops sending (heartbeat and "
                  "PDOs) at that time (repeatable)");
@@ -197,8 +203,10 @@ const can::Tpdo* tpdo_of(const can::CanopenBus& bus, const can::Message& message
 }
 
 // The machine's geometry for the IK, checked against its own forward kinematics.
-kin::MillTurnGeometry geometry_of(const machine::Machine& m, int x, int y, int z, int c) {
+kin::MillTurnGeometry geometry_of(const machine::Machine& m, int x, int y, int z, int c,
+                                  const machine::Tool* tool) {
   machine::PoseSolver solver(m);
+  solver.set_tool(tool);
   machine::Pose pose;
   std::vector<double> values(m.values.size(), 0.0);
   solver.solve(values, kin::EulerOrder::ZYX, pose);
@@ -251,6 +259,63 @@ void sweep_values(const machine::Machine& m, double t, double duration_s,
   }
 }
 
+struct ToolChange {
+  double at_s;
+  std::int32_t number;
+};
+
+// --tools N[@SECONDS],N@SECONDS,...: in time order, each within the program. Without it, the
+// table's first tool from the start (a machine whose tool comes from a signal), else none.
+std::vector<ToolChange> plan_tools(const SimOptions& o, const machine::Machine& m,
+                                   bool tool_signal) {
+  std::vector<ToolChange> plan;
+  if (o.tools.empty()) {
+    if (tool_signal && !m.tools->table.tools.empty())
+      plan.push_back({0, m.tools->table.tools.front().number});
+    return plan;
+  }
+  if (!tool_signal) {
+    throw UsageError("--tools: machine '" + m.name +
+                     "' takes its tool from no DBC signal (tools.active.signal), so a recording "
+                     "cannot carry it");
+  }
+  std::string_view rest = o.tools;
+  while (!rest.empty()) {
+    const std::size_t comma = rest.find(',');
+    const std::string_view item = rest.substr(0, comma);
+    rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 1);
+    const std::size_t at = item.find('@');
+    const std::string_view number = item.substr(0, at);
+    ToolChange change{0, 0};
+    const auto [end, ec] =
+        std::from_chars(number.data(), number.data() + number.size(), change.number);
+    if (ec != std::errc() || end != number.data() + number.size() || change.number < 0) {
+      throw UsageError("--tools: '" + std::string(item) +
+                       "': expected a tool number N or N@SECONDS (N from 0)");
+    }
+    if (at != std::string_view::npos) {
+      const std::string_view seconds = item.substr(at + 1);
+      const auto [e2, ec2] =
+          std::from_chars(seconds.data(), seconds.data() + seconds.size(), change.at_s);
+      if (ec2 != std::errc() || e2 != seconds.data() + seconds.size() || !(change.at_s >= 0)) {
+        throw UsageError("--tools: '" + std::string(item) + "': SECONDS must be a number ≥ 0");
+      }
+    } else if (!plan.empty()) {
+      throw UsageError("--tools: '" + std::string(item) +
+                       "': every tool after the first needs @SECONDS");
+    }
+    if (change.at_s > o.duration_s) {
+      throw UsageError("--tools: '" + std::string(item) + "' is after the end of the program (" +
+                       "--duration " + std::to_string(o.duration_s) + ")");
+    }
+    if (!plan.empty() && change.at_s < plan.back().at_s) {
+      throw UsageError("--tools: '" + std::string(item) + "' comes before the tool listed before it");
+    }
+    plan.push_back(change);
+  }
+  return plan;
+}
+
 }  // namespace
 
 // five-axis: the machine's X, Y, Z put the tool tip at a point of the base frame for a B angle
@@ -260,6 +325,8 @@ class TipControl {
  public:
   TipControl(const machine::Machine& m, int x, int y, int z, int b)
       : m_(m), solver_(m, {0, m.tool_index}), x_(x), y_(y), z_(z), b_(b), zero_(m.values.size()) {}
+
+  void set_tool(const machine::Tool* tool) { solver_.set_tool(tool); }
 
   void place(const Eigen::Vector3d& tip_in_base, double b_deg, std::vector<double>& values) {
     std::fill(zero_.begin(), zero_.end(), 0.0);
@@ -312,8 +379,22 @@ std::vector<std::string> generate_sim_frames(
                                   " needs exactly the joints X, Y, C (and optionally Z); sweep "
                                   "drives any machine");
   }
-  const kin::MillTurnGeometry g =
-      sweep || five_axis ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c);
+  // The tools put in (docs/interface.md, "Tools"): when, and the frame that says so.
+  const machine::AxisDecoder::Bound tool_signal = machine::axis_decoder_of(setup)->tool_bound();
+  const std::vector<ToolChange> tool_plan = plan_tools(o, m, tool_signal.message != nullptr);
+  const machine::Tool* tool = nullptr;
+  auto tool_at = [&](double t) {
+    std::int32_t n = tool_plan.empty() ? 0 : tool_plan.front().number;
+    for (const ToolChange& change : tool_plan) {
+      if (change.at_s <= t + 1e-12) n = change.number;
+    }
+    return n;
+  };
+  std::int32_t tool_number = tool_at(0);
+  if (m.tools) tool = m.tools->table.find(tool_number);
+  if (five_axis) tip_control->set_tool(tool);
+  kin::MillTurnGeometry g =
+      sweep || five_axis ? kin::MillTurnGeometry{} : geometry_of(m, x, y, z, c, tool);
 
   // Which message carries which axis: the decoder's resolution, the one answer to that.
   const auto resolved = machine::axis_decoder_of(setup);  // held: the decoder lives in it
@@ -422,6 +503,19 @@ std::vector<std::string> generate_sim_frames(
     for (; n < pending.size() && pending[n].timestamp_ns < t_ns; ++n) on_frame(pending[n]);
     pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(n));
   };
+  auto tool_frame = [&](std::int64_t k, std::int32_t number) {
+    const can::Message& msg = *tool_signal.message;
+    can::CanFrame p;
+    p.set_interface(o.interface);
+    p.id = msg.id;
+    p.extended = msg.extended;
+    p.length = static_cast<std::uint8_t>(std::min<std::uint32_t>(msg.size, 8));
+    can::insert_raw(*tool_signal.signal,
+                    can::raw_from_physical(*tool_signal.signal, static_cast<double>(number)),
+                    p.data);
+    p.timestamp_ns = start_ns + k * period_ns - period_ns / 2;
+    return p;
+  };
   constexpr std::int64_t kHeartbeatNs = 100'000'000;
   std::int64_t next_heartbeat = 0;  // relative to the start
   std::vector<bool> faulted(fault_ns.size(), false);
@@ -434,8 +528,21 @@ std::vector<std::string> generate_sim_frames(
     on_frame(protocol(0x000, start_ns - 1'000'000, {0x01, 0x00}));
   }
   std::vector<std::int64_t> outside(m.values.size(), 0);  // cycles outside each joint's limits
+  // The tool number goes out every 10 ms and at each change, half a period before the cycle it
+  // applies to: between bursts, as a PLC's cyclic state message.
+  const std::int64_t tool_refresh_cycles =
+      std::max<std::int64_t>(1, std::llround(10e6 / static_cast<double>(period_ns)));
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k * period_ns) / 1e9;
+    if (const std::int32_t n = tool_at(t); n != tool_number) {
+      tool_number = n;
+      tool = m.tools->table.find(n);
+      if (five_axis) tip_control->set_tool(tool);
+      if (!sweep && !five_axis) g = geometry_of(m, x, y, z, c, tool);
+      if (tool_signal.message) pending.push_back(tool_frame(k, tool_number));
+    } else if (tool_signal.message && k % tool_refresh_cycles == 0) {
+      pending.push_back(tool_frame(k, tool_number));
+    }
     program_values(t, previous_c, values);
     for (std::size_t i = 0; i < values.size(); ++i) {
       const auto& lim = m.values[i].limits;

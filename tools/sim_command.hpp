@@ -37,6 +37,10 @@ struct SimOptions {
   /// The program parameters given on the command line (`--radius`, ...), in order: a parameter
   /// the program does not take is a usage error.
   std::vector<std::string> given_params;
+  /// Machines whose tool comes from a DBC signal (docs/interface.md, "Tools"): the tools put in,
+  /// `N[@SECONDS],N@SECONDS,...` (the first at 0 unless given). Empty: the table's first tool
+  /// for the whole program.
+  std::string tools;
 };
 
 void add_sim_options(CLI::App& cmd, SimOptions& options);

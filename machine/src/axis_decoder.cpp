@@ -74,11 +74,9 @@ void check_units(const Machine& m, const JointValue& joint, const AxisMapping& a
 
 // A DBC signal of axis `a` (its position, field "signal", or its velocity, "velocity_signal"):
 // `Message.Signal`, or a signal name that must be in one message only.
-void resolve_signal(const Machine& m, const can::Database& db, const AxisMapping& a,
+void resolve_signal(const Machine& m, const can::Database& db, const std::string& path,
                     const std::string& message_name, const std::string& signal_name,
-                    std::string_view field, const can::Message*& message,
-                    const can::Signal*& signal) {
-  const std::string path = "axes." + a.joint + "." + std::string(field);
+                    const can::Message*& message, const can::Signal*& signal) {
   if (!message_name.empty()) {
     message = db.find_message(message_name);
     if (!message) fail(m, path, "no message '" + message_name + "' in the DBC");
@@ -105,22 +103,22 @@ void resolve_signal(const Machine& m, const can::Database& db, const AxisMapping
     fail(m, path, "no signal '" + signal_name + "' in the DBC" + closest_signals(db, signal_name));
 }
 
-// A CANopen object of axis `a` (field "object" or "velocity_object"): its node's TPDO that maps
-// it. An object not mapped is refused when `required`, else left null.
-void resolve_object(const Machine& m, const can::Database& db, const AxisMapping& a,
-                    const std::string& object, std::string_view field, bool required,
+// A CANopen object of node `node` (at `path`: an axis's "object" or "velocity_object", the
+// active tool's): its node's TPDO that maps it. An object not mapped is refused when `required`,
+// else left null.
+void resolve_object(const Machine& m, const can::Database& db, const std::string& path,
+                    unsigned node, const std::string& object, bool required,
                     const can::Message*& message, const can::Signal*& signal) {
-  const std::string path = "axes." + a.joint + "." + std::string(field);
   std::string mapped;
   for (const can::Message& candidate : db.messages) {
-    if (can::pdo_node(candidate) != a.node) continue;
+    if (can::pdo_node(candidate) != node) continue;
     for (const can::Signal& s : candidate.signals) {
       if (mapped.find(s.name) == std::string::npos) mapped += (mapped.empty() ? "" : ", ") + s.name;
     }
     if (const can::Signal* s = candidate.find_signal(object)) {
       if (signal) {
         fail(m, path,
-             "node " + std::to_string(a.node) + " maps " + object + " in " + message->name +
+             "node " + std::to_string(node) + " maps " + object + " in " + message->name +
                  " and " + candidate.name + ": which one is the axis?");
       }
       message = &candidate;
@@ -130,7 +128,7 @@ void resolve_object(const Machine& m, const can::Database& db, const AxisMapping
   if (!signal && required) {
     fail(
         m, path,
-        "object " + object + " is mapped by no TPDO of node " + std::to_string(a.node) +
+        "object " + object + " is mapped by no TPDO of node " + std::to_string(node) +
             (mapped.empty() ? " (the node has no valid TPDO)" : " (its TPDOs map " + mapped + ")"));
   }
 }
@@ -176,9 +174,10 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     const can::Message* message = nullptr;
     const can::Signal* signal = nullptr;
     if (it->node != 0) {
-      resolve_object(m, db, *it, it->signal, "object", true, message, signal);
+      resolve_object(m, db, "axes." + name + ".object", it->node, it->signal, true, message,
+                     signal);
     } else {
-      resolve_signal(m, db, *it, it->message, it->signal, "signal", message, signal);
+      resolve_signal(m, db, "axes." + name + ".signal", it->message, it->signal, message, signal);
     }
     const std::string path = "axes." + name + (it->node ? "" : ".signal");
     for (std::size_t k = 0; k < bound_.size(); ++k) {
@@ -194,9 +193,11 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     bound_.push_back({message, signal, it->scale, it->offset});
     add_binding(
         m, path, message,
-        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset, false});
+        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset,
+         Kind::value});
     bind_velocity(m, db, *it, static_cast<int>(v));
   }
+  if (m.tools) bind_tool(m, db, m.tools->active);
   std::sort(entries_.begin(), entries_.end(),
             [](const Entry& a, const Entry& b) { return a.key < b.key; });
   for (std::size_t k = 0; k < entries_.size(); ++k) {
@@ -213,12 +214,10 @@ void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const
   const can::Signal* signal = nullptr;
   const std::string path = "axes." + a.joint + (a.node ? ".velocity_object" : ".velocity_signal");
   if (a.node != 0) {
-    resolve_object(m, db, a, a.velocity_signal, "velocity_object", a.velocity_required, message,
-                   signal);
+    resolve_object(m, db, path, a.node, a.velocity_signal, a.velocity_required, message, signal);
     if (!signal) return;  // 0x606C not mapped: rates from the positions
   } else {
-    resolve_signal(m, db, a, a.velocity_message, a.velocity_signal, "velocity_signal", message,
-                   signal);
+    resolve_signal(m, db, path, a.velocity_message, a.velocity_signal, message, signal);
     check_rate_units(m, m.values[value], a, *signal, warnings_);
   }
   for (const Bound& b : bound_) {
@@ -228,7 +227,36 @@ void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const
   }
   velocity_bound_.back() = Bound{message, signal, a.velocity_scale, 0};
   add_binding(m, path, message,
-              {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, true});
+              {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, Kind::rate});
+}
+
+void AxisDecoder::bind_tool(const Machine& m, const can::Database& db,
+                            const ActiveToolSource& source) {
+  if (source.kind == ActiveToolSource::Kind::option) return;
+  const can::Message* message = nullptr;
+  const can::Signal* signal = nullptr;
+  std::string path;
+  if (source.kind == ActiveToolSource::Kind::canopen) {
+    path = "tools.active.object";
+    resolve_object(m, db, path, source.node,
+                   can::canopen_object_name(source.object_index, source.object_sub), true, message,
+                   signal);
+  } else {
+    path = "tools.active.signal";
+    const auto dot = source.signal.find('.');
+    resolve_signal(m, db, path, dot == std::string::npos ? "" : source.signal.substr(0, dot),
+                   dot == std::string::npos ? source.signal : source.signal.substr(dot + 1),
+                   message, signal);
+  }
+  for (std::size_t k = 0; k < bound_.size(); ++k) {
+    if (bound_[k].signal == signal || velocity_bound_[k].signal == signal) {
+      fail(m, path,
+           signal->name + " is bound to joint " + m.values[k].name +
+               " already: the tool number needs a signal of its own");
+    }
+  }
+  tool_bound_ = {message, signal, 1, 0};
+  add_binding(m, path, message, {-1, signal, 1, 1, 0, Kind::tool});
 }
 
 void AxisDecoder::add_binding(const Machine& m, const std::string& path,
@@ -271,7 +299,7 @@ FrameClass AxisDecoder::decode(const can::CanFrame& frame,
         out[count++] = {
             b.axis,
             (b.scale_divisor != 0 ? v.value / b.scale_divisor : b.scale * v.value) + b.offset,
-            v.out_of_range, b.rate};
+            v.out_of_range, b.kind == Kind::rate, b.kind == Kind::tool};
         break;
       case can::DecodeStatus::too_short:
         short_frame = true;

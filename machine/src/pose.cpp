@@ -21,7 +21,13 @@ PoseSolver::PoseSolver(const Machine& machine, FramePair frames)
       path_(machine.model, frames_.reference, frames_.tool),
       q_(machine.model.value_count()),
       q_rate_(machine.model.value_count()),
-      J_q_(6, machine.model.value_count()) {}
+      J_q_(6, machine.model.value_count()) {
+  set_tool_configuration(machine_, nullptr, q_);  // tool 0 until set_tool says otherwise
+}
+
+void PoseSolver::set_tool(const Tool* tool) {
+  set_tool_configuration(machine_, tool, q_);
+}
 
 void PoseSolver::solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose) {
   to_configuration(machine_, values, q_);

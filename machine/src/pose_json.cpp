@@ -180,7 +180,7 @@ void append_velocity(std::string& out, const Pose& pose) {
 
 }  // namespace
 
-std::string fk_pose_json(const Machine& m, const Pose& pose) {
+std::string fk_pose_json(const Machine& m, const Pose& pose, std::int32_t tool_number) {
   std::string out = "{";
   append_geometry(out, m, pose);
   if (pose.velocity) append_velocity(out, pose);
@@ -196,8 +196,10 @@ std::string fk_pose_json(const Machine& m, const Pose& pose) {
     out += pose.values_in_limits[i] ? "true" : "false";
     out += '}';
   }
-  out += "},\"valid\":";
-  out += pose.within_limits ? "true" : "false";
+  out += '}';
+  const bool tool_ok = append_tool_json(out, m, tool_number);
+  out += ",\"valid\":";
+  out += pose.within_limits && tool_ok ? "true" : "false";
   out += '}';
   return out;
 }
@@ -241,9 +243,37 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
     }
     out += '}';
   }
-  out += "},\"valid\":";
+  out += '}';
+  valid = append_tool_json(out, m, info.tool_number) && valid;
+  out += ",\"valid\":";
   out += valid ? "true" : "false";
   out += '}';
+}
+
+bool append_tool_json(std::string& out, const Machine& m, std::int32_t number) {
+  if (!m.tools) return true;
+  out += ",\"tool\":";
+  if (number == kNoToolYet) {
+    out += "null";
+    return false;
+  }
+  out += "{\"number\":";
+  append_integer(out, number);
+  const Tool* t = number == 0 ? nullptr : m.tools->table.find(number);
+  if (!t) {  // 0 is "no tool" and is known; any other number the table does not list is not
+    out += number == 0 ? ",\"known\":true}" : ",\"known\":false}";
+    return number == 0;
+  }
+  out += ",\"pocket\":";
+  append_integer(out, t->pocket);
+  out += ",\"offset\":";
+  append_vector(out, t->offset_mm);
+  out += ",\"diameter\":";
+  append_number(out, t->diameter_mm ? *t->diameter_mm : std::nan(""));
+  out += ",\"comment\":";
+  append_string(out, t->comment);
+  out += ",\"known\":true}";
+  return true;
 }
 
 void apply_heartbeat_loss(LivePoseInfo& info) {

@@ -41,6 +41,10 @@ PipelineOptions resolve_pipeline_options(const MachineSetup& setup, PipelineOpti
         "--pose-on sync: the machine names no SYNC COB-ID (give \"can\": {\"dbc\": ..., "
         "\"sync_cob_id\": \"0x080\"})");
   }
+  if (options.tool_number && !setup.machine->tools) {
+    throw std::invalid_argument("--tool-number: machine '" + setup.machine->name +
+                                "' has no tools (give \"tools\" in its machine file)");
+  }
   return options;
 }
 
@@ -101,6 +105,24 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
   }
   pose_.values.reserve(values_.size());
   pose_.values_in_limits.reserve(values_.size());
+  tool_from_can_ = decoder_.tool_bound().message != nullptr;
+  tool_ = options_.tool_number.value_or(tool_from_can_ ? kNoToolYet : 0);
+}
+
+void PosePipeline::tool_heard(std::int64_t time_ns, double value) {
+  if (!(value >= 0 && value <= 2147483647.0) || value != std::floor(value)) {
+    ++counters_.tool_errors;
+    return;
+  }
+  const auto number = static_cast<std::int32_t>(value);
+  if (number == tool_number()) return;  // the same tool, repeated every cycle
+  ++counters_.tool_changes;
+  if (tool_change_count_ == kToolChanges) {  // more changes than poses: the oldest is settled
+    tool_ = tool_changes_[0].number;
+    std::copy(tool_changes_.begin() + 1, tool_changes_.end(), tool_changes_.begin());
+    --tool_change_count_;
+  }
+  tool_changes_[tool_change_count_++] = {time_ns, number};
 }
 
 void PosePipeline::capture(const FormedPose& formed) {
@@ -110,6 +132,20 @@ void PosePipeline::capture(const FormedPose& formed) {
     info_.samples[i] = sample_info(formed.time_ns, a.time_ns, options_.stale_ms);
   }
   rates_.at_pose(formed.time_ns, formed.axes, info_.rates);
+  // The newest tool heard at or before the pose's time (untimed frames: every one heard).
+  std::size_t used = 0;
+  while (used < tool_change_count_ &&
+         (formed.time_ns == can::kNoTimestamp || tool_changes_[used].time_ns == can::kNoTimestamp ||
+          tool_changes_[used].time_ns <= formed.time_ns)) {
+    tool_ = tool_changes_[used++].number;
+  }
+  if (used) {
+    std::copy(tool_changes_.begin() + static_cast<std::ptrdiff_t>(used),
+              tool_changes_.begin() + static_cast<std::ptrdiff_t>(tool_change_count_),
+              tool_changes_.begin());
+    tool_change_count_ -= used;
+  }
+  info_.tool_number = tool_;
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;
@@ -122,6 +158,10 @@ void PosePipeline::capture(const FormedPose& formed) {
 }
 
 void PosePipeline::solve() {
+  if (info_.tool_number != solved_tool_ && setup_.machine->tools) {
+    solver_.set_tool(setup_.machine->tools->table.find(info_.tool_number));
+    solved_tool_ = info_.tool_number;
+  }
   solver_.solve(values_, info_.rates, options_.euler_order, pose_);
   pose_solved_ = true;
 }

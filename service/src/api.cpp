@@ -117,6 +117,7 @@ bool Api::load_pose(std::uint64_t sequence, machine::FramePair frames) {
   info_.sequence = record_.sequence;
   info_.time_ns = record_.time_ns;
   info_.skew_ns = record_.skew_ns;
+  info_.tool_number = record_.tool_number;
   if (drive_layout_) {
     info_.drives.assign(record_.drives.begin(), record_.drives.end());
     machine::apply_heartbeat_loss(info_);
@@ -128,7 +129,9 @@ bool Api::load_pose(std::uint64_t sequence, machine::FramePair frames) {
                            config_.euler_order, pose_);
     pose_.velocity = record_.velocity;
   } else {
-    solver_for(frames).solve(record_.values, record_.rates, config_.euler_order, pose_);
+    machine::PoseSolver& solver = solver_for(frames);
+    if (setup_.machine->tools) solver.set_tool(setup_.machine->tools->table.find(record_.tool_number));
+    solver.solve(record_.values, record_.rates, config_.euler_order, pose_);
   }
   return true;
 }

@@ -86,6 +86,7 @@ int run_service(const ServiceOptions& o) {
     }
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
     pipeline_options.stale_ms = o.stale_ms;
+    pipeline_options.tool_number = o.tool_number;
     pipeline_options = machine::resolve_pipeline_options(setup, pipeline_options);
     if (o.demo && !o.machine_path.empty()) {
       if (const std::string why = demo_mismatch(setup, pipeline_options); !why.empty()) {
@@ -165,7 +166,8 @@ int run_service(const ServiceOptions& o) {
 
   try {
     Telemetry telemetry(o.history, setup.machine->values.size(),
-                        setup.canopen ? setup.canopen->nodes.size() : 0);
+                        setup.canopen ? setup.canopen->nodes.size() : 0,
+                        setup.machine->tools.has_value());
     DataPath data(setup, pipeline_options, telemetry,
                   source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
     ApiConfig api_config;

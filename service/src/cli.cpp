@@ -65,4 +65,11 @@ int report_usage_error(const CLI::App& app, const CLI::ParseError& e, std::strin
   return 2;
 }
 
+CLI::Option* add_tool_number(CLI::App& app, std::optional<std::int32_t>& number,
+                             const std::string& help) {
+  return app.add_option("--tool-number", number, help)
+      ->type_name("N")
+      ->check(CLI::Range(0, 2147483647));
+}
+
 }  // namespace toolpose::service::cli

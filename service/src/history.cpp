@@ -14,7 +14,8 @@ constexpr std::size_t kGeometry = 18;  // position, rotation, linear and angular
 static_assert(PoseHistory::kFixedWords == 2 + kGeometry);
 }  // namespace
 
-PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count)
+PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count,
+                         bool tools)
     : capacity_(capacity),
       axes_(axis_count),
       times_(2 * capacity),
@@ -23,7 +24,8 @@ PoseHistory::PoseHistory(std::size_t capacity, std::size_t axis_count, std::size
       rates_(capacity * axis_count),
       samples_(capacity * axis_count),
       drive_count_(drive_count),
-      drives_(capacity * drive_count) {
+      drives_(capacity * drive_count),
+      tools_(tools ? capacity : 0) {
   if (capacity == 0) throw std::invalid_argument("history capacity must be at least 1");
 }
 
@@ -32,7 +34,7 @@ void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_
                        const std::optional<machine::PoseVelocity>& velocity,
                        std::span<const double> values, std::span<const double> rates,
                        std::span<const std::int64_t> sample_times_ns,
-                       std::span<const machine::DriveSample> drives) {
+                       std::span<const machine::DriveSample> drives, std::int32_t tool_number) {
   const std::size_t slot = sequence % capacity_;
   times_[2 * slot] = time_ns;
   times_[2 * slot + 1] = skew_ns;
@@ -54,6 +56,7 @@ void PoseHistory::push(std::uint64_t sequence, std::int64_t time_ns, std::int64_
     std::copy(drives.begin(), drives.end(),
               drives_.begin() + static_cast<std::ptrdiff_t>(slot * drive_count_));
   }
+  if (!tools_.empty()) tools_[slot] = tool_number;
   last_ = sequence;
   count_ = std::min(count_ + 1, capacity_);
 }
@@ -87,12 +90,14 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
   const auto d = static_cast<std::ptrdiff_t>(slot * drive_count_);
   out.drives.assign(drives_.begin() + d,
                     drives_.begin() + d + static_cast<std::ptrdiff_t>(drive_count_));
+  out.tool_number = tools_.empty() ? 0 : tools_[slot];
 }
 
 std::size_t PoseHistory::memory_bytes() const {
   return times_.size() * sizeof(std::int64_t) + geometry_.size() * sizeof(double) +
          values_.size() * sizeof(double) + rates_.size() * sizeof(double) +
-         samples_.size() * sizeof(std::int64_t) + drives_.size() * sizeof(machine::DriveSample);
+         samples_.size() * sizeof(std::int64_t) + drives_.size() * sizeof(machine::DriveSample) +
+         tools_.size() * sizeof(std::int32_t);
 }
 
 }  // namespace toolpose::service

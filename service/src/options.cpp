@@ -94,6 +94,9 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--history", o.history, "Poses kept in the history")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000000));
+  cli::add_tool_number(app, o.tool_number,
+                       "The active tool at the start (docs/interface.md, \"Tools\"): on a "
+                       "machine whose tool comes from a signal, until its first frame");
   app.add_option("--stale-ms", o.stale_ms, "An axis not heard from for longer is stale")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -37,8 +37,9 @@ double LatencyHistogram::quantile_bound(double q) const {
   return std::numeric_limits<double>::infinity();
 }
 
-Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count)
-    : history_(history_capacity, axis_count, drive_count),
+Telemetry::Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count,
+                     bool tools)
+    : history_(history_capacity, axis_count, drive_count, tools),
       axes_(axis_count),
       times_scratch_(axis_count) {
   drives_.nodes.resize(drive_count);
@@ -49,7 +50,7 @@ void Telemetry::publish_pose(const machine::Pose& pose, const machine::LivePoseI
   std::lock_guard lock(mu_);
   for (std::size_t i = 0; i < info.samples.size(); ++i) times_scratch_[i] = info.samples[i].time_ns;
   history_.push(info.sequence, info.time_ns, info.skew_ns, pose.T_reference_tool, pose.velocity,
-                pose.values, info.rates, times_scratch_, info.drives);
+                pose.values, info.rates, times_scratch_, info.drives, info.tool_number);
 }
 
 void Telemetry::update_drives(const machine::DriveMonitor& drives) {

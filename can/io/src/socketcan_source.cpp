@@ -54,8 +54,7 @@ bool decode_received(const ReceivedMessage& m, CanFrame& frame, ReceivedStamps& 
 
 SocketCanSource::SocketCanSource(boost::asio::io_context& io, SocketCanOptions options,
                                  FrameSink& sink)
-    : io_(io),
-      options_(std::move(options)),
+    : options_(std::move(options)),
       sink_(sink),
       socket_(io),
       timer_(io),

@@ -19,6 +19,7 @@ struct AxisSample {
   double value = 0;
   bool out_of_range = false;  ///< the signal value lies outside its DBC range
   bool rate = false;  ///< a velocity signal's value: the axis's rate (mm/s, deg/s), not its value
+  bool tool = false;  ///< the active tool number (axis −1; docs/interface.md, "Tools")
 };
 
 /// What a frame was, for the counts that must add up: decoded + unmapped + decode_error = frames.
@@ -60,6 +61,9 @@ class AxisDecoder {
   /// axis's `velocity_signal`, a CANopen axis's 0x606C or `velocity_object` (docs/interface.md,
   /// "Velocity and feed"). Its samples come with AxisSample::rate set.
   const std::vector<Bound>& velocity_bound() const { return velocity_bound_; }
+  /// The signal of the active tool number (message null when the machine's tool does not come
+  /// from CAN). Its samples come with AxisSample::tool set.
+  const Bound& tool_bound() const { return tool_bound_; }
 
   /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
   /// Allocates nothing.
@@ -76,13 +80,14 @@ class AxisDecoder {
   std::size_t axis_count() const { return axis_count_; }
 
  private:
+  enum class Kind : unsigned char { value, rate, tool };
   struct Binding {
     int axis;
     const can::Signal* signal;
     double scale;
     double scale_divisor;  // can::exact_divisor(scale): 123456 · 0.0001 as 12.3456
     double offset;
-    bool rate;  // a velocity signal
+    Kind kind;  // a position, a velocity signal, the active tool
   };
   struct Entry {
     std::uint32_t key;  // id | extended << 31
@@ -95,8 +100,10 @@ class AxisDecoder {
   std::size_t axis_count_ = 0;
   std::vector<Bound> bound_;
   std::vector<Bound> velocity_bound_;
+  Bound tool_bound_{nullptr, nullptr, 1, 0};
   std::vector<std::string> warnings_;
   void bind_velocity(const Machine& m, const can::Database& db, const AxisMapping& a, int value);
+  void bind_tool(const Machine& m, const can::Database& db, const ActiveToolSource& source);
   void add_binding(const Machine& m, const std::string& path, const can::Message* message,
                    const Binding& binding);
 };

@@ -10,6 +10,7 @@
 #include "toolpose/can/canopen.hpp"
 #include "toolpose/kinematics/dh.hpp"
 #include "toolpose/kinematics/tree.hpp"
+#include "toolpose/machine/tools.hpp"
 
 namespace toolpose::machine {
 
@@ -119,6 +120,9 @@ struct Machine {
   /// The file has no `can`: its axes are on the default layout extended to every movable value
   /// (default_layout_dbc; docs/interface.md, "Every machine runs on CAN").
   bool default_layout = false;
+  /// `tools`: the tool table, the mount and tip frames, where the active tool comes from
+  /// (docs/interface.md, "Tools"). The tip frame's joint is in `model`, not in `joints`.
+  std::optional<Tools> tools;
   std::string source;  ///< the file it came from, or "<embedded>"
 
   /// Index into `values` by name.
@@ -129,6 +133,12 @@ struct Machine {
 /// Machine::values entry, same order). `q` must have model.value_count() entries; values of
 /// quaternion joints are passed through unnormalised; mimic joints follow their masters.
 void to_configuration(const Machine& m, std::span<const double> values, std::span<double> q);
+
+/// Writes the tip joint's seven values (docs/interface.md, "Tools") for `tool` — its offset and
+/// orientation — or, for nullptr (tool 0, an unknown or no tool yet), the mount frame itself.
+/// Nothing for a machine without tools. Other entries of `q` are left as they are, so a
+/// configuration keeps its tool until the next call.
+void set_tool_configuration(const Machine& m, const Tool* tool, std::span<double> q);
 
 /// Rates in interface units (mm/s, deg/s; one per Machine::values entry) as rates of the
 /// configuration vector (rad/s for angles). NaN (unknown) passes through.

@@ -46,6 +46,13 @@ const Machine& default_machine();
 /// The text of the embedded default machine file.
 std::string_view default_machine_text();
 
+/// A tool as the machine file's inline table and /api/v1/tools write it: `{"number", "pocket",
+/// "offset", "rpy" (when not zero), "diameter", "comment"}`.
+nlohmann::ordered_json tool_to_json(const Tool& tool);
+
+/// The machine file's `tools`, the table inline.
+nlohmann::ordered_json tools_to_json(const Tools& tools);
+
 /// The machine in the machine-file format (the joints as described, the CAN part as given).
 nlohmann::ordered_json machine_to_json(const Machine& m);
 

@@ -72,6 +72,11 @@ class PoseSolver {
   kinematics::Transform jacobian(std::span<const double> values,
                                  Eigen::Matrix<double, 6, Eigen::Dynamic>& J);
 
+  /// The tool whose tip the tip frame is at from now on (docs/interface.md, "Tools"); nullptr:
+  /// the mount frame (tool 0, an unknown tool, no tool yet — the start). Seven numbers written;
+  /// nothing allocates or is rebuilt.
+  void set_tool(const Tool* tool);
+
   const Machine& machine() const { return machine_; }
   FramePair frames() const { return frames_; }
 

@@ -53,7 +53,14 @@ struct LivePoseInfo {
   /// (DriveLayout::node_ids order). Null and empty otherwise.
   const DriveLayout* drive_layout = nullptr;
   std::vector<DriveSample> drives;
+  /// The active tool of the pose (docs/interface.md, "Tools"): 0 none, kNoToolYet before a
+  /// machine's tool signal was first heard. Unused on machines without tools.
+  std::int32_t tool_number = 0;
 };
+
+/// Appends `,"tool":{...}` (or `,"tool":null`) for a machine with tools, nothing otherwise;
+/// returns whether the tool lets the pose be valid (known, or 0).
+bool append_tool_json(std::string& out, const Machine& m, std::int32_t tool_number);
 
 /// Marks stale every sample whose node's heartbeat is lost at the pose's time.
 void apply_heartbeat_loss(LivePoseInfo& info);
@@ -64,8 +71,8 @@ void append_drive_json(std::string& out, unsigned node, const DriveSample& drive
                        std::int64_t now_ns);
 
 /// The pose object as `toolpose fk` prints it (no sequence or time; joints with value, unit and
-/// within_limits).
-std::string fk_pose_json(const Machine& m, const Pose& pose);
+/// within_limits; on a machine with tools the `tool` object of `tool_number`).
+std::string fk_pose_json(const Machine& m, const Pose& pose, std::int32_t tool_number = 0);
 
 /// Appends the full pose object for a pose formed from CAN data (docs/interface.md).
 void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,

@@ -31,6 +31,10 @@ struct FrameCounters {
   std::uint64_t decode_errors = 0;
   std::uint64_t poses = 0;
   std::uint64_t sync_frames = 0;  ///< SYNC frames (machines with a SYNC COB-ID)
+  /// Tool-number samples that are no tool number (negative, fractional, above 2^31 − 1): not
+  /// used, the tool stays as it was (docs/interface.md, "Tools").
+  std::uint64_t tool_errors = 0;
+  std::uint64_t tool_changes = 0;  ///< tool numbers heard that differ from the one before
   /// One counter per message that carries axes (only those can fail to decode), made when the
   /// pipeline is built.
   struct MessageErrors {
@@ -47,6 +51,9 @@ struct PipelineOptions {
   bool pose_on_default = false;
   kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
   double stale_ms = 500;  ///< an axis sample older than this (relative to the pose) is stale
+  /// --tool-number: the active tool of a machine whose tools name no `active` source (default
+  /// 0), or the tool before the first tool number heard (default: none yet).
+  std::optional<std::int32_t> tool_number;
 };
 
 /// Options from their command-line spelling: pose_on "cycle", "frame", "sync" or "" (the
@@ -60,7 +67,7 @@ std::shared_ptr<const DriveLayout> drive_layout_of(const MachineSetup& setup);
 
 /// The options as a pipeline for `setup` uses them: the machine's default --pose-on resolved
 /// (sync for CANopen machines). Throws std::invalid_argument for --pose-on sync on a machine
-/// without a SYNC COB-ID.
+/// without a SYNC COB-ID, and for --tool-number on a machine without tools.
 PipelineOptions resolve_pipeline_options(const MachineSetup& setup, PipelineOptions options);
 
 class PosePipeline {
@@ -110,6 +117,14 @@ class PosePipeline {
   const AxisDecoder& decoder() const { return decoder_; }
   const Machine& machine() const { return *setup_.machine; }
 
+  /// The active tool from now on, for a machine whose tool comes from no signal (--tool-number,
+  /// HTTP): poses formed after the call use it.
+  void set_tool_number(std::int32_t number) { tool_ = number; }
+  /// The newest tool number heard or set (kNoToolYet before a tool signal's first frame).
+  std::int32_t tool_number() const {
+    return tool_change_count_ ? tool_changes_[tool_change_count_ - 1].number : tool_;
+  }
+
  private:
   /// The callback of the callback-less forms: the pose is captured, not solved.
   struct Unsolved {};
@@ -118,6 +133,19 @@ class PosePipeline {
   void emit(const FormedPose& formed, OnPose& on_pose);
   void capture(const FormedPose& formed);  // values_ and info_ of the pose
   void solve();                            // pose_ from values_
+  void tool_heard(std::int64_t time_ns, double value);
+  // Tool numbers heard and not yet used by a pose, oldest first: a pose takes the newest heard at
+  // or before its time, so one heard after its newest sample waits for the next pose.
+  struct ToolChange {
+    std::int64_t time_ns;
+    std::int32_t number;
+  };
+  static constexpr std::size_t kToolChanges = 8;
+  std::array<ToolChange, kToolChanges> tool_changes_{};
+  std::size_t tool_change_count_ = 0;
+  std::int32_t tool_ = 0;         // the tool before the pending changes
+  std::int32_t solved_tool_ = 0;  // the tool solver_ has
+  bool tool_from_can_ = false;
 
   MachineSetup setup_;
   PipelineOptions options_;
@@ -171,12 +199,15 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
       break;
     }
   }
-  // Velocity signals give rates, not values: they go to the rates, the rest to the assembler.
-  if (have_rate_signals_) {
+  // Velocity signals give rates, not values: they go to the rates; the tool number is a state;
+  // the rest go to the assembler.
+  if (have_rate_signals_ || tool_from_can_) {
     std::size_t kept = 0;
     for (std::size_t k = 0; k < n; ++k) {
       if (samples_[k].rate) {
         rates_.measured(samples_[k].axis, samples_[k].value, frame.timestamp_ns);
+      } else if (samples_[k].tool) {
+        tool_heard(frame.timestamp_ns, samples_[k].value);
       } else {
         samples_[kept++] = samples_[k];
       }

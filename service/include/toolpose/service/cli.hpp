@@ -3,7 +3,9 @@
 /// (docs/interface.md, "Command-line rules"): one value per occurrence of a repeatable option,
 /// the one rate rule, and usage errors that name the program and the closest option.
 
+#include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -19,6 +21,11 @@ void one_value_per_occurrence(CLI::App& app);
 /// A validator for the rate rule (machine/rate.hpp): 0, meaning `zero_means`, or a finite
 /// number from 0.001 to 1000000; the message names the value and the range.
 CLI::Validator rate(std::string zero_means);
+
+/// `--tool-number N` (docs/interface.md, "Tools"): a whole number from 0 (no tool) to
+/// 2147483647, stored in `number`, with `help` as its description.
+CLI::Option* add_tool_number(CLI::App& app, std::optional<std::int32_t>& number,
+                             const std::string& help);
 
 /// Writes a parse error as `PROGRAM: MESSAGE[ (did you mean '--listen'?)]` and a pointer to
 /// --help on `err`; returns the usage exit code 2. The suggestion is the option of the command

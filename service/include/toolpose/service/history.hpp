@@ -3,8 +3,9 @@
 /// Each pose keeps its time and skew, the reference → tool transform and velocity the data path
 /// computed (position, rotation matrix, linear and angular velocity: the kinematics run once per
 /// pose), and per axis its value, rate and sample time, and on a CANopen machine per node its
-/// drive state (24 bytes): 8 · (20 + 3 · axes) + 24 · nodes bytes — 100000 poses of a 3-axis
-/// machine take 23.2 MB (30.4 MB with three CANopen drives). memory_bytes() and /metrics'
+/// drive state (24 bytes), and on a machine with tools its tool number (4 bytes): 8 · (20 + 3 ·
+/// axes) + 24 · nodes + 4 · tools bytes — 100000 poses of a 3-axis machine take 23.2 MB (30.4 MB
+/// with three CANopen drives, 23.6 MB with tools). memory_bytes() and /metrics'
 /// toolpose_history_bytes report exactly this.
 
 #include <cstdint>
@@ -20,7 +21,9 @@ namespace toolpose::service {
 class PoseHistory {
  public:
   /// `drive_count`: the CANopen nodes whose state each pose keeps (0 for other machines).
-  PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count = 0);
+  /// `tools`: each pose keeps its tool number (a machine with tools).
+  PoseHistory(std::size_t capacity, std::size_t axis_count, std::size_t drive_count = 0,
+              bool tools = false);
 
   /// Appends a pose. Sequences must be consecutive (each one more than the last). `drives` has
   /// drive_count entries (or none, which keeps default states).
@@ -28,9 +31,10 @@ class PoseHistory {
             const kinematics::Transform& T_reference_tool,
             const std::optional<machine::PoseVelocity>& velocity, std::span<const double> values,
             std::span<const double> rates, std::span<const std::int64_t> sample_times_ns,
-            std::span<const machine::DriveSample> drives = {});
+            std::span<const machine::DriveSample> drives = {}, std::int32_t tool_number = 0);
 
-  /// Bytes per pose: 8 · (kFixedWords + 3 · axes) + sizeof(DriveSample) · drives.
+  /// Bytes per pose: 8 · (kFixedWords + 3 · axes) + sizeof(DriveSample) · drives (+ 4 with
+  /// tools).
   static constexpr std::size_t kFixedWords = 2 + 12 + 6;  // time, skew; position, rotation;
                                                           // linear, angular velocity
 
@@ -54,6 +58,7 @@ class PoseHistory {
     std::vector<double> rates;  ///< mm/s, deg/s; NaN unknown
     std::vector<std::int64_t> sample_times_ns;
     std::vector<machine::DriveSample> drives;
+    std::int32_t tool_number = 0;  ///< 0 when the history keeps none
   };
   /// Copies the pose `sequence` (which must be held) into `out`.
   void copy(std::uint64_t sequence, Record& out) const;
@@ -73,6 +78,7 @@ class PoseHistory {
   std::vector<std::int64_t> samples_;  // axes per slot
   std::size_t drive_count_;
   std::vector<machine::DriveSample> drives_;  // drive_count per slot
+  std::vector<std::int32_t> tools_;          // one per slot with tools, else empty
 };
 
 }  // namespace toolpose::service

@@ -22,6 +22,7 @@ struct ServiceOptions {
   double cycle_timeout_ms = 20;
   std::string reference;  ///< --reference: empty keeps the machine's reference_frame
   std::string tool;       ///< --tool: empty keeps the machine's tool_frame
+  std::optional<std::int32_t> tool_number;  ///< --tool-number: the initial active tool
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
   // MQTT (docs/interface.md, "MQTT"): off unless --mqtt is given.

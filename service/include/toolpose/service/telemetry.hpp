@@ -99,7 +99,8 @@ struct SyncTelemetry {
 class Telemetry {
  public:
   /// `drive_count`: the CANopen nodes (0 for other machines).
-  Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count = 0);
+  Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count = 0,
+            bool tools = false);
 
   // --- data path ---
   void publish_pose(const machine::Pose& pose, const machine::LivePoseInfo& info);

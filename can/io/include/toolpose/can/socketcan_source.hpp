@@ -169,7 +169,6 @@ class SocketCanSource {
   ReadResult read_batch();
   void set_state(SourceState s, const std::string& detail);
 
-  boost::asio::io_context& io_;
   SocketCanOptions options_;
   FrameSink& sink_;
   ReceiveFn receive_;

@@ -1,0 +1,89 @@
+#pragma once
+/// Tools and their offsets (docs/interface.md, "Tools"): the tool table, in LinuxCNC's format or
+/// inline in the machine file, and which tool is active.
+///
+/// The tip frame is a frame of the kinematic tree, the child of `mount_frame`, whose joint is a
+/// floating joint (x, y, z, qw, qx, qy, qz) that takes its values from the active tool instead of
+/// from an axis. Every path through the tree — the default pair, frame pairs, the Jacobian and
+/// velocity — sees the tip, and changing the tool writes seven numbers into the configuration:
+/// nothing is rebuilt and nothing allocates.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace toolpose::machine {
+
+/// No active tool known yet (a machine whose tool comes from a signal, before its first frame).
+inline constexpr std::int32_t kNoToolYet = -1;
+
+/// One tool of the table.
+struct Tool {
+  std::int32_t number = 0;  ///< T, positive
+  std::int32_t pocket = 0;  ///< P, not negative
+  Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();  ///< the tip in mount-frame coordinates
+  Eigen::Vector3d rpy_deg = Eigen::Vector3d::Zero();    ///< the tip's orientation (JSON form only)
+  std::optional<double> diameter_mm;                    ///< D
+  std::string comment;                                  ///< after `;`, trimmed
+  /// LinuxCNC words accepted and kept but not applied (A B C U V W I J Q), as written
+  /// ("I+95.000000"), in line order.
+  std::vector<std::string> other_words;
+  /// The tip's orientation as a unit quaternion (w, x, y, z), from rpy_deg.
+  std::array<double, 4> quaternion{1, 0, 0, 0};
+};
+
+/// A tool table: tools sorted by number, each number once.
+struct ToolTable {
+  std::vector<Tool> tools;
+
+  /// The tool with this number, or nullptr. A binary search: no allocation.
+  const Tool* find(std::int32_t number) const;
+  /// Adds or replaces a tool, keeping the order.
+  void put(Tool tool);
+  /// Removes a tool; false when the table has none of that number.
+  bool erase(std::int32_t number);
+};
+
+/// Fills Tool::quaternion from rpy_deg.
+void update_orientation(Tool& tool);
+
+/// Parses LinuxCNC tool-table text: one tool a line, `T<n> P<p> [X Y Z A B C U V W D I J Q
+/// words] [;comment]`, words in any order and either case, numbers with optional sign, decimals
+/// and exponent (`Z+120.500000`, `D.005`); blank lines and lines that start with `;` skipped.
+/// Throws InputFileError `FILE:LINE:COLUMN: reason` for a malformed number, an unknown or
+/// repeated word, a missing, non-integral or non-positive T, a missing or negative P, and a tool
+/// listed twice (naming the line of the first).
+ToolTable parse_tool_table(std::string_view text, const std::string& file);
+
+/// The table in LinuxCNC's format, one line per tool (`T3 P3 X+0.000000 Y+0.000000 Z+120.500000
+/// D+10.000000 ;comment`): numbers with six decimals as LinuxCNC writes them, other words as
+/// read. Orientation (rpy) has no LinuxCNC word and is not written.
+std::string tool_table_text(const ToolTable& table);
+
+/// Where a machine's active tool number comes from (the machine file's `tools.active`).
+struct ActiveToolSource {
+  enum class Kind { option, signal, canopen };  ///< --tool-number / HTTP, a DBC signal, an object
+  Kind kind = Kind::option;
+  std::string signal;  ///< "Message.Signal" or "Signal" (kind signal)
+  unsigned node = 0;   ///< kind canopen
+  std::uint16_t object_index = 0;
+  std::uint8_t object_sub = 0;
+};
+
+/// The machine file's `tools`.
+struct Tools {
+  std::string mount_frame;
+  std::string tip_frame = "tool_tip";
+  std::string table_file;       ///< `table` as written when it names a file (empty: inline)
+  std::string table_path;       ///< resolved against the machine file's folder
+  ToolTable table;
+  ActiveToolSource active;
+  int tip_q_index = 0;  ///< where the tip joint's seven values start in the configuration
+};
+
+}  // namespace toolpose::machine
