@@ -280,8 +280,8 @@ Tool read_tool(const Reader& r, const json& j, const std::string& path) {
   };
   Tool t;
   t.number = whole(r.required(j, path, "number"), Reader::member(path, "number"), 1);
-  t.pocket = j.contains("pocket") ? whole(j["pocket"], Reader::member(path, "pocket"), 0)
-                                  : t.number;
+  t.pocket =
+      j.contains("pocket") ? whole(j["pocket"], Reader::member(path, "pocket"), 0) : t.number;
   t.offset_mm = r.vec3(r.required(j, path, "offset"), Reader::member(path, "offset"));
   if (j.contains("rpy")) t.rpy_deg = r.vec3(j["rpy"], Reader::member(path, "rpy"));
   if (j.contains("diameter"))
@@ -328,7 +328,13 @@ Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescr
     if (it->is_string()) {
       t.table_file = r.string(*it, "tools.table");
       t.table_path = (base_dir / t.table_file).string();
-      t.table = parse_tool_table(read_text_file(t.table_path, "tool table"), t.table_path);
+      std::string text;
+      try {
+        text = read_text_file(t.table_path, "tool table");
+      } catch (const InputFileError& e) {  // name the machine file and key too
+        r.fail("tools.table", e.what());
+      }
+      t.table = parse_tool_table(text, t.table_path);
       for (Tool& tool : t.table.tools) update_orientation(tool);
     } else if (it->is_array()) {
       for (std::size_t k = 0; k < it->size(); ++k) {
@@ -409,8 +415,7 @@ void take_file_joints(const Reader& r, const json& doc, Machine& m) {
     const std::string path =
         e.joint_index() < 0 ? "joints"
         : tip               ? "tools.tip_frame"
-                            : Reader::member("joints[" + std::to_string(e.joint_index()) + "]",
-                                             e.field());
+              : Reader::member("joints[" + std::to_string(e.joint_index()) + "]", e.field());
     r.fail(path, e.what());
   }
   m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
@@ -458,12 +463,13 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
   doc.erase("can_layout");
   const bool from_urdf = doc.is_object() && doc.contains("urdf");
   if (from_urdf) {  // docs/interface.md, "URDF": the joints are the URDF's
-    r.only_keys(doc, "",
-                {"format", "name", "urdf", "reference_frame", "tool_frame", "can", "axes", "tools"});
+    r.only_keys(
+        doc, "",
+        {"format", "name", "urdf", "reference_frame", "tool_frame", "can", "axes", "tools"});
   } else {
-    r.only_keys(doc, "",
-                {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes",
-                 "tools"});
+    r.only_keys(
+        doc, "",
+        {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes", "tools"});
   }
   const std::string format = r.string(r.required(doc, "", "format"), "format");
   if (format != kFormat) {
@@ -512,8 +518,7 @@ Machine machine_from_urdf(const std::filesystem::path& path) {
   m.urdf = path.filename().string();
   m.joints = robot.joints;
   // Several leaf links: --tool names the tool frame (with_frames).
-  take_urdf_joints(m,
-                   [&](const std::string& why) { throw InputFileError(m.source + ": " + why); });
+  take_urdf_joints(m, [&](const std::string& why) { throw InputFileError(m.source + ": " + why); });
   detail::read_can(Reader(m.source), json::object(), m, path.parent_path());  // the default layout
   return m;
 }
@@ -555,9 +560,9 @@ nlohmann::ordered_json tools_to_json(const Tools& t) {
       j["active"] = {{"signal", t.active.signal}};
       break;
     case ActiveToolSource::Kind::canopen:
-      j["active"] = {{"node", t.active.node},
-                     {"object", can::canopen_object_name(t.active.object_index,
-                                                         t.active.object_sub)}};
+      j["active"] = {
+          {"node", t.active.node},
+          {"object", can::canopen_object_name(t.active.object_index, t.active.object_sub)}};
       break;
     case ActiveToolSource::Kind::option:
       break;

@@ -118,6 +118,7 @@ MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives) {
   add("tool_pos", -1, false);
   add("tool_orient", -1, false);
   add("feed", -1, false);
+  if (m.tools) add("tool_number", -1, false);  // docs/interface.md, "Tools"
   if (drives) {
     for (std::size_t i = 0; i < m.values.size(); ++i) {
       if (drives->node_of_value[i] >= 0) add(ids[i] + "_drive", static_cast<int>(i), true);
@@ -134,7 +135,7 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
   // parent joint's constant tip (DH joints have one) times this joint's origin.
   // Every id in the document is unique: the Motions' are made so against the others.
   std::set<std::string> used = {"device", "machine_cs", "avail",       "axes", "controller",
-                                "path",   "tool_pos",   "tool_orient", "feed"};
+                                "path",   "tool_pos",   "tool_orient", "feed", "tool_number"};
   for (const std::string& id : ids) {
     used.insert({id + "_axis", id + "_act", id + "_drive"});
   }
@@ -147,9 +148,12 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     used.insert(id);
     motion_id[static_cast<std::size_t>(f)] = id;
   }
+  // The tip frame of a machine's tools moves with the active tool, not with an axis: a FIXED
+  // Motion at the mount frame, described as the tip of the tool TOOL_NUMBER names.
+  const int tip = m.tools ? model.find_frame(m.tools->tip_frame).value_or(-1) : -1;
   auto motion = [&](int f, const char* indent) {
     const kin::Joint& j = model.joint(f);
-    const char* type = motion_type(j.type);
+    const char* type = f == tip ? "FIXED" : motion_type(j.type);
     if (!type) return std::string();
     kin::Transform T = j.origin;
     int parent = model.parent(f);
@@ -160,7 +164,7 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     }
     std::string x = indent;
     x += "<Motion id=\"" + motion_id[static_cast<std::size_t>(f)] + "\" type=\"" + type +
-         "\" actuation=\"" + (j.type == kin::JointType::fixed ? "NONE" : "DIRECT") +
+         "\" actuation=\"" + (j.type == kin::JointType::fixed || f == tip ? "NONE" : "DIRECT") +
          "\" coordinateSystemIdRef=\"machine_cs\"";
     if (parent > 0) x += " parentIdRef=\"" + motion_id[static_cast<std::size_t>(parent)] + "\"";
     x += ">\n";
@@ -171,11 +175,13 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     append_escaped(x, model.frame_name(model.parent(f)));
     x += " to ";
     append_escaped(x, model.frame_name(f));
+    if (f == tip)
+      x += " (the active tool's tip, offset per the tool table; TOOL_NUMBER says which)";
     x += "</Description>\n";
     x += indent;
     x += "  <Transformation><Translation>" + vec3(T.p) + "</Translation><Rotation>" +
          vec3(rpy_deg(T.R)) + "</Rotation></Transformation>\n";
-    if (j.type != kin::JointType::fixed) {
+    if (j.type != kin::JointType::fixed && f != tip) {
       x += indent;
       x += "  <Axis>" + vec3(j.axis) + "</Axis>\n";
     }
@@ -209,7 +215,7 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
   append_escaped(x, model.frame_name(0));
   x += "\"/>\n        </CoordinateSystems>\n";
   for (int f = 1; f < model.frame_count(); ++f) {
-    if (model.joint(f).type == kin::JointType::fixed) x += motion(f, "        ");
+    if (model.joint(f).type == kin::JointType::fixed || f == tip) x += motion(f, "        ");
   }
   x += "      </Configuration>\n      <DataItems>\n"
        "        <DataItem id=\"avail\" type=\"AVAILABILITY\" category=\"EVENT\"/>\n"
@@ -250,8 +256,11 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
        "                <DataItem id=\"tool_orient\" type=\"ORIENTATION\" subType=\"ACTUAL\" "
        "category=\"SAMPLE\" units=\"DEGREE_3D\"/>\n"
        "                <DataItem id=\"feed\" type=\"PATH_FEEDRATE\" subType=\"ACTUAL\" "
-       "category=\"SAMPLE\" units=\"MILLIMETER/SECOND\"/>\n"
-       "              </DataItems>\n            </Path>\n          </Components>\n"
+       "category=\"SAMPLE\" units=\"MILLIMETER/SECOND\"/>\n";
+  if (m.tools) {
+    x += "                <DataItem id=\"tool_number\" type=\"TOOL_NUMBER\" category=\"EVENT\"/>\n";
+  }
+  x += "              </DataItems>\n            </Path>\n          </Components>\n"
        "        </Controller>\n      </Components>\n    </Device>\n  </Devices>\n"
        "</MTConnectDevices>\n";
   return x;
@@ -259,7 +268,7 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
 
 void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::vector<bool>& stale,
                       const DriveLayout* layout, const std::vector<DriveSample>& drives,
-                      std::vector<std::string>& out) {
+                      std::vector<std::string>& out, std::int32_t tool_number) {
   out.resize(keys.keys.size());
   const Eigen::Vector3d xyz = kin::matrix_to_euler(kin::EulerOrder::XYZ, pose.T_reference_tool.R);
   for (std::size_t k = 0; k < keys.keys.size(); ++k) {
@@ -286,6 +295,12 @@ void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::ve
       v = vec3(pose.T_reference_tool.p);
     } else if (keys.keys[k] == "tool_orient") {
       v = numbers({kin::rad_to_deg(xyz.x()), kin::rad_to_deg(xyz.y()), kin::rad_to_deg(xyz.z())});
+    } else if (keys.keys[k] == "tool_number") {
+      if (tool_number == kNoToolYet) {
+        v = "UNAVAILABLE";
+      } else {
+        v = std::to_string(tool_number);
+      }
     } else if (keys.keys[k] == "feed") {  // PATH_FEEDRATE is in mm/s
       if (pose.velocity) {
         append_number(v, pose.velocity->linear_mm_s.norm() + 0.0);

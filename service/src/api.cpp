@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "toolpose/can/decode.hpp"
+#include "toolpose/can/eds.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/mtconnect.hpp"
@@ -130,7 +131,8 @@ bool Api::load_pose(std::uint64_t sequence, machine::FramePair frames) {
     pose_.velocity = record_.velocity;
   } else {
     machine::PoseSolver& solver = solver_for(frames);
-    if (setup_.machine->tools) solver.set_tool(setup_.machine->tools->table.find(record_.tool_number));
+    if (setup_.machine->tools)
+      solver.set_tool(setup_.machine->tools->table.find(record_.tool_number));
     solver.solve(record_.values, record_.rates, config_.euler_order, pose_);
   }
   return true;
@@ -170,6 +172,8 @@ ApiResponse Api::handle(const Routed& routed) {
       return axes();
     case Resource::machine:
       return machine();
+    case Resource::tools:
+      return tools();
     case Resource::mtconnect_devices:
       return mtconnect_devices();
     case Resource::healthz:
@@ -304,6 +308,49 @@ ApiResponse Api::axes() {
 ApiResponse Api::machine() {
   ApiResponse r;
   r.body = machine_json_;
+  r.cache_control = "no-cache";
+  return r;
+}
+
+ApiResponse Api::tools() {
+  const machine::Machine& m = *setup_.machine;
+  if (!m.tools) {
+    return error_response(404, "not_found",
+                          "machine '" + m.name + "' has no tools (docs/interface.md, \"Tools\")");
+  }
+  const machine::Tools& t = *m.tools;
+  nlohmann::ordered_json j = {{"mount_frame", t.mount_frame}, {"tip_frame", t.tip_frame}};
+  j["table"] =
+      t.table_file.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(t.table_file);
+  switch (t.active.kind) {
+    case machine::ActiveToolSource::Kind::signal:
+      j["active"] = {{"source", "signal"}, {"signal", t.active.signal}};
+      break;
+    case machine::ActiveToolSource::Kind::canopen:
+      j["active"] = {
+          {"source", "canopen"},
+          {"node", t.active.node},
+          {"object", can::canopen_object_name(t.active.object_index, t.active.object_sub)}};
+      break;
+    case machine::ActiveToolSource::Kind::option:
+      j["active"] = {{"source", "option"}};
+      break;
+  }
+  // The tool of the newest pose, as that pose shows it (null before the first pose or tool).
+  const Telemetry::Snapshot b = telemetry_.history_bounds();
+  std::string tool = "null";
+  if (!b.empty && telemetry_.copy_pose(b.last_sequence, record_)) {
+    tool.clear();
+    machine::append_tool_json(tool, m, record_.tool_number);
+    tool.erase(0, std::string_view(",\"tool\":").size());
+  }
+  j["tool"] = nlohmann::ordered_json::parse(tool);
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const machine::Tool& tool_entry : t.table.tools)
+    list.push_back(machine::tool_to_json(tool_entry));
+  j["tools"] = std::move(list);
+  ApiResponse r;
+  r.body = j.dump();
   r.cache_control = "no-cache";
   return r;
 }

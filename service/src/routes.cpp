@@ -90,6 +90,7 @@ const std::vector<RouteSpec>& routes() {
         {"last", ParamType::integer, "last must be a whole number", Api::kMaxCount}}},
       {"/api/v1/axes", Resource::axes, {}},
       {"/api/v1/machine", Resource::machine, {}},
+      {"/api/v1/tools", Resource::tools, {}},
       {"/api/v1/stream",
        Resource::stream,
        {{"reference", ParamType::frame, ""},

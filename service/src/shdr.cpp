@@ -143,7 +143,8 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       values.assign(keys.keys.size(), kUnavailable);
     } else {
       const machine::LivePoseInfo& info = api.loaded_info();
-      machine::mtconnect_values(keys, api.loaded_pose(), stale, layout.get(), info.drives, values);
+      machine::mtconnect_values(keys, api.loaded_pose(), stale, layout.get(), info.drives, values,
+                                info.tool_number);
       if (!all_fresh) {  // the tool's place is only known while every axis is
         for (std::size_t k = 0; k < keys.keys.size(); ++k) {
           if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient" ||

@@ -7,7 +7,7 @@ set(service_env
   TOOLPOSE=$<TARGET_FILE:toolpose>
   TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
   PYTHONDONTWRITEBYTECODE=1)
-foreach(suite ReplayedValues BeforeTheFirstPose Stream Shutdown)
+foreach(suite ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
   add_test(NAME service.http.${suite}
            COMMAND ${Python3_EXECUTABLE} -m unittest -v http_test.${suite}
            WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

@@ -397,6 +397,85 @@ class Stream(unittest.TestCase):
         self.assertLess(worst, 1.0)
 
 
+FIVE_AXIS = data("examples/machines/mill-turn-5axis.json")
+TOOL_CHANGES = data("examples/recordings/mill-turn-5axis-tool-change.log")
+
+
+class Tools(unittest.TestCase):
+    """docs/interface.md, "Tools": every pose of a recording with tool changes, as the history
+    keeps it, equals `toolpose replay` (tool objects included); /api/v1/tools serves the table."""
+
+    def test_the_history_keeps_each_poses_tool(self):
+        svc = Service("--machine", FIVE_AXIS, "--replay", TOOL_CHANGES, "--rate", "0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: finished(svc)))
+            expected = replay_jsonl(TOOL_CHANGES, "--machine", FIVE_AXIS)
+            got = []
+            start = 1
+            while len(got) < len(expected):
+                status, page = svc.json(f"/api/v1/poses?from={start}&count=1000")
+                self.assertEqual(status, 200)
+                got += page["poses"]
+                start = page["poses"][-1]["sequence"] + 1
+            self.assertEqual(got, expected)
+            self.assertEqual({p["tool"]["number"] for p in got}, {1, 2, 7})
+            status, tools = svc.json("/api/v1/tools")
+            self.assertEqual(status, 200)
+            self.assertEqual(tools["table"], "mill-turn-5axis.tbl")
+            self.assertEqual(tools["active"], {"source": "signal", "signal": "PLC_ToolState.ActiveTool"})
+            self.assertEqual([t["number"] for t in tools["tools"]], [1, 2, 3, 7, 12])
+            self.assertEqual(tools["tools"][3], {"number": 7, "pocket": 7, "offset": [0.0, 0.0, 142.125],
+                                                 "diameter": 8.0, "comment": "M8 tap"})
+            self.assertEqual(tools["tool"], expected[-1]["tool"])
+            status, m = svc.json("/api/v1/machine")
+            self.assertEqual(m["tools"]["mount_frame"], "tool_mount")
+            self.assertEqual(len(m["tools"]["table"]), 5)
+            r, body = svc.get("/metrics")
+            line = next(l for l in body.decode().splitlines() if l.startswith("toolpose_history_bytes "))
+            self.assertEqual(float(line.split()[1]), 100000 * (8 * (20 + 3 * 5) + 4))  # + 4 bytes: the tool
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+    def test_a_machine_without_tools_has_no_tools_endpoint_and_refuses_tool_number(self):
+        svc = Service("--replay", CIRCLE, "--rate", "0")
+        try:
+            status, body = svc.json("/api/v1/tools")
+            self.assertEqual(status, 404)
+            self.assertEqual(body["error"]["code"], "not_found")
+            status, pose = svc.json("/api/v1/pose")
+            self.assertNotIn("tool", pose)
+        finally:
+            svc.stop()
+        with self.assertRaises(RuntimeError) as e:
+            Service("--replay", CIRCLE, "--tool-number", "3")
+        self.assertIn("--tool-number: machine 'mill-turn-xyc' has no tools", str(e.exception))
+
+    def test_tool_number_sets_the_tool_of_a_machine_without_a_tool_signal(self):
+        import tempfile
+        with open(FIVE_AXIS) as f:
+            machine = json.load(f)
+        del machine["tools"]["active"]
+        machine["can"]["dbc"] = data("examples/machines/mill-turn-5axis.dbc")
+        machine["tools"]["table"] = data("examples/machines/mill-turn-5axis.tbl")
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+            json.dump(machine, f)
+        try:
+            svc = Service("--machine", f.name, "--replay", TOOL_CHANGES, "--rate", "0", "--tool-number", "3")
+            try:
+                self.assertTrue(svc.wait_for(lambda: finished(svc)))
+                status, pose = svc.json("/api/v1/pose")
+                self.assertEqual(pose["tool"]["number"], 3)
+                self.assertEqual(pose["tool"]["offset"], [0.0, 0.0, 88.0])
+                expected = replay_jsonl(TOOL_CHANGES, "--machine", f.name, "--tool-number", "3")[-1]
+                self.assertEqual(pose, expected)
+                status, tools = svc.json("/api/v1/tools")
+                self.assertEqual(tools["active"], {"source": "option"})
+            finally:
+                svc.stop()
+        finally:
+            os.unlink(f.name)
+
+
 class Shutdown(unittest.TestCase):
     def test_sigterm_closes_streams_and_exits_zero(self):
         svc = Service("--demo")

@@ -214,6 +214,26 @@ class Adapter(unittest.TestCase):
             self.assertEqual(svc.stop(), 0)
 
 
+    def test_tool_number_follows_the_tool_changes(self):
+        # docs/interface.md, "Tools": the key tool_number, the pose's active tool.
+        svc = Service("--machine", data("examples/machines/mill-turn-5axis.json"), "--replay",
+                      data("examples/recordings/mill-turn-5axis-tool-change.log"), "--rate", "2",
+                      "--shdr", "0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["status"] == "ok"))
+            agent = Agent(shdr_port(svc))
+            seen = []
+            deadline = time.time() + 10
+            while time.time() < deadline and (not seen or seen[-1] != "7"):
+                t, values = agent.update()
+                if values and "tool_number" in values and (not seen or seen[-1] != values["tool_number"]):
+                    seen.append(values["tool_number"])
+            self.assertEqual(seen, ["1", "2", "7"])
+            agent.close()
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+
 class DeviceDocuments(unittest.TestCase):
     def validate(self, xml, name):
         with tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False) as f:

@@ -20,7 +20,8 @@ std::string mtconnect_id(std::string_view name);
 
 /// The SHDR keys = DataItem ids, in the order they are sent: `avail`, `<value>_act` per movable
 /// joint value with a unit (mm or deg; made unique when two names map to one id), `tool_pos`,
-/// `tool_orient`, `feed`, then `<value>_drive` per value from a CANopen node.
+/// `tool_orient`, `feed`, on a machine with tools `tool_number`, then `<value>_drive` per value
+/// from a CANopen node.
 struct MtconnectKeys {
   std::vector<std::string> keys;
   std::vector<int> value_of_key;  ///< per key: the Machine::values index, −1 for the others
@@ -30,7 +31,8 @@ MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives);
 
 /// The MTConnectDevices 2.5 document: one Device (`name` the machine's, `uuid`), `avail`; Axes
 /// with a Linear (POSITION, MILLIMETER) or Rotary (ANGLE, DEGREE) component per value; a
-/// Controller/Path with tool_pos, tool_orient, feed; the kinematic chain as Motion elements
+/// Controller/Path with tool_pos, tool_orient, feed (and TOOL_NUMBER on a machine with tools);
+/// the kinematic chain as Motion elements
 /// (PRISMATIC, REVOLUTE, CONTINUOUS in the axis components, FIXED in the Device's Configuration)
 /// relative to a MACHINE coordinate system at the machine's root frame. `creation_time` is ISO
 /// 8601 UTC.
@@ -41,9 +43,10 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
 /// round-trip form (`x y z` for tool_pos, Euler XYZ `a b c` in degrees for tool_orient),
 /// `UNAVAILABLE` for a stale axis and for feed (poses carry no velocity yet); `avail` is left to
 /// the caller. `drives`: per node, the states at the pose (empty when not CANopen).
+/// `tool_number`: the pose's active tool (`UNAVAILABLE` when none is known yet).
 void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::vector<bool>& stale,
                       const DriveLayout* layout, const std::vector<DriveSample>& drives,
-                      std::vector<std::string>& out);
+                      std::vector<std::string>& out, std::int32_t tool_number = 0);
 
 /// A value as SHDR carries it: `|` (the separator) and line ends cannot appear in one, so they
 /// become `\|`-free stand-ins: `|` → `/`, CR and LF → space.

@@ -45,6 +45,7 @@ enum class Resource {
   poses,
   axes,
   machine,
+  tools,
   stream,
   healthz,
   metrics,
@@ -152,6 +153,7 @@ class Api {
   static constexpr std::size_t kFrameSolvers = 8;
   ApiResponse axes();
   ApiResponse machine();
+  ApiResponse tools();
   ApiResponse health();
   ApiResponse metrics();
   ApiResponse mtconnect_devices();
