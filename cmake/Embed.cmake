@@ -12,4 +12,9 @@ function(toolpose_embed_text target symbol file)
   configure_file("${PROJECT_SOURCE_DIR}/cmake/embedded.cpp.in" "${out}" @ONLY)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${EMBED_FILE}")
   target_sources(${target} PRIVATE "${out}")
+  # One string literal per file: longer than the 65536 characters the standard promises, which
+  # GCC and clang both take (clang warns under -Wpedantic).
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    set_source_files_properties("${out}" PROPERTIES COMPILE_OPTIONS "-Wno-overlength-strings")
+  endif()
 endfunction()

@@ -8,6 +8,7 @@
 #include "toolpose/can/decode.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
+#include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_json.hpp"
 
 namespace toolpose::tools {
@@ -175,6 +176,8 @@ struct DecodeSetup {
   std::string name;                   ///< the DBC's name, as --check prints it
   std::vector<std::string> warnings;  ///< the machine's (axes) warnings, named by its file
   std::vector<std::string> notices;   ///< what decoding prints on stderr (MachineSetup::warnings)
+  std::shared_ptr<const machine::Machine> machine;           ///< with --machine
+  machine::AxisDecoder::Bound tool{nullptr, nullptr, 1, 0};  ///< the active tool's signal
 };
 
 DecodeSetup load_decode_setup(const DecodeOptions& o) {
@@ -207,6 +210,8 @@ DecodeSetup load_decode_setup(const DecodeOptions& o) {
     for (const std::string& w : setup.decoder->warnings())
       d.warnings.push_back(setup.machine->source + ": " + w);
     d.notices = setup.warnings;
+    d.machine = setup.machine;
+    d.tool = setup.decoder->tool_bound();
   }
   return d;
 }
@@ -272,6 +277,24 @@ Exit run_check(const DecodeOptions& o, const Io& io) {
   }
   out += ']';
   if (d.bus) append_canopen_layout(out, *d.bus);
+  if (d.machine && d.machine->tools) {
+    // docs/interface.md, "Tools": the table and where the active tool comes from.
+    const machine::Tools& t = *d.machine->tools;
+    nlohmann::ordered_json tools = {
+        {"mount_frame", t.mount_frame},
+        {"tip_frame", t.tip_frame},
+        {"table",
+         t.table_path.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(t.table_path)},
+        {"active", machine::active_tool_json(t.active)}};
+    if (d.tool.message) {
+      tools["active"]["id"] = can::hex_text(d.tool.message->id, d.tool.message->extended ? 8 : 3);
+      tools["active"]["message"] = d.tool.message->name;
+    }
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (const machine::Tool& tool : t.table.tools) list.push_back(machine::tool_to_json(tool));
+    tools["tools"] = std::move(list);
+    out += ",\"tools\":" + tools.dump();
+  }
   out += "}\n";
   io.out << out;
   return Exit::success;

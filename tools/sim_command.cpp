@@ -1,8 +1,8 @@
 #include "sim_command.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <array>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -309,7 +309,8 @@ std::vector<ToolChange> plan_tools(const SimOptions& o, const machine::Machine& 
                        "--duration " + std::to_string(o.duration_s) + ")");
     }
     if (!plan.empty() && change.at_s < plan.back().at_s) {
-      throw UsageError("--tools: '" + std::string(item) + "' comes before the tool listed before it");
+      throw UsageError("--tools: '" + std::string(item) +
+                       "' comes before the tool listed before it");
     }
     plan.push_back(change);
   }
@@ -324,7 +325,7 @@ std::vector<ToolChange> plan_tools(const SimOptions& o, const machine::Machine& 
 class TipControl {
  public:
   TipControl(const machine::Machine& m, int x, int y, int z, int b)
-      : m_(m), solver_(m, {0, m.tool_index}), x_(x), y_(y), z_(z), b_(b), zero_(m.values.size()) {}
+      : solver_(m, {0, m.tool_index}), x_(x), y_(y), z_(z), b_(b), zero_(m.values.size()) {}
 
   void set_tool(const machine::Tool* tool) { solver_.set_tool(tool); }
 
@@ -343,7 +344,6 @@ class TipControl {
   }
 
  private:
-  const machine::Machine& m_;
   machine::PoseSolver solver_;
   int x_, y_, z_, b_;
   std::vector<double> zero_;

@@ -570,6 +570,20 @@ nlohmann::ordered_json tools_to_json(const Tools& t) {
   return j;
 }
 
+nlohmann::ordered_json active_tool_json(const ActiveToolSource& a) {
+  switch (a.kind) {
+    case ActiveToolSource::Kind::signal:
+      return {{"source", "signal"}, {"signal", a.signal}};
+    case ActiveToolSource::Kind::canopen:
+      return {{"source", "canopen"},
+              {"node", a.node},
+              {"object", can::canopen_object_name(a.object_index, a.object_sub)}};
+    case ActiveToolSource::Kind::option:
+      break;
+  }
+  return {{"source", "option"}};
+}
+
 nlohmann::ordered_json machine_to_json(const Machine& m) {
   using ojson = nlohmann::ordered_json;
   ojson doc;

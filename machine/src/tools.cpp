@@ -183,8 +183,9 @@ ToolTable parse_tool_table(std::string_view text, const std::string& file) {
           break;
       }
     }
-    if (!seen['T' - 'A']) fail(line_no, 1, "missing tool number T");
-    if (!seen['P' - 'A']) fail(line_no, 1, "missing pocket P");
+    const std::size_t first_word = body.find_first_not_of(" \t\r\v\f") + 1;
+    if (!seen['T' - 'A']) fail(line_no, first_word, "missing tool number T");
+    if (!seen['P' - 'A']) fail(line_no, first_word, "missing pocket P");
     if (const Tool* before = table.find(tool.number)) {
       const std::size_t k = static_cast<std::size_t>(before - table.tools.data());
       fail(line_no, t_column,

@@ -322,20 +322,7 @@ ApiResponse Api::tools() {
   nlohmann::ordered_json j = {{"mount_frame", t.mount_frame}, {"tip_frame", t.tip_frame}};
   j["table"] =
       t.table_file.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(t.table_file);
-  switch (t.active.kind) {
-    case machine::ActiveToolSource::Kind::signal:
-      j["active"] = {{"source", "signal"}, {"signal", t.active.signal}};
-      break;
-    case machine::ActiveToolSource::Kind::canopen:
-      j["active"] = {
-          {"source", "canopen"},
-          {"node", t.active.node},
-          {"object", can::canopen_object_name(t.active.object_index, t.active.object_sub)}};
-      break;
-    case machine::ActiveToolSource::Kind::option:
-      j["active"] = {{"source", "option"}};
-      break;
-  }
+  j["active"] = machine::active_tool_json(t.active);
   // The tool of the newest pose, as that pose shows it (null before the first pose or tool).
   const Telemetry::Snapshot b = telemetry_.history_bounds();
   std::string tool = "null";

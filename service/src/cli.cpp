@@ -1,5 +1,6 @@
 #include "toolpose/service/cli.hpp"
 
+#include <charconv>
 #include <ostream>
 
 #include <CLI/CLI.hpp>
@@ -67,9 +68,17 @@ int report_usage_error(const CLI::App& app, const CLI::ParseError& e, std::strin
 
 CLI::Option* add_tool_number(CLI::App& app, std::optional<std::int32_t>& number,
                              const std::string& help) {
-  return app.add_option("--tool-number", number, help)
-      ->type_name("N")
-      ->check(CLI::Range(0, 2147483647));
+  // Checked before conversion, so that every bad text gets the same message.
+  CLI::Validator whole(
+      [](std::string& text) -> std::string {
+        std::int64_t v = -1;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (ec == std::errc() && end == text.data() + text.size() && v >= 0 && v <= 2147483647)
+          return {};
+        return "expected a tool number from 0 (no tool) to 2147483647, got '" + text + "'";
+      },
+      "N");
+  return app.add_option("--tool-number", number, help)->type_name("N")->check(whole);
 }
 
 }  // namespace toolpose::service::cli

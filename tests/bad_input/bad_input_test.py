@@ -22,7 +22,7 @@ def run(*args):
 class Catalogue(unittest.TestCase):
     def test_there_are_enough_cases(self):
         self.assertGreaterEqual(len(CASES), 50)
-        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "urdf", "cli", "toolposed", "http"})
+        self.assertEqual({c["kind"] for c in CASES}, {"candump", "dbc", "machine", "canopen", "urdf", "tools", "cli", "toolposed", "http"})
 
     def test_candump_logs(self):
         for c in (c for c in CASES if c["kind"] == "candump"):
@@ -89,6 +89,18 @@ class Catalogue(unittest.TestCase):
                 r = run("fk", "--machine", path, "X=1")
                 self.assertEqual(r.returncode, 1)
                 self.assertEqual(r.stderr, f"toolpose: {os.path.join(BAD, 'urdf')}/{c['reason']}\n")
+                self.assertEqual(r.stdout, "")
+
+    def test_tool_tables(self):
+        # docs/interface.md, "Tools": the reason starts with the file at fault, relative to
+        # tests/data/bad/tools: the table (FILE:LINE:COLUMN) or the machine file that names it.
+        where = os.path.join(BAD, "tools")
+        for c in (c for c in CASES if c["kind"] == "tools"):
+            with self.subTest(c["name"]):
+                path = os.path.join(BAD, c["file"])
+                r = run("fk", "--machine", path, "X=1", "Y=1", "C=1")
+                self.assertEqual(r.returncode, 1)
+                self.assertEqual(r.stderr, f"toolpose: {where}/{c['reason'].format(dir=where)}\n")
                 self.assertEqual(r.stdout, "")
 
     def test_command_lines(self):

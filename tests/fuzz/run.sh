@@ -11,7 +11,7 @@ if [[ ! -f $build/build.ninja ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
 fi
-cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_http >&2
+cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_tools fuzz_http >&2
 
 corpus_root=${FUZZ_CORPUS:-$build/corpus}
 seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
@@ -48,29 +48,46 @@ seed machine
 cp examples/machines/*.json "$corpus_root/machine/"
 seed urdf
 cp tests/data/urdf/*.urdf tests/data/bad/urdf/*.urdf "$corpus_root/urdf/"
+seed tools
+cp examples/machines/*.tbl tests/data/tools/*.tbl "$corpus_root/tools/"
 seed http
 for target in / /api/v1/pose /api/v1/axes /api/v1/machine "/api/v1/poses?from=1&count=5" /healthz /metrics; do
   printf 'GET %s HTTP/1.1\r\nHost: x\r\n\r\n' "$target" > "$corpus_root/http/$(echo "$target" | tr -c 'a-z0-9' _)"
 done
 printf 'HEAD /api/v1/pose HTTP/1.1\r\nHost: x\r\nLast-Event-ID: 5\r\n\r\n' > "$corpus_root/http/head"
 
-status=0
-for target in candump dbc eds decode machine urdf http; do
-  echo "fuzz_$target: ${seconds}s"
-  mkdir -p "$build/artifacts/$target"
+# One harness per core at a time (FUZZ_JOBS, default nproc): each runs its full FUZZ_SECONDS.
+run_one() {
+  local target=$1
   # urdfdom leaks the model it was building when a URDF fails to parse (its error paths drop
   # links that point at each other); toolpose then exits with the error. Our own code unlinks
   # what parses (machine/src/urdf.cpp), so leaks stay checked everywhere else.
-  leaks=1
+  local leaks=1
   [[ $target == urdf ]] && leaks=0
   if ! ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=$leaks \
       "$build/tests/fuzz/fuzz_$target" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
       -detect_leaks=$leaks \
       -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$build/artifacts/$target/" \
       "$corpus_root/$target" > "$build/artifacts/$target.log" 2>&1; then
-    echo "FAIL: fuzz_$target found a problem:"; tail -n 60 "$build/artifacts/$target.log"; status=1
-  else
-    grep -E "^stat::number_of_executed_units|^Done" "$build/artifacts/$target.log" | tail -n 2
+    echo "FAIL: fuzz_$target found a problem:"; tail -n 60 "$build/artifacts/$target.log"
+    return 1
   fi
+  echo "fuzz_$target: ${seconds}s"
+  grep -E "^stat::number_of_executed_units|^Done" "$build/artifacts/$target.log" | tail -n 2
+}
+
+mkdir -p "$build/artifacts"
+jobs_max=${FUZZ_JOBS:-$(nproc)}
+targets=(candump dbc eds decode machine urdf tools http)
+for target in "${targets[@]}"; do mkdir -p "$build/artifacts/$target"; done
+for target in "${targets[@]}"; do
+  while (( $(jobs -rp | wc -l) >= jobs_max )); do wait -n || true; done
+  rm -f "$build/artifacts/$target.failed"
+  { run_one "$target" || touch "$build/artifacts/$target.failed"; } &
+done
+wait
+status=0
+for target in "${targets[@]}"; do
+  [[ -e $build/artifacts/$target.failed ]] && status=1
 done
 exit $status

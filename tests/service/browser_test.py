@@ -110,6 +110,8 @@ class Dashboard(unittest.TestCase):
             self.assertEqual(second["pos"], "[" + ", ".join(f"{v:.4f}" for v in pose["position"]) + "]")
             # A machine without CANopen drives shows no drive line.
             self.assertFalse(browser.tools.evaluate("document.querySelectorAll('.drive').length"))
+            # Nor a tool: the default machine has no tools.
+            self.assertTrue(browser.tools.evaluate("document.getElementById('p-tool-row').hidden"))
             browser.screenshot("dashboard.png")
         finally:
             browser.close()
@@ -148,6 +150,8 @@ class Dashboard(unittest.TestCase):
                   const feed = document.getElementById('p-feed').dataset.value;
                   if (!feed) return null;  // the first pose of a loop has no velocity yet
                   out.feed = Number(feed);
+                  out.tool = document.getElementById('p-tool').textContent;
+                  out.tool_row_hidden = document.getElementById('p-tool-row').hidden;
                   return out;
                 })()"""
             drawn = browser.wait_for(drawn_script)
@@ -156,6 +160,10 @@ class Dashboard(unittest.TestCase):
             for name, pixels in drawn["strips"].items():
                 self.assertGreater(pixels, 100, f"strip {name} drew nothing")
             self.assertGreater(drawn["side_tool_pixels"], 50, "the side view shows no tool")
+            # The active tool (the 5-axis example's table, tool 1 in the helix recording).
+            self.assertFalse(drawn["tool_row_hidden"])
+            self.assertEqual(drawn["tool"], "T1 · pocket 1 · offset [0.000, 0.000, 95.500] mm · ⌀ 10.000 mm · "
+                                            "10 mm end mill, 3 flutes, HSK-A63")
             self.assertAlmostEqual(drawn["feed"], 7563.7, delta=80)  # the helix's feed
             # Y stands still on the helix (its last digit flickers): drawn over at least 1 mm, not
             # stretched to fill its strip; the feed's range starts at zero, never below.

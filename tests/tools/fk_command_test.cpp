@@ -238,3 +238,34 @@ TEST(FkCommand, JointNamesAreEscapedInJson) {
 
 }  // namespace
 }  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+// docs/interface.md, "Tools": the tip at the tool's offset after the mount; 0 and unknown tools
+// at the mount, an unknown one invalid.
+TEST(FkCommand, ToolNumberPutsTheTipAtTheToolsOffset) {
+  auto fk = [](std::optional<std::int32_t> tool) {
+    FkOptions o;
+    o.machine_path = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/machines/mill-turn-5axis.json";
+    o.assignments = {"X=0", "Y=0", "Z=0", "B=0", "C=0"};
+    o.tool_number = tool;
+    std::ostringstream out, err;
+    EXPECT_EQ(run_fk(o, {out, err}), Exit::success);
+    return nlohmann::json::parse(out.str());
+  };
+  const auto none = fk(std::nullopt), zero = fk(0), two = fk(2), unknown = fk(99);
+  EXPECT_EQ(none, zero);
+  EXPECT_EQ(zero["tool"], nlohmann::json::parse(R"({"number": 0, "known": true})"));
+  // The mount frame looks along −z of the spindle frame: a longer tool reaches lower (along −z
+  // but for the head's 0.004° mounting error: cos(0.004°) · 120.25 differs by 3e-7 mm).
+  EXPECT_NEAR(two["position"][2].get<double>(), zero["position"][2].get<double>() - 120.25, 1e-6);
+  EXPECT_EQ(two["tool"]["comment"], "6.8 mm drill for M8");
+  EXPECT_TRUE(two["valid"]);
+  EXPECT_EQ(unknown["position"], zero["position"]);
+  EXPECT_EQ(unknown["tool"], nlohmann::json::parse(R"({"number": 99, "known": false})"));
+  EXPECT_FALSE(unknown["valid"]);
+}
+
+}  // namespace
+}  // namespace toolpose::tools

@@ -203,3 +203,59 @@ TEST(ReplayCommand, GzipInput) {
 
 }  // namespace
 }  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+const std::string kExamples = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+
+// docs/interface.md, "Tools": CSV gains a `tool` column after the joints, the pose's active tool.
+TEST(ReplayCommand, CsvHasAToolColumnOnAMachineWithTools) {
+  ReplayOptions o;
+  o.file = kExamples + "recordings/mill-turn-5axis-tool-change.log";
+  o.machine_path = kExamples + "machines/mill-turn-5axis.json";
+  o.format = "csv";
+  const ReplayRun r = replay(o);
+  ASSERT_EQ(r.exit, Exit::success) << r.err;
+  std::istringstream lines(r.out);
+  std::string header, row;
+  std::getline(lines, header);
+  EXPECT_EQ(header, "sequence,time,timestamp_ns,C,X,Y,Z,B,tool,x,y,z,qw,qx,qy,qz");
+  std::vector<std::string> tools;
+  while (std::getline(lines, row)) {
+    std::vector<std::string> f;
+    std::istringstream fields(row);
+    for (std::string x; std::getline(fields, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 16u) << row;
+    if (tools.empty() || tools.back() != f[8]) tools.push_back(f[8]);
+  }
+  EXPECT_EQ(tools, (std::vector<std::string>{"1", "2", "7"}));
+}
+
+TEST(ReplayCommand, ToolNumberIsRefusedWhereTheRecordingCarriesTheTool) {
+  ReplayOptions o;
+  o.file = kExamples + "recordings/mill-turn-5axis-tool-change.log";
+  o.machine_path = kExamples + "machines/mill-turn-5axis.json";
+  o.tool_number = 3;
+  try {
+    replay(o);
+    FAIL() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(),
+                 "--tool-number: machine 'mill-turn-5axis' takes its active tool from the "
+                 "recording (tools.active)");
+  }
+  o.machine_path.clear();
+  o.file = kData + "xyc-example.log";
+  try {
+    replay(o);
+    FAIL() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(),
+                 "--tool-number: machine 'mill-turn-xyc' has no tools (give \"tools\" in its "
+                 "machine file)");
+  }
+}
+
+}  // namespace
+}  // namespace toolpose::tools

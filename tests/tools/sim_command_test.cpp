@@ -378,3 +378,72 @@ TEST(Sim, FiveAxisHoldsTheToolTipOnAHelixWhileBSwings) {
 
 }  // namespace
 }  // namespace toolpose::tools
+
+namespace toolpose::tools {
+namespace {
+
+std::string sim_log(const SimOptions& o, const machine::MachineSetup& setup) {
+  std::string log;
+  std::array<char, can::kMaxLogLineLength> line;
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) {
+    log.append(line.data(), can::format_log_line(f, line));
+  });
+  return log;
+}
+
+// The tool-change recording of the 5-axis example is what `sim --tools` writes for it (README,
+// "Tools"): the tool number every 10 ms and at each change, half a period before its cycle.
+TEST(Sim, TheToolChangeRecordingIsTheSimulationOfItsMachine) {
+  const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+  const machine::MachineSetup setup = machine::load_setup(root + "machines/mill-turn-5axis.json");
+  SimOptions o;
+  o.program = "five-axis";
+  o.duration_s = 6;
+  o.rate_hz = 250;
+  o.params.rpm = 30;
+  o.tools = "1,2@2,7@4";
+  std::ifstream in(root + "recordings/mill-turn-5axis-tool-change.log", std::ios::binary);
+  const std::string recorded((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  EXPECT_EQ(sim_log(o, setup), recorded);
+  // Without --tools: the table's first tool throughout.
+  o.tools.clear();
+  o.duration_s = 0.1;
+  const std::string log = sim_log(o, setup);
+  EXPECT_NE(log.find(" 510#01000000\n"), std::string::npos);
+  EXPECT_EQ(log.find(" 510#02"), std::string::npos);
+}
+
+TEST(Sim, BadToolPlansAreRefused) {
+  const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
+  const machine::MachineSetup five = machine::load_setup(root + "machines/mill-turn-5axis.json");
+  auto error = [](const SimOptions& o, const machine::MachineSetup& setup) -> std::string {
+    try {
+      generate_sim_frames(o, setup, [](const can::CanFrame&) {});
+    } catch (const UsageError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  SimOptions o;
+  o.program = "five-axis";
+  o.duration_s = 2;
+  o.tools = "1,2";
+  EXPECT_EQ(error(o, five), "--tools: '2': every tool after the first needs @SECONDS");
+  o.tools = "1,x@1";
+  EXPECT_EQ(error(o, five), "--tools: 'x@1': expected a tool number N or N@SECONDS (N from 0)");
+  o.tools = "1,2@-1";
+  EXPECT_EQ(error(o, five), "--tools: '2@-1': SECONDS must be a number ≥ 0");
+  o.tools = "1,2@1.5,7@1";
+  EXPECT_EQ(error(o, five), "--tools: '7@1' comes before the tool listed before it");
+  o.tools = "1,2@3";
+  EXPECT_EQ(error(o, five), "--tools: '2@3' is after the end of the program (--duration 2.000000)");
+  o.program = "circle";
+  o.tools = "1";
+  EXPECT_EQ(error(o, machine::load_setup("")),
+            "--tools: machine 'mill-turn-xyc' takes its tool from no DBC signal "
+            "(tools.active.signal), so a recording cannot carry it");
+}
+
+}  // namespace
+}  // namespace toolpose::tools

@@ -50,6 +50,11 @@ std::string_view default_machine_text();
 /// "offset", "rpy" (when not zero), "diameter", "comment"}`.
 nlohmann::ordered_json tool_to_json(const Tool& tool);
 
+/// Where the active tool comes from, as /api/v1/tools and `decode --check` say it:
+/// `{"source": "signal", "signal": NAME}`, `{"source": "canopen", "node", "object"}` or
+/// `{"source": "option"}` (--tool-number, HTTP).
+nlohmann::ordered_json active_tool_json(const ActiveToolSource& active);
+
 /// The machine file's `tools`, the table inline.
 nlohmann::ordered_json tools_to_json(const Tools& tools);
 
