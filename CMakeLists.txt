@@ -25,6 +25,12 @@ if(TOOLPOSE_SANITIZE)
   endif()
 endif()
 
+if(TOOLPOSE_FUZZ)
+  # libFuzzer's coverage reaches into every library (the parsers live there, not in the
+  # harnesses); the harnesses add the fuzzer runtime when they link (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # ccache is used when it is installed (scripts/install-deps installs it): -DTOOLPOSE_CCACHE=OFF
 # at configure time, or CCACHE_DISABLE=1 in the environment of a build, turns it off.
 option(TOOLPOSE_CCACHE "Compile through ccache when it is installed" ON)

@@ -10,6 +10,7 @@
 
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
+#include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 
@@ -28,14 +29,17 @@ const std::string& recording() {
   return text;
 }
 
+// The frames of a recording's text (read in place).
+std::vector<can::CanFrame> frames_of(const std::string& name, const std::string& text) {
+  std::vector<can::CanFrame> out;
+  can::CandumpFile file(name, text);
+  can::CanFrame f;
+  while (file.next(f) == can::CandumpFile::Event::frame) out.push_back(f);
+  return out;
+}
+
 const std::vector<can::CanFrame>& frames() {
-  static const std::vector<can::CanFrame> all = [] {
-    std::vector<can::CanFrame> out;
-    can::CandumpFile file("circle.log", recording());
-    can::CanFrame f;
-    while (file.next(f) == can::CandumpFile::Event::frame) out.push_back(f);
-    return out;
-  }();
+  static const std::vector<can::CanFrame> all = frames_of("circle.log", recording());
   return all;
 }
 
@@ -54,19 +58,25 @@ void BM_CandumpParse(benchmark::State& bs) {
 }
 BENCHMARK(BM_CandumpParse)->Unit(benchmark::kMicrosecond);
 
+// One pass of `input` through a new pipeline; returns the poses formed.
+std::uint64_t run_pipeline(const mach::MachineSetup& setup,
+                           const std::vector<can::CanFrame>& input) {
+  std::uint64_t poses = 0;
+  mach::PosePipeline pipeline(setup, mach::make_pipeline_options("cycle", 20));
+  for (const auto& f : input)
+    pipeline.on_frame(f, [&](const mach::Pose& p, const mach::LivePoseInfo&) {
+      benchmark::DoNotOptimize(p);
+      ++poses;
+    });
+  return poses;
+}
+
 /// Frames through decoding, pose formation (per cycle) and the full pose.
 void BM_PosePipeline(benchmark::State& bs) {
   const mach::MachineSetup setup = mach::load_setup("");
   const auto& input = frames();
   std::uint64_t poses = 0;
-  for (auto _ : bs) {
-    mach::PosePipeline pipeline(setup, mach::make_pipeline_options("cycle", 20));
-    for (const auto& f : input)
-      pipeline.on_frame(f, [&](const mach::Pose& p, const mach::LivePoseInfo&) {
-        benchmark::DoNotOptimize(p);
-        ++poses;
-      });
-  }
+  for (auto _ : bs) poses += run_pipeline(setup, input);
   bs.SetItemsProcessed(static_cast<std::int64_t>(bs.iterations() * input.size()));
   bs.counters["poses"] =
       benchmark::Counter(static_cast<double>(poses), benchmark::Counter::kIsRate);
@@ -94,6 +104,43 @@ void BM_LivePoseJson(benchmark::State& bs) {
   bs.SetBytesProcessed(static_cast<std::int64_t>(bs.iterations() * out.size()));
 }
 BENCHMARK(BM_LivePoseJson);
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// The 5-axis example over its recording with tool changes (docs/interface.md, "Tools"):
+/// tools:1 is the machine as shipped (the tip a floating joint the active tool sets, the tool
+/// number a state the pipeline tracks); tools:0 the same machine with its tool 1 as a fixed
+/// joint (what it was before tools), the tool frames unmapped. The difference per pose is what
+/// tools cost.
+void BM_FiveAxisPipeline(benchmark::State& bs) {
+  const std::string dir = TOOLPOSE_SOURCE_DIR "/examples/machines/";
+  mach::MachineSetup setup = mach::load_setup(dir + "mill-turn-5axis.json");
+  if (bs.range(0) == 0) {
+    std::string text = read_file(dir + "mill-turn-5axis.json");
+    const std::string mount = R"("child": "tool_mount",
+     "origin": {"xyz": [0, 0, 0], "rpy": [180, 0, 0]}})";
+    text.replace(text.find(mount), mount.size(),
+                 R"("child": "tool_tip", "origin": {"xyz": [0, 0, -95.5], "rpy": [180, 0, 0]}})");
+    text.erase(text.find(",\n  \"tools\""), std::string::npos);
+    text += "\n}\n";
+    setup.machine = std::make_shared<const mach::Machine>(mach::parse_machine(text, "fixed", dir));
+    setup.decoder = std::make_shared<const mach::AxisDecoder>(*setup.machine, *setup.dbc);
+  }
+  const std::vector<can::CanFrame> input = frames_of(
+      "tool-change.log",
+      read_file(TOOLPOSE_SOURCE_DIR "/examples/recordings/mill-turn-5axis-tool-change.log"));
+  std::uint64_t poses = 0;
+  for (auto _ : bs) poses += run_pipeline(setup, input);
+  bs.SetItemsProcessed(static_cast<std::int64_t>(poses));  // items: poses
+  bs.counters["ns_per_pose"] = benchmark::Counter(
+      static_cast<double>(poses), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FiveAxisPipeline)->ArgName("tools")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

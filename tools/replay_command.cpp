@@ -8,10 +8,10 @@
 
 #include "input.hpp"
 #include "options.hpp"
-#include "toolpose/service/cli.hpp"
 #include "toolpose/can/canopen.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
+#include "toolpose/service/cli.hpp"
 
 namespace toolpose::tools {
 namespace {
@@ -210,6 +210,10 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     s += ",\"unmapped_frames\":" + std::to_string(fc.unmapped);
     s += ",\"decode_errors\":" + std::to_string(fc.decode_errors);
     s += ",\"poses\":" + std::to_string(fc.poses);
+    if (m.tools) {  // docs/interface.md, "Tools"
+      s += ",\"tool_changes\":" + std::to_string(fc.tool_changes);
+      s += ",\"tool_errors\":" + std::to_string(fc.tool_errors);
+    }
     if (m.sync_cob_id) {
       const auto& sc = pipeline.assembler().sync_counts();
       s += ",\"sync_frames\":" + std::to_string(fc.sync_frames);

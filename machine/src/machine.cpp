@@ -30,21 +30,6 @@ void to_configuration(const Machine& m, std::span<const double> values, std::spa
   }
 }
 
-void set_tool_configuration(const Machine& m, const Tool* tool, std::span<double> q) {
-  if (!m.tools) return;
-  double* t = q.data() + m.tools->tip_q_index;
-  if (!tool) {
-    t[0] = t[1] = t[2] = 0;
-    t[3] = 1;
-    t[4] = t[5] = t[6] = 0;
-    return;
-  }
-  t[0] = tool->offset_mm.x();
-  t[1] = tool->offset_mm.y();
-  t[2] = tool->offset_mm.z();
-  for (int k = 0; k < 4; ++k) t[3 + k] = tool->quaternion[static_cast<std::size_t>(k)];
-}
-
 void to_configuration_rates(const Machine& m, std::span<const double> rates,
                             std::span<double> q_rate) {
   for (std::size_t i = 0; i < rates.size() && i < m.values.size(); ++i) {

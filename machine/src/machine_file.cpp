@@ -250,20 +250,18 @@ int only_leaf(const kin::Model& model) {
   return leaves.size() == 1 ? leaves[0] : -1;
 }
 
-// The joints of `m` into its model, with the tip frame of its tools (a floating joint after
-// the mount frame whose values the active tool sets: docs/interface.md, "Tools"); TreeError is
-// the caller's to report. Returns the tip frame's index in the tree, or −1.
+// The joints of `m` into its model, with the tip frame of its tools (a fixed joint after the
+// mount frame: docs/interface.md, "Tools"); TreeError is the caller's to report.
 void build_model(Machine& m) {
   std::vector<kin::JointSpec> specs;
   for (const JointDescription& d : m.joints)
     specs.push_back({d.name, d.parent, d.child, to_kinematics(d)});
-  if (m.tools) {
+  if (m.tools) {  // at the identity: the tip of tool 0; PoseSolver applies the active tool
     specs.push_back({m.tools->tip_frame, m.tools->mount_frame, m.tools->tip_frame,
-                     kin::make_joint(kin::JointType::floating, kin::Transform::identity(),
+                     kin::make_joint(kin::JointType::fixed, kin::Transform::identity(),
                                      Eigen::Vector3d::UnitX())});
   }
   m.model = kin::Model::build(specs);
-  if (m.tools) m.tools->tip_q_index = m.model.value_offset(*m.model.find_frame(m.tools->tip_frame));
 }
 
 // One inline tool: {"number", "pocket", "offset", "rpy", "diameter", "comment"}.
@@ -291,7 +289,7 @@ Tool read_tool(const Reader& r, const json& j, const std::string& path) {
     if (!j["comment"].is_string()) r.fail(at, "expected a string");
     t.comment = j["comment"].get<std::string>();
   }
-  update_orientation(t);
+  update_transform(t);
   return t;
 }
 
@@ -335,7 +333,6 @@ Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescr
         r.fail("tools.table", e.what());
       }
       t.table = parse_tool_table(text, t.table_path);
-      for (Tool& tool : t.table.tools) update_orientation(tool);
     } else if (it->is_array()) {
       for (std::size_t k = 0; k < it->size(); ++k) {
         const std::string path = "tools.table[" + std::to_string(k) + "]";

@@ -15,23 +15,80 @@ FramePair checked(const Machine& m, FramePair frames) {
 }
 }  // namespace
 
+PoseSolver::TipEnd PoseSolver::tip_end(const Machine& m, FramePair frames) {
+  if (!m.tools) return TipEnd::none;
+  const int tip = *m.model.find_frame(m.tools->tip_frame);
+  const bool tool = frames.tool == tip, reference = frames.reference == tip;
+  return tool && reference ? TipEnd::both
+         : tool            ? TipEnd::tool
+         : reference       ? TipEnd::reference
+                           : TipEnd::none;
+}
+
+FramePair PoseSolver::path_frames(const Machine& m, FramePair frames) {
+  if (tip_end(m, frames) == TipEnd::none) return frames;
+  // The tip is a leaf whose joint is fixed at the mount: the path to it is the path to the mount.
+  const int tip = *m.model.find_frame(m.tools->tip_frame);
+  const int mount = m.model.parent(tip);
+  if (frames.tool == tip) frames.tool = mount;
+  if (frames.reference == tip) frames.reference = mount;
+  return frames;
+}
+
 PoseSolver::PoseSolver(const Machine& machine, FramePair frames)
     : machine_(machine),
       frames_(checked(machine, frames)),
-      path_(machine.model, frames_.reference, frames_.tool),
+      tip_end_(tip_end(machine, frames_)),
+      path_(machine.model, path_frames(machine, frames_).reference,
+            path_frames(machine, frames_).tool),
       q_(machine.model.value_count()),
       q_rate_(machine.model.value_count()),
-      J_q_(6, machine.model.value_count()) {
-  set_tool_configuration(machine_, nullptr, q_);  // tool 0 until set_tool says otherwise
-}
+      J_q_(6, machine.model.value_count()) {}
 
 void PoseSolver::set_tool(const Tool* tool) {
-  set_tool_configuration(machine_, tool, q_);
+  T_tool_ = tool ? tool->T_mount_tip : kinematics::Transform::identity();
+  tool_rotates_ = tool && tool->rotates;
+}
+
+kinematics::Transform PoseSolver::with_tip(const kinematics::Transform& T) const {
+  switch (tip_end_) {
+    case TipEnd::none:
+      break;
+    case TipEnd::tool:  // ref → mount → tip
+      if (!tool_rotates_) return {T.R, T.p + T.R * T_tool_.p};
+      return T * T_tool_;
+    case TipEnd::reference:  // tip → mount → tool
+      return T_tool_.inverse() * T;
+    case TipEnd::both:
+      return kinematics::Transform::identity();
+  }
+  return T;
+}
+
+// The path's twist (of the mount, or relative to it) as the tip's: a point carried r further
+// moves at v + ω × r; seen from the tip instead of the mount, the same vectors in tip axes.
+void PoseSolver::shift_twist(const kinematics::Transform& T_path, kinematics::Twist& twist) const {
+  switch (tip_end_) {
+    case TipEnd::none:
+      break;
+    case TipEnd::tool:
+      twist.linear += twist.angular.cross(T_path.R * T_tool_.p);
+      break;
+    case TipEnd::reference:
+      if (tool_rotates_) {
+        twist.linear = T_tool_.R.transpose() * twist.linear;
+        twist.angular = T_tool_.R.transpose() * twist.angular;
+      }
+      break;
+    case TipEnd::both:
+      twist = {};
+      break;
+  }
 }
 
 void PoseSolver::solve(std::span<const double> values, kinematics::EulerOrder order, Pose& pose) {
   to_configuration(machine_, values, q_);
-  complete_pose(machine_, frames_, values, path_.evaluate(q_), order, pose);
+  complete_pose(machine_, frames_, values, with_tip(path_.evaluate(q_)), order, pose);
   pose.velocity.reset();
 }
 
@@ -40,7 +97,9 @@ void PoseSolver::solve(std::span<const double> values, std::span<const double> r
   to_configuration(machine_, values, q_);
   to_configuration_rates(machine_, rates, q_rate_);
   kinematics::Twist twist;
-  complete_pose(machine_, frames_, values, path_.velocity(q_, q_rate_, twist), order, pose);
+  const kinematics::Transform T_path = path_.velocity(q_, q_rate_, twist);
+  shift_twist(T_path, twist);
+  complete_pose(machine_, frames_, values, with_tip(T_path), order, pose);
   // Only the path's values enter the twist: a NaN rate elsewhere does not matter.
   if (twist.linear.allFinite() && twist.angular.allFinite()) {
     pose.velocity = pose_velocity(twist);
@@ -52,7 +111,15 @@ void PoseSolver::solve(std::span<const double> values, std::span<const double> r
 kinematics::Transform PoseSolver::jacobian(std::span<const double> values,
                                            Eigen::Matrix<double, 6, Eigen::Dynamic>& J) {
   to_configuration(machine_, values, q_);
-  const kinematics::Transform T = path_.jacobian(q_, J_q_);
+  const kinematics::Transform T_path = path_.jacobian(q_, J_q_);
+  for (Eigen::Index k = 0; tip_end_ != TipEnd::none && k < J_q_.cols(); ++k) {
+    // Each column is a twist: shifted to the tip.
+    kinematics::Twist t{J_q_.col(k).tail<3>(), J_q_.col(k).head<3>()};
+    shift_twist(T_path, t);
+    J_q_.col(k).head<3>() = t.linear;
+    J_q_.col(k).tail<3>() = t.angular;
+  }
+  const kinematics::Transform T = with_tip(T_path);
   // A mimic joint moves with its master: its column adds to the master's.
   for (const Mimic& mimic : machine_.mimics) {
     J_q_.col(mimic.master_q_index) += mimic.multiplier * J_q_.col(mimic.q_index);

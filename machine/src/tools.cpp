@@ -7,7 +7,6 @@
 
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/kinematics/euler.hpp"
-#include "toolpose/kinematics/quaternion.hpp"
 #include "toolpose/machine/json_reader.hpp"
 
 namespace toolpose::machine {
@@ -36,12 +35,14 @@ bool ToolTable::erase(std::int32_t number) {
   return true;
 }
 
-void update_orientation(Tool& tool) {
+void update_transform(Tool& tool) {
   namespace kin = toolpose::kinematics;
-  const kin::Quaternion q = kin::quat_from_matrix(
-      kin::rpy_to_matrix(kin::deg_to_rad(tool.rpy_deg.x()), kin::deg_to_rad(tool.rpy_deg.y()),
-                         kin::deg_to_rad(tool.rpy_deg.z())));
-  tool.quaternion = {q.w(), q.x(), q.y(), q.z()};
+  tool.rotates = !tool.rpy_deg.isZero();
+  tool.T_mount_tip.R = tool.rotates ? kin::rpy_to_matrix(kin::deg_to_rad(tool.rpy_deg.x()),
+                                                         kin::deg_to_rad(tool.rpy_deg.y()),
+                                                         kin::deg_to_rad(tool.rpy_deg.z()))
+                                    : Eigen::Matrix3d::Identity();
+  tool.T_mount_tip.p = tool.offset_mm;
 }
 
 namespace {
@@ -195,6 +196,7 @@ ToolTable parse_tool_table(std::string_view text, const std::string& file) {
     auto it = std::lower_bound(table.tools.begin(), table.tools.end(), tool.number,
                                [](const Tool& t, std::int32_t n) { return t.number < n; });
     line_of.insert(line_of.begin() + (it - table.tools.begin()), line_no);
+    update_transform(tool);
     table.tools.insert(it, std::move(tool));
   }
   return table;

@@ -459,8 +459,9 @@ ApiResponse Api::mtconnect_devices() {
 ApiResponse Api::metrics() {
   ApiResponse r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
-  r.body = render_metrics(telemetry_, responses_, drive_layout_.get(),
-                          telemetry_.source_now_ns(steady_now()));
+  r.body =
+      render_metrics(telemetry_, responses_, drive_layout_.get(),
+                     telemetry_.source_now_ns(steady_now()), setup_.machine->tools.has_value());
   return r;
 }
 

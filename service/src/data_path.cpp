@@ -61,6 +61,8 @@ void DataPath::publish_counts() {
   t.frames_unmapped.store(c.unmapped, std::memory_order_relaxed);
   t.decode_errors.store(c.decode_errors, std::memory_order_relaxed);
   t.poses.store(c.poses, std::memory_order_relaxed);
+  t.tool_changes.store(c.tool_changes, std::memory_order_relaxed);
+  t.tool_errors.store(c.tool_errors, std::memory_order_relaxed);
   telemetry_.update_axes(pipeline_.assembler().axes());
   if (const machine::DriveMonitor* drives = pipeline_.drives()) telemetry_.update_drives(*drives);
   if (pipeline_.counters().sync_frames > 0)

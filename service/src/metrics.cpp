@@ -97,7 +97,8 @@ void canopen_metrics(std::string& out, const Telemetry& t, const machine::DriveL
 
 std::string render_metrics(const Telemetry& t,
                            const std::vector<std::pair<int, std::uint64_t>>& responses,
-                           const machine::DriveLayout* drive_layout, std::int64_t now_ns) {
+                           const machine::DriveLayout* drive_layout, std::int64_t now_ns,
+                           bool tools) {
   const Counters& c = t.counters;
   std::string out;
   out.reserve(4096);
@@ -123,6 +124,13 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.",
           c.malformed_lines.load());
   counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
+  if (tools) {  // docs/interface.md, "Tools"
+    counter(out, "toolpose_tool_changes_total", "Active tool numbers heard that changed the tool.",
+            c.tool_changes.load());
+    counter(out, "toolpose_tool_errors_total",
+            "Tool-number samples that were no tool number (not used; the tool stayed).",
+            c.tool_errors.load());
+  }
   header(out, "toolpose_http_requests_total",
          "HTTP requests answered, by the status code of the response (an event stream counts once, "
          "when it starts).",

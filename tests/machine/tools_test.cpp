@@ -93,7 +93,7 @@ TEST(ToolTable, EveryErrorNamesLineColumnAndReason) {
             "+120.5)");
   EXPECT_EQ(parse_error("T1 P1 Z1\n\nT1 P2 Z3\n"),
             "t.tbl:3:1: tool 1 listed twice (first on line 1)");
-  EXPECT_EQ(parse_error("; header\n  P3 Z10 ;no T\n"), "t.tbl:2:1: missing tool number T");
+  EXPECT_EQ(parse_error("; header\n  P3 Z10 ;no T\n"), "t.tbl:2:3: missing tool number T");
   EXPECT_EQ(parse_error("T0 P0 Z10\n"),
             "t.tbl:1:2: the tool number T must be positive, got '0' (tool 0 is \"no tool\" and "
             "is not listed)");
@@ -259,6 +259,20 @@ TEST(MachineTools, AnInlineToolsOffsetAndOrientationAreThoseOfAFixedJoint) {
   }
 }
 
+// The poses at q ± h·q̇ (central differences of a pose).
+std::pair<Pose, Pose> poses_around(PoseSolver& s, const std::vector<double>& q,
+                                   const std::vector<double>& rate, double h) {
+  std::vector<double> ahead(q.size()), behind(q.size());
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    ahead[i] = q[i] + h * rate[i];
+    behind[i] = q[i] - h * rate[i];
+  }
+  std::pair<Pose, Pose> out;
+  s.solve(ahead, kinematics::EulerOrder::ZYX, out.first);
+  s.solve(behind, kinematics::EulerOrder::ZYX, out.second);
+  return out;
+}
+
 TEST(MachineTools, TheTipsVelocityIsTheDerivativeOfItsPosition) {
   // The tip's linear velocity from the Jacobian path equals central differences of its position,
   // for a long tool on the 5-axis head (B, Z and C moving).
@@ -271,14 +285,7 @@ TEST(MachineTools, TheTipsVelocityIsTheDerivativeOfItsPosition) {
   s.solve(v0, rate, kinematics::EulerOrder::ZYX, p);
   ASSERT_TRUE(p.velocity);
   const double h = 1e-5;
-  std::vector<double> ahead(5), behind(5);
-  for (int i = 0; i < 5; ++i) {
-    ahead[i] = v0[i] + h * rate[i];
-    behind[i] = v0[i] - h * rate[i];
-  }
-  Pose pa, pb;
-  s.solve(ahead, kinematics::EulerOrder::ZYX, pa);
-  s.solve(behind, kinematics::EulerOrder::ZYX, pb);
+  const auto [pa, pb] = poses_around(s, v0, rate, h);
   const Eigen::Vector3d numeric = (pa.T_reference_tool.p - pb.T_reference_tool.p) / (2 * h);
   EXPECT_LT((numeric - p.velocity->linear_mm_s).norm(), 1e-5 * numeric.norm());
   // And a longer tool at the same joint rates moves its tip faster while B swings.
@@ -286,6 +293,40 @@ TEST(MachineTools, TheTipsVelocityIsTheDerivativeOfItsPosition) {
   Pose shorter;
   s.solve(v0, rate, kinematics::EulerOrder::ZYX, shorter);
   EXPECT_NE(shorter.velocity->linear_mm_s, p.velocity->linear_mm_s);
+}
+
+TEST(MachineTools, TheJacobianAndVelocityHoldFromAndToATurnedTip) {
+  // A tool turned by rpy, the tip at either end of the pair: J·q̇ equals the velocity, and both
+  // equal central differences of the pose (its position, and its rotation's rate as ω).
+  const Machine base = parse_machine(tool_machine(R"({"mount_frame": "tool_mount", "table": [
+        {"number": 5, "offset": [3, -4, 75], "rpy": [15, -30, 50]}]})"),
+                                     "m.json", kSource);
+  for (const auto& [reference, tool] : std::vector<std::pair<std::string, std::string>>{
+           {"spindle", "tool_tip"}, {"tool_tip", "spindle"}, {"tool_tip", "x"}}) {
+    SCOPED_TRACE(reference + " -> " + tool);
+    const Machine m = with_frames(base, reference, tool);
+    PoseSolver s(m);
+    s.set_tool(m.tools->table.find(5));
+    const std::vector<double> v0{40, 12, -7};     // C X Y
+    const std::vector<double> rate{-25, 4, 1.5};  // deg/s, mm/s
+    Pose p;
+    s.solve(v0, rate, kinematics::EulerOrder::ZYX, p);
+    ASSERT_TRUE(p.velocity);
+    Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+    s.jacobian(v0, J);
+    Eigen::Matrix<double, 6, 1> jq = J * Eigen::Vector3d(rate[0], rate[1], rate[2]);
+    EXPECT_LT((jq.head<3>() - p.velocity->linear_mm_s).norm(), 1e-9);
+    EXPECT_LT((jq.tail<3>() - p.velocity->angular_deg_s).norm(), 1e-9);
+    const double h = 1e-6;
+    const auto [pa, pb] = poses_around(s, v0, rate, h);
+    const Eigen::Vector3d dp = (pa.T_reference_tool.p - pb.T_reference_tool.p) / (2 * h);
+    EXPECT_LT((dp - p.velocity->linear_mm_s).norm(), 1e-5 * std::max(1.0, dp.norm()));
+    // Ṙ·Rᵀ = [ω]×
+    const Eigen::Matrix3d W = (pa.T_reference_tool.R - pb.T_reference_tool.R) / (2 * h) *
+                              p.T_reference_tool.R.transpose();
+    const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
+    EXPECT_LT((kinematics::rad_to_deg(1.0) * w - p.velocity->angular_deg_s).norm(), 1e-5);
+  }
 }
 
 TEST(MachineTools, FramePairsSeeTheTip) {
@@ -301,6 +342,27 @@ TEST(MachineTools, FramePairsSeeTheTip) {
   sd.solve(std::vector<double>{0, 0, 0, 0, 0}, kinematics::EulerOrder::ZYX, pd);
   const kinematics::Transform round = pd.T_reference_tool * p.T_reference_tool;
   EXPECT_LT(round.p.norm(), 1e-12);
+}
+
+TEST(MachineTools, AUrdfMachineTakesToolsAfterOneOfItsLinks) {
+  // A robot's flange as the mount: the gripper's tip 150 mm out along the flange's z.
+  const Machine m = parse_machine(
+      R"({"format": "toolpose-machine/1", "urdf": "arm.urdf", "reference_frame": "base_link",
+          "tool_frame": "tool_tip", "tools": {"mount_frame": "flange",
+          "table": [{"number": 1, "offset": [0, 0, 150]}]}})",
+      "robot.json", kSource + "/tests/data/urdf");
+  ASSERT_TRUE(m.tools);
+  const Machine flange = with_frames(m, "", "flange");
+  PoseSolver tip(m), at_flange(flange);
+  tip.set_tool(m.tools->table.find(1));
+  std::vector<double> v(m.values.size(), 0.0);
+  for (std::size_t k = 0; k < v.size(); ++k) v[k] = 10.0 * static_cast<double>(k + 1);
+  Pose pt, pf;
+  tip.solve(v, kinematics::EulerOrder::ZYX, pt);
+  at_flange.solve(v, kinematics::EulerOrder::ZYX, pf);
+  const Eigen::Vector3d expected = pf.T_reference_tool.p + 150 * pf.T_reference_tool.R.col(2);
+  EXPECT_LT((pt.T_reference_tool.p - expected).norm(), 1e-9);
+  EXPECT_EQ(m.values.size(), flange.values.size());
 }
 
 TEST(MachineTools, SavedMachinesLoadBackWithTheirTableInline) {

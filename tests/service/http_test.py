@@ -433,6 +433,8 @@ class Tools(unittest.TestCase):
             r, body = svc.get("/metrics")
             line = next(l for l in body.decode().splitlines() if l.startswith("toolpose_history_bytes "))
             self.assertEqual(float(line.split()[1]), 100000 * (8 * (20 + 3 * 5) + 4))  # + 4 bytes: the tool
+            metrics = dict(l.split() for l in body.decode().splitlines() if l.startswith("toolpose_tool_"))
+            self.assertEqual(metrics, {"toolpose_tool_changes_total": "3", "toolpose_tool_errors_total": "0"})
         finally:
             self.assertEqual(svc.stop(), 0)
 

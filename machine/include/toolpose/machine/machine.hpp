@@ -121,7 +121,8 @@ struct Machine {
   /// (default_layout_dbc; docs/interface.md, "Every machine runs on CAN").
   bool default_layout = false;
   /// `tools`: the tool table, the mount and tip frames, where the active tool comes from
-  /// (docs/interface.md, "Tools"). The tip frame's joint is in `model`, not in `joints`.
+  /// (docs/interface.md, "Tools"). The tip frame's joint (fixed, at the mount) is in `model`,
+  /// not in `joints`.
   std::optional<Tools> tools;
   std::string source;  ///< the file it came from, or "<embedded>"
 
@@ -133,12 +134,6 @@ struct Machine {
 /// Machine::values entry, same order). `q` must have model.value_count() entries; values of
 /// quaternion joints are passed through unnormalised; mimic joints follow their masters.
 void to_configuration(const Machine& m, std::span<const double> values, std::span<double> q);
-
-/// Writes the tip joint's seven values (docs/interface.md, "Tools") for `tool` — its offset and
-/// orientation — or, for nullptr (tool 0, an unknown or no tool yet), the mount frame itself.
-/// Nothing for a machine without tools. Other entries of `q` are left as they are, so a
-/// configuration keeps its tool until the next call.
-void set_tool_configuration(const Machine& m, const Tool* tool, std::span<double> q);
 
 /// Rates in interface units (mm/s, deg/s; one per Machine::values entry) as rates of the
 /// configuration vector (rad/s for angles). NaN (unknown) passes through.

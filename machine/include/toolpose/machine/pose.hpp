@@ -50,7 +50,10 @@ struct Pose {
 };
 
 /// Computes poses for one machine along the reference → tool path of its tree (RelativePath);
-/// repeated calls do not allocate (beyond the first sizing of the Pose's vectors).
+/// repeated calls do not allocate (beyond the first sizing of the Pose's vectors). On a machine
+/// with tools, a pair that ends at the tip frame is evaluated to the mount frame and the active
+/// tool's constant transform applied after it (or, from the tip, its inverse before): the
+/// velocity and Jacobian shifted to the tip (v + ω × r), so a tool costs a few products.
 class PoseSolver {
  public:
   /// The machine's default frame pair, or `frames`.
@@ -73,7 +76,7 @@ class PoseSolver {
                                  Eigen::Matrix<double, 6, Eigen::Dynamic>& J);
 
   /// The tool whose tip the tip frame is at from now on (docs/interface.md, "Tools"); nullptr:
-  /// the mount frame (tool 0, an unknown tool, no tool yet — the start). Seven numbers written;
+  /// the mount frame (tool 0, an unknown tool, no tool yet — the start). One transform copied;
   /// nothing allocates or is rebuilt.
   void set_tool(const Tool* tool);
 
@@ -81,8 +84,18 @@ class PoseSolver {
   FramePair frames() const { return frames_; }
 
  private:
+  // Which end of the pair is the tip frame (the path then runs to the mount frame instead).
+  enum class TipEnd : unsigned char { none, tool, reference, both };
+  static TipEnd tip_end(const Machine& m, FramePair frames);
+  static FramePair path_frames(const Machine& m, FramePair frames);
+  kinematics::Transform with_tip(const kinematics::Transform& T) const;
+  void shift_twist(const kinematics::Transform& T_path, kinematics::Twist& twist) const;
+
   const Machine& machine_;
   FramePair frames_;
+  TipEnd tip_end_;
+  kinematics::Transform T_tool_;  // mount → tip of the active tool (identity: none)
+  bool tool_rotates_ = false;
   kinematics::RelativePath path_;
   std::vector<double> q_;
   std::vector<double> q_rate_;

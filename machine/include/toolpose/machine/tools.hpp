@@ -2,11 +2,11 @@
 /// Tools and their offsets (docs/interface.md, "Tools"): the tool table, in LinuxCNC's format or
 /// inline in the machine file, and which tool is active.
 ///
-/// The tip frame is a frame of the kinematic tree, the child of `mount_frame`, whose joint is a
-/// floating joint (x, y, z, qw, qx, qy, qz) that takes its values from the active tool instead of
-/// from an axis. Every path through the tree — the default pair, frame pairs, the Jacobian and
-/// velocity — sees the tip, and changing the tool writes seven numbers into the configuration:
-/// nothing is rebuilt and nothing allocates.
+/// The tip frame is a frame of the kinematic tree, a leaf: the child of `mount_frame` by a fixed
+/// joint at the identity (the tip of tool 0, "no tool"). A pose of a pair that ends at the tip is
+/// the pose of the same pair ending at the mount times the active tool's transform (PoseSolver):
+/// the default pair, frame pairs, the Jacobian and velocity all see the tip, and changing the
+/// tool swaps one constant — nothing is rebuilt and nothing allocates.
 
 #include <array>
 #include <cstdint>
@@ -17,6 +17,8 @@
 
 #include <Eigen/Core>
 
+#include "toolpose/kinematics/transform.hpp"
+
 namespace toolpose::machine {
 
 /// No active tool known yet (a machine whose tool comes from a signal, before its first frame).
@@ -24,8 +26,8 @@ inline constexpr std::int32_t kNoToolYet = -1;
 
 /// One tool of the table.
 struct Tool {
-  std::int32_t number = 0;  ///< T, positive
-  std::int32_t pocket = 0;  ///< P, not negative
+  std::int32_t number = 0;                              ///< T, positive
+  std::int32_t pocket = 0;                              ///< P, not negative
   Eigen::Vector3d offset_mm = Eigen::Vector3d::Zero();  ///< the tip in mount-frame coordinates
   Eigen::Vector3d rpy_deg = Eigen::Vector3d::Zero();    ///< the tip's orientation (JSON form only)
   std::optional<double> diameter_mm;                    ///< D
@@ -33,8 +35,9 @@ struct Tool {
   /// LinuxCNC words accepted and kept but not applied (A B C U V W I J Q), as written
   /// ("I+95.000000"), in line order.
   std::vector<std::string> other_words;
-  /// The tip's orientation as a unit quaternion (w, x, y, z), from rpy_deg.
-  std::array<double, 4> quaternion{1, 0, 0, 0};
+  /// mount → tip: offset_mm and rpy_deg as a transform (update_transform makes it).
+  kinematics::Transform T_mount_tip;
+  bool rotates = false;  ///< rpy_deg is not zero
 };
 
 /// A tool table: tools sorted by number, each number once.
@@ -49,8 +52,9 @@ struct ToolTable {
   bool erase(std::int32_t number);
 };
 
-/// Fills Tool::quaternion from rpy_deg.
-void update_orientation(Tool& tool);
+/// Fills Tool::T_mount_tip and Tool::rotates from offset_mm and rpy_deg (call after changing
+/// them; parse_tool_table and the machine file's reader do).
+void update_transform(Tool& tool);
 
 /// Parses LinuxCNC tool-table text: one tool a line, `T<n> P<p> [X Y Z A B C U V W D I J Q
 /// words] [;comment]`, words in any order and either case, numbers with optional sign, decimals
@@ -79,11 +83,10 @@ struct ActiveToolSource {
 struct Tools {
   std::string mount_frame;
   std::string tip_frame = "tool_tip";
-  std::string table_file;       ///< `table` as written when it names a file (empty: inline)
-  std::string table_path;       ///< resolved against the machine file's folder
+  std::string table_file;  ///< `table` as written when it names a file (empty: inline)
+  std::string table_path;  ///< resolved against the machine file's folder
   ToolTable table;
   ActiveToolSource active;
-  int tip_q_index = 0;  ///< where the tip joint's seven values start in the configuration
 };
 
 }  // namespace toolpose::machine

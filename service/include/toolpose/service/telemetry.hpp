@@ -51,6 +51,8 @@ struct Counters {
   std::atomic<std::uint64_t> error_frames{0};
   std::atomic<std::uint64_t> malformed_lines{0};
   std::atomic<std::uint64_t> poses{0};
+  std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
+  std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
   std::atomic<std::uint64_t> stream_clients{0};
   std::atomic<std::uint64_t> stream_clients_dropped{0};
   std::atomic<std::uint64_t> stream_events_decimated{0};
