@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/count_allocations.hpp"
+#include "toolpose/can/candump_file.hpp"
 #include "toolpose/kinematics/angles.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_json.hpp"
@@ -530,6 +531,36 @@ TEST_F(ToolTimeline, ChangingToolsAllocatesNothing) {
   }
   EXPECT_EQ(test::allocations() - before, 0);
   EXPECT_GT(poses, formed_.size() + 170);
+}
+
+TEST(CanopenTools, ANodesObjectGivesTheTool) {
+  // The CANopen example with a tool changer as node 4 (its EDS maps 0x2000sub1, the tool in the
+  // spindle, in TPDO1): its PDO after the SYNC of period 10 and every period after it.
+  const MachineSetup setup = load_setup(kSource + "/tests/data/tools/canopen-tools.json");
+  ASSERT_NE(setup.decoder->tool_bound().message, nullptr);
+  EXPECT_EQ(setup.decoder->tool_bound().message->id, 0x184u);
+  EXPECT_EQ(setup.decoder->tool_bound().signal->name, "0x2000sub1");
+  PosePipeline pipeline(setup, {});
+  std::vector<std::int32_t> tools;
+  auto on_pose = [&](const Pose&, const LivePoseInfo& info) { tools.push_back(info.tool_number); };
+  can::CandumpFile file(kSource + "/examples/recordings/mill-turn-canopen-circle.log");
+  can::CanFrame f;
+  int syncs = 0;
+  while (file.next(f) == can::CandumpFile::Event::frame) {
+    pipeline.on_frame(f, on_pose);
+    if (f.id == 0x080 && ++syncs >= 10) {
+      can::CanFrame tool = frame(0x184, 5 | 2 << 16, f.timestamp_ns + 10'000, 3);
+      pipeline.on_frame(tool, on_pose);
+    }
+  }
+  pipeline.finish(on_pose);
+  ASSERT_GT(tools.size(), 100u);
+  EXPECT_EQ(tools[0], kNoToolYet);
+  EXPECT_EQ(tools[7], kNoToolYet);
+  EXPECT_EQ(tools[9], 5);
+  EXPECT_EQ(tools.back(), 5);
+  EXPECT_EQ(pipeline.counters().tool_changes, 1u);
+  EXPECT_EQ(pipeline.counters().unmapped, 0u);
 }
 
 TEST(ToolOptions, ToolNumberIsTheToolOfAMachineWithoutASignalAndRefusedWithoutTools) {
