@@ -529,7 +529,8 @@ std::vector<std::string> generate_sim_frames(
   }
   std::vector<std::int64_t> outside(m.values.size(), 0);  // cycles outside each joint's limits
   // The tool number goes out every 10 ms and at each change, half a period before the cycle it
-  // applies to: between bursts, as a PLC's cyclic state message.
+  // applies to: between bursts, as a PLC's cyclic state message. On a CANopen bus it is in its
+  // node's TPDO, on every SYNC.
   const std::int64_t tool_refresh_cycles =
       std::max<std::int64_t>(1, std::llround(10e6 / static_cast<double>(period_ns)));
   for (std::int64_t k = 0; k < cycles; ++k) {
@@ -539,8 +540,8 @@ std::vector<std::string> generate_sim_frames(
       tool = m.tools->table.find(n);
       if (five_axis) tip_control->set_tool(tool);
       if (!sweep && !five_axis) g = geometry_of(m, x, y, z, c, tool);
-      if (tool_signal.message) pending.push_back(tool_frame(k, tool_number));
-    } else if (tool_signal.message && k % tool_refresh_cycles == 0) {
+      if (tool_signal.message && !bus) pending.push_back(tool_frame(k, tool_number));
+    } else if (tool_signal.message && !bus && k % tool_refresh_cycles == 0) {
       pending.push_back(tool_frame(k, tool_number));
     }
     program_values(t, previous_c, values);
@@ -602,6 +603,14 @@ std::vector<std::string> generate_sim_frames(
       if (const can::Signal* sw = messages[n].statusword) {
         const auto state = fault ? can::Cia402State::fault : can::Cia402State::operation_enabled;
         can::insert_raw(*sw, can::cia402_statusword(state), f.data);
+      }
+      // A CANopen tool changer's TPDO carries the tool number on every SYNC. It follows the
+      // axes' PDOs (a higher COB-ID), so the pose of its own period is formed before it and the
+      // next period's pose is the first to use it: it carries the tool of the next cycle.
+      if (&msg == tool_signal.message) {
+        const double next = tool_at(t + static_cast<double>(period_ns) / 1e9);
+        can::insert_raw(*tool_signal.signal, can::raw_from_physical(*tool_signal.signal, next),
+                        f.data);
       }
       for (const Channel& ch : messages[n].channels) {
         const double v = ch.rate ? (fault ? 0.0 : rates[static_cast<std::size_t>(ch.value)])

@@ -414,6 +414,30 @@ TEST(Sim, TheToolChangeRecordingIsTheSimulationOfItsMachine) {
   EXPECT_EQ(log.find(" 510#02"), std::string::npos);
 }
 
+TEST(Sim, ACanopenToolChangersTpdoCarriesTheToolAndTheTipStaysOnThePath) {
+  // The tool changer's TPDO follows the axes' in each SYNC period, so it is first used by the
+  // next period's pose: sim sends the next cycle's tool, and the circle stays a circle across
+  // the change.
+  const machine::MachineSetup setup = machine::load_setup(std::string(TOOLPOSE_SOURCE_DIR) +
+                                                          "/tests/data/tools/canopen-tools.json");
+  SimOptions o;
+  o.program = "circle";
+  o.tools = "5,0@1";
+  machine::PosePipeline pipeline(setup, {});
+  std::vector<std::pair<std::int32_t, Eigen::Vector3d>> poses;
+  auto on_pose = [&](const machine::Pose& p, const machine::LivePoseInfo& info) {
+    poses.emplace_back(info.tool_number, p.T_reference_tool.p);
+  };
+  generate_sim_frames(o, setup, [&](const can::CanFrame& f) { pipeline.on_frame(f, on_pose); });
+  pipeline.finish(on_pose);
+  ASSERT_EQ(poses.size(), 2001u);
+  EXPECT_EQ(poses[0].first, machine::kNoToolYet);  // the first period's pose comes before it
+  for (std::size_t k = 1; k < poses.size(); ++k) {
+    EXPECT_EQ(poses[k].first, k < 1000 ? 5 : 0) << k;
+    EXPECT_NEAR(std::hypot(poses[k].second.x() - 25, poses[k].second.y()), 10, 1e-3) << k;
+  }
+}
+
 TEST(Sim, BadToolPlansAreRefused) {
   const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";
   const machine::MachineSetup five = machine::load_setup(root + "machines/mill-turn-5axis.json");
