@@ -183,7 +183,9 @@ int run_service(const ServiceOptions& o) {
     // Installed before anything is announced: a signal that comes right after the "listening"
     // line must still shut down cleanly.
     net::signal_set signals(io, SIGINT, SIGTERM);
-    HttpServer server(io, api, telemetry, {});
+    ServerOptions server_options;
+    server_options.max_connections = o.max_connections;
+    HttpServer server(io, api, telemetry, server_options);
     std::optional<ShdrServer> shdr;
     if (!o.shdr.empty()) {
       ShdrOptions shdr_options;

@@ -141,6 +141,9 @@ std::string render_metrics(const Telemetry& t,
     out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " +
            std::to_string(n) + '\n';
   }
+  counter(out, "toolpose_http_connections_refused_total",
+          "HTTP connections answered 503 busy: --max-connections were open.",
+          c.http_connections_refused.load());
   gauge(out, "toolpose_stream_clients", "Connected event-stream clients.",
         static_cast<double>(c.stream_clients.load()));
   counter(out, "toolpose_stream_clients_dropped_total",
@@ -166,7 +169,13 @@ std::string render_metrics(const Telemetry& t,
     gauge(out, "toolpose_shdr_agents", "MTConnect agents connected to the SHDR adapter.",
           static_cast<double>(c.shdr_agents.load()));
     counter(out, "toolpose_shdr_agents_dropped_total",
-            "Agents dropped: silent for 20 s, or too far behind.", c.shdr_agents_dropped.load());
+            "Agents dropped: silent for 20 s, too far behind, or a line over 4096 bytes.",
+            c.shdr_agents_dropped.load());
+    counter(out, "toolpose_shdr_agents_refused_total", "Agents refused: 16 were connected already.",
+            c.shdr_agents_refused.load());
+    counter(out, "toolpose_shdr_accept_errors_total",
+            "Accepts that failed (out of descriptors), retried after a back-off.",
+            c.shdr_accept_errors.load());
     counter(out, "toolpose_shdr_lines_total", "SHDR lines sent (PONGs included).",
             c.shdr_lines.load());
   }

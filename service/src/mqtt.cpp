@@ -114,6 +114,9 @@ constexpr int kMaxPending = 10000;
 constexpr auto kHealthEvery = std::chrono::seconds(10);
 constexpr auto kMinBackoff = std::chrono::milliseconds(500);
 constexpr auto kMaxBackoff = std::chrono::seconds(30);
+// A broker that takes longer to answer the CONNECT (a full listen backlog drops the SYNs, a
+// firewall drops the packets) is given up and tried again after the backoff.
+constexpr auto kConnectTimeout = std::chrono::seconds(10);
 
 }  // namespace
 
@@ -333,12 +336,16 @@ struct MqttPublisher::Impl {
     return !bounds.empty && bounds.last_sequence >= next_sequence;
   }
 
+  // Starts a connection without waiting for it (docs/interface.md, "Limits"): the TCP connect
+  // completes, and the CONNECT goes out, in this thread's poll loop, so a stop never waits for a
+  // broker. (A host name is still resolved here; an address, or /etc/hosts, takes no time.)
   void connect() {
     set_state(MqttState::connecting);
+    connect_started = Clock::now();
     if (attempts++ > 0) telemetry.mqtt.reconnects.fetch_add(1, std::memory_order_relaxed);
-    const int rc = attempts == 1
-                       ? mosquitto_connect(mosq, config.broker.host.c_str(), config.broker.port, 30)
-                       : mosquitto_reconnect(mosq);
+    const int rc = attempts == 1 ? mosquitto_connect_async(mosq, config.broker.host.c_str(),
+                                                           config.broker.port, 30)
+                                 : mosquitto_reconnect_async(mosq);
     if (rc != MOSQ_ERR_SUCCESS) {
       const std::string why = rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
       log_once("MQTT: cannot connect to " + config.url + ": " + why);
@@ -400,6 +407,12 @@ struct MqttPublisher::Impl {
           lost();
         }
       }
+      if (connected_socket && state() == MqttState::connecting &&
+          Clock::now() - connect_started > kConnectTimeout) {
+        log_once("MQTT: cannot connect to " + config.url + ": no answer within " +
+                 std::to_string(kConnectTimeout.count()) + " s");
+        lost();
+      }
       if (state() == MqttState::connected && just_connected) announce_connected();
       if (state() == MqttState::connected) {
         publish_poses();
@@ -440,6 +453,7 @@ struct MqttPublisher::Impl {
   int pending = 0;  // published, not yet written out (or acknowledged, QoS 1)
   Clock::duration backoff = kMinBackoff;
   Clock::time_point retry_at{};
+  Clock::time_point connect_started{};
   Clock::time_point pose_due{};
   Clock::time_point health_due{};
   Clock::time_point health_checked{};

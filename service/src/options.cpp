@@ -91,6 +91,11 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--mqtt-ca", o.mqtt_ca,
                  "CA certificate (PEM) that signed the broker's (mqtts; default: the system's)")
       ->needs(mqtt);
+  app.add_option("--max-connections", o.max_connections,
+                 "HTTP connections at most, event streams included; one more is answered 503 "
+                 "busy")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
   app.add_option("--history", o.history, "Poses kept in the history")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000000));

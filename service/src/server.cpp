@@ -64,6 +64,19 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   std::list<std::weak_ptr<class Session>> sessions;
   std::list<std::weak_ptr<StreamSession>> streams;
   std::uint64_t seen_sequence = 0;
+  std::size_t open_connections = 0;  // on the io_context's one thread
+
+  // A connection counted while it lives: the session holds it, and hands it to the event stream
+  // it becomes.
+  struct Slot {
+    explicit Slot(Impl& s) : server(s) { ++server.open_connections; }
+    ~Slot() { --server.open_connections; }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+    Impl& server;
+  };
+  // Answers 503 `busy` on a connection beyond the cap and closes it.
+  void refuse(tcp::socket& socket);
 
   void accept();
   // The data path announced new poses (posted here, coalesced): wake the streams.
@@ -74,7 +87,9 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket socket, std::shared_ptr<HttpServer::Impl> server)
-      : stream_(std::move(socket)), server_(std::move(server)) {}
+      : stream_(std::move(socket)),
+        server_(std::move(server)),
+        slot_(std::make_shared<HttpServer::Impl::Slot>(*server_)) {}
 
   void start() { do_read(); }
 
@@ -101,6 +116,7 @@ class Session : public std::enable_shared_from_this<Session> {
   beast::flat_buffer buffer_{8 * 1024};
   std::optional<http::request_parser<http::empty_body>> parser_;
   std::shared_ptr<HttpServer::Impl> server_;
+  std::shared_ptr<HttpServer::Impl::Slot> slot_;
   http::response<http::string_body> response_;
   bool busy_ = false;
   bool stopping_ = false;
@@ -123,6 +139,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         version_(version),
         keep_alive_timer_(stream_.get_executor()),
         defer_timer_(stream_.get_executor()) {}
+
+  // The connection's place under --max-connections, taken over from its session.
+  void hold(std::shared_ptr<HttpServer::Impl::Slot> slot) { slot_ = std::move(slot); }
 
   void start() {
     ++server_->telemetry.counters.stream_clients;
@@ -283,6 +302,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool stopping_ = false;
   bool client_gone_ = false;
   bool counted_ = false;
+  std::shared_ptr<HttpServer::Impl::Slot> slot_;
 };
 
 void Session::do_read() {
@@ -368,6 +388,7 @@ void Session::on_read(beast::error_code ec) {
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession>(std::move(stream_), server_, next, catching_up, rate,
                                              req.version(), frames);
+    s->hold(std::move(slot_));
     server_->streams.push_back(s);
     s->start();
     return;
@@ -397,7 +418,9 @@ void HttpServer::Impl::accept() {
   acceptor.async_accept(net::make_strand(io), [self = shared_from_this()](beast::error_code ec,
                                                                           tcp::socket socket) {
     if (self->stopping) return;
-    if (!ec) {
+    if (!ec && self->open_connections >= self->options.max_connections) {
+      self->refuse(socket);
+    } else if (!ec) {
       auto s = std::make_shared<Session>(std::move(socket), self);
       self->sessions.push_back(s);
       if (self->sessions.size() > 4096)
@@ -414,6 +437,24 @@ void HttpServer::Impl::accept() {
     }
     self->accept();
   });
+}
+
+void HttpServer::Impl::refuse(tcp::socket& socket) {
+  telemetry.counters.http_connections_refused.fetch_add(1, std::memory_order_relaxed);
+  const ApiResponse r = error_response(
+      503, "busy",
+      "too many connections: " + std::to_string(options.max_connections) + " are open");
+  const std::string text =
+      "HTTP/1.1 503 Service Unavailable\r\nServer: toolposed\r\n"
+      "Content-Type: application/json\r\nCache-Control: no-store\r\n"
+      "Connection: close\r\nContent-Length: " +
+      std::to_string(r.body.size()) + "\r\n\r\n" + r.body;
+  // A fresh socket's send buffer takes these few hundred bytes at once: never a wait here.
+  beast::error_code ec;
+  socket.non_blocking(true, ec);
+  net::write(socket, net::buffer(text), ec);
+  socket.shutdown(tcp::socket::shutdown_both, ec);
+  socket.close(ec);
 }
 
 void HttpServer::Impl::new_poses() {

@@ -28,7 +28,8 @@ constexpr const char* kUnavailable = "UNAVAILABLE";
 
 // One agent's connection: what it was last sent, what waits to be written.
 struct Agent : std::enable_shared_from_this<Agent> {
-  Agent(tcp::socket s, ShdrServer::Impl& server_) : socket(std::move(s)), server(server_) {}
+  Agent(tcp::socket s, ShdrServer::Impl& server_, std::size_t max_line)
+      : socket(std::move(s)), server(server_), in(max_line) {}
 
   void start();
   void read();
@@ -63,6 +64,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
         api(setup_, t, std::move(c), ""),
         options(o),
         acceptor(io_),
+        accept_retry(io_),
         tick(io_),
         rate_timer(io_) {
     layout = machine::drive_layout_of(setup);
@@ -71,21 +73,50 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
   }
 
   void accept() {
-    acceptor.async_accept([self = shared_from_this()](boost::system::error_code ec,
-                                                      tcp::socket socket) {
-      if (self->stopping) return;
-      if (!ec) {
-        auto agent = std::make_shared<Agent>(std::move(socket), *self);
-        boost::system::error_code pe;
-        const auto remote = agent->socket.remote_endpoint(pe);
-        agent->peer = pe ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
-        self->agents.push_back(agent);
-        self->telemetry.counters.shdr_agents.store(self->agents.size());
-        spdlog::info("SHDR: agent {} connected", agent->peer);
-        agent->start();
-      }
-      self->accept();
-    });
+    acceptor.async_accept(
+        [self = shared_from_this()](boost::system::error_code ec, tcp::socket socket) {
+          if (self->stopping) return;
+          if (ec) {
+            // Out of descriptors (EMFILE, ENFILE) or memory: try again after a back-off (10 ms,
+            // doubling to 1 s), not at once — an immediate retry fails the same way and spins.
+            if (self->accept_backoff == std::chrono::milliseconds(0)) {
+              spdlog::warn("SHDR: accept failed: {}; retrying with a back-off", ec.message());
+            }
+            self->accept_backoff = std::min<std::chrono::milliseconds>(
+                std::chrono::milliseconds(1000),
+                std::max<std::chrono::milliseconds>(std::chrono::milliseconds(10),
+                                                    2 * self->accept_backoff));
+            self->telemetry.counters.shdr_accept_errors.fetch_add(1, std::memory_order_relaxed);
+            self->accept_retry.expires_after(self->accept_backoff);
+            self->accept_retry.async_wait([self](boost::system::error_code e) {
+              if (!e && !self->stopping) self->accept();
+            });
+            return;
+          }
+          self->accept_backoff = std::chrono::milliseconds(0);
+          boost::system::error_code pe;
+          const auto remote = socket.remote_endpoint(pe);
+          const std::string peer =
+              pe ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
+          self->count_agents();
+          if (self->telemetry.counters.shdr_agents.load() >= self->options.max_agents) {
+            spdlog::warn("SHDR: agent {} refused: {} agents are connected already", peer,
+                         self->options.max_agents);
+            self->telemetry.counters.shdr_agents_refused.fetch_add(1, std::memory_order_relaxed);
+            boost::system::error_code ignored;
+            socket.close(ignored);
+          } else {
+            auto agent =
+                std::make_shared<Agent>(std::move(socket), *self, self->options.max_input_line);
+            agent->peer = peer;
+            self->agents.remove_if([](const auto& a) { return a->closed; });
+            self->agents.push_back(agent);
+            self->count_agents();
+            spdlog::info("SHDR: agent {} connected", agent->peer);
+            agent->start();
+          }
+          self->accept();
+        });
   }
 
   // Every second: values that time alone changes (an axis going stale, the source stopping),
@@ -215,6 +246,8 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
   Api api;  // renders and judges for this adapter, on the io_context's thread
   ShdrOptions options;
   tcp::acceptor acceptor;
+  net::steady_timer accept_retry;
+  std::chrono::milliseconds accept_backoff{0};
   net::steady_timer tick;
   net::steady_timer rate_timer;
   bool rate_armed = false;
@@ -238,6 +271,12 @@ void Agent::read() {
   net::async_read_until(
       socket, in, '\n', [self = shared_from_this()](boost::system::error_code ec, std::size_t n) {
         if (self->closed) return;
+        if (ec == net::error::not_found) {  // the buffer is full and holds no line end
+          self->server.drop(*self, "sent a line longer than " +
+                                       std::to_string(self->server.options.max_input_line) +
+                                       " bytes");
+          return;
+        }
         if (ec) {
           spdlog::info("SHDR: agent {} disconnected", self->peer);
           self->close();
@@ -316,6 +355,7 @@ void ShdrServer::shutdown() {
     impl->stopping = true;
     boost::system::error_code ignored;
     impl->acceptor.close(ignored);
+    impl->accept_retry.cancel();
     impl->tick.cancel();
     impl->rate_timer.cancel();
     for (auto& a : impl->agents) a->close();

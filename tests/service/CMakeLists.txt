@@ -14,6 +14,11 @@ foreach(suite ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
   set_tests_properties(service.http.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
 endforeach()
 
+add_test(NAME service.limits
+         COMMAND ${Python3_EXECUTABLE} -m unittest -v limits_test
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(service.limits PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
+
 add_test(NAME service.abuse
          COMMAND ${Python3_EXECUTABLE} -m unittest -v abuse_test
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

@@ -78,7 +78,7 @@ class PoseHistory {
   std::vector<std::int64_t> samples_;  // axes per slot
   std::size_t drive_count_;
   std::vector<machine::DriveSample> drives_;  // drive_count per slot
-  std::vector<std::int32_t> tools_;          // one per slot with tools, else empty
+  std::vector<std::int32_t> tools_;           // one per slot with tools, else empty
 };
 
 }  // namespace toolpose::service

@@ -16,6 +16,7 @@ struct ServiceOptions {
   bool loop = false;
   bool demo = false;
   std::string listen = "127.0.0.1:8080";
+  std::size_t max_connections = 512;  ///< HTTP connections, event streams included
   std::uint64_t history = 100000;
   double stale_ms = 500;
   std::string pose_on;  ///< empty: the machine's default (sync for CANopen, else cycle)

@@ -21,6 +21,9 @@ struct ServerOptions {
   std::chrono::seconds write_timeout{10};  ///< a stream client that takes longer is dropped
   std::chrono::seconds keep_alive_comment{10};
   std::size_t header_limit = 8 * 1024;
+  /// Open HTTP connections, event streams included; one more is answered 503 `busy` and closed
+  /// (docs/interface.md, "Limits").
+  std::size_t max_connections = 512;
 };
 
 class HttpServer {

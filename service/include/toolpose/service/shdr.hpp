@@ -3,8 +3,10 @@
 /// Each agent gets every key on connect, then only the keys whose value changed, as
 /// `TIME|key|value|...` lines (TIME the pose's, or the source's clock when time alone made a value
 /// UNAVAILABLE); `* PING` is answered `* PONG 10000`; an agent that neither reads nor pings for
-/// 20 s, or whose unsent output passes 1 MiB, is dropped. It reads poses from the history like
-/// any other client, on the HTTP server's io_context, and never slows the data path.
+/// 20 s, or whose unsent output passes 1 MiB, or that sends a line longer than 4096 bytes, is
+/// dropped; at most 16 agents are served (one more is closed at once), and an accept that fails
+/// (out of descriptors) is retried after a back-off, never in a spin. It reads poses from the
+/// history like any other client, on the HTTP server's io_context, and never slows the data path.
 
 #include <chrono>
 #include <memory>
@@ -22,6 +24,8 @@ struct ShdrOptions {
   std::chrono::seconds silence_limit{20};  ///< an agent that neither reads nor pings is dropped
   std::size_t max_pending_bytes = 1 << 20;
   std::size_t max_line_bytes = 4096;  ///< longer snapshots are split into several lines
+  std::size_t max_agents = 16;        ///< one more is closed at once (docs/interface.md)
+  std::size_t max_input_line = 4096;  ///< an agent that sends a longer line is dropped
 };
 
 class ShdrServer {

@@ -53,11 +53,14 @@ struct Counters {
   std::atomic<std::uint64_t> poses{0};
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
   std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
+  std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
   std::atomic<std::uint64_t> stream_clients{0};
   std::atomic<std::uint64_t> stream_clients_dropped{0};
   std::atomic<std::uint64_t> stream_events_decimated{0};
   std::atomic<std::uint64_t> shdr_agents{0};
   std::atomic<std::uint64_t> shdr_agents_dropped{0};
+  std::atomic<std::uint64_t> shdr_agents_refused{0};  ///< beyond the 16 agents served
+  std::atomic<std::uint64_t> shdr_accept_errors{0};   ///< failed accepts (retried after a back-off)
   std::atomic<std::uint64_t> shdr_lines{0};
 };
 

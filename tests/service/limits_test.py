@@ -1,0 +1,142 @@
+"""Limits on every port (docs/interface.md, "Limits"), tried as a misbehaving peer on loopback would:
+the HTTP connection cap (503 busy), SHDR's 16 agents and 4096-byte lines (the service's memory
+stays bounded), and a stop that ends within 5 s with a broker that never answers."""
+import os
+import signal
+import socket
+import time
+import unittest
+
+from harness import Service, data, raw_request
+
+CIRCLE = data("examples/recordings/circle.log")
+
+
+def rss_kb(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise AssertionError("no VmRSS")
+
+
+def shdr_port(svc):
+    return int(svc.json("/healthz")[1]["shdr"]["listen"].rsplit(":", 1)[1])
+
+
+def metric(svc, name):
+    r, body = svc.get("/metrics")
+    for line in body.decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    raise AssertionError(f"no {name}")
+
+
+class Limits(unittest.TestCase):
+    def test_one_connection_over_the_cap_is_answered_busy(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--max-connections", "4")
+        held = []
+        try:
+            for _ in range(4):  # idle keep-alive connections: each holds its place
+                s = socket.create_connection(("127.0.0.1", svc.port), timeout=5)
+                held.append(s)
+            time.sleep(0.3)
+            out = raw_request(svc.port, b"GET /api/v1/pose HTTP/1.1\r\nHost: x\r\n\r\n")
+            self.assertTrue(out.startswith(b"HTTP/1.1 503 "), out[:200])
+            self.assertIn(b'"code":"busy"', out)
+            self.assertIn(b"Connection: close", out)
+            for s in held:
+                s.close()
+            held = []
+            # Places come back as connections close.
+            deadline = time.time() + 5
+            while time.time() < deadline:
+                out = raw_request(svc.port, b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+                if out.startswith(b"HTTP/1.1 200 "):
+                    break
+                time.sleep(0.1)
+            self.assertTrue(out.startswith(b"HTTP/1.1 200 "), out[:200])
+            self.assertGreaterEqual(metric(svc, "toolpose_http_connections_refused_total"), 1)
+        finally:
+            for s in held:
+                s.close()
+            self.assertEqual(svc.stop(), 0)
+
+    def test_shdr_drops_an_agent_whose_line_never_ends_and_memory_stays_bounded(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--shdr", "0")
+        try:
+            port = shdr_port(svc)
+            before = rss_kb(svc.proc.pid)
+            s = socket.create_connection(("127.0.0.1", port), timeout=5)
+            sent = 0
+            chunk = b"x" * 65536
+            try:
+                while sent < 50 * 1024 * 1024:  # 50 MB without a newline
+                    s.sendall(chunk)
+                    sent += len(chunk)
+            except (BrokenPipeError, ConnectionResetError):
+                pass  # dropped: what should happen
+            s.close()
+            self.assertLess(sent, 50 * 1024 * 1024, "the adapter read 50 MB of one line")
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_shdr_agents_dropped_total") >= 1))
+            self.assertLess(rss_kb(svc.proc.pid) - before, 8 * 1024)  # not the 47 MB of before
+            # And the adapter still serves agents.
+            a = socket.create_connection(("127.0.0.1", port), timeout=5)
+            self.assertIn(b"|avail|", a.recv(65536))
+            a.close()
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertIn("sent a line longer than 4096 bytes", svc.proc_stderr)
+
+    def test_shdr_serves_sixteen_agents_and_closes_the_seventeenth(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--shdr", "0")
+        agents = []
+        try:
+            port = shdr_port(svc)
+            for _ in range(16):
+                a = socket.create_connection(("127.0.0.1", port), timeout=5)
+                self.assertIn(b"|avail|", a.recv(65536))
+                agents.append(a)
+            extra = socket.create_connection(("127.0.0.1", port), timeout=5)
+            self.assertEqual(extra.recv(65536), b"")  # closed without a line
+            extra.close()
+            self.assertEqual(metric(svc, "toolpose_shdr_agents_refused_total"), 1)
+            agents.pop().close()
+            time.sleep(0.2)
+            again = socket.create_connection(("127.0.0.1", port), timeout=5)
+            self.assertIn(b"|avail|", again.recv(65536))
+            again.close()
+        finally:
+            for a in agents:
+                a.close()
+            self.assertEqual(svc.stop(), 0)
+
+    def test_a_stop_ends_within_five_seconds_with_a_broker_that_never_answers(self):
+        # A "broker" whose listen backlog is full: the kernel drops further SYNs, so a connect
+        # neither succeeds nor fails for minutes.
+        blackhole = socket.socket()
+        blackhole.bind(("127.0.0.1", 0))
+        blackhole.listen(0)
+        port = blackhole.getsockname()[1]
+        fillers = []
+        for _ in range(4):
+            f = socket.socket()
+            f.setblocking(False)
+            f.connect_ex(("127.0.0.1", port))
+            fillers.append(f)
+        try:
+            svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--mqtt", f"mqtt://127.0.0.1:{port}")
+            time.sleep(2)  # the connect is under way
+            status, h = svc.json("/healthz")
+            self.assertEqual(h["mqtt"]["state"], "connecting")
+            start = time.time()
+            self.assertEqual(svc.stop(signal.SIGTERM, timeout=10), 0)
+            self.assertLess(time.time() - start, 5)
+        finally:
+            for f in fillers:
+                f.close()
+            blackhole.close()
+
+
+if __name__ == "__main__":
+    unittest.main()
