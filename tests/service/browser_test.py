@@ -88,7 +88,7 @@ class Dashboard(unittest.TestCase):
             shown_script = """(() => {
                   const t = document.getElementById('pose');
                   if (!t || !t.dataset.sequence) return null;
-                  const v = (n) => { const e = document.getElementById('val-' + n); return e ? Number(e.dataset.value) : null; };
+                  const v = (n) => { const e = document.querySelector('.value[data-name="' + CSS.escape(n) + '"]'); return e ? Number(e.dataset.value) : null; };
                   return {sequence: Number(t.dataset.sequence), X: v('X'), Y: v('Y'), C: v('C'),
                           conn: document.getElementById('conn').textContent,
                           pos: document.getElementById('p-pos').textContent};
@@ -207,7 +207,7 @@ class Dashboard(unittest.TestCase):
         try:
             browser.open(f"http://127.0.0.1:{svc.port}/")
             drives = browser.wait_for("""(() => {
-                  const d = (n) => { const e = document.getElementById('drv-' + n);
+                  const d = (n) => { const e = document.querySelector('.drive[data-name="' + CSS.escape(n) + '"]');
                                      return e ? {text: e.textContent, cls: e.className, emcy: e.dataset.emcy} : null; };
                   const y = d('Y');
                   return y && y.emcy ? {X: d('X'), Y: y, C: d('C')} : null;
@@ -219,6 +219,44 @@ class Dashboard(unittest.TestCase):
             self.assertEqual(drives["X"]["cls"], "drive fresh")
             self.assertTrue(drives["C"]["text"].startswith("node 3 · operational"))
             browser.screenshot("dashboard-canopen.png")
+        finally:
+            browser.close()
+            svc.stop()
+
+    def test_names_with_quotes_and_markup_are_shown_as_text(self):
+        # The odd-names machine: joint names with quotes, `<`, `&`, `|` and blanks, a machine name
+        # with markup. The dashboard shows each as written, updates each, and injects nothing.
+        machine = data("tests/data/machines/odd-names.json")
+        log = os.path.join(tempfile.mkdtemp(prefix="toolpose-odd-"), "sweep.log")
+        subprocess.run([os.environ["TOOLPOSE"], "sim", "sweep", "--machine", machine, "--duration", "30",
+                        "--rate", "100", "--out", log], check=True)
+        svc = Service("--machine", machine, "--replay", log, "--rate", "1")
+        browser = Browser()
+        try:
+            browser.open(f"http://127.0.0.1:{svc.port}/")
+            shown = browser.wait_for("""(() => {
+                  const names = [...document.querySelectorAll('#axes .axis .name span:first-child')]
+                    .map((e) => e.textContent);
+                  const values = [...document.querySelectorAll('#axes .value')].map((e) => e.dataset.value);
+                  if (names.length < 4 || values.some((v) => v === undefined)) return null;
+                  return {names, values: values.map(Number),
+                          machine: document.getElementById('machine').textContent,
+                          injected: document.querySelectorAll('#axes *:not(div):not(span), body slide, body head').length,
+                          options: [...document.querySelectorAll('#ref-frame option')].map((o) => o.textContent)};
+                })()""")
+            self.assertIsNotNone(shown, "the dashboard never showed the odd names' values")
+            self.assertEqual(shown["names"], ["C spindle", "X|slide", "X slide", '2nd "head"'])
+            self.assertEqual(shown["machine"], 'Mill <5> & "Turn" \'A\'')
+            self.assertEqual(shown["injected"], 0)
+            self.assertIn("y<slide>", shown["options"])
+            for v in shown["values"]:
+                self.assertEqual(v, v)  # a number, not NaN
+            # The values move: the sweep drives every joint.
+            later = browser.wait_for("""(() => {
+                  const v = [...document.querySelectorAll('#axes .value')].map((e) => Number(e.dataset.value));
+                  return v.every((x, i) => x !== %s[i]) ? v : null;
+                })()""" % json.dumps(shown["values"]))
+            self.assertIsNotNone(later, "the odd-named axes never updated")
         finally:
             browser.close()
             svc.stop()
