@@ -1,8 +1,10 @@
 # toolpose::service — the live service: telemetry, data path, HTTP API on Beast, dashboard.
 find_package(spdlog REQUIRED)
+find_package(OpenSSL REQUIRED)
 
 toolpose_library(service
   src/api.cpp
+  src/auth.cpp
   src/routes.cpp
   src/app.cpp
   src/cli.cpp
@@ -17,7 +19,7 @@ toolpose_library(service
 )
 target_link_libraries(toolpose_service
   PUBLIC toolpose::machine toolpose::can_io
-  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO)
+  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::Crypto)
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)
 

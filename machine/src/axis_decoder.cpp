@@ -118,8 +118,8 @@ void resolve_object(const Machine& m, const can::Database& db, const std::string
     if (const can::Signal* s = candidate.find_signal(object)) {
       if (signal) {
         fail(m, path,
-             "node " + std::to_string(node) + " maps " + object + " in " + message->name +
-                 " and " + candidate.name + ": which one is the axis?");
+             "node " + std::to_string(node) + " maps " + object + " in " + message->name + " and " +
+                 candidate.name + ": which one is the axis?");
       }
       message = &candidate;
       signal = s;
@@ -191,10 +191,9 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     }
     check_units(m, m.values[v], *it, *signal, warnings_);
     bound_.push_back({message, signal, it->scale, it->offset});
-    add_binding(
-        m, path, message,
-        {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset,
-         Kind::value});
+    add_binding(m, path, message,
+                {static_cast<int>(v), signal, it->scale, can::exact_divisor(it->scale), it->offset,
+                 Kind::value});
     bind_velocity(m, db, *it, static_cast<int>(v));
   }
   if (m.tools) bind_tool(m, db, m.tools->active);
@@ -226,8 +225,9 @@ void AxisDecoder::bind_velocity(const Machine& m, const can::Database& db, const
     }
   }
   velocity_bound_.back() = Bound{message, signal, a.velocity_scale, 0};
-  add_binding(m, path, message,
-              {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, Kind::rate});
+  add_binding(
+      m, path, message,
+      {value, signal, a.velocity_scale, can::exact_divisor(a.velocity_scale), 0, Kind::rate});
 }
 
 void AxisDecoder::bind_tool(const Machine& m, const can::Database& db,
@@ -392,6 +392,7 @@ MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_
     s.dbc_name = path;
   }
   s.decoder = std::make_shared<const AxisDecoder>(*s.machine, *s.dbc);
+  if (s.machine->tools) s.tools = std::make_shared<ToolBoard>(s.machine->tools->table);
   for (const std::string& w : s.decoder->warnings())
     s.warnings.push_back(s.machine->source + ": " + w);
   if (!s.dbc->warnings.empty()) {

@@ -244,13 +244,14 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
     out += '}';
   }
   out += '}';
-  valid = append_tool_json(out, m, info.tool_number) && valid;
+  valid = append_tool_json(out, m, info.tool_number, info.tool_table) && valid;
   out += ",\"valid\":";
   out += valid ? "true" : "false";
   out += '}';
 }
 
-bool append_tool_json(std::string& out, const Machine& m, std::int32_t number) {
+bool append_tool_json(std::string& out, const Machine& m, std::int32_t number,
+                      const ToolTable* table) {
   if (!m.tools) return true;
   out += ",\"tool\":";
   if (number == kNoToolYet) {
@@ -259,7 +260,7 @@ bool append_tool_json(std::string& out, const Machine& m, std::int32_t number) {
   }
   out += "{\"number\":";
   append_integer(out, number);
-  const Tool* t = number == 0 ? nullptr : m.tools->table.find(number);
+  const Tool* t = number == 0 ? nullptr : (table ? *table : m.tools->table).find(number);
   if (!t) {  // 0 is "no tool" and is known; any other number the table does not list is not
     out += number == 0 ? ",\"known\":true}" : ",\"known\":false}";
     return number == 0;

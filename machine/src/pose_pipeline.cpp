@@ -107,6 +107,29 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
   pose_.values_in_limits.reserve(values_.size());
   tool_from_can_ = decoder_.tool_bound().message != nullptr;
   tool_ = options_.tool_number.value_or(tool_from_can_ ? kNoToolYet : 0);
+  if (setup_.machine->tools) {
+    board_ = setup_.tools;
+    if (board_) {
+      table_version_ = board_->version();
+      table_ = board_->table();
+    } else {  // a setup assembled by hand: the machine's own table, never changed
+      table_ = std::shared_ptr<const ToolTable>(setup_.machine, &setup_.machine->tools->table);
+    }
+    info_.tool_table = table_.get();
+  }
+}
+
+void PosePipeline::follow_board() {
+  if (!board_) return;
+  if (board_->version() != table_version_) {
+    table_version_ = board_->version();
+    table_ = board_->table();
+    info_.tool_table = table_.get();
+    solved_tool_ = kNoToolYet - 1;  // the same number may have another offset now
+  }
+  if (!tool_from_can_) {
+    if (const auto n = board_->take_requested_tool()) tool_ = *n;
+  }
 }
 
 void PosePipeline::tool_heard(std::int64_t time_ns, double value) {
@@ -132,6 +155,7 @@ void PosePipeline::capture(const FormedPose& formed) {
     info_.samples[i] = sample_info(formed.time_ns, a.time_ns, options_.stale_ms);
   }
   rates_.at_pose(formed.time_ns, formed.axes, info_.rates);
+  follow_board();
   // The newest tool heard at or before the pose's time (untimed frames: every one heard).
   std::size_t used = 0;
   while (used < tool_change_count_ &&
@@ -158,8 +182,8 @@ void PosePipeline::capture(const FormedPose& formed) {
 }
 
 void PosePipeline::solve() {
-  if (info_.tool_number != solved_tool_ && setup_.machine->tools) {
-    solver_.set_tool(setup_.machine->tools->table.find(info_.tool_number));
+  if (info_.tool_number != solved_tool_ && table_) {
+    solver_.set_tool(table_->find(info_.tool_number));
     solved_tool_ = info_.tool_number;
   }
   solver_.solve(values_, info_.rates, options_.euler_order, pose_);

@@ -17,6 +17,7 @@
 #include "toolpose/can/candump.hpp"
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
+#include "toolpose/service/auth.hpp"
 #include "toolpose/service/data_path.hpp"
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/server.hpp"
@@ -185,6 +186,22 @@ int run_service(const ServiceOptions& o) {
     net::signal_set signals(io, SIGINT, SIGTERM);
     ServerOptions server_options;
     server_options.max_connections = o.max_connections;
+    if (!o.api_tokens.empty()) {
+      try {
+        std::vector<ApiToken> tokens = load_token_file(o.api_tokens);
+        std::string names;
+        for (const ApiToken& t : tokens) {
+          names += (names.empty() ? "" : ", ") + t.name +
+                   (t.role == Role::write ? " (write)" : " (read)");
+        }
+        spdlog::info("tokens: {} from {}{}", names, o.api_tokens,
+                     o.read_needs_token ? "; reads need a token" : "");
+        server_options.auth = Authorizer(std::move(tokens), o.read_needs_token);
+      } catch (const TokenFileError& e) {
+        std::cerr << "toolposed: --api-tokens: " << e.what() << '\n';
+        return 1;
+      }
+    }
     HttpServer server(io, api, telemetry, server_options);
     std::optional<ShdrServer> shdr;
     if (!o.shdr.empty()) {

@@ -141,6 +141,16 @@ std::string render_metrics(const Telemetry& t,
     out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " +
            std::to_string(n) + '\n';
   }
+  header(out, "toolpose_http_auth_failures_total",
+         "Requests refused for their token (docs/interface.md, \"Tokens\"), by reason.", "counter");
+  for (const auto& [reason, n] :
+       {std::pair{"missing", &c.auth_missing}, std::pair{"unknown", &c.auth_unknown},
+        std::pair{"read_only_token", &c.auth_read_only_token},
+        std::pair{"no_tokens", &c.auth_no_tokens}}) {
+    out += "toolpose_http_auth_failures_total{reason=\"";
+    out += reason;
+    out += "\"} " + std::to_string(n->load()) + "\n";
+  }
   counter(out, "toolpose_http_connections_refused_total",
           "HTTP connections answered 503 busy: --max-connections were open.",
           c.http_connections_refused.load());

@@ -96,6 +96,12 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
                  "busy")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+  auto* tokens = app.add_option("--api-tokens", o.api_tokens,
+                                "Token file: lines NAME ROLE TOKEN (ROLE read or write), mode 600; "
+                                "writes need a write token (without it the API is read-only)");
+  app.add_flag("--read-needs-token", o.read_needs_token,
+               "Every endpoint but /healthz needs a read or write token")
+      ->needs(tokens);
   app.add_option("--history", o.history, "Poses kept in the history")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000000));

@@ -91,12 +91,15 @@ const std::vector<RouteSpec>& routes() {
       {"/api/v1/axes", Resource::axes, {}},
       {"/api/v1/machine", Resource::machine, {}},
       {"/api/v1/tools", Resource::tools, {}},
+      {"/api/v1/tool", Resource::tool, {}, "PUT"},
+      {"/api/v1/tools/", Resource::tool_entry, {}, "PUT, DELETE", true},
       {"/api/v1/stream",
        Resource::stream,
        {{"reference", ParamType::frame, ""},
         {"tool", ParamType::frame, ""},
         {"from", ParamType::integer, "from must be a sequence number"},
-        {"max_rate_hz", ParamType::rate, "every pose"}}},
+        {"max_rate_hz", ParamType::rate, "every pose"},
+        {"access_token", ParamType::frame, ""}}},  // read as text, checked by the server
       {"/healthz", Resource::healthz, {}},
       {"/api/v1/mtconnect/devices", Resource::mtconnect_devices, {}},
       {"/metrics", Resource::metrics, {}},
@@ -133,16 +136,29 @@ Routed route_request(const ApiRequest& request) {
     return out;
   }
   const auto& table = routes();
-  const auto it = std::find_if(table.begin(), table.end(),
-                               [&](const RouteSpec& r) { return r.path == t.path; });
+  std::optional<std::uint64_t> number;
+  const auto it = std::find_if(table.begin(), table.end(), [&](const RouteSpec& r) {
+    if (!r.numbered) return r.path == t.path;
+    if (t.path.substr(0, r.path.size()) != r.path) return false;
+    number = parse_count(t.path.substr(r.path.size()));
+    return number.has_value();
+  });
   if (it == table.end()) {
     out.error = error_response(404, "not_found", "no such resource: " + std::string(t.path));
     return out;
   }
-  if (request.method != "GET" && request.method != "HEAD") {
-    out.error = error_response(405, "method_not_allowed",
-                               std::string(request.method) + " is not allowed; use GET or HEAD");
-    out.error->allow = "GET, HEAD";
+  if (number) out.integers.emplace_back("number", *number);
+  bool allowed = false;
+  for (std::string_view rest = it->methods; !rest.empty();) {
+    const std::size_t comma = rest.find(", ");
+    allowed = allowed || rest.substr(0, comma) == request.method;
+    rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 2);
+  }
+  if (!allowed) {
+    out.error = error_response(
+        405, "method_not_allowed",
+        std::string(request.method) + " is not allowed; use " + std::string(it->methods));
+    out.error->allow = std::string(it->methods);
     return out;
   }
   for (std::size_t k = 0; k < t.query.size(); ++k) {

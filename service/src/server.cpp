@@ -36,6 +36,7 @@ http::response<http::string_body> to_http(const ApiResponse& r, unsigned version
   res.set(http::field::content_type, r.content_type);
   res.set(http::field::cache_control, r.cache_control);
   if (!r.allow.empty()) res.set(http::field::allow, r.allow);
+  if (r.www_authenticate) res.set(http::field::www_authenticate, "Bearer realm=\"toolposed\"");
   res.keep_alive(keep_alive);
   if (head) {
     res.content_length(r.body.size());  // the length the GET would have, no body
@@ -106,6 +107,9 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   void do_read();
   void on_read(beast::error_code ec);
+  // A write's body, then the write itself (docs/interface.md, "Writes").
+  void read_body(const Routed& routed, std::string who);
+  std::optional<http::request_parser<http::string_body>> body_parser_;
   void respond(const ApiResponse& r, bool keep_alive);
   void close() {
     beast::error_code ec;
@@ -309,7 +313,9 @@ void Session::do_read() {
   if (stopping_) return close();
   parser_.emplace();
   parser_->header_limit(static_cast<std::uint32_t>(server_->options.header_limit));
-  parser_->body_limit(0);  // no request bodies
+  // A write's Content-Length may be up to max_body; every other request with a body is refused
+  // before any of it is read (on_read), so a GET reads none.
+  parser_->body_limit(server_->options.max_body);
   // The first request of a connection must come quickly; a kept-alive one may idle longer.
   stream_.expires_after(first_ ? server_->options.read_timeout : server_->options.idle_timeout);
   http::async_read_header(
@@ -325,6 +331,12 @@ void Session::on_read(beast::error_code ec) {
   if (ec == http::error::header_limit) {
     return respond(error_response(431, "header_too_large", "request headers exceed 8 KiB"), false);
   }
+  if (ec == http::error::body_limit) {
+    return respond(error_response(413, "payload_too_large",
+                                  "the body is larger than " +
+                                      std::to_string(server_->options.max_body) + " bytes"),
+                   false);
+  }
   if (ec) {
     spdlog::debug("http: bad request: {}", ec.message());
     return respond(error_response(400, "bad_request", "malformed request: " + ec.message()), false);
@@ -333,12 +345,59 @@ void Session::on_read(beast::error_code ec) {
   auto& req = parser_->get();
   const bool has_body =
       (req.has_content_length() && sv(req[http::field::content_length]) != "0") || req.chunked();
-  if (has_body)
-    return respond(error_response(400, "bad_request", "requests must not have a body"), false);
-
   const std::string_view method = sv(req.method_string());
   const std::string_view target = sv(req.target());
   const Routed routed = route_request({method, target});
+  const bool write = !routed.error && (method == "PUT" || method == "DELETE");
+  if (has_body && !write) {  // the body is never read: the connection closes after the answer
+    if (routed.error) return respond(*routed.error, false);
+    return respond(error_response(400, "bad_request", "requests must not have a body"), false);
+  }
+  std::string who = "anonymous";
+  if (!routed.error) {
+    // Who asks (docs/interface.md, "Tokens"): the bearer token, or on the stream ?access_token=
+    // (EventSource sets no headers). The token is never logged; its NAME is.
+    std::optional<std::string_view> presented = bearer_token(sv(req[http::field::authorization]));
+    if (!presented && routed.route->resource == Resource::stream) {
+      if (const std::string* t = routed.string("access_token")) presented = *t;
+    }
+    const auto d =
+        server_->options.auth.decide(write, routed.route->resource == Resource::healthz, presented);
+    if (d.token) who = d.token->name;
+    if (d.verdict != Authorizer::Verdict::allowed) {
+      ApiResponse r;
+      const char* reason = "";
+      switch (d.verdict) {
+        case Authorizer::Verdict::missing:
+          r = error_response(401, "unauthorized",
+                             "this needs a token: Authorization: Bearer TOKEN");
+          r.www_authenticate = true;
+          reason = "missing";
+          break;
+        case Authorizer::Verdict::unknown:
+          r = error_response(401, "unauthorized", "the token is not known");
+          r.www_authenticate = true;
+          reason = "unknown";
+          break;
+        case Authorizer::Verdict::forbidden:
+          r = error_response(403, "forbidden", "token '" + who + "' may read, not write");
+          reason = "read_only_token";
+          break;
+        case Authorizer::Verdict::read_only:
+          r = error_response(403, "forbidden", "read-only: writes need --api-tokens");
+          reason = "no_tokens";
+          break;
+        case Authorizer::Verdict::allowed:
+          break;
+      }
+      server_->telemetry.count_auth_failure(reason);
+      // The path only: a query may hold ?access_token=.
+      spdlog::warn("http: {} {} {} ({}, token {})", r.status, method,
+                   target.substr(0, target.find('?')), reason, d.token ? who : std::string("none"));
+      return respond(r, req.keep_alive() && !has_body && !stopping_);
+    }
+  }
+  if (write) return read_body(routed, std::move(who));
   if (!routed.error && routed.route->resource == Resource::stream && method == "HEAD") {
     // The stream's headers, no events: a HEAD has no body, and this one has no length either.
     server_->api.count_response(200);
@@ -395,6 +454,50 @@ void Session::on_read(beast::error_code ec) {
   }
   const ApiResponse r = server_->api.handle(routed);
   respond(r, req.keep_alive() && !stopping_);
+}
+
+void Session::read_body(const Routed& routed, std::string who) {
+  auto& req = parser_->get();
+  const std::string method(sv(req.method_string()));
+  const bool keep_alive = req.keep_alive() && !stopping_;
+  if (method == "PUT") {
+    std::string type(sv(req[http::field::content_type]));
+    type = type.substr(0, type.find(';'));
+    while (!type.empty() && type.back() == ' ') type.pop_back();
+    if (type != "application/json") {
+      return respond(error_response(415, "unsupported_media_type",
+                                    "the body must be application/json, not '" + type + "'"),
+                     false);
+    }
+    if (req.has_content_length() && std::stoull(std::string(sv(req[http::field::content_length]))) >
+                                        server_->options.max_body) {
+      return respond(error_response(413, "payload_too_large",
+                                    "the body is larger than " +
+                                        std::to_string(server_->options.max_body) + " bytes"),
+                     false);
+    }
+  }
+  const Routed kept = routed;  // the route table and parameters outlive the read
+  body_parser_.emplace(std::move(*parser_));
+  parser_.reset();  // moved from (the answer is HTTP/1.1, never HEAD)
+  body_parser_->body_limit(server_->options.max_body);
+  stream_.expires_after(server_->options.read_timeout);
+  http::async_read(
+      stream_, buffer_, *body_parser_,
+      [self = shared_from_this(), kept, who = std::move(who), method, keep_alive](
+          beast::error_code ec, std::size_t) {
+        if (ec == http::error::body_limit) {
+          return self->respond(
+              error_response(413, "payload_too_large",
+                             "the body is larger than " +
+                                 std::to_string(self->server_->options.max_body) + " bytes"),
+              false);
+        }
+        if (ec) return self->close();
+        const std::string body = std::move(self->body_parser_->get().body());
+        self->body_parser_.reset();
+        self->respond(self->server_->api.write(kept, method, body, who), keep_alive);
+      });
 }
 
 void Session::respond(const ApiResponse& r, bool keep_alive) {

@@ -1,5 +1,6 @@
-// libFuzzer: HTTP requests through Beast's real parser (the server's limits: 8 KiB headers, no
-// body) and then the router, with a history holding a few poses.
+// libFuzzer: HTTP requests through Beast's real parser (the server's limits: 8 KiB headers, bodies
+// up to 64 KiB) and then the router, with a history holding a few poses; the writes (PUT, DELETE
+// of docs/interface.md, "Writes") go to a machine with an inline tool table (never a file).
 #include <cstdint>
 #include <cstdlib>
 #include <memory>
@@ -8,13 +9,29 @@
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http.hpp>
 
+#include "toolpose/can/dbc.hpp"
+#include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/api.hpp"
 
 namespace {
 
+// The default machine with tools held at its tool frame, the table inline.
+toolpose::machine::MachineSetup with_tools() {
+  namespace m = toolpose::machine;
+  std::string text(m::default_machine_text());
+  text.insert(
+      text.rfind('}'),
+      R"(, "tools": {"mount_frame": "tool", "table": [{"number": 3, "offset": [0, 0, 50]}]})");
+  m::MachineSetup s = m::load_setup("");
+  s.machine = std::make_shared<const m::Machine>(m::parse_machine(text, "fuzz.json", {}));
+  s.decoder = std::make_shared<const m::AxisDecoder>(*s.machine, *s.dbc);
+  s.tools = std::make_shared<m::ToolBoard>(s.machine->tools->table);
+  return s;
+}
+
 struct World {
-  toolpose::machine::MachineSetup setup = toolpose::machine::load_setup("");
+  toolpose::machine::MachineSetup setup = with_tools();
   toolpose::service::Telemetry telemetry{64, 3};
   std::unique_ptr<toolpose::service::Api> api;
   World() {
@@ -42,17 +59,21 @@ struct World {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace http = boost::beast::http;
   static World world;
-  http::request_parser<http::empty_body> parser;
+  http::request_parser<http::string_body> parser;
   parser.header_limit(8 * 1024);
-  parser.body_limit(0);
+  parser.body_limit(64 * 1024);
   parser.eager(true);
   boost::beast::error_code ec;
   parser.put(boost::asio::buffer(data, size), ec);
   if (ec || !parser.is_header_done()) return 0;
   const auto& req = parser.get();
+  const std::string_view method(req.method_string().data(), req.method_string().size());
+  const toolpose::service::ApiRequest request{
+      method, std::string_view(req.target().data(), req.target().size())};
+  const toolpose::service::Routed routed = toolpose::service::route_request(request);
+  const bool write = !routed.error && (method == "PUT" || method == "DELETE");
   const toolpose::service::ApiResponse r =
-      world.api->handle({std::string_view(req.method_string().data(), req.method_string().size()),
-                         std::string_view(req.target().data(), req.target().size())});
+      write ? world.api->write(routed, method, req.body(), "fuzz") : world.api->handle(routed);
   if (r.status < 200 || r.status > 599 || r.body.empty()) std::abort();
   return 0;
 }

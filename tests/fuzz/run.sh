@@ -55,6 +55,12 @@ for target in / /api/v1/pose /api/v1/axes /api/v1/machine "/api/v1/poses?from=1&
   printf 'GET %s HTTP/1.1\r\nHost: x\r\n\r\n' "$target" > "$corpus_root/http/$(echo "$target" | tr -c 'a-z0-9' _)"
 done
 printf 'HEAD /api/v1/pose HTTP/1.1\r\nHost: x\r\nLast-Event-ID: 5\r\n\r\n' > "$corpus_root/http/head"
+body='{"offset": [0, 0, 12.5], "pocket": 2, "diameter": 6, "comment": "drill"}'
+printf 'PUT /api/v1/tools/4 HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: %d\r\n\r\n%s' \
+  "${#body}" "$body" > "$corpus_root/http/put-tool-entry"
+printf 'PUT /api/v1/tool HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 13\r\n\r\n{"number": 3}' \
+  > "$corpus_root/http/put-tool"
+printf 'DELETE /api/v1/tools/3 HTTP/1.1\r\nHost: x\r\n\r\n' > "$corpus_root/http/delete-tool"
 
 # One harness per core at a time (FUZZ_JOBS, default nproc): each runs its full FUZZ_SECONDS.
 run_one() {

@@ -7,17 +7,21 @@ set(service_env
   TOOLPOSE=$<TARGET_FILE:toolpose>
   TOOLPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
   PYTHONDONTWRITEBYTECODE=1)
-foreach(suite ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
-  add_test(NAME service.http.${suite}
-           COMMAND ${Python3_EXECUTABLE} -m unittest -v http_test.${suite}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(service.http.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
-endforeach()
+# toolpose_service_suites(MODULE NAME TIMEOUT CLASS...): one CTest entry per class of MODULE,
+# service.NAME.CLASS.
+function(toolpose_service_suites module name timeout)
+  foreach(suite IN LISTS ARGN)
+    set(test service.${name}.${suite})
+    set(target ${module}.${suite})
+    add_test(NAME ${test} COMMAND ${Python3_EXECUTABLE} -m unittest -v ${target}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT ${timeout})
+  endforeach()
+endfunction()
 
-add_test(NAME service.limits
-         COMMAND ${Python3_EXECUTABLE} -m unittest -v limits_test
-         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-set_tests_properties(service.limits PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 120)
+toolpose_service_suites(http_test http 120 ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
+toolpose_service_suites(limits_test limits 120 Limits)
+toolpose_service_suites(writes_test writes 120 Tokens Writes)
 
 add_test(NAME service.abuse
          COMMAND ${Python3_EXECUTABLE} -m unittest -v abuse_test
@@ -31,18 +35,8 @@ set_tests_properties(service.browser.Dashboard PROPERTIES
   ENVIRONMENT "${service_env};TOOLPOSE_ARTIFACTS=${PROJECT_BINARY_DIR}/artifacts" TIMEOUT 120)
 
 # MQTT against a real mosquitto (one per test, on a free port), one CTest entry per class.
-foreach(suite Publishing Security Fleet)
-  add_test(NAME service.mqtt.${suite}
-           COMMAND ${Python3_EXECUTABLE} -m unittest -v mqtt_test.${suite}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(service.mqtt.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 180)
-endforeach()
+toolpose_service_suites(mqtt_test mqtt 180 Publishing Security Fleet)
 
 # MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
 # MTConnect 2.5 schema (xmllint).
-foreach(suite Adapter DeviceDocuments)
-  add_test(NAME service.mtconnect.${suite}
-           COMMAND ${Python3_EXECUTABLE} -m unittest -v mtconnect_test.${suite}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(service.mtconnect.${suite} PROPERTIES ENVIRONMENT "${service_env}" TIMEOUT 180)
-endforeach()
+toolpose_service_suites(mtconnect_test mtconnect 180 Adapter DeviceDocuments)

@@ -22,7 +22,10 @@ def rss_kb(pid, field="VmRSS"):
 class Abuse(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.svc = Service("--replay", data("examples/recordings/circle.log"), "--rate", "4", "--loop")
+        # 1000 keep-alive connections and 100 streams: above the default cap of 512 (the cap has a
+        # test of its own, limits_test.py).
+        cls.svc = Service("--replay", data("examples/recordings/circle.log"), "--rate", "4", "--loop",
+                          "--max-connections", "2000")
         assert cls.svc.wait_for(lambda: cls.svc.json("/api/v1/pose")[0] == 200)
 
     @classmethod

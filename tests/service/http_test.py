@@ -85,7 +85,7 @@ class ReplayedValues(unittest.TestCase):
             "/api/v1/pose?count=3": "unknown query parameter 'count' (/api/v1/pose takes reference, tool)",
             "/api/v1/poses?from=1&from=2": "query parameter 'from' is given twice",
             "/api/v1/stream?max_rate_hz=1&max_rate_hz=2": "query parameter 'max_rate_hz' is given twice",
-            "/api/v1/stream?rate=5": "unknown query parameter 'rate' (/api/v1/stream takes reference, tool, from, max_rate_hz)",
+            "/api/v1/stream?rate=5": "unknown query parameter 'rate' (/api/v1/stream takes reference, tool, from, max_rate_hz, access_token)",
             "/healthz?verbose": "unknown query parameter 'verbose' (/healthz takes none)",
         }
         for path, message in cases.items():

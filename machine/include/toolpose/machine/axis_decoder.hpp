@@ -122,6 +122,9 @@ struct MachineSetup {
   /// For the user, one line each: the decoder's warnings (`FILE: axes.X: ...`) and the count of
   /// the DBC's (`toolpose decode --check` lists those).
   std::vector<std::string> warnings;
+  /// A machine with tools: its table and requested tool as the service changes them (load_setup
+  /// makes it from the machine's table; null in setups assembled by hand, which use the table).
+  std::shared_ptr<ToolBoard> tools;
 };
 
 /// The ids a source must receive for this machine (kernel receive filters): the axes' messages;

@@ -56,11 +56,15 @@ struct LivePoseInfo {
   /// The active tool of the pose (docs/interface.md, "Tools"): 0 none, kNoToolYet before a
   /// machine's tool signal was first heard. Unused on machines without tools.
   std::int32_t tool_number = 0;
+  /// The table the tool number is looked up in (the service's current one); null: the machine's.
+  const ToolTable* tool_table = nullptr;
 };
 
 /// Appends `,"tool":{...}` (or `,"tool":null`) for a machine with tools, nothing otherwise;
-/// returns whether the tool lets the pose be valid (known, or 0).
-bool append_tool_json(std::string& out, const Machine& m, std::int32_t tool_number);
+/// returns whether the tool lets the pose be valid (known, or 0). `table`: where the number is
+/// looked up (null: the machine's table).
+bool append_tool_json(std::string& out, const Machine& m, std::int32_t tool_number,
+                      const ToolTable* table = nullptr);
 
 /// Marks stale every sample whose node's heartbeat is lost at the pose's time.
 void apply_heartbeat_loss(LivePoseInfo& info);

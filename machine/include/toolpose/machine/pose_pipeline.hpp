@@ -146,6 +146,11 @@ class PosePipeline {
   std::int32_t tool_ = 0;         // the tool before the pending changes
   std::int32_t solved_tool_ = 0;  // the tool solver_ has
   bool tool_from_can_ = false;
+  // The service's tool table and requested tool (null: the machine's table, --tool-number only).
+  std::shared_ptr<ToolBoard> board_;
+  std::shared_ptr<const ToolTable> table_;  // the table poses use now
+  std::uint64_t table_version_ = 0;
+  void follow_board();  // a changed table or a requested tool, once per pose
 
   MachineSetup setup_;
   PipelineOptions options_;

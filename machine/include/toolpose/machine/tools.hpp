@@ -9,7 +9,10 @@
 /// tool swaps one constant — nothing is rebuilt and nothing allocates.
 
 #include <array>
+#include <atomic>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -87,6 +90,46 @@ struct Tools {
   std::string table_path;  ///< resolved against the machine file's folder
   ToolTable table;
   ActiveToolSource active;
+};
+
+/// The tool table and the requested active tool of a running service, shared between the HTTP
+/// thread that changes them (docs/interface.md, "Writes") and the data path that uses them. The
+/// data path looks at version() once per pose (one atomic load) and takes the new table only
+/// when it changed; nothing it does waits for a writer for longer than a pointer copy.
+class ToolBoard {
+ public:
+  explicit ToolBoard(ToolTable table)
+      : table_(std::make_shared<const ToolTable>(std::move(table))) {}
+
+  std::shared_ptr<const ToolTable> table() const {
+    std::lock_guard lock(mu_);
+    return table_;
+  }
+  /// Bumped by every replace().
+  std::uint64_t version() const { return version_.load(std::memory_order_acquire); }
+  void replace(ToolTable table) {
+    auto next = std::make_shared<const ToolTable>(std::move(table));
+    std::lock_guard lock(mu_);
+    table_ = std::move(next);
+    version_.fetch_add(1, std::memory_order_release);
+  }
+
+  /// A tool number for the poses formed from now on (machines without an `active` source).
+  void request_tool(std::int32_t number) { requested_.store(number, std::memory_order_release); }
+  /// The number requested since the last call, if any.
+  std::optional<std::int32_t> take_requested_tool() {
+    if (requested_.load(std::memory_order_relaxed) == kNone) return std::nullopt;
+    const std::int32_t n = requested_.exchange(kNone, std::memory_order_acq_rel);
+    if (n == kNone) return std::nullopt;
+    return n;
+  }
+
+ private:
+  static constexpr std::int32_t kNone = -2;
+  mutable std::mutex mu_;
+  std::shared_ptr<const ToolTable> table_;
+  std::atomic<std::uint64_t> version_{0};
+  std::atomic<std::int32_t> requested_{kNone};
 };
 
 }  // namespace toolpose::machine

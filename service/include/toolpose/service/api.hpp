@@ -27,7 +27,8 @@ struct ApiResponse {
   int status = 200;
   std::string content_type = "application/json";
   std::string body;
-  std::string allow;  ///< the Allow header for 405
+  std::string allow;              ///< the Allow header for 405
+  bool www_authenticate = false;  ///< 401: `WWW-Authenticate: Bearer`
   std::string cache_control = "no-store";
 };
 
@@ -46,6 +47,8 @@ enum class Resource {
   axes,
   machine,
   tools,
+  tool,        ///< PUT /api/v1/tool
+  tool_entry,  ///< PUT, DELETE /api/v1/tools/N
   stream,
   healthz,
   metrics,
@@ -69,9 +72,11 @@ struct RouteSpec {
   std::string_view path;
   Resource resource;
   std::vector<ParamSpec> params;
+  std::string_view methods = "GET, HEAD";  ///< what the route serves (the 405's Allow)
+  bool numbered = false;  ///< `path` is a prefix followed by a number (Routed::integer("number"))
 };
 
-/// The table of every route (GET and HEAD only).
+/// The table of every route.
 const std::vector<RouteSpec>& routes();
 
 /// A request matched to its route, its query read and checked: a parameter the route does not
@@ -121,6 +126,12 @@ class Api {
   /// Everything but the stream. Unknown paths 404, other methods 405 (with Allow), bad queries
   /// 400 (route_request).
   ApiResponse handle(const ApiRequest& request);
+  /// A write (docs/interface.md, "Writes"): the JSON body (already checked for type and size)
+  /// and the NAME of the token that made it, for the log.
+  ApiResponse write(const Routed& routed, std::string_view method, std::string_view body,
+                    const std::string& who);
+  /// Writes answered, by endpoint, for /metrics.
+  const std::vector<std::pair<std::string, std::uint64_t>>& writes() const { return writes_; }
   /// The same for a request already routed (the server routes once).
   ApiResponse handle(const Routed& routed);
 
@@ -154,6 +165,14 @@ class Api {
   ApiResponse axes();
   ApiResponse machine();
   ApiResponse tools();
+  ApiResponse put_tool(const Routed& r, std::string_view body, const std::string& who);
+  ApiResponse put_tool_entry(const Routed& r, std::string_view body, const std::string& who);
+  ApiResponse delete_tool_entry(const Routed& r, const std::string& who);
+  // The tool table poses and answers use now: the service's (it changes with writes).
+  const machine::ToolTable* current_tools();
+  std::shared_ptr<const machine::ToolTable> tool_table_;
+  std::uint64_t tool_table_version_ = ~std::uint64_t{0};
+  std::uint64_t machine_json_version_ = 0;
   ApiResponse health();
   ApiResponse metrics();
   ApiResponse mtconnect_devices();
@@ -183,6 +202,7 @@ class Api {
 
  private:
   std::vector<std::pair<int, std::uint64_t>> responses_;
+  std::vector<std::pair<std::string, std::uint64_t>> writes_;
 };
 
 }  // namespace toolpose::service

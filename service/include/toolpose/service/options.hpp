@@ -17,6 +17,8 @@ struct ServiceOptions {
   bool demo = false;
   std::string listen = "127.0.0.1:8080";
   std::size_t max_connections = 512;  ///< HTTP connections, event streams included
+  std::string api_tokens;             ///< --api-tokens FILE (docs/interface.md, "Tokens")
+  bool read_needs_token = false;
   std::uint64_t history = 100000;
   double stale_ms = 500;
   std::string pose_on;  ///< empty: the machine's default (sync for CANopen, else cycle)

@@ -12,6 +12,7 @@
 #include <boost/asio/ip/tcp.hpp>
 
 #include "toolpose/service/api.hpp"
+#include "toolpose/service/auth.hpp"
 
 namespace toolpose::service {
 
@@ -24,6 +25,9 @@ struct ServerOptions {
   /// Open HTTP connections, event streams included; one more is answered 503 `busy` and closed
   /// (docs/interface.md, "Limits").
   std::size_t max_connections = 512;
+  /// Tokens and roles (docs/interface.md, "Tokens"); empty: reads open, writes forbidden.
+  Authorizer auth;
+  std::size_t max_body = 64 * 1024;  ///< a write's JSON body at most (413 beyond)
 };
 
 class HttpServer {

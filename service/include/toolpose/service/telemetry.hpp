@@ -54,6 +54,11 @@ struct Counters {
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
   std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
   std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
+  /// Requests refused for their token (docs/interface.md, "Tokens"), by reason.
+  std::atomic<std::uint64_t> auth_missing{0};          ///< no token where one is needed
+  std::atomic<std::uint64_t> auth_unknown{0};          ///< a token that is not in the file
+  std::atomic<std::uint64_t> auth_read_only_token{0};  ///< a read token on a write
+  std::atomic<std::uint64_t> auth_no_tokens{0};        ///< a write without --api-tokens
   std::atomic<std::uint64_t> stream_clients{0};
   std::atomic<std::uint64_t> stream_clients_dropped{0};
   std::atomic<std::uint64_t> stream_events_decimated{0};
@@ -104,6 +109,16 @@ struct SyncTelemetry {
 class Telemetry {
  public:
   /// `drive_count`: the CANopen nodes (0 for other machines).
+  /// One more request refused for `reason`: "missing", "unknown", "read_only_token" or
+  /// "no_tokens".
+  void count_auth_failure(std::string_view reason) {
+    auto& c = reason == "missing"     ? counters.auth_missing
+              : reason == "unknown"   ? counters.auth_unknown
+              : reason == "no_tokens" ? counters.auth_no_tokens
+                                      : counters.auth_read_only_token;
+    c.fetch_add(1, std::memory_order_relaxed);
+  }
+
   Telemetry(std::size_t history_capacity, std::size_t axis_count, std::size_t drive_count = 0,
             bool tools = false);
 
