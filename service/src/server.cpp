@@ -361,8 +361,11 @@ void Session::on_read(beast::error_code ec) {
     if (!presented && routed.route->resource == Resource::stream) {
       if (const std::string* t = routed.string("access_token")) presented = *t;
     }
-    const auto d =
-        server_->options.auth.decide(write, routed.route->resource == Resource::healthz, presented);
+    // Open even with --read-needs-token: /healthz, and the dashboard page, which holds no data
+    // (it asks for a token when the API answers 401).
+    const bool open = routed.route->resource == Resource::healthz ||
+                      routed.route->resource == Resource::dashboard;
+    const auto d = server_->options.auth.decide(write, open, presented);
     if (d.token) who = d.token->name;
     if (d.verdict != Authorizer::Verdict::allowed) {
       ApiResponse r;

@@ -261,6 +261,36 @@ class Dashboard(unittest.TestCase):
             browser.close()
             svc.stop()
 
+    def test_asks_for_a_token_when_the_api_answers_401_and_keeps_it_for_the_session(self):
+        token = "hmi-" + "0123456789abcdef" * 2
+        d = tempfile.mkdtemp(prefix="toolpose-tokens-")
+        path = os.path.join(d, "tokens")
+        with open(path, "w") as f:
+            f.write(f"hmi read {token}\n")
+        os.chmod(path, 0o600)
+        svc = Service("--replay", data("examples/recordings/circle.log"), "--rate", "1", "--loop",
+                      "--api-tokens", path, "--read-needs-token")
+        browser = Browser()
+        try:
+            # The browser's prompt answers with the token (and counts how often it was asked).
+            browser.tools.call("Page.addScriptToEvaluateOnNewDocument", source=(
+                "window.__asked = 0; window.prompt = () => { window.__asked++; return %s; };" % json.dumps(token)))
+            browser.open(f"http://127.0.0.1:{svc.port}/")
+            shown = browser.wait_for("""(() => {
+                  const t = document.getElementById('pose');
+                  if (!t || !t.dataset.sequence) return null;
+                  return {asked: window.__asked, kept: sessionStorage.getItem('toolpose-token'),
+                          options: document.querySelectorAll('#ref-frame option').length};
+                })()""")
+            self.assertIsNotNone(shown, "the dashboard never showed a pose behind --read-needs-token")
+            self.assertEqual(shown["asked"], 1)
+            self.assertEqual(shown["kept"], token)
+            self.assertGreater(shown["options"], 3)  # /api/v1/machine answered with the token
+        finally:
+            browser.close()
+            svc.stop()
+        self.assertNotIn(token, svc.proc_stderr)
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -112,7 +112,7 @@ class Tokens(unittest.TestCase):
                       "--api-tokens", s.tokens, "--read-needs-token")
         try:
             self.assertEqual(request(svc, "GET", "/api/v1/tools")[0].status, 401)
-            self.assertEqual(request(svc, "GET", "/")[0].status, 401)
+            self.assertEqual(request(svc, "GET", "/")[0].status, 200)  # the page holds no data
             self.assertEqual(request(svc, "GET", "/healthz")[0].status, 200)
             self.assertEqual(request(svc, "GET", "/api/v1/tools", token=READ)[0].status, 200)
             c = svc.conn()
