@@ -186,6 +186,7 @@ int run_service(const ServiceOptions& o) {
     net::signal_set signals(io, SIGINT, SIGTERM);
     ServerOptions server_options;
     server_options.max_connections = o.max_connections;
+    server_options.cors_origins = o.cors_origins;
     if (!o.api_tokens.empty()) {
       try {
         std::vector<ApiToken> tokens = load_token_file(o.api_tokens);

@@ -102,6 +102,9 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_flag("--read-needs-token", o.read_needs_token,
                "Every endpoint but /healthz needs a read or write token")
       ->needs(tokens);
+  app.add_option("--cors-origin", o.cors_origins,
+                 "A web origin whose pages may call the API (https://hmi.plant.example; * for "
+                 "any; repeatable): CORS headers and OPTIONS preflights, else OPTIONS is 405");
   app.add_option("--history", o.history, "Poses kept in the history")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000000));

@@ -107,6 +107,9 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   void do_read();
   void on_read(beast::error_code ec);
+  // CORS (docs/interface.md, "CORS"): the Access-Control-Allow-Origin this request gets ("" none).
+  std::string cors_origin_;
+  void preflight(std::string_view target);
   // A write's body, then the write itself (docs/interface.md, "Writes").
   void read_body(const Routed& routed, std::string who);
   std::optional<http::request_parser<http::string_body>> body_parser_;
@@ -347,6 +350,14 @@ void Session::on_read(beast::error_code ec) {
       (req.has_content_length() && sv(req[http::field::content_length]) != "0") || req.chunked();
   const std::string_view method = sv(req.method_string());
   const std::string_view target = sv(req.target());
+  cors_origin_.clear();
+  if (!server_->options.cors_origins.empty() && req.count(http::field::origin)) {
+    const std::string origin(sv(req[http::field::origin]));
+    for (const std::string& o : server_->options.cors_origins) {
+      if (o == "*" || o == origin) cors_origin_ = o == "*" ? "*" : origin;
+    }
+  }
+  if (method == "OPTIONS" && !server_->options.cors_origins.empty()) return preflight(target);
   const Routed routed = route_request({method, target});
   const bool write = !routed.error && (method == "PUT" || method == "DELETE");
   if (has_body && !write) {  // the body is never read: the connection closes after the answer
@@ -459,6 +470,40 @@ void Session::on_read(beast::error_code ec) {
   respond(r, req.keep_alive() && !stopping_);
 }
 
+void Session::preflight(std::string_view target) {
+  // The route's methods: a HEAD probe routes a read, and a write route's 405 lists its own.
+  const Routed probe = route_request({"HEAD", target});
+  if (probe.error && probe.error->status != 405) return respond(*probe.error, false);
+  const std::string methods =
+      probe.error ? probe.error->allow : std::string(probe.route->methods);
+  ApiResponse r;
+  r.status = 204;
+  r.content_type.clear();
+  auto res = to_http(r, parser_->get().version(), parser_->get().keep_alive() && !stopping_, false);
+  if (!cors_origin_.empty()) {
+    res.set(http::field::access_control_allow_origin, cors_origin_);
+    res.set(http::field::access_control_allow_methods, methods);
+    res.set(http::field::access_control_allow_headers, "Authorization, Content-Type");
+    res.set(http::field::access_control_max_age, "600");
+  }
+  res.set(http::field::vary, "Origin");
+  res.erase(http::field::content_type);
+  res.body().clear();
+  res.content_length(0);
+  server_->api.count_response(204);
+  response_ = std::move(res);
+  busy_ = true;
+  const bool keep_alive = response_.keep_alive();
+  stream_.expires_after(server_->options.write_timeout);
+  http::async_write(stream_, response_,
+                    [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+                      self->busy_ = false;
+                      if (ec) return;
+                      if (!keep_alive || self->stopping_) return self->close();
+                      self->do_read();
+                    });
+}
+
 void Session::read_body(const Routed& routed, std::string who) {
   auto& req = parser_->get();
   const std::string method(sv(req.method_string()));
@@ -509,6 +554,10 @@ void Session::respond(const ApiResponse& r, bool keep_alive) {
       parser_ && parser_->is_header_done() && parser_->get().method() == http::verb::head;
   const unsigned version = parser_ && parser_->is_header_done() ? parser_->get().version() : 11;
   response_ = to_http(r, version, keep_alive, head);
+  if (!cors_origin_.empty()) {
+    response_.set(http::field::access_control_allow_origin, cors_origin_);
+    response_.set(http::field::vary, "Origin");
+  }
   busy_ = true;
   stream_.expires_after(server_->options.write_timeout);
   http::async_write(stream_, response_,

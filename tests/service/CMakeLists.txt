@@ -21,7 +21,7 @@ endfunction()
 
 toolpose_service_suites(http_test http 120 ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
 toolpose_service_suites(limits_test limits 120 Limits)
-toolpose_service_suites(writes_test writes 120 Tokens Writes)
+toolpose_service_suites(writes_test writes 120 Tokens Writes Cors)
 
 add_test(NAME service.abuse
          COMMAND ${Python3_EXECUTABLE} -m unittest -v abuse_test

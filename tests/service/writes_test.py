@@ -226,3 +226,61 @@ class Writes(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class Cors(unittest.TestCase):
+    """docs/interface.md, "CORS": off by default (OPTIONS 405); with --cors-origin, a matching
+    Origin gets Access-Control-Allow-Origin and OPTIONS preflights are answered."""
+
+    def test_off_by_default(self):
+        svc = Service("--replay", CIRCLE, "--rate", "0")
+        try:
+            r, _ = request(svc, "OPTIONS", "/api/v1/pose")
+            self.assertEqual(r.status, 405)
+            c = svc.conn()
+            c.request("GET", "/healthz", headers={"Origin": "https://hmi.plant.example"})
+            r = c.getresponse()
+            r.read()
+            c.close()
+            self.assertIsNone(r.getheader("Access-Control-Allow-Origin"))
+        finally:
+            svc.stop()
+
+    def test_matching_origins_and_preflights(self):
+        svc = Service("--replay", CIRCLE, "--rate", "0", "--cors-origin", "https://hmi.plant.example",
+                      "--cors-origin", "https://mes.plant.example")
+        try:
+            def get(path, origin, method="GET", extra=None):
+                c = svc.conn()
+                c.request(method, path, headers={"Origin": origin, **(extra or {})})
+                r = c.getresponse()
+                r.read()
+                c.close()
+                return r
+            r = get("/api/v1/tools/3", "https://mes.plant.example", "OPTIONS",
+                    {"Access-Control-Request-Method": "PUT"})
+            self.assertEqual(r.status, 204)
+            self.assertEqual(r.getheader("Access-Control-Allow-Origin"), "https://mes.plant.example")
+            self.assertEqual(r.getheader("Access-Control-Allow-Methods"), "PUT, DELETE")
+            self.assertEqual(r.getheader("Access-Control-Allow-Headers"), "Authorization, Content-Type")
+            self.assertEqual(r.getheader("Access-Control-Max-Age"), "600")
+            r = get("/api/v1/pose", "https://hmi.plant.example", "OPTIONS")
+            self.assertEqual(r.getheader("Access-Control-Allow-Methods"), "GET, HEAD")
+            r = get("/healthz", "https://hmi.plant.example")
+            self.assertEqual(r.getheader("Access-Control-Allow-Origin"), "https://hmi.plant.example")
+            self.assertEqual(r.getheader("Vary"), "Origin")
+            r = get("/healthz", "https://evil.example")
+            self.assertIsNone(r.getheader("Access-Control-Allow-Origin"))
+            self.assertEqual(get("/nowhere", "https://hmi.plant.example", "OPTIONS").status, 404)
+        finally:
+            svc.stop()
+        svc = Service("--replay", CIRCLE, "--rate", "0", "--cors-origin", "*")
+        try:
+            c = svc.conn()
+            c.request("GET", "/healthz", headers={"Origin": "https://anything.example"})
+            r = c.getresponse()
+            r.read()
+            c.close()
+            self.assertEqual(r.getheader("Access-Control-Allow-Origin"), "*")
+        finally:
+            svc.stop()

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace toolpose::service {
 
@@ -19,6 +20,7 @@ struct ServiceOptions {
   std::size_t max_connections = 512;  ///< HTTP connections, event streams included
   std::string api_tokens;             ///< --api-tokens FILE (docs/interface.md, "Tokens")
   bool read_needs_token = false;
+  std::vector<std::string> cors_origins;  ///< --cors-origin, repeatable
   std::uint64_t history = 100000;
   double stale_ms = 500;
   std::string pose_on;  ///< empty: the machine's default (sync for CANopen, else cycle)

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -28,6 +29,9 @@ struct ServerOptions {
   /// Tokens and roles (docs/interface.md, "Tokens"); empty: reads open, writes forbidden.
   Authorizer auth;
   std::size_t max_body = 64 * 1024;  ///< a write's JSON body at most (413 beyond)
+  /// --cors-origin (docs/interface.md, "CORS"): origins whose pages may call the API ("*": any);
+  /// empty: CORS off, OPTIONS 405.
+  std::vector<std::string> cors_origins;
 };
 
 class HttpServer {
