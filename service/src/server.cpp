@@ -525,6 +525,12 @@ void Session::read_body(const Routed& routed, std::string who) {
                      false);
     }
   }
+  // curl and others wait for `100 Continue` before a larger body: say it, then read.
+  if (beast::iequals(req[http::field::expect], "100-continue")) {
+    static constexpr std::string_view kContinue = "HTTP/1.1 100 Continue\r\n\r\n";
+    beast::error_code ignored;
+    net::write(stream_.socket(), net::buffer(kContinue.data(), kContinue.size()), ignored);
+  }
   const Routed kept = routed;  // the route table and parameters outlive the read
   body_parser_.emplace(std::move(*parser_));
   parser_.reset();  // moved from (the answer is HTTP/1.1, never HEAD)

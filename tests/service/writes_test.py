@@ -209,6 +209,30 @@ class Writes(unittest.TestCase):
             svc.stop()
             s.close()
 
+    def test_a_client_that_expects_100_continue_gets_it_before_sending_the_body(self):
+        import socket
+        s = Setup()
+        svc = Service("--machine", s.machine, "--replay", RECORDING, "--rate", "0", "--api-tokens", s.tokens)
+        try:
+            body = json.dumps({"offset": [0, 0, 5], "comment": "x" * 3000}).encode()
+            c = socket.create_connection(("127.0.0.1", svc.port), timeout=5)
+            c.sendall(b"PUT /api/v1/tools/40 HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                      b"Authorization: Bearer " + WRITE.encode() + b"\r\nExpect: 100-continue\r\n"
+                      b"Content-Length: " + str(len(body)).encode() + b"\r\nConnection: close\r\n\r\n")
+            self.assertEqual(c.recv(25), b"HTTP/1.1 100 Continue\r\n\r\n")
+            c.sendall(body)
+            out = b""
+            while True:
+                chunk = c.recv(65536)
+                if not chunk:
+                    break
+                out += chunk
+            c.close()
+            self.assertTrue(out.startswith(b"HTTP/1.1 200 "), out[:100])
+        finally:
+            svc.stop()
+            s.close()
+
     def test_writes_on_a_machine_without_tools_are_not_found(self):
         d = tempfile.mkdtemp()
         tokens = os.path.join(d, "tokens")
