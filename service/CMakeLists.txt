@@ -4,6 +4,7 @@ find_package(OpenSSL REQUIRED)
 
 toolpose_library(service
   src/api.cpp
+  src/api_writes.cpp
   src/auth.cpp
   src/routes.cpp
   src/app.cpp

@@ -355,7 +355,10 @@ const char* parse_human_line(Cursor& c, CanFrame& f, bool& has_time) {
     f.esi = esi == 'E';
     c.skip_blanks();
   }
-  return parse_human_frame(c, f);
+  if (const char* e = parse_human_frame(c, f)) return e;
+  // candump prints `- -` for a classic frame: bit rate switch and error state are CAN FD's.
+  if (!f.fd && (f.brs || f.esi)) return "the flags 'B' and 'E' belong to CAN FD frames ([NN])";
+  return nullptr;
 }
 
 constexpr char kHex[] = "0123456789ABCDEF";

@@ -110,6 +110,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // CORS (docs/interface.md, "CORS"): the Access-Control-Allow-Origin this request gets ("" none).
   std::string cors_origin_;
   void preflight(std::string_view target);
+  void send(bool keep_alive);  // writes response_, then reads the next request or closes
   // A write's body, then the write itself (docs/interface.md, "Writes").
   void read_body(const Routed& routed, std::string who);
   std::optional<http::request_parser<http::string_body>> body_parser_;
@@ -474,8 +475,7 @@ void Session::preflight(std::string_view target) {
   // The route's methods: a HEAD probe routes a read, and a write route's 405 lists its own.
   const Routed probe = route_request({"HEAD", target});
   if (probe.error && probe.error->status != 405) return respond(*probe.error, false);
-  const std::string methods =
-      probe.error ? probe.error->allow : std::string(probe.route->methods);
+  const std::string methods = probe.error ? probe.error->allow : std::string(probe.route->methods);
   ApiResponse r;
   r.status = 204;
   r.content_type.clear();
@@ -492,16 +492,7 @@ void Session::preflight(std::string_view target) {
   res.content_length(0);
   server_->api.count_response(204);
   response_ = std::move(res);
-  busy_ = true;
-  const bool keep_alive = response_.keep_alive();
-  stream_.expires_after(server_->options.write_timeout);
-  http::async_write(stream_, response_,
-                    [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
-                      self->busy_ = false;
-                      if (ec) return;
-                      if (!keep_alive || self->stopping_) return self->close();
-                      self->do_read();
-                    });
+  send(response_.keep_alive());
 }
 
 void Session::read_body(const Routed& routed, std::string who) {
@@ -564,6 +555,10 @@ void Session::respond(const ApiResponse& r, bool keep_alive) {
     response_.set(http::field::access_control_allow_origin, cors_origin_);
     response_.set(http::field::vary, "Origin");
   }
+  send(keep_alive);
+}
+
+void Session::send(bool keep_alive) {
   busy_ = true;
   stream_.expires_after(server_->options.write_timeout);
   http::async_write(stream_, response_,

@@ -33,6 +33,19 @@ TEST(Candump, LogLineStandard) {
   EXPECT_EQ(bytes(f), (std::vector<int>{0xDE, 0xAD, 0xBE, 0xEF}));
 }
 
+// Found by fuzz_candump: `candump -x` prints `- -` for classic frames; B or E there would be lost
+// when the frame is written again, so the line is refused, naming why.
+TEST(Candump, FdFlagsOnAClassicFrameAreRefused) {
+  CanFrame f;
+  const LineResult r =
+      parse_candump_line("(742.734355)  vcan0  TX - E  183   [8]  01 00 00 00 27 00 00 00", f);
+  EXPECT_EQ(r.kind, LineKind::malformed);
+  EXPECT_EQ(r.error, "the flags 'B' and 'E' belong to CAN FD frames ([NN])");
+  const LineResult ok =
+      parse_candump_line("(742.734355)  vcan0  TX - -  183   [8]  01 00 00 00 27 00 00 00", f);
+  EXPECT_EQ(ok.kind, LineKind::frame);
+}
+
 TEST(Candump, LogLineVariants) {
   CanFrame f = parse_ok("(1436509052.249713123) can0 12345678#11.22.33 R");
   EXPECT_EQ(f.timestamp_ns, 1436509052249713123);

@@ -8,6 +8,7 @@
 
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http.hpp>
+#include <spdlog/spdlog.h>
 
 #include "toolpose/can/dbc.hpp"
 #include "toolpose/machine/machine_file.hpp"
@@ -35,6 +36,7 @@ struct World {
   toolpose::service::Telemetry telemetry{64, 3};
   std::unique_ptr<toolpose::service::Api> api;
   World() {
+    spdlog::set_level(spdlog::level::off);  // every write logs a line: not here
     toolpose::machine::PosePipeline pipeline(setup, {});
     for (int k = 0; k < 100; ++k) {
       for (std::uint32_t id = 0x181; id <= 0x183; ++id) {

@@ -191,6 +191,9 @@ class Writes(unittest.TestCase):
                 ("PUT", "/api/v1/tools/5", {"offset": [0, 0, 1], "comment": "a;b"}, 400, "bad_request"),
                 ("PUT", "/api/v1/tools/0", {"offset": [0, 0, 1]}, 400, "bad_request"),
                 ("PUT", "/api/v1/tools/5", b"{not json", 400, "bad_request"),
+                # Found by fuzz_http: a number JSON cannot hold (it once escaped as an exception).
+                ("PUT", "/api/v1/tools/5", b'{"offset": [1, 0, 12.5], "x": [6666666e6666666666]}', 400,
+                 "bad_request"),
                 ("PUT", "/api/v1/tools/5", b" " * 70000, 413, "payload_too_large"),
                 ("POST", "/api/v1/tools/5", {"offset": [0, 0, 1]}, 405, "method_not_allowed"),
                 ("GET", "/api/v1/tool", None, 405, "method_not_allowed"),
