@@ -6,9 +6,9 @@
 #include <memory>
 #include <string_view>
 
+#include <spdlog/spdlog.h>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http.hpp>
-#include <spdlog/spdlog.h>
 
 #include "toolpose/can/dbc.hpp"
 #include "toolpose/machine/machine_file.hpp"
