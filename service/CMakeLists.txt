@@ -17,10 +17,11 @@ toolpose_library(service
   src/server.cpp
   src/shdr.cpp
   src/telemetry.cpp
+  src/tls.cpp
 )
 target_link_libraries(toolpose_service
   PUBLIC toolpose::machine toolpose::can_io
-  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::Crypto)
+  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::SSL OpenSSL::Crypto)
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)
 

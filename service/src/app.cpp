@@ -1,9 +1,11 @@
 #include "toolpose/service/app.hpp"
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <optional>
 
@@ -22,6 +24,7 @@
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/server.hpp"
 #include "toolpose/service/shdr.hpp"
+#include "toolpose/service/tls.hpp"
 
 namespace toolpose::embedded {
 extern const std::string_view demo_recording;
@@ -33,6 +36,18 @@ namespace toolpose::service {
 namespace net = boost::asio;
 
 namespace {
+
+// A private key others can read is worth a warning (not a refusal: a key in a container's
+// read-only secret mount often is 0644); docs/security.md shows LoadCredential=.
+void warn_if_others_can_read(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
+    spdlog::warn(
+        "TLS: the key {} has mode {:04o}: others may read it (chmod 600, or hand it over "
+        "with systemd's LoadCredential=)",
+        path, st.st_mode & 07777);
+  }
+}
 
 // Many clients need many descriptors: take the hard limit as the soft one.
 void raise_file_limit() {
@@ -203,6 +218,39 @@ int run_service(const ServiceOptions& o) {
         return 1;
       }
     }
+    if (!o.tls_cert.empty()) {
+      try {
+        server_options.tls =
+            std::make_shared<TlsContexts>(TlsFiles{o.tls_cert, o.tls_key, o.tls_client_ca});
+      } catch (const TlsError& e) {
+        std::cerr << "toolposed: " << e.what() << '\n';
+        return 1;
+      }
+      spdlog::info(
+          "TLS: {}{}", describe_certificate(*server_options.tls->current()),
+          o.tls_client_ca.empty() ? "" : "; clients need a certificate from " + o.tls_client_ca);
+      warn_if_others_can_read(o.tls_key);
+    }
+    // SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS").
+    // Handled without TLS too, so that a stray HUP does not end the service.
+    net::signal_set hangup(io, SIGHUP);
+    std::function<void()> on_hangup = [&] {
+      hangup.async_wait([&](const boost::system::error_code& e, int) {
+        if (e) return;
+        if (!server_options.tls) {
+          spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
+        } else {
+          const TlsContexts::Reload r = server_options.tls->reload();
+          if (r.ok) {
+            spdlog::info("{}", r.message);
+          } else {
+            spdlog::error("{}", r.message);
+          }
+        }
+        on_hangup();
+      });
+    };
+    on_hangup();
     HttpServer server(io, api, telemetry, server_options);
     std::optional<ShdrServer> shdr;
     if (!o.shdr.empty()) {
@@ -274,7 +322,8 @@ int run_service(const ServiceOptions& o) {
     spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind,
                  source.name, source.loop ? " (looped)" : "", o.history,
                  static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
-    std::printf("toolposed: listening on http://%s:%u\n", shown.c_str(), bound.port());
+    std::printf("toolposed: listening on %s://%s:%u\n", server_options.tls ? "https" : "http",
+                shown.c_str(), bound.port());
     std::fflush(stdout);
 
     SourceRunner runner(source, data, setup);
@@ -284,6 +333,7 @@ int run_service(const ServiceOptions& o) {
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);
+      hangup.cancel();
       server.shutdown();
       if (shdr) shdr->shutdown();
       runner.stop();

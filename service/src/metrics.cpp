@@ -154,6 +154,10 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_http_connections_refused_total",
           "HTTP connections answered 503 busy: --max-connections were open.",
           c.http_connections_refused.load());
+  counter(out, "toolpose_tls_handshake_failures_total",
+          "HTTPS connections whose TLS handshake failed (a protocol version, a client "
+          "certificate, plain HTTP on the TLS port).",
+          c.tls_handshake_failures.load());
   gauge(out, "toolpose_stream_clients", "Connected event-stream clients.",
         static_cast<double>(c.stream_clients.load()));
   counter(out, "toolpose_stream_clients_dropped_total",

@@ -96,6 +96,17 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
                  "busy")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+  // HTTPS (docs/interface.md, "HTTPS"): the pair together, the client CA only with it.
+  auto* tls_cert = app.add_option("--tls-cert", o.tls_cert,
+                                  "Server certificate chain (PEM): the port speaks HTTPS (TLS 1.2 "
+                                  "and 1.3); SIGHUP reloads it");
+  auto* tls_key =
+      app.add_option("--tls-key", o.tls_key, "The certificate's private key (PEM, unencrypted)");
+  tls_cert->needs(tls_key);
+  tls_key->needs(tls_cert);
+  app.add_option("--tls-client-ca", o.tls_client_ca,
+                 "CA (PEM) that must have signed a client's certificate (mutual TLS)")
+      ->needs(tls_cert);
   auto* tokens = app.add_option("--api-tokens", o.api_tokens,
                                 "Token file: lines NAME ROLE TOKEN (ROLE read or write), mode 600; "
                                 "writes need a write token (without it the API is read-only)");

@@ -22,6 +22,8 @@ endfunction()
 toolpose_service_suites(http_test http 120 ReplayedValues BeforeTheFirstPose Stream Tools Shutdown)
 toolpose_service_suites(limits_test limits 120 Limits)
 toolpose_service_suites(writes_test writes 120 Tokens Writes Cors)
+# HTTPS with certificates the test makes with openssl; clients: Python's ssl, curl, s_client.
+toolpose_service_suites(tls_test tls 120 Https Expired MutualTls Reload StartErrors)
 
 add_test(NAME service.abuse
          COMMAND ${Python3_EXECUTABLE} -m unittest -v abuse_test

@@ -8,7 +8,7 @@ import socket
 import time
 import unittest
 
-from harness import Service, data
+from harness import Service, data, read_to_end
 
 
 def rss_kb(pid, field="VmRSS"):
@@ -97,12 +97,7 @@ class Abuse(unittest.TestCase):
         s = socket.create_connection(("127.0.0.1", self.svc.port), timeout=5)
         s.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n" * 20)
         s.shutdown(socket.SHUT_WR)  # half-closed: the answers must still come
-        out = b""
-        while True:
-            chunk = s.recv(65536)
-            if not chunk:
-                break
-            out += chunk
+        out = read_to_end(s)
         s.close()
         self.assertEqual(len(re.findall(rb"HTTP/1\.1 200 ", out)), 20)
         self.assert_serving()

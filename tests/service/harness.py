@@ -30,7 +30,9 @@ def data(name):
 class Service:
     """A toolposed process; reads its `listening on` line to learn its port."""
 
-    def __init__(self, *args, timeout=10):
+    def __init__(self, *args, timeout=10, tls=None):
+        """`tls`: an ssl.SSLContext for a service started with --tls-cert (its line says https)."""
+        self.tls = tls
         self.proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         deadline = time.time() + timeout
@@ -45,11 +47,13 @@ class Service:
                 raise RuntimeError("toolposed exited: " + self.proc.stderr.read().decode())
             line += ch
         text = line.decode().strip()
-        prefix = "toolposed: listening on http://127.0.0.1:"
+        prefix = f"toolposed: listening on {'https' if tls else 'http'}://127.0.0.1:"
         assert text.startswith(prefix), text
         self.port = int(text[len(prefix):])
 
     def conn(self, timeout=10):
+        if self.tls:
+            return http.client.HTTPSConnection("127.0.0.1", self.port, timeout=timeout, context=self.tls)
         return http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
 
     def get(self, path, method="GET", headers=None):
@@ -93,6 +97,16 @@ def _complete(out):
     head, body = out.split(b"\r\n\r\n", 1)
     m = re.search(rb"Content-Length: (\d+)", head)
     return m is not None and len(body) >= int(m.group(1))
+
+
+def read_to_end(sock):
+    """Everything a socket (plain or TLS) delivers until the peer closes."""
+    out = b""
+    while True:
+        chunk = sock.recv(65536)
+        if not chunk:
+            return out
+        out += chunk
 
 
 def raw_request(port, data_bytes, timeout=5, one_response=False):

@@ -1,6 +1,7 @@
 #pragma once
-/// The HTTP server on Boost.Beast: a session per connection with a timeout on every read, an
-/// 8 KiB header limit (431 beyond it), no request bodies, keep-alive and pipelining; event-stream
+/// The HTTP server on Boost.Beast, plain or over TLS: a session per connection with a timeout on
+/// every read, an 8 KiB header limit (431 beyond it), bodies for the writes only (64 KiB at most),
+/// keep-alive and pipelining; event-stream
 /// sessions that pull poses from the history at their own pace; a clean shutdown that finishes
 /// in-flight responses and closes the streams.
 
@@ -14,6 +15,7 @@
 
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/auth.hpp"
+#include "toolpose/service/tls.hpp"
 
 namespace toolpose::service {
 
@@ -32,6 +34,9 @@ struct ServerOptions {
   /// --cors-origin (docs/interface.md, "CORS"): origins whose pages may call the API ("*": any);
   /// empty: CORS off, OPTIONS 405.
   std::vector<std::string> cors_origins;
+  /// HTTPS (docs/interface.md, "HTTPS"): the certificate and key new connections get; null: plain
+  /// HTTP.
+  std::shared_ptr<TlsContexts> tls;
 };
 
 class HttpServer {

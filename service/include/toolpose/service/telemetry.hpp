@@ -54,6 +54,7 @@ struct Counters {
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
   std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
   std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
+  std::atomic<std::uint64_t> tls_handshake_failures{0};    ///< HTTPS: handshakes that failed
   /// Requests refused for their token (docs/interface.md, "Tokens"), by reason.
   std::atomic<std::uint64_t> auth_missing{0};          ///< no token where one is needed
   std::atomic<std::uint64_t> auth_unknown{0};          ///< a token that is not in the file

@@ -1,0 +1,99 @@
+#pragma once
+// The HTTP server's insides, shared by server.cpp and the session templates (private to
+// service/src): the state every connection sees, the stream types (plain TCP or TLS) and the
+// small conversions between Beast and the API.
+
+#include <list>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <type_traits>
+
+#include <spdlog/spdlog.h>
+#include <boost/asio/ssl/context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl/ssl_stream.hpp>
+
+#include "toolpose/service/server.hpp"
+#include "toolpose/service/telemetry.hpp"
+#include "toolpose/service/tls.hpp"
+
+namespace toolpose::service {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+using PlainStream = beast::tcp_stream;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+template <class Stream>
+inline constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
+
+inline constexpr std::string_view kServerName = "toolposed";
+
+// Boost 1.74's string_view is not std::string_view.
+inline std::string_view sv(beast::string_view s) {
+  return {s.data(), s.size()};
+}
+inline beast::string_view bsv(std::string_view s) {
+  return {s.data(), s.size()};
+}
+
+http::response<http::string_body> to_http(const ApiResponse& r, unsigned version, bool keep_alive,
+                                          bool head);
+
+// What the server's list of connections can ask of one: to stop (shutdown).
+struct Connection {
+  virtual ~Connection() = default;
+  virtual void stop() = 0;
+};
+// An event stream: new poses may be in the history; shutdown.
+struct EventStream {
+  virtual ~EventStream() = default;
+  virtual void notify() = 0;
+  virtual void stop() = 0;
+};
+
+struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
+  Impl(net::io_context& io_, Api& api_, Telemetry& t, ServerOptions o)
+      : io(io_), api(api_), telemetry(t), options(std::move(o)), acceptor(io_) {}
+
+  net::io_context& io;
+  Api& api;
+  Telemetry& telemetry;
+  ServerOptions options;
+  tcp::acceptor acceptor;
+  bool stopping = false;
+  std::size_t listener = 0;  // our id among the telemetry's pose listeners
+  std::list<std::weak_ptr<Connection>> sessions;
+  std::list<std::weak_ptr<EventStream>> streams;
+  std::size_t open_connections = 0;  // on the io_context's one thread
+
+  // A connection counted while it lives: the session holds it, and hands it to the event stream
+  // it becomes.
+  struct Slot {
+    explicit Slot(Impl& s) : server(s) { ++server.open_connections; }
+    ~Slot() { --server.open_connections; }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+    Impl& server;
+  };
+  // Answers 503 `busy` on a plain connection beyond the cap and closes it.
+  void refuse(tcp::socket& socket);
+  // A failed TLS handshake: counted, and logged at most once a second (a scanner or a client
+  // that speaks plain HTTP to the port must not fill the log).
+  void handshake_failed(tcp::socket& socket, const beast::error_code& ec);
+  std::chrono::steady_clock::time_point last_handshake_log{};
+  std::uint64_t handshake_failures_unlogged = 0;
+
+  void accept();
+  // The data path announced new poses (posted here, coalesced): wake the streams.
+  void new_poses();
+};
+
+using SlotPtr = std::shared_ptr<HttpServer::Impl::Slot>;
+
+}  // namespace toolpose::service
