@@ -13,6 +13,7 @@ import re
 import shutil
 import signal
 import socket
+import ssl
 import statistics
 import subprocess
 import sys
@@ -224,9 +225,11 @@ def free_port():
 
 def wait_http(url, timeout=15):
     deadline = time.time() + timeout
+    # The bench's own certificate (https): made a moment ago, checked by nobody but wrk.
+    unchecked = ssl._create_unverified_context() if url.startswith("https") else None
     while True:
         try:
-            with urllib.request.urlopen(url, timeout=2) as r:
+            with urllib.request.urlopen(url, timeout=2, context=unchecked) as r:
                 return r.read()
         except Exception:
             if time.time() > deadline:
@@ -253,15 +256,28 @@ class Daemon:
                 self.proc.wait()
 
 
-def toolposed(build, recording, port, loop):
+def toolposed(build, recording, port, loop, tls=None):
+    """`tls`: (cert, key) to serve HTTPS."""
     cmd = [os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "1",
            "--listen", f"127.0.0.1:{port}", "--log-level", "warn"]
     if loop:
         cmd.append("--loop")
-    return Daemon(cmd, f"http://127.0.0.1:{port}/healthz")
+    if tls:
+        cmd += ["--tls-cert", tls[0], "--tls-key", tls[1]]
+    return Daemon(cmd, f"{'https' if tls else 'http'}://127.0.0.1:{port}/healthz")
 
 
-def nginx(tmp, body, workers):
+def certificate(tmp):
+    """A self-signed P-256 certificate for 127.0.0.1 (the same pair for toolposed and nginx)."""
+    cert, key = os.path.join(tmp, "bench.pem"), os.path.join(tmp, "bench.key")
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                    "-nodes", "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", key, "-out", cert], check=True, capture_output=True)
+    os.chmod(key, 0o644)  # nginx reads it as root, but its workers may run as nobody
+    return cert, key
+
+
+def nginx(tmp, body, workers, tls=None):
     port = free_port()
     www = os.path.join(tmp, "www")
     os.makedirs(www, exist_ok=True)
@@ -269,7 +285,11 @@ def nginx(tmp, body, workers):
         f.write(body)
     for p in (tmp, www, os.path.join(www, "pose.json")):
         os.chmod(p, 0o755)  # nginx's workers may run as nobody
-    conf = os.path.join(tmp, f"nginx-{workers}.conf")
+    conf = os.path.join(tmp, f"nginx-{workers}{'-tls' if tls else ''}.conf")
+    # TLS as toolposed does it: 1.2 and 1.3, Mozilla's intermediate ciphers, a session cache.
+    ssl_conf = f"""ssl_certificate {tls[0]}; ssl_certificate_key {tls[1]};
+    ssl_protocols TLSv1.2 TLSv1.3; ssl_session_cache shared:bench:1m; ssl_session_tickets on;
+    ssl_ciphers ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:ECDHE-ECDSA-AES256-GCM-SHA384:ECDHE-RSA-AES256-GCM-SHA384:ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305:DHE-RSA-AES128-GCM-SHA256:DHE-RSA-AES256-GCM-SHA384:DHE-RSA-CHACHA20-POLY1305;""" if tls else ""
     with open(conf, "w") as f:
         f.write(f"""worker_processes {workers};
 pid {tmp}/nginx-{workers}.pid;
@@ -280,15 +300,17 @@ http {{
   client_body_temp_path {tmp}/body; proxy_temp_path {tmp}/proxy; fastcgi_temp_path {tmp}/fcgi;
   uwsgi_temp_path {tmp}/uwsgi; scgi_temp_path {tmp}/scgi;
   server {{
-    listen 127.0.0.1:{port};
+    listen 127.0.0.1:{port}{' ssl' if tls else ''};
+    {ssl_conf}
     root {www};
     location / {{ default_type application/json; }}
   }}
 }}
 """)
     binary = shutil.which("nginx") or "/usr/sbin/nginx"  # /usr/sbin is not on every user's PATH
-    d = Daemon([binary, "-p", tmp, "-c", conf, "-g", "daemon off;"], f"http://127.0.0.1:{port}/pose.json")
-    return d, f"http://127.0.0.1:{port}/pose.json"
+    url = f"{'https' if tls else 'http'}://127.0.0.1:{port}/pose.json"
+    d = Daemon([binary, "-p", tmp, "-c", conf, "-g", "daemon off;"], url)
+    return d, url
 
 
 def wrk(url, runs):
@@ -395,6 +417,30 @@ def http_and_latency(t, build, runs, recording, latency_seconds):
         best = max(ng1, nga)
         t.target("http_vs_nginx", "HTTP: toolposed / best nginx req/s >= 0.5", tp_rps / best, tp_rps / best >= 0.5)
         t.ratios["http_vs_nginx_1worker"] = tp_rps / ng1
+
+        # 3b. HTTPS: the same bytes over TLS with the same certificate, nginx with one worker.
+        log("https: wrk on toolposed --tls-cert GET /api/v1/pose and on nginx ssl, one worker")
+        tls = certificate(tmp)
+        port = free_port()
+        d = toolposed(build, recording, port, loop=True, tls=tls)
+        try:
+            time.sleep(1)
+            tps = wrk(f"https://127.0.0.1:{port}/api/v1/pose", http_runs)
+        finally:
+            d.stop()
+        ng, url = nginx(tmp, body, "1", tls=tls)
+        try:
+            ngs = wrk(url, http_runs)
+        finally:
+            ng.stop()
+        sec = f"HTTPS (TLS 1.3, same P-256 certificate), wrk -t2 -c64 -d10s, {len(body)}-byte body"
+        tps_rps = t.add(sec, "toolposed --tls-cert GET /api/v1/pose: req/s", "req/s", [r[0] for r in tps])
+        t.add(sec, "toolposed: p99 latency", "ms", [r[2] for r in tps])
+        ngs_rps = t.add(sec, "nginx ssl static file, worker_processes 1: req/s", "req/s", [r[0] for r in ngs])
+        t.add(sec, "nginx ssl: p99 latency", "ms", [r[2] for r in ngs])
+        t.target("https_vs_nginx_1worker", "HTTPS: toolposed / nginx (1 worker) req/s >= 1.0", tps_rps / ngs_rps,
+                 tps_rps / ngs_rps >= 1.0)
+        t.ratios["https_over_http"] = tps_rps / tp_rps
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
