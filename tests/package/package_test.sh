@@ -33,9 +33,12 @@ grep -q '\\-\\-format' "$work/prefix/share/man/man1/toolpose-replay.1" || fail "
 grep -q '\\-\\-fault' "$work/prefix/share/man/man1/toolpose-sim.1" || fail "toolpose-sim(1) lacks --fault"
 grep -q 'toolpose-replay' "$work/prefix/share/man/man1/toolpose.1" || fail "toolpose(1) does not point to toolpose-replay(1)"
 # The static libraries lose their debug info with --strip, as the programs do (each was up to 96 MB).
+# What stays is code and symbols: the service's Beast server, with its sessions for plain TCP and
+# for TLS, is most of its 16 MB (a section and a long template name per function).
+max_static_lib=$((24 * 1024 * 1024))
 for lib in "$work"/prefix/lib/libtoolpose_*.a; do
   size=$(stat -c %s "$lib")
-  ((size < 16 * 1024 * 1024)) || fail "$(basename "$lib") is $size bytes installed with --strip"
+  ((size < max_static_lib)) || fail "$(basename "$lib") is $size bytes installed with --strip"
   readelf --debug-dump=info "$lib" 2>/dev/null | grep -q DW_TAG_compile_unit && fail "$(basename "$lib") keeps debug info"
 done
 total=$(du -sk "$work/prefix" | cut -f1)
@@ -88,8 +91,8 @@ check_size() {  # FILE STATED_MB
 }
 check_size "$(stat -c %s "$deb")" "$(readme_size 'binaries stripped, about [0-9.]* MB')" "$deb"
 check_size "$(stat -c %s "$dev")" "$(readme_size 'toolpose-dev` ([^)]*about [0-9.]* MB')" "$dev"
-dpkg-deb -c "$dev" | awk '/\.a$/ && $3 > 16 * 1024 * 1024 { print; bad = 1 } END { exit bad }' ||
-  fail "toolpose-dev carries a static library over 16 MB"
+dpkg-deb -c "$dev" | awk -v max="$max_static_lib" '/\.a$/ && $3 > max { print; bad = 1 } END { exit bad }' ||
+  fail "toolpose-dev carries a static library over $((max_static_lib / 1024 / 1024)) MB"
 size=$(stat -c %s "$work/deb/usr/bin/toolposed")
 echo "package $(basename "$deb"): $(stat -c %s "$deb") bytes; toolposed $size bytes; Depends: $depends"
 echo "package $(basename "$dev"): $(stat -c %s "$dev") bytes"
