@@ -10,10 +10,12 @@ toolpose_library(service
   src/app.cpp
   src/cli.cpp
   src/data_path.cpp
+  src/documents.cpp
   src/history.cpp
   src/metrics.cpp
   src/mqtt.cpp
   src/options.cpp
+  src/pose_view.cpp
   src/server.cpp
   src/shdr.cpp
   src/telemetry.cpp

@@ -104,10 +104,11 @@ const char* motion_type(kin::JointType t) {
 
 MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives) {
   MtconnectKeys k;
-  auto add = [&](std::string key, int value, bool drive) {
+  auto add = [&](std::string key, int value, bool drive, bool tool_place = false) {
     k.keys.push_back(std::move(key));
     k.value_of_key.push_back(value);
     k.drive_key.push_back(drive);
+    k.tool_place_key.push_back(tool_place);
   };
   add("avail", -1, false);
   const std::vector<std::string> ids = value_ids(m);
@@ -115,9 +116,9 @@ MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives) {
     if (m.values[i].unit.empty()) continue;  // quaternion components: no MTConnect axis
     add(ids[i] + "_act", static_cast<int>(i), false);
   }
-  add("tool_pos", -1, false);
-  add("tool_orient", -1, false);
-  add("feed", -1, false);
+  add("tool_pos", -1, false, true);
+  add("tool_orient", -1, false, true);
+  add("feed", -1, false, true);
   if (m.tools) add("tool_number", -1, false);  // docs/interface.md, "Tools"
   if (drives) {
     for (std::size_t i = 0; i < m.values.size(); ++i) {

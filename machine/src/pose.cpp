@@ -136,12 +136,17 @@ kinematics::Transform PoseSolver::jacobian(std::span<const double> values,
   return T;
 }
 
-PoseVelocity pose_velocity(const kinematics::Twist& twist) {
+PoseVelocity make_velocity(const Eigen::Vector3d& linear_mm_s,
+                           const Eigen::Vector3d& angular_deg_s) {
   PoseVelocity v;
-  v.linear_mm_s = twist.linear;
-  v.angular_deg_s = twist.angular * kinematics::rad_to_deg(1.0);
-  v.feed_mm_min = twist.linear.norm() * 60;
+  v.linear_mm_s = linear_mm_s;
+  v.angular_deg_s = angular_deg_s;
+  v.feed_mm_min = linear_mm_s.norm() * 60;  // mm/s to mm/min
   return v;
+}
+
+PoseVelocity pose_velocity(const kinematics::Twist& twist) {
+  return make_velocity(twist.linear, twist.angular * kinematics::rad_to_deg(1.0));
 }
 
 void complete_pose(const Machine& machine, FramePair frames, std::span<const double> values,

@@ -144,7 +144,7 @@ ApiResponse Api::put_tool(const Routed&, std::string_view body, const std::strin
   setup_.tools->request_tool(*n);
   spdlog::info("tools: {} set the active tool to {}", who, *n);
   std::string tool;
-  machine::append_tool_json(tool, *setup_.machine, *n, current_tools());
+  machine::append_tool_json(tool, *setup_.machine, *n, view_.current_tools());
   ApiResponse r;
   r.body = tool.substr(std::string_view(",\"tool\":").size());
   return r;
@@ -202,7 +202,7 @@ ApiResponse Api::put_tool_entry(const Routed& routed, std::string_view body,
                           "rpy: the table is a LinuxCNC file, which has no orientation");
   }
   machine::update_transform(t);
-  machine::ToolTable next = *current_tools();
+  machine::ToolTable next = *view_.current_tools();
   const machine::Tool* before = next.find(t.number);
   const bool existed = before != nullptr;
   if (before) t.other_words = before->other_words;  // LinuxCNC's I, J, Q... stay as they were
@@ -224,7 +224,7 @@ ApiResponse Api::put_tool_entry(const Routed& routed, std::string_view body,
 
 ApiResponse Api::delete_tool_entry(const Routed& routed, const std::string& who) {
   const auto number = routed.integer("number");
-  machine::ToolTable next = *current_tools();
+  machine::ToolTable next = *view_.current_tools();
   const machine::Tool* t =
       number && *number <= 2147483647 ? next.find(static_cast<std::int32_t>(*number)) : nullptr;
   if (!t) {

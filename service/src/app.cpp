@@ -16,6 +16,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 
+#include "resolve.hpp"
 #include "toolpose/can/candump.hpp"
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
@@ -78,6 +79,42 @@ std::string demo_mismatch(const machine::MachineSetup& setup,
          "): give --replay FILE with a recording of this machine (toolpose sim makes one)";
 }
 
+// The HTTP server's options: limits, CORS, tokens, TLS (docs/interface.md, "HTTPS", "Tokens").
+// An exit code when a file does not load (said on stderr), nothing when all is well.
+std::optional<int> server_options_of(const ServiceOptions& o, ServerOptions& out) {
+  out.max_connections = o.max_connections;
+  out.cors_origins = o.cors_origins;
+  if (!o.api_tokens.empty()) {
+    try {
+      std::vector<ApiToken> tokens = load_token_file(o.api_tokens);
+      std::string names;
+      for (const ApiToken& t : tokens) {
+        names +=
+            (names.empty() ? "" : ", ") + t.name + (t.role == Role::write ? " (write)" : " (read)");
+      }
+      spdlog::info("tokens: {} from {}{}", names, o.api_tokens,
+                   o.read_needs_token ? "; reads need a token" : "");
+      out.auth = Authorizer(std::move(tokens), o.read_needs_token);
+    } catch (const TokenFileError& e) {
+      std::cerr << "toolposed: --api-tokens: " << e.what() << '\n';
+      return 1;
+    }
+  }
+  if (!o.tls_cert.empty()) {
+    try {
+      out.tls = std::make_shared<TlsContexts>(TlsFiles{o.tls_cert, o.tls_key, o.tls_client_ca});
+    } catch (const TlsError& e) {
+      std::cerr << "toolposed: " << e.what() << '\n';
+      return 1;
+    }
+    spdlog::info(
+        "TLS: {}{}", describe_certificate(*out.tls->current()),
+        o.tls_client_ca.empty() ? "" : "; clients need a certificate from " + o.tls_client_ca);
+    warn_if_others_can_read(o.tls_key);
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 int run_service(const ServiceOptions& o) {
@@ -113,35 +150,6 @@ int run_service(const ServiceOptions& o) {
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;
-  }
-
-  std::optional<MqttConfig> mqtt;
-  if (!o.mqtt_url.empty()) {
-    mqtt.emplace();
-    try {
-      mqtt->url = o.mqtt_url;
-      mqtt->broker = parse_mqtt_url(o.mqtt_url);
-    } catch (const std::invalid_argument& e) {
-      std::cerr << "toolposed: " << e.what() << '\n';
-      return 2;
-    }
-    const std::string name = topic_level(setup.machine->name);
-    mqtt->topic_prefix = o.mqtt_topic.empty() ? "toolpose/" + name : o.mqtt_topic;
-    char host_name[256] = {};
-    gethostname(host_name, sizeof host_name - 1);
-    mqtt->client_id =
-        o.mqtt_client_id.empty() ? "toolpose-" + name + "-" + host_name : o.mqtt_client_id;
-    mqtt->rate_hz = o.mqtt_rate_hz;
-    mqtt->qos = o.mqtt_qos;
-    mqtt->username = o.mqtt_username;
-    mqtt->ca_file = o.mqtt_ca;
-    mqtt->version = o.version;
-    try {
-      if (!o.mqtt_password_file.empty()) mqtt->password = read_password_file(o.mqtt_password_file);
-    } catch (const std::exception& e) {
-      std::cerr << "toolposed: " << e.what() << '\n';
-      return 1;
-    }
   }
 
   // A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now,
@@ -191,46 +199,16 @@ int run_service(const ServiceOptions& o) {
     api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
     api_config.source_name = source.name;
     api_config.mtconnect_uuid = o.mtconnect_uuid;
-    Api api(setup, telemetry, api_config, embedded::dashboard_html);
-    std::optional<MqttPublisher> publisher;
-    if (mqtt) publisher.emplace(std::move(*mqtt), setup, telemetry, api_config);
-
-    net::io_context io(1);
+    // The readers of poses (docs/architecture.md, "Sinks"): the HTTP server first, then each
+    // sink its options ask for. /healthz and /metrics show every one of them.
+    net::io_context io(1);  // first: the sinks' sockets and timers are on it
     // Installed before anything is announced: a signal that comes right after the "listening"
     // line must still shut down cleanly.
     net::signal_set signals(io, SIGINT, SIGTERM);
+    Sinks sinks;
+    Api api(setup, telemetry, api_config, embedded::dashboard_html, &sinks);
     ServerOptions server_options;
-    server_options.max_connections = o.max_connections;
-    server_options.cors_origins = o.cors_origins;
-    if (!o.api_tokens.empty()) {
-      try {
-        std::vector<ApiToken> tokens = load_token_file(o.api_tokens);
-        std::string names;
-        for (const ApiToken& t : tokens) {
-          names += (names.empty() ? "" : ", ") + t.name +
-                   (t.role == Role::write ? " (write)" : " (read)");
-        }
-        spdlog::info("tokens: {} from {}{}", names, o.api_tokens,
-                     o.read_needs_token ? "; reads need a token" : "");
-        server_options.auth = Authorizer(std::move(tokens), o.read_needs_token);
-      } catch (const TokenFileError& e) {
-        std::cerr << "toolposed: --api-tokens: " << e.what() << '\n';
-        return 1;
-      }
-    }
-    if (!o.tls_cert.empty()) {
-      try {
-        server_options.tls =
-            std::make_shared<TlsContexts>(TlsFiles{o.tls_cert, o.tls_key, o.tls_client_ca});
-      } catch (const TlsError& e) {
-        std::cerr << "toolposed: " << e.what() << '\n';
-        return 1;
-      }
-      spdlog::info(
-          "TLS: {}{}", describe_certificate(*server_options.tls->current()),
-          o.tls_client_ca.empty() ? "" : "; clients need a certificate from " + o.tls_client_ca);
-      warn_if_others_can_read(o.tls_key);
-    }
+    if (const auto code = server_options_of(o, server_options)) return *code;
     // SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS").
     // Handled without TLS too, so that a stray HUP does not end the service.
     net::signal_set hangup(io, SIGHUP);
@@ -252,66 +230,29 @@ int run_service(const ServiceOptions& o) {
     };
     on_hangup();
     HttpServer server(io, api, telemetry, server_options);
-    std::optional<ShdrServer> shdr;
-    if (!o.shdr.empty()) {
-      ShdrOptions shdr_options;
-      shdr_options.rate_hz = o.shdr_rate_hz;
-      shdr.emplace(io, setup, telemetry, api_config, shdr_options);
-    }
+    sinks.add(server);
     std::string host;
     unsigned short port = 0;
     split_host_port(o.listen, host, port);
-    // An address (127.0.0.1, ::1 in brackets) or a host name, resolved (localhost).
-    boost::system::error_code ec;
-    auto address = net::ip::make_address(host, ec);
-    if (ec) {
-      net::ip::tcp::resolver resolver(io);
-      const auto found = resolver.resolve(host, std::to_string(port), ec);
-      if (ec || found.empty()) {
-        std::cerr << "toolposed: --listen: cannot resolve '" << host << "': " << ec.message()
-                  << '\n';
-        return 2;
-      }
-      address = found.begin()->endpoint().address();
+    const auto endpoint = resolve(io, host, port);
+    if (!endpoint) {
+      std::cerr << "toolposed: --listen: cannot resolve '" << host << "'\n";
+      return 2;
     }
     try {
-      server.listen({address, port});
+      server.listen(*endpoint);
     } catch (const boost::system::system_error& e) {
       std::cerr << "toolposed: cannot listen on " << o.listen << ": " << e.code().message() << '\n';
       return 1;
     }
-    if (shdr) {
-      // [HOST:]PORT: an address or a host name, 127.0.0.1 when only the port is given.
-      std::string shdr_host = "127.0.0.1";
-      unsigned short shdr_port = 0;
-      const bool port_only = o.shdr.find(':') == std::string::npos;
-      if (!(port_only ? split_host_port("127.0.0.1:" + o.shdr, shdr_host, shdr_port)
-                      : split_host_port(o.shdr, shdr_host, shdr_port))) {
-        std::cerr << "toolposed: --shdr: expected [HOST:]PORT, got '" << o.shdr << "'\n";
-        return 2;
-      }
-      auto shdr_address = net::ip::make_address(shdr_host, ec);
-      if (ec) {
-        net::ip::tcp::resolver resolver(io);
-        const auto found = resolver.resolve(shdr_host, std::to_string(shdr_port), ec);
-        if (ec || found.empty()) {
-          std::cerr << "toolposed: --shdr: cannot resolve '" << shdr_host << "'\n";
-          return 2;
-        }
-        shdr_address = found.begin()->endpoint().address();
-      }
-      try {
-        shdr->listen({shdr_address, shdr_port});
-      } catch (const boost::system::system_error& e) {
-        std::cerr << "toolposed: cannot listen for SHDR on " << o.shdr << ": " << e.code().message()
-                  << '\n';
-        return 1;
-      }
-      const auto at = shdr->local_endpoint();
-      telemetry.shdr_listen =
-          (at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string()) +
-          ":" + std::to_string(at.port());
-      spdlog::info("SHDR: MTConnect agents on {}", telemetry.shdr_listen);
+    // The sinks the options ask for (docs/architecture.md, "Sinks"): one line each.
+    SinkContext context{setup, telemetry, api_config, io, sinks, o.version};
+    try {
+      sinks.add(make_mqtt_sink(o.mqtt, context));
+      sinks.add(make_shdr_sink(o.shdr, context));
+    } catch (const SinkError& e) {
+      std::cerr << "toolposed: " << e.what() << '\n';
+      return e.exit_code();
     }
     const auto bound = server.local_endpoint();
     const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
@@ -327,20 +268,19 @@ int run_service(const ServiceOptions& o) {
     std::fflush(stdout);
 
     SourceRunner runner(source, data, setup);
-    if (publisher) publisher->start();
+    sinks.start();
     runner.start();
 
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);
       hangup.cancel();
-      server.shutdown();
-      if (shdr) shdr->shutdown();
+      sinks.stop();
       runner.stop();
     });
     io.run();
     runner.stop();
-    if (publisher) publisher->stop();  // the retained status says offline
+    sinks.join();  // MQTT: the retained status says offline
     spdlog::info("stopped");
     return 0;
   } catch (const std::exception& e) {

@@ -9,15 +9,9 @@
 
 #include "toolpose/can/replay_source.hpp"
 #include "toolpose/can/socketcan_source.hpp"
+#include "toolpose/service/pose_view.hpp"
 
 namespace toolpose::service {
-namespace {
-
-std::int64_t steady_ns() {
-  return can::SteadyClock().now_ns();
-}
-
-}  // namespace
 
 DataPath::DataPath(const machine::MachineSetup& setup, machine::PipelineOptions options,
                    Telemetry& telemetry, double rate)
@@ -27,7 +21,7 @@ void DataPath::on_frames(std::span<const can::CanFrame> frames) {
   // Two clock reads per batch, not per pose: where a system call is dear (a VM, user-mode Linux)
   // they would cost more than the kinematics. Every pose of the batch is charged the latency of
   // the batch's last one, an upper bound.
-  receipt_steady_ns_ = steady_ns();
+  receipt_steady_ns_ = steady_now_ns();
   std::uint64_t formed = 0;
   auto on_pose = [this, &formed](const machine::Pose& pose, const machine::LivePoseInfo& info) {
     telemetry_.publish_pose(pose, info);
@@ -39,7 +33,7 @@ void DataPath::on_frames(std::span<const can::CanFrame> frames) {
   }
   publish_counts();
   if (formed > 0) telemetry_.announce_poses();  // wakes the readers: no one polls
-  const std::int64_t published = steady_ns();
+  const std::int64_t published = steady_now_ns();
   for (std::uint64_t i = 0; i < formed; ++i)
     telemetry_.latency.record(published - receipt_steady_ns_);
   if (frames.back().timestamp_ns != can::kNoTimestamp)
@@ -148,7 +142,7 @@ void DataPath::finish() {
 // The steady clock, but a sleep ends early when the runner stops.
 struct StoppableClock : can::Clock {
   explicit StoppableClock(std::atomic<bool>& flag) : stop(flag) {}
-  std::int64_t now_ns() override { return steady_ns(); }
+  std::int64_t now_ns() override { return steady_now_ns(); }
   void sleep_until(std::int64_t t_ns) override {
     std::unique_lock lock(mutex);
     wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t_ns)),
@@ -213,7 +207,7 @@ struct SourceRunner::Impl {
       timer.async_wait([this](const boost::system::error_code& ec) {
         armed = false;
         if (ec) return;
-        data.tick(steady_ns());
+        data.tick(steady_now_ns());
         arm();  // the next open cycle's deadline, if any
       });
     }

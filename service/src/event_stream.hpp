@@ -36,7 +36,7 @@ class StreamSession : public EventStream,
   void hold(SlotPtr slot) { slot_ = std::move(slot); }
 
   void start() {
-    ++server_->telemetry.counters.stream_clients;
+    ++server_->stream_counters.clients;
     counted_ = true;
     auto res = std::make_shared<http::response<http::empty_body>>(http::status::ok, version_);
     res->set(http::field::server, bsv(kServerName));
@@ -112,7 +112,7 @@ class StreamSession : public EventStream,
       if (catching_up_) {
         next_ = b.first_sequence;  // what history still holds
       } else {
-        ++server_->telemetry.counters.stream_clients_dropped;
+        ++server_->stream_counters.dropped;
         return finish("fell behind the history; disconnected");
       }
     }
@@ -120,8 +120,7 @@ class StreamSession : public EventStream,
     const auto now = std::chrono::steady_clock::now();
     if (!catching_up_ && max_rate_hz_ > 0) {
       // Decimated: at most max_rate_hz events per second, always the newest pose.
-      const auto interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-          std::chrono::duration<double>(1.0 / max_rate_hz_));
+      const auto interval = period_of(max_rate_hz_);
       if (sent_any_ && now - last_sent_ < interval) {
         // Too soon: come back when the interval is over, for the newest pose by then.
         if (!deferred_) {
@@ -134,14 +133,14 @@ class StreamSession : public EventStream,
         }
         return;
       }
-      server_->telemetry.counters.stream_events_decimated += b.last_sequence - next_;
+      server_->stream_counters.decimated += b.last_sequence - next_;
       next_ = b.last_sequence;
     }
     std::size_t n = 0;
     while (next_ <= b.last_sequence && n < kBatch) {
       const std::size_t mark = out_.size();
       out_ += "id: " + std::to_string(next_) + "\nevent: pose\ndata: ";
-      if (!server_->api.render_pose(next_, out_, frames_)) {
+      if (!server_->api.view().render(next_, out_, frames_)) {
         out_.resize(mark);
         break;
       }
@@ -164,7 +163,7 @@ class StreamSession : public EventStream,
                      [self = shared_from_this()](beast::error_code ec, std::size_t) {
                        self->done_writing();
                        if (ec == beast::error::timeout) {
-                         ++self->server_->telemetry.counters.stream_clients_dropped;
+                         ++self->server_->stream_counters.dropped;
                          return self->finish("a write took too long; disconnected");
                        }
                        if (ec) return self->finish("");
@@ -181,7 +180,7 @@ class StreamSession : public EventStream,
     beast::error_code ec;
     beast::get_lowest_layer(stream_).socket().shutdown(tcp::socket::shutdown_both, ec);
     beast::get_lowest_layer(stream_).close();
-    if (counted_) --server_->telemetry.counters.stream_clients;
+    if (counted_) --server_->stream_counters.clients;
     counted_ = false;
   }
 

@@ -74,11 +74,8 @@ void PoseHistory::copy(std::uint64_t sequence, Record& out) const {
   if (std::isnan(g[12])) {
     out.velocity.reset();
   } else {
-    machine::PoseVelocity v;
-    v.linear_mm_s = Eigen::Vector3d(g[12], g[13], g[14]);
-    v.angular_deg_s = Eigen::Vector3d(g[15], g[16], g[17]);
-    v.feed_mm_min = v.linear_mm_s.norm() * 60;
-    out.velocity = v;
+    out.velocity = machine::make_velocity(Eigen::Vector3d(g[12], g[13], g[14]),
+                                          Eigen::Vector3d(g[15], g[16], g[17]));
   }
   const auto begin = static_cast<std::ptrdiff_t>(slot * axes_);
   out.values.assign(values_.begin() + begin,

@@ -7,9 +7,8 @@
 #include "toolpose/machine/pose_json.hpp"
 
 namespace toolpose::service {
-namespace {
+namespace prometheus {
 
-// `# HELP` and `# TYPE` lines, then the sample's name.
 void header(std::string& out, const char* name, const char* help, const char* type) {
   out += "# HELP ";
   out += name;
@@ -37,6 +36,14 @@ void gauge(std::string& out, const char* name, const char* help, double value) {
   out.append(buf, static_cast<std::size_t>(n));
   out += '\n';
 }
+
+}  // namespace prometheus
+
+namespace {
+
+using prometheus::counter;
+using prometheus::gauge;
+using prometheus::header;
 
 std::string seconds(double v) {
   char buf[32];
@@ -158,12 +165,6 @@ std::string render_metrics(const Telemetry& t,
           "HTTPS connections whose TLS handshake failed (a protocol version, a client "
           "certificate, plain HTTP on the TLS port).",
           c.tls_handshake_failures.load());
-  gauge(out, "toolpose_stream_clients", "Connected event-stream clients.",
-        static_cast<double>(c.stream_clients.load()));
-  counter(out, "toolpose_stream_clients_dropped_total",
-          "Stream clients disconnected for falling behind.", c.stream_clients_dropped.load());
-  counter(out, "toolpose_stream_events_decimated_total",
-          "Poses not sent to rate-limited stream clients.", c.stream_events_decimated.load());
   gauge(out, "toolpose_history_bytes", "Memory held by the pose history.",
         static_cast<double>(t.history_memory_bytes()));
   header(out, "toolpose_pose_latency_seconds", "Frame receipt to pose published.", "histogram");
@@ -179,45 +180,6 @@ std::string render_metrics(const Telemetry& t,
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
         static_cast<double>(t.latency.max_ns()) / 1e9);
   canopen_metrics(out, t, drive_layout, now_ns);
-  if (!t.shdr_listen.empty()) {
-    gauge(out, "toolpose_shdr_agents", "MTConnect agents connected to the SHDR adapter.",
-          static_cast<double>(c.shdr_agents.load()));
-    counter(out, "toolpose_shdr_agents_dropped_total",
-            "Agents dropped: silent for 20 s, too far behind, or a line over 4096 bytes.",
-            c.shdr_agents_dropped.load());
-    counter(out, "toolpose_shdr_agents_refused_total", "Agents refused: 16 were connected already.",
-            c.shdr_agents_refused.load());
-    counter(out, "toolpose_shdr_accept_errors_total",
-            "Accepts that failed (out of descriptors), retried after a back-off.",
-            c.shdr_accept_errors.load());
-    counter(out, "toolpose_shdr_lines_total", "SHDR lines sent (PONGs included).",
-            c.shdr_lines.load());
-  }
-  if (t.mqtt.enabled) {
-    const MqttTelemetry& m = t.mqtt;
-    gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",
-          m.state.load() == MqttState::connected ? 1 : 0);
-    header(out, "toolpose_mqtt_messages_published_total",
-           "MQTT messages handed to the client, per topic.", "counter");
-    const std::pair<const char*, const std::atomic<std::uint64_t>*> topics[] = {
-        {"status", &m.status_published},
-        {"machine", &m.machine_published},
-        {"pose", &m.pose_published},
-        {"health", &m.health_published}};
-    for (const auto& [topic, n] : topics) {
-      out += "toolpose_mqtt_messages_published_total{topic=\"";
-      out += topic;
-      out += "\"} " + std::to_string(n->load()) + '\n';
-    }
-    counter(out, "toolpose_mqtt_poses_dropped_total",
-            "Poses not published: broker unreachable or slow, or out of the history.",
-            m.poses_dropped.load());
-    counter(out, "toolpose_mqtt_poses_decimated_total",
-            "Poses left out to keep to --mqtt-rate-hz (the newest wins).",
-            m.poses_decimated.load());
-    counter(out, "toolpose_mqtt_reconnects_total", "Connection attempts after the first.",
-            m.reconnects.load());
-  }
   return out;
 }
 

@@ -15,8 +15,12 @@
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/pose_json.hpp"
+#include "toolpose/service/cli.hpp"
+#include "toolpose/service/metrics.hpp"
 
 namespace toolpose::service {
 
@@ -98,6 +102,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+enum class MqttState : int { disconnected, connecting, connected };
+
+// The publisher's connection state and counts (docs/interface.md, "MQTT"), read by /healthz and
+// /metrics on other threads.
+struct MqttCounters {
+  std::atomic<MqttState> state{MqttState::disconnected};
+  std::atomic<std::uint64_t> status_published{0};
+  std::atomic<std::uint64_t> machine_published{0};
+  std::atomic<std::uint64_t> pose_published{0};
+  std::atomic<std::uint64_t> health_published{0};
+  std::atomic<std::uint64_t> poses_dropped{0};    ///< not delivered: disconnected, backlog full
+  std::atomic<std::uint64_t> poses_decimated{0};  ///< left out to keep to --mqtt-rate-hz
+  std::atomic<std::uint64_t> reconnects{0};
+};
+
 // libmosquitto's global state: initialised once for the process, cleaned up at exit.
 void init_mosquitto_library() {
   static const bool initialised = [] {
@@ -121,13 +140,16 @@ constexpr auto kConnectTimeout = std::chrono::seconds(10);
 }  // namespace
 
 struct MqttPublisher::Impl {
-  Impl(MqttConfig c, const machine::MachineSetup& setup, Telemetry& t, ApiConfig api_config)
-      : config(std::move(c)), telemetry(t), api(setup, t, std::move(api_config), "") {
+  Impl(MqttConfig c, const machine::MachineSetup& setup, Telemetry& t, ApiConfig given,
+       const Sinks* sinks_)
+      : config(std::move(c)),
+        telemetry(t),
+        view(setup, t, given.stale_ms, given.euler_order),
+        machine_document(setup),
+        api_config(std::move(given)),
+        sinks(sinks_) {
     wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     if (wake_fd < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
-    MqttTelemetry& m = telemetry.mqtt;
-    m.enabled = true;
-    m.broker = config.url;
     // Called on the data path: a system call only when the publisher waits for a pose (every
     // pose at rate 0; the first one after each due time otherwise), an atomic exchange else.
     listener = telemetry.add_pose_listener([this] {
@@ -145,8 +167,8 @@ struct MqttPublisher::Impl {
     if (wake_fd >= 0) close(wake_fd);
   }
 
-  void set_state(MqttState s) { telemetry.mqtt.state.store(s, std::memory_order_relaxed); }
-  MqttState state() const { return telemetry.mqtt.state.load(std::memory_order_relaxed); }
+  void set_state(MqttState s) { counters.state.store(s, std::memory_order_relaxed); }
+  MqttState state() const { return counters.state.load(std::memory_order_relaxed); }
 
   void create_client() {
     init_mosquitto_library();
@@ -200,8 +222,7 @@ struct MqttPublisher::Impl {
   void announce_connected() {
     just_connected = false;
     publish_status("online");
-    publish(topic_machine, api.handle({"GET", "/api/v1/machine"}).body, 1, true,
-            telemetry.mqtt.machine_published);
+    publish(topic_machine, machine_document.json(view), 1, true, counters.machine_published);
     publish_health(true);
     const auto bounds = telemetry.history_bounds();
     next_sequence = bounds.empty ? 1 : bounds.last_sequence;
@@ -258,7 +279,7 @@ struct MqttPublisher::Impl {
     s += ",\"version\":\"";
     s += config.version;
     s += "\"}";
-    publish(topic_status, s, 1, true, telemetry.mqtt.status_published);
+    publish(topic_status, s, 1, true, counters.status_published);
   }
 
   // /healthz as a retained message, when its status changed or every 10 s.
@@ -269,13 +290,10 @@ struct MqttPublisher::Impl {
       if (now < health_checked + std::chrono::seconds(1)) return;
     }
     health_checked = now;
-    const std::string body = api.handle({"GET", "/healthz"}).body;
-    const auto at = body.find("\"status\":\"");
-    const std::string status =
-        at == std::string::npos ? "" : body.substr(at + 10, body.find('"', at + 10) - at - 10);
-    if (!force && now < health_due && status == last_health_status) return;
-    if (publish(topic_health, body, 1, true, telemetry.mqtt.health_published)) {
-      last_health_status = status;
+    const HealthReport health = health_report(view, telemetry, api_config, sinks);
+    if (!force && now < health_due && health.status == last_health_status) return;
+    if (publish(topic_health, health.body, 1, true, counters.health_published)) {
+      last_health_status = health.status;
       health_due = now + kHealthEvery;
     }
   }
@@ -284,7 +302,7 @@ struct MqttPublisher::Impl {
   void publish_poses() {
     const auto bounds = telemetry.history_bounds();
     if (bounds.empty || bounds.last_sequence < next_sequence) return;
-    MqttTelemetry& m = telemetry.mqtt;
+    MqttCounters& m = counters;
     const auto now = Clock::now();
     auto send = [&](std::uint64_t seq) {
       if (pending >= kMaxPending) {
@@ -292,7 +310,7 @@ struct MqttPublisher::Impl {
         return;
       }
       payload.clear();
-      if (!api.render_pose(seq, payload)) {
+      if (!view.render(seq, payload)) {
         m.poses_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
       }
@@ -314,9 +332,7 @@ struct MqttPublisher::Impl {
     m.poses_decimated.fetch_add(bounds.last_sequence - next_sequence, std::memory_order_relaxed);
     send(bounds.last_sequence);
     next_sequence = bounds.last_sequence + 1;
-    const auto period = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(1.0 / config.rate_hz));
-    pose_due = now + period;  // at most rate_hz a second
+    pose_due = now + period_of(config.rate_hz);  // at most rate_hz a second
   }
 
   // While disconnected, poses are dropped as they come (counted).
@@ -325,8 +341,8 @@ struct MqttPublisher::Impl {
     if (bounds.empty) return;
     if (next_sequence == 0) next_sequence = bounds.last_sequence + 1;
     if (bounds.last_sequence >= next_sequence) {
-      telemetry.mqtt.poses_dropped.fetch_add(bounds.last_sequence - next_sequence + 1,
-                                             std::memory_order_relaxed);
+      counters.poses_dropped.fetch_add(bounds.last_sequence - next_sequence + 1,
+                                       std::memory_order_relaxed);
       next_sequence = bounds.last_sequence + 1;
     }
   }
@@ -342,7 +358,7 @@ struct MqttPublisher::Impl {
   void connect() {
     set_state(MqttState::connecting);
     connect_started = Clock::now();
-    if (attempts++ > 0) telemetry.mqtt.reconnects.fetch_add(1, std::memory_order_relaxed);
+    if (attempts++ > 0) counters.reconnects.fetch_add(1, std::memory_order_relaxed);
     const int rc = attempts == 1 ? mosquitto_connect_async(mosq, config.broker.host.c_str(),
                                                            config.broker.port, 30)
                                  : mosquitto_reconnect_async(mosq);
@@ -425,7 +441,7 @@ struct MqttPublisher::Impl {
     if (state() == MqttState::connected) {
       // A clean stop: the retained status says offline (as the will would), then DISCONNECT.
       const std::string offline = "{\"state\":\"offline\"}";
-      publish(topic_status, offline, 1, true, telemetry.mqtt.status_published);
+      publish(topic_status, offline, 1, true, counters.status_published);
       const auto deadline = Clock::now() + std::chrono::seconds(2);
       while (pending > 0 && Clock::now() < deadline &&
              mosquitto_loop(mosq, 50, 1) == MOSQ_ERR_SUCCESS) {
@@ -438,7 +454,11 @@ struct MqttPublisher::Impl {
 
   MqttConfig config;
   Telemetry& telemetry;
-  Api api;  // this thread's own: renders the payloads
+  PoseView view;  // this thread's own: renders the payloads
+  MachineDocument machine_document;
+  ApiConfig api_config;
+  const Sinks* sinks;  // the service's, for the health topic
+  MqttCounters counters;
   std::string topic_status, topic_machine, topic_pose, topic_health;
   mosquitto* mosq = nullptr;
   int wake_fd = -1;
@@ -463,14 +483,110 @@ struct MqttPublisher::Impl {
   std::string payload;
 };
 
+CLI::Option* add_mqtt_options(CLI::App& app, MqttArgs& args) {
+  auto* mqtt = app.add_option("--mqtt", args.url,
+                              "Publish to this MQTT broker: mqtt://HOST[:1883] or "
+                              "mqtts://HOST[:8883] (TLS)");
+  app.add_option("--mqtt-topic", args.topic, "Topic prefix (default: toolpose/<machine name>)")
+      ->needs(mqtt);
+  app.add_option("--mqtt-rate-hz", args.rate_hz,
+                 "Pose messages per second at most, the newest pose wins (0: every pose)")
+      ->capture_default_str()
+      ->check(cli::rate("every pose"))
+      ->needs(mqtt);
+  app.add_option("--mqtt-qos", args.qos, "QoS of the pose messages")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 1}))
+      ->needs(mqtt);
+  app.add_option("--mqtt-client-id", args.client_id,
+                 "Client id (default: toolpose-<machine name>-<host name>)")
+      ->needs(mqtt);
+  auto* user =
+      app.add_option("--mqtt-username", args.username, "User name at the broker")->needs(mqtt);
+  app.add_option("--mqtt-password-file", args.password_file,
+                 "File whose first line is the password (never given on the command line)")
+      ->needs(user);
+  app.add_option("--mqtt-ca", args.ca,
+                 "CA certificate (PEM) that signed the broker's (mqtts; default: the system's)")
+      ->needs(mqtt);
+  return mqtt;
+}
+
+std::unique_ptr<Sink> make_mqtt_sink(const MqttArgs& args, SinkContext& context) {
+  if (args.url.empty()) return nullptr;
+  MqttConfig mqtt;
+  try {
+    mqtt.url = args.url;
+    mqtt.broker = parse_mqtt_url(args.url);
+  } catch (const std::invalid_argument& e) {
+    throw SinkError(e.what(), 2);
+  }
+  const std::string name = topic_level(context.setup.machine->name);
+  mqtt.topic_prefix = args.topic.empty() ? "toolpose/" + name : args.topic;
+  char host_name[256] = {};
+  gethostname(host_name, sizeof host_name - 1);
+  mqtt.client_id = args.client_id.empty() ? "toolpose-" + name + "-" + host_name : args.client_id;
+  mqtt.rate_hz = args.rate_hz;
+  mqtt.qos = args.qos;
+  mqtt.username = args.username;
+  mqtt.ca_file = args.ca;
+  mqtt.version = context.version;
+  try {
+    if (!args.password_file.empty()) mqtt.password = read_password_file(args.password_file);
+  } catch (const std::exception& e) {
+    throw SinkError(e.what(), 1);
+  }
+  return std::make_unique<MqttPublisher>(std::move(mqtt), context.setup, context.telemetry,
+                                         context.api_config, &context.sinks);
+}
+
 MqttPublisher::MqttPublisher(MqttConfig config, const machine::MachineSetup& setup,
-                             Telemetry& telemetry, ApiConfig api_config)
-    : impl_(std::make_unique<Impl>(std::move(config), setup, telemetry, std::move(api_config))) {
+                             Telemetry& telemetry, ApiConfig api_config, const Sinks* sinks)
+    : impl_(std::make_unique<Impl>(std::move(config), setup, telemetry, std::move(api_config),
+                                   sinks)) {
   impl_->create_client();
 }
 
 MqttPublisher::~MqttPublisher() {
-  stop();
+  join();
+}
+
+bool MqttPublisher::append_health(std::string& out) const {
+  const MqttState ms = impl_->state();
+  out += ",\"mqtt\":{\"state\":\"";
+  out += ms == MqttState::connected    ? "connected"
+         : ms == MqttState::connecting ? "connecting"
+                                       : "disconnected";
+  out += "\",\"broker\":";
+  machine::append_string(out, impl_->config.url);
+  out += '}';
+  return ms == MqttState::connected;  // degraded while not connected
+}
+
+void MqttPublisher::append_metrics(std::string& out) const {
+  const MqttCounters& m = impl_->counters;
+  prometheus::gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",
+                    impl_->state() == MqttState::connected ? 1 : 0);
+  prometheus::header(out, "toolpose_mqtt_messages_published_total",
+                     "MQTT messages handed to the client, per topic.", "counter");
+  const std::pair<const char*, const std::atomic<std::uint64_t>*> topics[] = {
+      {"status", &m.status_published},
+      {"machine", &m.machine_published},
+      {"pose", &m.pose_published},
+      {"health", &m.health_published}};
+  for (const auto& [topic, n] : topics) {
+    out += "toolpose_mqtt_messages_published_total{topic=\"";
+    out += topic;
+    out += "\"} " + std::to_string(n->load()) + '\n';
+  }
+  prometheus::counter(out, "toolpose_mqtt_poses_dropped_total",
+                      "Poses not published: broker unreachable or slow, or out of the history.",
+                      m.poses_dropped.load());
+  prometheus::counter(out, "toolpose_mqtt_poses_decimated_total",
+                      "Poses left out to keep to --mqtt-rate-hz (the newest wins).",
+                      m.poses_decimated.load());
+  prometheus::counter(out, "toolpose_mqtt_reconnects_total", "Connection attempts after the first.",
+                      m.reconnects.load());
 }
 
 void MqttPublisher::start() {
@@ -482,7 +598,11 @@ void MqttPublisher::stop() {
   impl_->stopping = true;
   const std::uint64_t one = 1;
   (void)!write(impl_->wake_fd, &one, sizeof one);
-  impl_->thread.join();
+}
+
+void MqttPublisher::join() {
+  stop();
+  if (impl_->thread.joinable()) impl_->thread.join();
 }
 
 }  // namespace toolpose::service

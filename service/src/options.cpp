@@ -6,6 +6,8 @@
 #include <CLI/CLI.hpp>
 
 #include "toolpose/service/cli.hpp"
+#include "toolpose/service/mqtt.hpp"
+#include "toolpose/service/shdr.hpp"
 
 namespace toolpose::service {
 
@@ -56,41 +58,10 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
       ->needs(can);
   app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")
       ->capture_default_str();
-  auto* mqtt = app.add_option("--mqtt", o.mqtt_url,
-                              "Publish to this MQTT broker: mqtt://HOST[:1883] or "
-                              "mqtts://HOST[:8883] (TLS)");
-  app.add_option("--mqtt-topic", o.mqtt_topic, "Topic prefix (default: toolpose/<machine name>)")
-      ->needs(mqtt);
-  app.add_option("--mqtt-rate-hz", o.mqtt_rate_hz,
-                 "Pose messages per second at most, the newest pose wins (0: every pose)")
-      ->capture_default_str()
-      ->check(cli::rate("every pose"))
-      ->needs(mqtt);
-  app.add_option("--mqtt-qos", o.mqtt_qos, "QoS of the pose messages")
-      ->capture_default_str()
-      ->check(CLI::IsMember({0, 1}))
-      ->needs(mqtt);
-  app.add_option("--mqtt-client-id", o.mqtt_client_id,
-                 "Client id (default: toolpose-<machine name>-<host name>)")
-      ->needs(mqtt);
-  auto* user =
-      app.add_option("--mqtt-username", o.mqtt_username, "User name at the broker")->needs(mqtt);
-  app.add_option("--mqtt-password-file", o.mqtt_password_file,
-                 "File whose first line is the password (never given on the command line)")
-      ->needs(user);
-  auto* shdr = app.add_option("--shdr", o.shdr,
-                              "Serve MTConnect agents SHDR on [HOST:]PORT (HOST 127.0.0.1 unless "
-                              "given; 7878 is the customary port)");
-  app.add_option("--shdr-rate-hz", o.shdr_rate_hz,
-                 "SHDR value updates per second at most, the newest pose wins (0: every pose)")
-      ->capture_default_str()
-      ->check(cli::rate("every pose"))
-      ->needs(shdr);
+  add_mqtt_options(app, o.mqtt);
+  add_shdr_options(app, o.shdr);
   app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
                  "uuid of the MTConnect Device (default: toolpose-<machine name>)");
-  app.add_option("--mqtt-ca", o.mqtt_ca,
-                 "CA certificate (PEM) that signed the broker's (mqtts; default: the system's)")
-      ->needs(mqtt);
   app.add_option("--max-connections", o.max_connections,
                  "HTTP connections at most, event streams included; one more is answered 503 "
                  "busy")

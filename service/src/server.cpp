@@ -8,6 +8,7 @@
 
 #include "http_session.hpp"
 #include "server_impl.hpp"
+#include "toolpose/service/metrics.hpp"
 
 namespace toolpose::service {
 
@@ -139,8 +140,9 @@ HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, Serv
   // streams (no stream, no work).
   std::weak_ptr<Impl> weak = impl_;
   auto id = std::make_shared<std::size_t>(0);  // known once added; added before poses flow
-  *id = telemetry.add_pose_listener([weak, id, &io, &telemetry] {
-    if (telemetry.counters.stream_clients.load(std::memory_order_relaxed) == 0) {
+  auto streams = impl_->stream_counters_ptr;
+  *id = telemetry.add_pose_listener([weak, id, &io, &telemetry, streams] {
+    if (streams->clients.load(std::memory_order_relaxed) == 0) {
       telemetry.poses_taken(*id);
       return;
     }
@@ -152,6 +154,16 @@ HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, Serv
 }
 
 HttpServer::~HttpServer() = default;
+
+void HttpServer::append_metrics(std::string& out) const {
+  const Impl::StreamCounters& c = impl_->stream_counters;
+  prometheus::gauge(out, "toolpose_stream_clients", "Connected event-stream clients.",
+                    static_cast<double>(c.clients.load()));
+  prometheus::counter(out, "toolpose_stream_clients_dropped_total",
+                      "Stream clients disconnected for falling behind.", c.dropped.load());
+  prometheus::counter(out, "toolpose_stream_events_decimated_total",
+                      "Poses not sent to rate-limited stream clients.", c.decimated.load());
+}
 
 void HttpServer::listen(const tcp::endpoint& endpoint) {
   impl_->acceptor.open(endpoint.protocol());

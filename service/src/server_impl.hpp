@@ -3,6 +3,7 @@
 // service/src): the state every connection sees, the stream types (plain TCP or TLS) and the
 // small conversions between Beast and the API.
 
+#include <atomic>
 #include <list>
 #include <memory>
 #include <string>
@@ -71,6 +72,15 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   std::list<std::weak_ptr<Connection>> sessions;
   std::list<std::weak_ptr<EventStream>> streams;
   std::size_t open_connections = 0;  // on the io_context's one thread
+  // The event streams (docs/interface.md, "Event stream"), for /metrics.
+  // Shared with the data path's pose listener, which may outlive the server.
+  struct StreamCounters {
+    std::atomic<std::uint64_t> clients{0};
+    std::atomic<std::uint64_t> dropped{0};    ///< fell behind the history, or a write timed out
+    std::atomic<std::uint64_t> decimated{0};  ///< poses left out by ?max_rate_hz=
+  };
+  std::shared_ptr<StreamCounters> stream_counters_ptr = std::make_shared<StreamCounters>();
+  StreamCounters& stream_counters = *stream_counters_ptr;
 
   // A connection counted while it lives: the session holds it, and hands it to the event stream
   // it becomes.

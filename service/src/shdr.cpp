@@ -1,18 +1,25 @@
 #include "toolpose/service/shdr.hpp"
 
+#include <atomic>
 #include <deque>
 #include <list>
 
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/read_until.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/streambuf.hpp>
 #include <boost/asio/write.hpp>
 
+#include "resolve.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/mtconnect.hpp"
+#include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
+#include "toolpose/service/cli.hpp"
+#include "toolpose/service/metrics.hpp"
+#include "toolpose/service/options.hpp"
 
 namespace toolpose::service {
 
@@ -61,7 +68,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       : io(io_),
         setup(setup_),
         telemetry(t),
-        api(setup_, t, std::move(c), ""),
+        view(setup_, t, c.stale_ms, c.euler_order),
         options(o),
         acceptor(io_),
         accept_retry(io_),
@@ -86,7 +93,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
                 std::chrono::milliseconds(1000),
                 std::max<std::chrono::milliseconds>(std::chrono::milliseconds(10),
                                                     2 * self->accept_backoff));
-            self->telemetry.counters.shdr_accept_errors.fetch_add(1, std::memory_order_relaxed);
+            self->counters.accept_errors.fetch_add(1, std::memory_order_relaxed);
             self->accept_retry.expires_after(self->accept_backoff);
             self->accept_retry.async_wait([self](boost::system::error_code e) {
               if (!e && !self->stopping) self->accept();
@@ -99,10 +106,10 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
           const std::string peer =
               pe ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
           self->count_agents();
-          if (self->telemetry.counters.shdr_agents.load() >= self->options.max_agents) {
+          if (self->counters.agents.load() >= self->options.max_agents) {
             spdlog::warn("SHDR: agent {} refused: {} agents are connected already", peer,
                          self->options.max_agents);
-            self->telemetry.counters.shdr_agents_refused.fetch_add(1, std::memory_order_relaxed);
+            self->counters.refused.fetch_add(1, std::memory_order_relaxed);
             boost::system::error_code ignored;
             socket.close(ignored);
           } else {
@@ -141,8 +148,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
     const auto now = Clock::now();
     if (now >= next_due) {
       update();
-      next_due = now + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(1.0 / options.rate_hz));
+      next_due = now + period_of(options.rate_hz);
     } else if (!rate_armed) {
       rate_armed = true;
       rate_timer.expires_at(next_due);
@@ -155,11 +161,11 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
 
   // The values now; each agent is sent what changed for it.
   void update() {
-    const Freshness fresh = api.freshness();
+    const Freshness fresh = view.freshness();
     const auto bounds = telemetry.history_bounds();
     bool new_pose = false;
     if (!bounds.empty && bounds.last_sequence != loaded_sequence &&
-        api.load_pose(bounds.last_sequence)) {
+        view.load(bounds.last_sequence)) {
       loaded_sequence = bounds.last_sequence;
       new_pose = true;
     }
@@ -173,21 +179,18 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
     if (loaded_sequence == 0) {
       values.assign(keys.keys.size(), kUnavailable);
     } else {
-      const machine::LivePoseInfo& info = api.loaded_info();
-      machine::mtconnect_values(keys, api.loaded_pose(), stale, layout.get(), info.drives, values,
+      const machine::LivePoseInfo& info = view.info();
+      machine::mtconnect_values(keys, view.pose(), stale, layout.get(), info.drives, values,
                                 info.tool_number);
       if (!all_fresh) {  // the tool's place is only known while every axis is
         for (std::size_t k = 0; k < keys.keys.size(); ++k) {
-          if (keys.keys[k] == "tool_pos" || keys.keys[k] == "tool_orient" ||
-              keys.keys[k] == "feed") {
-            values[k] = kUnavailable;
-          }
+          if (keys.tool_place_key[k]) values[k] = kUnavailable;
         }
       }
     }
     values[0] = all_fresh ? "AVAILABLE" : kUnavailable;  // avail is the first key
-    time = can::iso_time(new_pose ? api.loaded_info().time_ns : fresh.now_ns);
-    if (new_pose && api.loaded_info().time_ns == can::kNoTimestamp) {
+    time = can::iso_time(new_pose ? view.info().time_ns : fresh.now_ns);
+    if (new_pose && view.info().time_ns == can::kNoTimestamp) {
       time = can::iso_time(fresh.now_ns);  // a capture without times: the source's clock
     }
     for (auto& a : agents) send_changes(*a);
@@ -223,13 +226,13 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
       }
     }
     agents.remove_if([](const auto& a) { return a->closed; });
-    telemetry.counters.shdr_agents.store(agents.size());
+    counters.agents.store(agents.size());
   }
 
   void drop(Agent& a, const std::string& why) {
     if (a.closed) return;
     spdlog::warn("SHDR: agent {} dropped: {}", a.peer, why);
-    telemetry.counters.shdr_agents_dropped.fetch_add(1, std::memory_order_relaxed);
+    counters.dropped.fetch_add(1, std::memory_order_relaxed);
     a.close();
     count_agents();
   }
@@ -237,13 +240,22 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
   void count_agents() {
     std::size_t open = 0;
     for (const auto& x : agents) open += x->closed ? 0 : 1;
-    telemetry.counters.shdr_agents.store(open);
+    counters.agents.store(open);
   }
 
   net::io_context& io;
   machine::MachineSetup setup;
   Telemetry& telemetry;
-  Api api;  // renders and judges for this adapter, on the io_context's thread
+  PoseView view;  // renders and judges for this adapter, on the io_context's thread
+  // docs/interface.md, "MTConnect" and "Limits"; shared with the pose listener.
+  struct Counters {
+    std::atomic<std::uint64_t> agents{0};
+    std::atomic<std::uint64_t> dropped{0};
+    std::atomic<std::uint64_t> refused{0};        ///< beyond the 16 agents served
+    std::atomic<std::uint64_t> accept_errors{0};  ///< failed accepts (retried after a back-off)
+    std::atomic<std::uint64_t> lines{0};
+  } counters;
+  std::string listen_address;  // HOST:PORT once listening
   ShdrOptions options;
   tcp::acceptor acceptor;
   net::steady_timer accept_retry;
@@ -300,7 +312,7 @@ void Agent::send(std::string line) {
                 "more than " + std::to_string(server.options.max_pending_bytes) + " bytes unread");
     return;
   }
-  server.telemetry.counters.shdr_lines.fetch_add(1, std::memory_order_relaxed);
+  server.counters.lines.fetch_add(1, std::memory_order_relaxed);
   out.push_back(std::move(line));
   if (!writing) write();
 }
@@ -322,6 +334,41 @@ void Agent::write() {
                    });
 }
 
+void add_shdr_options(CLI::App& app, ShdrArgs& args) {
+  auto* shdr = app.add_option("--shdr", args.address,
+                              "Serve MTConnect agents SHDR on [HOST:]PORT (HOST 127.0.0.1 unless "
+                              "given; 7878 is the customary port)");
+  app.add_option("--shdr-rate-hz", args.rate_hz,
+                 "SHDR value updates per second at most, the newest pose wins (0: every pose)")
+      ->capture_default_str()
+      ->check(cli::rate("every pose"))
+      ->needs(shdr);
+}
+
+std::unique_ptr<Sink> make_shdr_sink(const ShdrArgs& args, SinkContext& context) {
+  if (args.address.empty()) return nullptr;
+  // [HOST:]PORT: an address or a host name, 127.0.0.1 when only the port is given.
+  std::string host = "127.0.0.1";
+  unsigned short port = 0;
+  const bool port_only = args.address.find(':') == std::string::npos;
+  if (!(port_only ? split_host_port("127.0.0.1:" + args.address, host, port)
+                  : split_host_port(args.address, host, port))) {
+    throw SinkError("--shdr: expected [HOST:]PORT, got '" + args.address + "'", 2);
+  }
+  const auto endpoint = resolve(context.io, host, port);
+  if (!endpoint) throw SinkError("--shdr: cannot resolve '" + host + "'", 2);
+  ShdrOptions options;
+  options.rate_hz = args.rate_hz;
+  auto shdr = std::make_unique<ShdrServer>(context.io, context.setup, context.telemetry,
+                                           context.api_config, options);
+  try {
+    shdr->listen(*endpoint);
+  } catch (const boost::system::system_error& e) {
+    throw SinkError("cannot listen for SHDR on " + args.address + ": " + e.code().message(), 1);
+  }
+  return shdr;
+}
+
 ShdrServer::ShdrServer(net::io_context& io, const machine::MachineSetup& setup,
                        Telemetry& telemetry, ApiConfig api_config, ShdrOptions options)
     : impl_(std::make_shared<Impl>(io, setup, telemetry, std::move(api_config), options)) {
@@ -341,6 +388,11 @@ void ShdrServer::listen(const tcp::endpoint& endpoint) {
   s.acceptor.set_option(net::socket_base::reuse_address(true));
   s.acceptor.bind(endpoint);
   s.acceptor.listen();
+  const tcp::endpoint at = s.acceptor.local_endpoint();
+  s.listen_address =
+      (at.address().is_v6() ? "[" + at.address().to_string() + "]" : at.address().to_string()) +
+      ":" + std::to_string(at.port());
+  spdlog::info("SHDR: MTConnect agents on {}", s.listen_address);
   s.update();
   s.accept();
   s.arm_tick();
@@ -348,6 +400,29 @@ void ShdrServer::listen(const tcp::endpoint& endpoint) {
 
 tcp::endpoint ShdrServer::local_endpoint() const {
   return impl_->acceptor.local_endpoint();
+}
+
+bool ShdrServer::append_health(std::string& out) const {
+  out += ",\"shdr\":{\"listen\":";
+  machine::append_string(out, impl_->listen_address);
+  out += ",\"agents\":" + std::to_string(impl_->counters.agents.load()) + "}";
+  return true;
+}
+
+void ShdrServer::append_metrics(std::string& out) const {
+  const Impl::Counters& c = impl_->counters;
+  prometheus::gauge(out, "toolpose_shdr_agents", "MTConnect agents connected to the SHDR adapter.",
+                    static_cast<double>(c.agents.load()));
+  prometheus::counter(out, "toolpose_shdr_agents_dropped_total",
+                      "Agents dropped: silent for 20 s, too far behind, or a line over 4096 bytes.",
+                      c.dropped.load());
+  prometheus::counter(out, "toolpose_shdr_agents_refused_total",
+                      "Agents refused: 16 were connected already.", c.refused.load());
+  prometheus::counter(out, "toolpose_shdr_accept_errors_total",
+                      "Accepts that failed (out of descriptors), retried after a back-off.",
+                      c.accept_errors.load());
+  prometheus::counter(out, "toolpose_shdr_lines_total", "SHDR lines sent (PONGs included).",
+                      c.lines.load());
 }
 
 void ShdrServer::shutdown() {

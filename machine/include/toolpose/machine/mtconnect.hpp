@@ -26,6 +26,9 @@ struct MtconnectKeys {
   std::vector<std::string> keys;
   std::vector<int> value_of_key;  ///< per key: the Machine::values index, −1 for the others
   std::vector<bool> drive_key;    ///< per key: a `<value>_drive` key
+  /// per key: the tool's place (position, orientation, feed), known only while every axis is
+  /// fresh
+  std::vector<bool> tool_place_key;
 };
 MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives);
 

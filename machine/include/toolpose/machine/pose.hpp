@@ -31,6 +31,9 @@ struct PoseVelocity {
   Eigen::Vector3d angular_deg_s = Eigen::Vector3d::Zero();
   double feed_mm_min = 0;  ///< |linear| · 60
 };
+/// The velocity with its feed, the one place that derives it.
+PoseVelocity make_velocity(const Eigen::Vector3d& linear_mm_s,
+                           const Eigen::Vector3d& angular_deg_s);
 
 struct Pose {
   FramePair frames;  ///< the pair this pose is of

@@ -14,6 +14,9 @@
 
 #include "toolpose/machine/axis_decoder.hpp"
 #include "toolpose/machine/pose.hpp"
+#include "toolpose/service/documents.hpp"
+#include "toolpose/service/pose_view.hpp"
+#include "toolpose/service/sink.hpp"
 #include "toolpose/service/telemetry.hpp"
 
 namespace toolpose::service {
@@ -100,28 +103,12 @@ ApiResponse error_response(int status, std::string_view code, std::string_view m
 /// Parses a non-negative decimal integer (no sign, no spaces); nullopt otherwise.
 std::optional<std::uint64_t> parse_count(std::string_view s);
 
-struct ApiConfig {
-  double stale_ms = 500;
-  std::string source_kind;  ///< "socketcan" or "replay"
-  std::string source_name;
-  std::string mtconnect_uuid;  ///< the Device's uuid; empty: toolpose-<machine name>
-  kinematics::EulerOrder euler_order = kinematics::EulerOrder::ZYX;
-};
-
-enum class AxisFreshness { fresh, stale, missing };
-
-/// Each axis as /healthz judges it now (on the source's clock): never seen, older than the stale
-/// time or its drive's heartbeat lost, or fresh.
-struct Freshness {
-  can::SourceState source = can::SourceState::missing;
-  std::int64_t now_ns = 0;
-  std::vector<AxisFreshness> axes;
-};
-
 class Api {
  public:
+  /// `sinks`: the service's, whose status /healthz and /metrics show (filled after this is
+  /// made; null: none).
   Api(const machine::MachineSetup& setup, Telemetry& telemetry, ApiConfig config,
-      std::string_view dashboard_html);
+      std::string_view dashboard_html, const Sinks* sinks = nullptr);
 
   /// Everything but the stream. Unknown paths 404, other methods 405 (with Allow), bad queries
   /// 400 (route_request).
@@ -139,19 +126,9 @@ class Api {
   /// docs/interface.md, "Any frame pair"), or the bad_request that lists the frames.
   std::optional<ApiResponse> frame_pair(const Routed& routed, machine::FramePair& out) const;
 
-  /// The pose object of history entry `sequence`, from the transform and values the data path
-  /// stored (no kinematics here for the machine's frame pair; another pair is evaluated from the
-  /// stored values and rates); false when the history no longer holds it.
-  bool render_pose(std::uint64_t sequence, std::string& out);
-  bool render_pose(std::uint64_t sequence, std::string& out, machine::FramePair frames);
-  /// The axes' freshness now, as /healthz reports it.
-  Freshness freshness() const;
-  /// The pose of history entry `sequence` with its transform's representations and per-value
-  /// sample info (drives included); false when the history no longer holds it.
-  bool load_pose(std::uint64_t sequence);
-  bool load_pose(std::uint64_t sequence, machine::FramePair frames);
-  const machine::Pose& loaded_pose() const { return pose_; }
-  const machine::LivePoseInfo& loaded_info() const { return info_; }
+  /// The API's own view of the history (its thread's): poses as the endpoints and the event
+  /// streams print them.
+  PoseView& view() { return view_; }
 
   static constexpr std::uint64_t kDefaultCount = 100;
   static constexpr std::uint64_t kMaxCount = 10000;
@@ -159,38 +136,27 @@ class Api {
  private:
   ApiResponse pose(const Routed& r);
   ApiResponse poses(const Routed& r);
-  /// A solver for a pair other than the machine's: the most recently used kFrameSolvers are kept.
-  machine::PoseSolver& solver_for(machine::FramePair frames);
-  static constexpr std::size_t kFrameSolvers = 8;
   ApiResponse axes();
   ApiResponse machine();
   ApiResponse tools();
   ApiResponse put_tool(const Routed& r, std::string_view body, const std::string& who);
   ApiResponse put_tool_entry(const Routed& r, std::string_view body, const std::string& who);
   ApiResponse delete_tool_entry(const Routed& r, const std::string& who);
-  // The tool table poses and answers use now: the service's (it changes with writes).
-  const machine::ToolTable* current_tools();
-  std::shared_ptr<const machine::ToolTable> tool_table_;
-  std::uint64_t tool_table_version_ = ~std::uint64_t{0};
-  std::uint64_t machine_json_version_ = 0;
   ApiResponse health();
   ApiResponse metrics();
   ApiResponse mtconnect_devices();
 
   void append_drive(std::string& out, std::size_t value, const DriveTelemetry& drives,
                     std::int64_t now_ns) const;
-  bool heartbeat_lost(std::size_t value, const DriveTelemetry& drives, std::int64_t now_ns) const;
   machine::MachineSetup setup_;
   Telemetry& telemetry_;
   ApiConfig config_;
   std::string_view dashboard_;
-  machine::Pose pose_;
-  machine::LivePoseInfo info_;
-  std::shared_ptr<const machine::DriveLayout> drive_layout_;  // CANopen machines
-  PoseHistory::Record record_;
+  PoseView view_;
   machine::FramePair default_frames_;
-  std::vector<std::unique_ptr<machine::PoseSolver>> solvers_;  // most recently used first
-  std::string machine_json_;
+  const machine::DriveLayout* drive_layout_;  // CANopen machines, else null (the view's)
+  MachineDocument machine_document_;
+  const Sinks* sinks_;       // their /healthz members and /metrics families; null: none
   std::string devices_xml_;  // made on the first request
   // The latest pose, rendered once per sequence.
   std::uint64_t cached_sequence_ = 0;

@@ -19,4 +19,14 @@ std::string render_metrics(const Telemetry& t,
                            const machine::DriveLayout* drive_layout = nullptr,
                            std::int64_t now_ns = 0, bool tools = false);
 
+/// The text format's pieces, for the sinks' own families.
+namespace prometheus {
+/// `# HELP` and `# TYPE` lines.
+void header(std::string& out, const char* name, const char* help, const char* type);
+/// A counter with no labels: header and sample.
+void counter(std::string& out, const char* name, const char* help, std::uint64_t value);
+/// A gauge with no labels: header and sample.
+void gauge(std::string& out, const char* name, const char* help, double value);
+}  // namespace prometheus
+
 }  // namespace toolpose::service

@@ -12,10 +12,31 @@
 #include <string>
 #include <string_view>
 
-#include "toolpose/service/api.hpp"
+#include "toolpose/service/documents.hpp"
+#include "toolpose/service/sink.hpp"
 #include "toolpose/service/telemetry.hpp"
 
+namespace CLI {
+class App;
+class Option;
+}  // namespace CLI
+
 namespace toolpose::service {
+
+/// The MQTT options as given (README, "Publishing to MQTT").
+struct MqttArgs {
+  std::string url;  ///< --mqtt; empty: no publisher
+  std::string topic;
+  double rate_hz = 10;
+  int qos = 0;
+  std::string client_id;
+  std::string username;       ///< also the Sparkplug connection's
+  std::string password_file;  ///< also the Sparkplug connection's
+  std::string ca;             ///< also the Sparkplug connection's
+};
+/// Declares --mqtt and its options; returns --mqtt. The credentials and CA apply to any
+/// connection to a broker (`--mqtt` or `--sparkplug`): run_service checks that one is given.
+CLI::Option* add_mqtt_options(CLI::App& app, MqttArgs& args);
 
 /// A broker address: `mqtt://HOST[:PORT]` (1883) or `mqtts://HOST[:PORT]` (8883, TLS). IPv6
 /// literals in brackets (`mqtt://[::1]:1883`).
@@ -49,23 +70,33 @@ std::string read_password_file(const std::string& path);
 /// and NUL become `_`.
 std::string topic_level(std::string_view name);
 
-class MqttPublisher {
+class MqttPublisher : public Sink {
  public:
-  /// `api_config` as the HTTP API's (the payloads are its objects). Registers itself as a pose
-  /// listener of `telemetry`: construct it before the data path starts.
+  /// `api_config` as the HTTP API's (the payloads are its objects); `sinks` the service's (the
+  /// health topic is /healthz). Registers itself as a pose listener of `telemetry`: construct it
+  /// before the data path starts.
   MqttPublisher(MqttConfig config, const machine::MachineSetup& setup, Telemetry& telemetry,
-                ApiConfig api_config);
-  ~MqttPublisher();
+                ApiConfig api_config, const Sinks* sinks = nullptr);
+  ~MqttPublisher() override;
   MqttPublisher(const MqttPublisher&) = delete;
   MqttPublisher& operator=(const MqttPublisher&) = delete;
 
-  void start();
-  /// Publishes `status` offline (retained), disconnects and joins the thread.
-  void stop();
+  std::string_view name() const override { return "mqtt"; }
+  void start() override;
+  /// Tells the thread to publish `status` offline (retained) and disconnect; join() waits for it.
+  void stop() override;
+  void join() override;
+  /// `"mqtt": {"state", "broker"}`; degraded while not connected.
+  bool append_health(std::string& out) const override;
+  void append_metrics(std::string& out) const override;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The publisher the options ask for, null without --mqtt. Throws SinkError: a URL that is not
+/// one (exit 2), a password file that cannot be read (exit 1).
+std::unique_ptr<Sink> make_mqtt_sink(const MqttArgs& args, SinkContext& context);
 
 }  // namespace toolpose::service

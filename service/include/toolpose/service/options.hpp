@@ -6,6 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "toolpose/service/mqtt.hpp"
+#include "toolpose/service/shdr.hpp"
+
 namespace toolpose::service {
 
 struct ServiceOptions {
@@ -33,18 +36,9 @@ struct ServiceOptions {
   std::optional<std::int32_t> tool_number;  ///< --tool-number: the initial active tool
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
-  // MQTT (docs/interface.md, "MQTT"): off unless --mqtt is given.
-  std::string mqtt_url;
-  std::string mqtt_topic;    ///< empty: toolpose/<machine name>
-  double mqtt_rate_hz = 10;  ///< 0: every pose
-  int mqtt_qos = 0;
-  std::string mqtt_client_id;  ///< empty: toolpose-<machine name>-<host name>
-  std::string mqtt_username;
-  std::string mqtt_password_file;
-  std::string mqtt_ca;
-  // MTConnect SHDR adapter (docs/interface.md, "MTConnect"): off unless --shdr is given.
-  std::string shdr;  ///< [HOST:]PORT
-  double shdr_rate_hz = 10;
+  // The sinks' own options, declared beside each (docs/architecture.md, "Sinks").
+  MqttArgs mqtt;  ///< off unless --mqtt is given
+  ShdrArgs shdr;  ///< off unless --shdr is given
   std::string mtconnect_uuid;
 };
 

@@ -15,6 +15,7 @@
 
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/auth.hpp"
+#include "toolpose/service/sink.hpp"
 #include "toolpose/service/tls.hpp"
 
 namespace toolpose::service {
@@ -39,10 +40,11 @@ struct ServerOptions {
   std::shared_ptr<TlsContexts> tls;
 };
 
-class HttpServer {
+/// A sink too: its event streams are readers of poses, and /metrics shows their families.
+class HttpServer : public Sink {
  public:
   HttpServer(boost::asio::io_context& io, Api& api, Telemetry& telemetry, ServerOptions options);
-  ~HttpServer();
+  ~HttpServer() override;
 
   /// Binds and listens; throws boost::system::system_error naming the address.
   void listen(const boost::asio::ip::tcp::endpoint& endpoint);
@@ -50,6 +52,11 @@ class HttpServer {
 
   /// Stops accepting, lets in-flight responses finish and closes streams and idle connections.
   void shutdown();
+
+  std::string_view name() const override { return "http"; }
+  void stop() override { shutdown(); }
+  /// The event streams' families: clients, dropped, decimated.
+  void append_metrics(std::string& out) const override;
 
   struct Impl;
 

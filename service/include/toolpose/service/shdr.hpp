@@ -15,9 +15,21 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 
-#include "toolpose/service/api.hpp"
+#include "toolpose/service/documents.hpp"
+#include "toolpose/service/sink.hpp"
+
+namespace CLI {
+class App;
+}  // namespace CLI
 
 namespace toolpose::service {
+
+/// The SHDR options as given (docs/interface.md, "MTConnect").
+struct ShdrArgs {
+  std::string address;  ///< --shdr [HOST:]PORT; empty: no adapter
+  double rate_hz = 10;
+};
+void add_shdr_options(CLI::App& app, ShdrArgs& args);
 
 struct ShdrOptions {
   double rate_hz = 10;  ///< value updates per second at most (the newest pose wins); 0: every pose
@@ -28,12 +40,12 @@ struct ShdrOptions {
   std::size_t max_input_line = 4096;  ///< an agent that sends a longer line is dropped
 };
 
-class ShdrServer {
+class ShdrServer : public Sink {
  public:
   /// Registers a pose listener with `telemetry`: construct before the data path starts.
   ShdrServer(boost::asio::io_context& io, const machine::MachineSetup& setup, Telemetry& telemetry,
              ApiConfig api_config, ShdrOptions options);
-  ~ShdrServer();
+  ~ShdrServer() override;
 
   /// Binds and listens; throws boost::system::system_error.
   void listen(const boost::asio::ip::tcp::endpoint& endpoint);
@@ -41,10 +53,20 @@ class ShdrServer {
   /// Stops accepting and closes every agent's connection.
   void shutdown();
 
+  std::string_view name() const override { return "shdr"; }
+  void stop() override { shutdown(); }
+  /// `"shdr": {"listen": "HOST:PORT", "agents": N}`.
+  bool append_health(std::string& out) const override;
+  void append_metrics(std::string& out) const override;
+
   struct Impl;
 
  private:
   std::shared_ptr<Impl> impl_;
 };
+
+/// The adapter the options ask for, listening; null without --shdr. Throws SinkError: an
+/// address that is not one (exit 2), a port it cannot listen on (exit 1).
+std::unique_ptr<Sink> make_shdr_sink(const ShdrArgs& args, SinkContext& context);
 
 }  // namespace toolpose::service

@@ -60,14 +60,6 @@ struct Counters {
   std::atomic<std::uint64_t> auth_unknown{0};          ///< a token that is not in the file
   std::atomic<std::uint64_t> auth_read_only_token{0};  ///< a read token on a write
   std::atomic<std::uint64_t> auth_no_tokens{0};        ///< a write without --api-tokens
-  std::atomic<std::uint64_t> stream_clients{0};
-  std::atomic<std::uint64_t> stream_clients_dropped{0};
-  std::atomic<std::uint64_t> stream_events_decimated{0};
-  std::atomic<std::uint64_t> shdr_agents{0};
-  std::atomic<std::uint64_t> shdr_agents_dropped{0};
-  std::atomic<std::uint64_t> shdr_agents_refused{0};  ///< beyond the 16 agents served
-  std::atomic<std::uint64_t> shdr_accept_errors{0};   ///< failed accepts (retried after a back-off)
-  std::atomic<std::uint64_t> shdr_lines{0};
 };
 
 struct AxisSnapshot {
@@ -81,23 +73,6 @@ struct DriveTelemetry {
   std::vector<machine::DriveSample> nodes;  ///< per node, DriveLayout::node_ids order
   std::vector<std::uint64_t> emcy_counts;   ///< per node
   machine::DriveCounters counters;
-};
-
-enum class MqttState : int { disconnected, connecting, connected };
-
-/// The MQTT publisher's connection and counts (docs/interface.md, "MQTT"); `enabled` and
-/// `broker` are set before the service starts.
-struct MqttTelemetry {
-  bool enabled = false;
-  std::string broker;
-  std::atomic<MqttState> state{MqttState::disconnected};
-  std::atomic<std::uint64_t> status_published{0};
-  std::atomic<std::uint64_t> machine_published{0};
-  std::atomic<std::uint64_t> pose_published{0};
-  std::atomic<std::uint64_t> health_published{0};
-  std::atomic<std::uint64_t> poses_dropped{0};    ///< not delivered: disconnected, backlog full
-  std::atomic<std::uint64_t> poses_decimated{0};  ///< left out to keep to --mqtt-rate-hz
-  std::atomic<std::uint64_t> reconnects{0};
 };
 
 /// SYNC periods (machines with a SYNC COB-ID).
@@ -180,10 +155,6 @@ class Telemetry {
 
   Counters counters;
   LatencyHistogram latency;
-  MqttTelemetry mqtt;
-  /// The SHDR adapter's address (`HOST:PORT`), empty without --shdr; set before requests are
-  /// served.
-  std::string shdr_listen;
 
  private:
   struct Listener {
