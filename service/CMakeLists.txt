@@ -14,6 +14,7 @@ toolpose_library(service
   src/history.cpp
   src/metrics.cpp
   src/mqtt.cpp
+  src/mqtt_client.cpp
   src/options.cpp
   src/pose_view.cpp
   src/server.cpp

@@ -10,13 +10,12 @@
 #include <stdexcept>
 #include <thread>
 
-#include <mosquitto.h>
-#include <poll.h>
-#include <spdlog/spdlog.h>
-#include <sys/eventfd.h>
 #include <unistd.h>
+
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "mqtt_client.hpp"
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/pose_json.hpp"
 #include "toolpose/service/cli.hpp"
@@ -102,40 +101,18 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-enum class MqttState : int { disconnected, connecting, connected };
-
-// The publisher's connection state and counts (docs/interface.md, "MQTT"), read by /healthz and
-// /metrics on other threads.
+// The publisher's counts (docs/interface.md, "MQTT"), read by /metrics on other threads.
 struct MqttCounters {
-  std::atomic<MqttState> state{MqttState::disconnected};
   std::atomic<std::uint64_t> status_published{0};
   std::atomic<std::uint64_t> machine_published{0};
   std::atomic<std::uint64_t> pose_published{0};
   std::atomic<std::uint64_t> health_published{0};
   std::atomic<std::uint64_t> poses_dropped{0};    ///< not delivered: disconnected, backlog full
   std::atomic<std::uint64_t> poses_decimated{0};  ///< left out to keep to --mqtt-rate-hz
-  std::atomic<std::uint64_t> reconnects{0};
 };
 
-// libmosquitto's global state: initialised once for the process, cleaned up at exit.
-void init_mosquitto_library() {
-  static const bool initialised = [] {
-    mosquitto_lib_init();
-    std::atexit([] { mosquitto_lib_cleanup(); });
-    return true;
-  }();
-  (void)initialised;
-}
-
-// The most messages libmosquitto may hold unsent: past it, poses are dropped (counted) rather than
-// queued without bound while the broker or the network is slow.
-constexpr int kMaxPending = 10000;
 constexpr auto kHealthEvery = std::chrono::seconds(10);
-constexpr auto kMinBackoff = std::chrono::milliseconds(500);
-constexpr auto kMaxBackoff = std::chrono::seconds(30);
-// A broker that takes longer to answer the CONNECT (a full listen backlog drops the SYNs, a
-// firewall drops the packets) is given up and tried again after the backoff.
-constexpr auto kConnectTimeout = std::chrono::seconds(10);
+constexpr std::string_view kOffline = "{\"state\":\"offline\"}";
 
 }  // namespace
 
@@ -147,124 +124,46 @@ struct MqttPublisher::Impl {
         view(setup, t, given.stale_ms, given.euler_order),
         machine_document(setup),
         api_config(std::move(given)),
-        sinks(sinks_) {
-    wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (wake_fd < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
-    // Called on the data path: a system call only when the publisher waits for a pose (every
-    // pose at rate 0; the first one after each due time otherwise), an atomic exchange else.
-    listener = telemetry.add_pose_listener([this] {
-      if (!want_wake.exchange(false, std::memory_order_acq_rel)) return;
-      const std::uint64_t one = 1;
-      (void)!write(wake_fd, &one, sizeof one);  // non-blocking; a full counter still wakes
-    });
-    topic_status = config.topic_prefix + "/status";
-    topic_machine = config.topic_prefix + "/machine";
-    topic_pose = config.topic_prefix + "/pose";
-    topic_health = config.topic_prefix + "/health";
-  }
-  ~Impl() {
-    if (mosq) mosquitto_destroy(mosq);
-    if (wake_fd >= 0) close(wake_fd);
+        sinks(sinks_),
+        topic_status(config.topic_prefix + "/status"),
+        topic_machine(config.topic_prefix + "/machine"),
+        topic_pose(config.topic_prefix + "/pose"),
+        topic_health(config.topic_prefix + "/health"),
+        client(endpoint_of(config), t, pacing, hooks()) {
+    pacing.rate_hz = config.rate_hz;
   }
 
-  void set_state(MqttState s) { counters.state.store(s, std::memory_order_relaxed); }
-  MqttState state() const { return counters.state.load(std::memory_order_relaxed); }
-
-  void create_client() {
-    init_mosquitto_library();
-    mosq = mosquitto_new(config.client_id.c_str(), true, this);
-    if (!mosq) throw std::runtime_error("mosquitto_new failed");
-    mosquitto_int_option(mosq, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
-    const std::string offline = "{\"state\":\"offline\"}";
-    mosquitto_will_set(mosq, topic_status.c_str(), static_cast<int>(offline.size()), offline.data(),
-                       1, true);
-    if (!config.username.empty()) {
-      mosquitto_username_pw_set(mosq, config.username.c_str(),
-                                config.password.empty() ? nullptr : config.password.c_str());
-    }
-    if (config.broker.tls) {
-      const int rc =
-          config.ca_file.empty()
-              ? mosquitto_int_option(mosq, MOSQ_OPT_TLS_USE_OS_CERTS, 1)
-              : mosquitto_tls_set(mosq, config.ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
-      if (rc != MOSQ_ERR_SUCCESS) {
-        throw std::invalid_argument("--mqtt-ca: " + config.ca_file + ": " + mosquitto_strerror(rc));
-      }
-      mosquitto_tls_opts_set(mosq, 1 /* SSL_VERIFY_PEER */, nullptr, nullptr);
-      mosquitto_tls_insecure_set(mosq, false);  // the host name must match the certificate
-    }
-    mosquitto_connect_callback_set(
-        mosq, [](mosquitto*, void* self, int rc) { static_cast<Impl*>(self)->on_connect(rc); });
-    mosquitto_disconnect_callback_set(
-        mosq, [](mosquitto*, void* self, int rc) { static_cast<Impl*>(self)->on_disconnect(rc); });
-    mosquitto_publish_callback_set(
-        mosq, [](mosquitto*, void* self, int) { --static_cast<Impl*>(self)->pending; });
+  static MqttEndpoint endpoint_of(const MqttConfig& c) {
+    return {c.url, c.broker, c.client_id, c.username, c.password, c.ca_file, "MQTT"};
   }
 
-  void on_connect(int rc) {
-    if (rc != 0) {
-      // Refused (bad credentials, not authorised, ...): said once per reason, never the password.
-      log_once("MQTT: " + config.url + " refused the connection: " + mosquitto_connack_string(rc));
-      lost();
-      return;
-    }
-    set_state(MqttState::connected);
-    backoff = kMinBackoff;
-    logged.clear();
-    spdlog::info("MQTT: connected to {} as {}, topics {}/...", config.url, config.client_id,
-                 config.topic_prefix);
-    // Published by run() once the loop call that brought the CONNACK has returned: publishing
-    // from inside libmosquitto's callback takes its locks in another order.
-    just_connected = true;
+  MqttClient::Hooks hooks() {
+    MqttClient::Hooks h;
+    h.before_connect = [this] { client.set_will(topic_status, kOffline, 1, true); };
+    h.connected = [this] { announce_connected(); };
+    h.work = [this] {
+      publish_poses();
+      publish_health(false);
+    };
+    h.idle = [this] { drop_poses(); };
+    // A clean stop: the retained status says offline, as the will would.
+    h.goodbye = [this] { publish(topic_status, kOffline, 1, true, counters.status_published); };
+    return h;
   }
 
   // After each connect: the retained topics again, then poses from the newest one on.
   void announce_connected() {
-    just_connected = false;
+    spdlog::info("MQTT: topics {}/...", config.topic_prefix);
     publish_status("online");
     publish(topic_machine, machine_document.json(view), 1, true, counters.machine_published);
     publish_health(true);
     const auto bounds = telemetry.history_bounds();
-    next_sequence = bounds.empty ? 1 : bounds.last_sequence;
+    pacing.next_sequence = bounds.empty ? 1 : bounds.last_sequence;
   }
 
-  void on_disconnect(int rc) {
-    if (stopping) return;
-    // Only a connection that was up is "lost"; a refused one has said why already.
-    if (rc != 0 && state() == MqttState::connected) {
-      log_once("MQTT: connection to " + config.url + " lost");
-    } else if (rc != 0 && state() == MqttState::connecting) {
-      // Closed before the CONNACK: a TLS handshake that failed (a certificate the CA did not
-      // sign, a host name that does not match), or not an MQTT broker.
-      log_once("MQTT: cannot connect to " + config.url + ": " + mosquitto_strerror(rc) +
-               " before the broker answered");
-    }
-    lost();
-  }
-
-  // The connection is gone: reconnect after the backoff, which doubles up to 30 s.
-  void lost() {
-    if (!connected_socket && state() == MqttState::disconnected) return;  // said already
-    set_state(MqttState::disconnected);
-    connected_socket = false;
-    just_connected = false;
-    retry_at = Clock::now() + backoff;
-    backoff = std::min<Clock::duration>(backoff * 2, kMaxBackoff);
-    pending = 0;
-  }
-
-  void log_once(const std::string& line) {
-    if (line == logged) return;
-    logged = line;
-    spdlog::warn("{} (retrying with backoff up to 30 s)", line);
-  }
-
-  bool publish(const std::string& topic, const std::string& message, int qos, bool retain,
+  bool publish(const std::string& topic, std::string_view message, int qos, bool retain,
                std::atomic<std::uint64_t>& counter) {
-    const int rc = mosquitto_publish(mosq, nullptr, topic.c_str(), static_cast<int>(message.size()),
-                                     message.data(), qos, retain);
-    if (rc != MOSQ_ERR_SUCCESS) return false;
-    ++pending;
+    if (!client.publish(topic, message, qos, retain)) return false;
     counter.fetch_add(1, std::memory_order_relaxed);
     return true;
   }
@@ -301,11 +200,11 @@ struct MqttPublisher::Impl {
   // New poses since the last one sent: every one (rate 0) or the newest when the rate allows.
   void publish_poses() {
     const auto bounds = telemetry.history_bounds();
-    if (bounds.empty || bounds.last_sequence < next_sequence) return;
+    if (bounds.empty || bounds.last_sequence < pacing.next_sequence) return;
     MqttCounters& m = counters;
     const auto now = Clock::now();
     auto send = [&](std::uint64_t seq) {
-      if (pending >= kMaxPending) {
+      if (client.pending() >= MqttClient::kMaxPending) {
         m.poses_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
       }
@@ -319,137 +218,33 @@ struct MqttPublisher::Impl {
       }
     };
     if (config.rate_hz == 0) {
-      std::uint64_t from = next_sequence;
+      std::uint64_t from = pacing.next_sequence;
       if (from < bounds.first_sequence) {  // fell out of the history: counted, not hidden
         m.poses_dropped.fetch_add(bounds.first_sequence - from, std::memory_order_relaxed);
         from = bounds.first_sequence;
       }
       for (std::uint64_t seq = from; seq <= bounds.last_sequence; ++seq) send(seq);
-      next_sequence = bounds.last_sequence + 1;
+      pacing.next_sequence = bounds.last_sequence + 1;
       return;
     }
-    if (now < pose_due) return;
-    m.poses_decimated.fetch_add(bounds.last_sequence - next_sequence, std::memory_order_relaxed);
+    if (now < pacing.due) return;
+    m.poses_decimated.fetch_add(bounds.last_sequence - pacing.next_sequence,
+                                std::memory_order_relaxed);
     send(bounds.last_sequence);
-    next_sequence = bounds.last_sequence + 1;
-    pose_due = now + period_of(config.rate_hz);  // at most rate_hz a second
+    pacing.next_sequence = bounds.last_sequence + 1;
+    pacing.due = now + period_of(config.rate_hz);  // at most rate_hz a second
   }
 
   // While disconnected, poses are dropped as they come (counted).
   void drop_poses() {
     const auto bounds = telemetry.history_bounds();
     if (bounds.empty) return;
-    if (next_sequence == 0) next_sequence = bounds.last_sequence + 1;
-    if (bounds.last_sequence >= next_sequence) {
-      counters.poses_dropped.fetch_add(bounds.last_sequence - next_sequence + 1,
+    if (pacing.next_sequence == 0) pacing.next_sequence = bounds.last_sequence + 1;
+    if (bounds.last_sequence >= pacing.next_sequence) {
+      counters.poses_dropped.fetch_add(bounds.last_sequence - pacing.next_sequence + 1,
                                        std::memory_order_relaxed);
-      next_sequence = bounds.last_sequence + 1;
+      pacing.next_sequence = bounds.last_sequence + 1;
     }
-  }
-
-  bool new_pose_held() const {
-    const auto bounds = telemetry.history_bounds();
-    return !bounds.empty && bounds.last_sequence >= next_sequence;
-  }
-
-  // Starts a connection without waiting for it (docs/interface.md, "Limits"): the TCP connect
-  // completes, and the CONNECT goes out, in this thread's poll loop, so a stop never waits for a
-  // broker. (A host name is still resolved here; an address, or /etc/hosts, takes no time.)
-  void connect() {
-    set_state(MqttState::connecting);
-    connect_started = Clock::now();
-    if (attempts++ > 0) counters.reconnects.fetch_add(1, std::memory_order_relaxed);
-    const int rc = attempts == 1 ? mosquitto_connect_async(mosq, config.broker.host.c_str(),
-                                                           config.broker.port, 30)
-                                 : mosquitto_reconnect_async(mosq);
-    if (rc != MOSQ_ERR_SUCCESS) {
-      const std::string why = rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
-      log_once("MQTT: cannot connect to " + config.url + ": " + why);
-      lost();
-      return;
-    }
-    connected_socket = true;  // CONNACK comes through the loop
-  }
-
-  void run() {
-    while (!stopping.load()) {
-      const auto now = Clock::now();
-      if (!connected_socket && now >= retry_at) connect();
-      const int sock = connected_socket ? mosquitto_socket(mosq) : -1;
-      pollfd fds[2] = {{wake_fd, POLLIN, 0}, {sock, 0, 0}};
-      if (sock >= 0)
-        fds[1].events = static_cast<short>(POLLIN | (mosquitto_want_write(mosq) ? POLLOUT : 0));
-      // Sleep until poses come, the socket is ready, a reconnect or a decimated pose is due, or
-      // a second passes (keep-alive, health). Woken by the data path only when waiting for a
-      // pose: set the wish first, then look, so that a pose after the look still wakes us.
-      const bool connected = state() == MqttState::connected;
-      has_new_pose = connected && new_pose_held();
-      const bool wait_for_pose =
-          connected && !has_new_pose && (config.rate_hz == 0 || now >= pose_due);
-      want_wake.store(wait_for_pose, std::memory_order_release);
-      if (wait_for_pose) {
-        telemetry.poses_taken(listener);
-        has_new_pose = new_pose_held();
-      }
-      auto until = now + std::chrono::seconds(1);
-      if (!connected_socket) until = std::min(until, retry_at);
-      if (has_new_pose) until = config.rate_hz == 0 ? now : std::min(until, pose_due);
-      // Rate-limited and not yet due: look again when it is (a pose may have come meanwhile).
-      if (connected && config.rate_hz > 0 && now < pose_due) until = std::min(until, pose_due);
-      const auto wait_ms = std::max<long>(
-          0, std::chrono::duration_cast<std::chrono::milliseconds>(until - now).count());
-      const int n = poll(fds, sock >= 0 ? 2 : 1, static_cast<int>(std::min<long>(wait_ms, 1000)));
-      if (n < 0 && errno != EINTR) break;
-      if (fds[0].revents & POLLIN) {
-        std::uint64_t count;
-        (void)!read(wake_fd, &count, sizeof count);
-      }
-      if (connected_socket) {
-        int rc = MOSQ_ERR_SUCCESS;
-        if (fds[1].revents & (POLLIN | POLLHUP | POLLERR)) rc = mosquitto_loop_read(mosq, 1);
-        if (rc == MOSQ_ERR_SUCCESS && connected_socket && mosquitto_want_write(mosq)) {
-          rc = mosquitto_loop_write(mosq, 1);
-        }
-        if (rc == MOSQ_ERR_SUCCESS && connected_socket) rc = mosquitto_loop_misc(mosq);
-        if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && connected_socket) {
-          const std::string why =
-              rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
-          if (state() == MqttState::connected) {
-            log_once("MQTT: connection to " + config.url + " lost: " + why);
-          } else {
-            log_once("MQTT: cannot connect to " + config.url + ": " + why +
-                     " before the broker answered");
-          }
-          lost();
-        }
-      }
-      if (connected_socket && state() == MqttState::connecting &&
-          Clock::now() - connect_started > kConnectTimeout) {
-        log_once("MQTT: cannot connect to " + config.url + ": no answer within " +
-                 std::to_string(kConnectTimeout.count()) + " s");
-        lost();
-      }
-      if (state() == MqttState::connected && just_connected) announce_connected();
-      if (state() == MqttState::connected) {
-        publish_poses();
-        publish_health(false);
-        if (mosquitto_want_write(mosq)) mosquitto_loop_write(mosq, 1);
-      } else {
-        drop_poses();
-      }
-    }
-    if (state() == MqttState::connected) {
-      // A clean stop: the retained status says offline (as the will would), then DISCONNECT.
-      const std::string offline = "{\"state\":\"offline\"}";
-      publish(topic_status, offline, 1, true, counters.status_published);
-      const auto deadline = Clock::now() + std::chrono::seconds(2);
-      while (pending > 0 && Clock::now() < deadline &&
-             mosquitto_loop(mosq, 50, 1) == MOSQ_ERR_SUCCESS) {
-      }
-      mosquitto_disconnect(mosq);
-      mosquitto_loop(mosq, 50, 1);
-    }
-    set_state(MqttState::disconnected);
   }
 
   MqttConfig config;
@@ -460,27 +255,12 @@ struct MqttPublisher::Impl {
   const Sinks* sinks;  // the service's, for the health topic
   MqttCounters counters;
   std::string topic_status, topic_machine, topic_pose, topic_health;
-  mosquitto* mosq = nullptr;
-  int wake_fd = -1;
-  std::size_t listener = 0;
-  std::thread thread;
-  std::atomic<bool> stopping{false};
-  bool connected_socket = false;
-  bool has_new_pose = false;
-  bool just_connected = false;
-  std::atomic<bool> want_wake{false};  // the publisher waits for a pose: the listener wakes it
-  int attempts = 0;
-  int pending = 0;  // published, not yet written out (or acknowledged, QoS 1)
-  Clock::duration backoff = kMinBackoff;
-  Clock::time_point retry_at{};
-  Clock::time_point connect_started{};
-  Clock::time_point pose_due{};
+  PosePacing pacing;
   Clock::time_point health_due{};
   Clock::time_point health_checked{};
   std::string last_health_status;
-  std::string logged;  // the last warning, said once until something changes
-  std::uint64_t next_sequence = 0;
   std::string payload;
+  MqttClient client;  // last: its thread uses everything above
 };
 
 CLI::Option* add_mqtt_options(CLI::App& app, MqttArgs& args) {
@@ -543,16 +323,14 @@ std::unique_ptr<Sink> make_mqtt_sink(const MqttArgs& args, SinkContext& context)
 MqttPublisher::MqttPublisher(MqttConfig config, const machine::MachineSetup& setup,
                              Telemetry& telemetry, ApiConfig api_config, const Sinks* sinks)
     : impl_(std::make_unique<Impl>(std::move(config), setup, telemetry, std::move(api_config),
-                                   sinks)) {
-  impl_->create_client();
-}
+                                   sinks)) {}
 
 MqttPublisher::~MqttPublisher() {
   join();
 }
 
 bool MqttPublisher::append_health(std::string& out) const {
-  const MqttState ms = impl_->state();
+  const MqttState ms = impl_->client.state();
   out += ",\"mqtt\":{\"state\":\"";
   out += ms == MqttState::connected    ? "connected"
          : ms == MqttState::connecting ? "connecting"
@@ -566,7 +344,7 @@ bool MqttPublisher::append_health(std::string& out) const {
 void MqttPublisher::append_metrics(std::string& out) const {
   const MqttCounters& m = impl_->counters;
   prometheus::gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",
-                    impl_->state() == MqttState::connected ? 1 : 0);
+                    impl_->client.state() == MqttState::connected ? 1 : 0);
   prometheus::header(out, "toolpose_mqtt_messages_published_total",
                      "MQTT messages handed to the client, per topic.", "counter");
   const std::pair<const char*, const std::atomic<std::uint64_t>*> topics[] = {
@@ -586,23 +364,19 @@ void MqttPublisher::append_metrics(std::string& out) const {
                       "Poses left out to keep to --mqtt-rate-hz (the newest wins).",
                       m.poses_decimated.load());
   prometheus::counter(out, "toolpose_mqtt_reconnects_total", "Connection attempts after the first.",
-                      m.reconnects.load());
+                      impl_->client.reconnects());
 }
 
 void MqttPublisher::start() {
-  impl_->thread = std::thread([this] { impl_->run(); });
+  impl_->client.start();
 }
 
 void MqttPublisher::stop() {
-  if (!impl_->thread.joinable()) return;
-  impl_->stopping = true;
-  const std::uint64_t one = 1;
-  (void)!write(impl_->wake_fd, &one, sizeof one);
+  impl_->client.stop();
 }
 
 void MqttPublisher::join() {
-  stop();
-  if (impl_->thread.joinable()) impl_->thread.join();
+  impl_->client.join();
 }
 
 }  // namespace toolpose::service
