@@ -250,6 +250,14 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
   out += '}';
 }
 
+bool live_pose_valid(const Machine& m, const Pose& pose, const LivePoseInfo& info) {
+  bool valid = pose.within_limits;
+  for (std::size_t i = 0; i < m.values.size(); ++i) valid = valid && !info.samples[i].stale;
+  if (!m.tools) return valid;
+  std::string scratch;  // the tool's rule is append_tool_json's
+  return append_tool_json(scratch, m, info.tool_number, info.tool_table) && valid;
+}
+
 bool append_tool_json(std::string& out, const Machine& m, std::int32_t number,
                       const ToolTable* table) {
   if (!m.tools) return true;

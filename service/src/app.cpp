@@ -25,6 +25,7 @@
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/server.hpp"
 #include "toolpose/service/shdr.hpp"
+#include "toolpose/service/sparkplug.hpp"
 #include "toolpose/service/tls.hpp"
 
 namespace toolpose::embedded {
@@ -250,6 +251,7 @@ int run_service(const ServiceOptions& o) {
     try {
       sinks.add(make_mqtt_sink(o.mqtt, context));
       sinks.add(make_shdr_sink(o.shdr, context));
+      sinks.add(make_sparkplug_sink(o.sparkplug, o.mqtt, context));
     } catch (const SinkError& e) {
       std::cerr << "toolposed: " << e.what() << '\n';
       return e.exit_code();

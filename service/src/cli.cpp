@@ -66,6 +66,15 @@ int report_usage_error(const CLI::App& app, const CLI::ParseError& e, std::strin
   return 2;
 }
 
+CLI::Option* add_sink_rate(CLI::App& app, const std::string& name, double& rate_hz,
+                           const std::string& what, CLI::Option* needs) {
+  return app
+      .add_option(name, rate_hz, what + " per second at most, the newest pose wins (0: every pose)")
+      ->capture_default_str()
+      ->check(rate("every pose"))
+      ->needs(needs);
+}
+
 CLI::Option* add_tool_number(CLI::App& app, std::optional<std::int32_t>& number,
                              const std::string& help) {
   // Checked before conversion, so that every bad text gets the same message.

@@ -269,11 +269,7 @@ CLI::Option* add_mqtt_options(CLI::App& app, MqttArgs& args) {
                               "mqtts://HOST[:8883] (TLS)");
   app.add_option("--mqtt-topic", args.topic, "Topic prefix (default: toolpose/<machine name>)")
       ->needs(mqtt);
-  app.add_option("--mqtt-rate-hz", args.rate_hz,
-                 "Pose messages per second at most, the newest pose wins (0: every pose)")
-      ->capture_default_str()
-      ->check(cli::rate("every pose"))
-      ->needs(mqtt);
+  cli::add_sink_rate(app, "--mqtt-rate-hz", args.rate_hz, "Pose messages", mqtt);
   app.add_option("--mqtt-qos", args.qos, "QoS of the pose messages")
       ->capture_default_str()
       ->check(CLI::IsMember({0, 1}))
@@ -281,14 +277,15 @@ CLI::Option* add_mqtt_options(CLI::App& app, MqttArgs& args) {
   app.add_option("--mqtt-client-id", args.client_id,
                  "Client id (default: toolpose-<machine name>-<host name>)")
       ->needs(mqtt);
-  auto* user =
-      app.add_option("--mqtt-username", args.username, "User name at the broker")->needs(mqtt);
+  auto* user = app.add_option("--mqtt-username", args.username,
+                              "User name at the broker (--mqtt and --sparkplug)");
   app.add_option("--mqtt-password-file", args.password_file,
                  "File whose first line is the password (never given on the command line)")
       ->needs(user);
-  app.add_option("--mqtt-ca", args.ca,
-                 "CA certificate (PEM) that signed the broker's (mqtts; default: the system's)")
-      ->needs(mqtt);
+  app.add_option(
+      "--mqtt-ca", args.ca,
+      "CA certificate (PEM) that signed the broker's (mqtts, for --mqtt and --sparkplug; "
+      "default: the system's)");
   return mqtt;
 }
 

@@ -60,6 +60,7 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
       ->capture_default_str();
   add_mqtt_options(app, o.mqtt);
   add_shdr_options(app, o.shdr);
+  add_sparkplug_options(app, o.sparkplug);
   app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
                  "uuid of the MTConnect Device (default: toolpose-<machine name>)");
   app.add_option("--max-connections", o.max_connections,
@@ -119,6 +120,17 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     return cli::report_usage_error(app, e, "toolposed", std::cerr);
+  }
+  // The broker credentials and CA are for --mqtt and --sparkplug alike.
+  if (o.mqtt.url.empty() && o.sparkplug.url.empty()) {
+    for (const auto& [name, value] :
+         {std::pair{"--mqtt-username", &o.mqtt.username}, std::pair{"--mqtt-ca", &o.mqtt.ca}}) {
+      if (value->empty()) continue;
+      std::cerr << "toolposed: " << name
+                << " requires --mqtt or --sparkplug\nRun with --help for "
+                   "more information.\n";
+      return 2;
+    }
   }
   if (o.can_interface.empty() && o.replay_file.empty() && !o.demo) {
     std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help "

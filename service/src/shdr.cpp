@@ -338,11 +338,7 @@ void add_shdr_options(CLI::App& app, ShdrArgs& args) {
   auto* shdr = app.add_option("--shdr", args.address,
                               "Serve MTConnect agents SHDR on [HOST:]PORT (HOST 127.0.0.1 unless "
                               "given; 7878 is the customary port)");
-  app.add_option("--shdr-rate-hz", args.rate_hz,
-                 "SHDR value updates per second at most, the newest pose wins (0: every pose)")
-      ->capture_default_str()
-      ->check(cli::rate("every pose"))
-      ->needs(shdr);
+  cli::add_sink_rate(app, "--shdr-rate-hz", args.rate_hz, "SHDR value updates", shdr);
 }
 
 std::unique_ptr<Sink> make_shdr_sink(const ShdrArgs& args, SinkContext& context) {

@@ -62,6 +62,12 @@ printf 'PUT /api/v1/tool HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r
   > "$corpus_root/http/put-tool"
 printf 'DELETE /api/v1/tools/3 HTTP/1.1\r\nHost: x\r\n\r\n' > "$corpus_root/http/delete-tool"
 
+# Sparkplug: a rebirth command as Tahu encodes it, and one with every value type.
+mkdir -p "$corpus_root/sparkplug"
+printf '\x08\x01\x12\x1a\x0a\x14Node Control/Rebirth\x20\x0b\x70\x01' > "$corpus_root/sparkplug/rebirth"
+printf '\x08\x01\x12\x09\x0a\x01x\x10\x03\x20\x0a\x69\x00\x00\x00\x00\x00\x00\xf0\x3f\x18\x07' \
+  > "$corpus_root/sparkplug/double"
+
 # One harness per core at a time (FUZZ_JOBS, default nproc): each runs its full FUZZ_SECONDS.
 run_one() {
   local target=$1
@@ -84,7 +90,7 @@ run_one() {
 
 mkdir -p "$build/artifacts"
 jobs_max=${FUZZ_JOBS:-$(nproc)}
-targets=(candump dbc eds decode machine urdf tools http)
+targets=(candump dbc eds decode machine urdf tools http sparkplug)
 for target in "${targets[@]}"; do mkdir -p "$build/artifacts/$target"; done
 for target in "${targets[@]}"; do
   while (( $(jobs -rp | wc -l) >= jobs_max )); do wait -n || true; done

@@ -1,6 +1,8 @@
 # The data path in C++, and tests against a real toolposed (Python standard library only), one
 # CTest entry per class.
 toolpose_add_test(data_path_test LIBS toolpose::service)
+toolpose_add_test(sparkplug_payload_test LIBS toolpose::service
+                  DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(service_env
   TOOLPOSED=$<TARGET_FILE:toolposed>
@@ -38,6 +40,9 @@ set_tests_properties(service.browser.Dashboard PROPERTIES
 
 # MQTT against a real mosquitto (one per test, on a free port), one CTest entry per class.
 toolpose_service_suites(mqtt_test mqtt 180 Publishing Security Fleet)
+
+# Sparkplug B against a real mosquitto, with Eclipse Tahu's codec (npm) as the oracle.
+toolpose_service_suites(sparkplug_test sparkplug 180 Node PrimaryHost Options)
 
 # MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
 # MTConnect 2.5 schema (xmllint).

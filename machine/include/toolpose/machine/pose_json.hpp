@@ -66,6 +66,10 @@ struct LivePoseInfo {
 bool append_tool_json(std::string& out, const Machine& m, std::int32_t tool_number,
                       const ToolTable* table = nullptr);
 
+/// The pose object's `valid`: within limits, no sample stale at the pose's time, and on a machine
+/// with tools a tool that is known (or 0).
+bool live_pose_valid(const Machine& m, const Pose& pose, const LivePoseInfo& info);
+
 /// Marks stale every sample whose node's heartbeat is lost at the pose's time.
 void apply_heartbeat_loss(LivePoseInfo& info);
 

@@ -24,6 +24,11 @@ CLI::Validator rate(std::string zero_means);
 
 /// `--tool-number N` (docs/interface.md, "Tools"): a whole number from 0 (no tool) to
 /// 2147483647, stored in `number`, with `help` as its description.
+/// A sink's `--NAME-rate-hz` (docs/interface.md, "Rates"): what it sends per second at most, the
+/// newest pose winning, 0 every pose; only with `needs`.
+CLI::Option* add_sink_rate(CLI::App& app, const std::string& name, double& rate_hz,
+                           const std::string& what, CLI::Option* needs);
+
 CLI::Option* add_tool_number(CLI::App& app, std::optional<std::int32_t>& number,
                              const std::string& help);
 

@@ -8,6 +8,7 @@
 
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/shdr.hpp"
+#include "toolpose/service/sparkplug.hpp"
 
 namespace toolpose::service {
 
@@ -37,8 +38,9 @@ struct ServiceOptions {
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
   // The sinks' own options, declared beside each (docs/architecture.md, "Sinks").
-  MqttArgs mqtt;  ///< off unless --mqtt is given
-  ShdrArgs shdr;  ///< off unless --shdr is given
+  MqttArgs mqtt;            ///< off unless --mqtt is given
+  ShdrArgs shdr;            ///< off unless --shdr is given
+  SparkplugArgs sparkplug;  ///< off unless --sparkplug is given
   std::string mtconnect_uuid;
 };
 
