@@ -465,8 +465,25 @@ def mosquitto(tmp):
     raise RuntimeError("mosquitto did not start")
 
 
-def mqtt(t, build, runs, recording, latency_seconds):
-    tmp = tempfile.mkdtemp(prefix="toolpose-bench-mqtt-")
+class BrokerSink:
+    """A sink on a broker for the bench: how to ask toolposed for every pose, what to subscribe to,
+    which counter says how many it published."""
+
+    def __init__(self, name, args, topic, published_metric, target, minimum):
+        self.name, self.args, self.topic = name, args, topic
+        self.published_metric, self.target, self.minimum = published_metric, target, minimum
+
+
+MQTT_SINK = BrokerSink("MQTT", lambda url: ["--mqtt", url, "--mqtt-rate-hz", "0"], "toolpose/+/pose",
+                       r'^toolpose_mqtt_messages_published_total\{topic="pose"\} (\S+)$', "mqtt_poses_per_s", 20000)
+SPARKPLUG_SINK = BrokerSink(
+    "Sparkplug B", lambda url: ["--sparkplug", url, "--sparkplug-group", "Bench", "--sparkplug-rate-hz", "0"],
+    "spBv1.0/Bench/DDATA/#", r'^toolpose_sparkplug_messages_total\{type="DDATA"\} (\S+)$',
+    "sparkplug_ddata_per_s", 20000)
+
+
+def broker_sink(t, build, runs, recording, latency_seconds, sink):
+    tmp = tempfile.mkdtemp(prefix="toolpose-bench-broker-")
     broker, broker_port = mosquitto(tmp)
     url = f"mqtt://127.0.0.1:{broker_port}"
     try:
@@ -477,22 +494,21 @@ def mqtt(t, build, runs, recording, latency_seconds):
             stamps = os.path.join(tmp, f"stamps-{run}.txt")
             with open(stamps, "w") as out:
                 sub = subprocess.Popen(["stdbuf", "-oL", "mosquitto_sub", "-p", str(broker_port),
-                                        "-t", "toolpose/+/pose", "-F", "%U"], stdout=out)
+                                        "-t", sink.topic, "-F", "%U"], stdout=out)
             time.sleep(0.3)
             port = free_port()
             d = Daemon([os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "0",
                         "--listen", f"127.0.0.1:{port}", "--log-level", "warn", "--history", "1000000",
-                        "--mqtt", url, "--mqtt-rate-hz", "0"], f"http://127.0.0.1:{port}/healthz")
+                        *sink.args(url)], f"http://127.0.0.1:{port}/healthz")
             try:
                 deadline = time.time() + 120
                 while time.time() < deadline:
-                    m = metrics(port)
                     if 'state":"finished' in urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz").read().decode():
                         break
                     time.sleep(0.2)
-                time.sleep(2)  # the publisher catches up
+                time.sleep(2)  # the sink catches up
                 m = metrics(port)
-                pub = float(re.search(r'^toolpose_mqtt_messages_published_total\{topic="pose"\} (\S+)$', m, re.M).group(1))
+                pub = float(re.search(sink.published_metric, m, re.M).group(1))
             finally:
                 d.stop()
             time.sleep(1)
@@ -503,12 +519,13 @@ def mqtt(t, build, runs, recording, latency_seconds):
             if len(times) > 2:
                 rates.append((len(times) - 1) / (times[-1] - times[0]))
             published.append(pub)
-        sec = "MQTT: every pose (--mqtt-rate-hz 0) of a full-speed replay to a local mosquitto_sub"
-        delivered = t.add(sec, "poses delivered to the subscriber", "poses/s", rates,
+        sec = f"{sink.name}: every pose of a full-speed replay to a local mosquitto_sub"
+        delivered = t.add(sec, "messages delivered to the subscriber", "msg/s", rates,
                           f"{statistics.median(published):.0f} published per run")
-        t.target("mqtt_poses_per_s", "MQTT: >= 20000 poses/s delivered", delivered, delivered >= 20000)
+        t.target(sink.target, f"{sink.name}: >= {sink.minimum} messages/s delivered", delivered,
+                 delivered >= sink.minimum)
 
-        # Latency with and without the publisher (every pose published), replay at real time.
+        # Latency with and without the sink (every pose published), replay at real time.
         def p99(extra):
             port = free_port()
             d = Daemon([os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "1",
@@ -520,11 +537,13 @@ def mqtt(t, build, runs, recording, latency_seconds):
             finally:
                 d.stop()
         without = [p99([]) for _ in range(max(1, runs // 2))]
-        with_mqtt = [p99(["--mqtt", url, "--mqtt-rate-hz", "0"]) for _ in range(max(1, runs // 2))]
-        sec = "Pipeline latency p99 with and without the MQTT publisher (real-time replay)"
-        a = t.add(sec, "without the publisher", "µs", without)
-        b = t.add(sec, "with the publisher, every pose", "µs", with_mqtt)
-        t.target("mqtt_latency_ratio", "MQTT: latency p99 with / without <= 1.25 (noise)", b / a, b / a <= 1.25)
+        with_sink = [p99(sink.args(url)) for _ in range(max(1, runs // 2))]
+        sec = f"Pipeline latency p99 with and without the {sink.name} sink (real-time replay)"
+        a = t.add(sec, "without the sink", "µs", without)
+        b = t.add(sec, "with the sink, every pose", "µs", with_sink)
+        key = sink.target.replace("_per_s", "").rsplit("_", 1)[0]
+        t.target(f"{key}_latency_ratio", f"{sink.name}: latency p99 with / without <= 1.25 (noise)", b / a,
+                 b / a <= 1.25)
     finally:
         broker.terminate()
         broker.wait()
@@ -549,7 +568,7 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
     ap.add_argument("--latency-seconds", type=float, default=10)
     ap.add_argument("--markdown", help="also write the table as Markdown to this file")
-    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http", "mqtt"])
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http", "mqtt", "sparkplug"])
     args = ap.parse_args()
 
     t = Table()
@@ -559,14 +578,16 @@ def main():
         forward_kinematics(t, args.build, args.runs)
     if "path" in args.only:
         frame_path(t, args.build, args.runs)
-    if {"replay", "http", "mqtt"} & set(args.only):
+    if {"replay", "http", "mqtt", "sparkplug"} & set(args.only):
         make_recording(args.build, recording)
     if "replay" in args.only:
         replay(t, args.build, args.runs, recording)
     if "http" in args.only:
         http_and_latency(t, args.build, args.runs, recording, args.latency_seconds)
     if "mqtt" in args.only:
-        mqtt(t, args.build, args.runs, recording, args.latency_seconds)
+        broker_sink(t, args.build, args.runs, recording, args.latency_seconds, MQTT_SINK)
+    if "sparkplug" in args.only:
+        broker_sink(t, args.build, args.runs, recording, args.latency_seconds, SPARKPLUG_SINK)
 
     machine = machine_description()
     print(f"toolpose benchmarks — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} — {machine}")
