@@ -30,6 +30,7 @@ toolpose_library(service
   src/cli.cpp
   src/data_path.cpp
   src/documents.cpp
+  src/historian.cpp
   src/history.cpp
   src/metrics.cpp
   src/mqtt.cpp
@@ -47,7 +48,7 @@ toolpose_library(service
 target_link_libraries(toolpose_service
   PUBLIC toolpose::machine toolpose::can_io
   PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::SSL OpenSSL::Crypto
-          PkgConfig::PROTOBUF_C)
+          PkgConfig::PROTOBUF_C PkgConfig::LIBPQ)
 target_include_directories(toolpose_service PRIVATE ${sparkplug_gen})
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)

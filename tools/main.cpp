@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   ReplayOptions replay;
   CLI::App* replay_cmd = app.add_subcommand("replay", "Poses from a candump log");
   add_replay_options(*replay_cmd, replay);
+  replay.version = version;
 
   DecodeOptions decode;
   CLI::App* decode_cmd = app.add_subcommand("decode", "Decode the signals of a candump log");

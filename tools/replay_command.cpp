@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <ostream>
 
 #include <unistd.h>
@@ -10,8 +11,10 @@
 #include "options.hpp"
 #include "toolpose/can/canopen.hpp"
 #include "toolpose/can/time_format.hpp"
+#include "toolpose/machine/machine_file.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/cli.hpp"
+#include "toolpose/service/historian.hpp"
 
 namespace toolpose::tools {
 namespace {
@@ -100,9 +103,17 @@ void append_time_or_null(std::string& out, bool has, std::int64_t ns) {
 void add_replay_options(CLI::App& cmd, ReplayOptions& o) {
   cmd.add_option("FILE", o.file, "candump log (- for stdin; .gz read transparently)")->required();
   cmd.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
-  cmd.add_option("--format", o.format, "Output: jsonl (a pose per line), csv, or summary")
-      ->check(CLI::IsMember({"jsonl", "csv", "summary"}))
-      ->capture_default_str();
+  auto* format =
+      cmd.add_option("--format", o.format, "Output: jsonl (a pose per line), csv, or summary")
+          ->check(CLI::IsMember({"jsonl", "csv", "summary"}))
+          ->capture_default_str();
+  auto* postgres = cmd.add_option(
+      "--postgres", o.postgres,
+      "Store every pose in PostgreSQL as one run (a libpq connection string; no password in it: "
+      "a passfile) and print the run's id");
+  postgres->excludes(format);
+  cmd.add_option("--run-label", o.run_label, "The run's label (default: the file's name)")
+      ->needs(postgres);
   cmd.add_flag("--strict", o.strict, "Stop with exit code 1 at the first malformed line");
   add_pose_forming_options(cmd, o.pose_on, o.cycle_timeout_ms);
   cmd.add_option("--euler", o.euler_order, "Euler order of the poses (any of the 12)")
@@ -132,6 +143,36 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
                      "' takes its active tool from the recording (tools.active)");
   }
   machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
+  // PostgreSQL (docs/interface.md, "PostgreSQL"): the string checked before anything is read.
+  std::optional<service::PostgresWriter> db;
+  std::string run;
+  std::string rows;
+  std::vector<std::int64_t> days;
+  std::uint64_t stored = 0, without_time = 0;
+  if (!o.postgres.empty()) {
+    service::PostgresTarget target;
+    try {
+      target = service::check_conninfo(o.postgres);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+    try {
+      db.emplace(target);
+      const std::string label =
+          !o.run_label.empty() ? o.run_label : std::filesystem::path(o.file).filename().string();
+      run = db->start_run(setup.machine->name, o.version, label,
+                          machine::machine_to_json(*setup.machine).dump());
+    } catch (const service::PostgresError& e) {
+      io.err << "replay: " << e.what() << '\n';
+      return Exit::failure;
+    }
+  }
+  auto flush_rows = [&] {
+    if (rows.empty()) return;
+    db->write(rows, days);
+    rows.clear();
+    days.clear();
+  };
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);
   Output out(io.out);
@@ -153,6 +194,17 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
                         : o.format == "csv" ? Format::csv
                                             : Format::summary;
   auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
+    if (db) {
+      if (!service::append_copy_row(rows, run, m, pose, info)) {
+        ++without_time;  // not stored, and said
+        return;
+      }
+      ++stored;
+      const std::int64_t day = info.time_ns / 86'400'000'000'000;
+      if (days.empty() || days.back() / 86'400'000'000'000 != day) days.push_back(info.time_ns);
+      if (rows.size() > (8u << 20)) flush_rows();  // COPY batches of about 8 MB
+      return;
+    }
     if (format == Format::jsonl) {
       machine::append_live_pose_json(out.buffer(), m, pose, info);
       out.buffer() += '\n';
@@ -174,7 +226,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
           }
           // The summary shows only the last pose: every pose is formed and counted, and only
           // that one is computed.
-          if (format == Format::summary) {
+          if (format == Format::summary && !db) {
             pipeline.on_frame(f);
           } else {
             pipeline.on_frame(f, on_pose);
@@ -185,11 +237,29 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     out.flush();
     io.err << e.what() << '\n';
     return Exit::failure;
+  } catch (const service::PostgresError& e) {  // a batch the database refused: none of it stored
+    io.err << "replay: " << e.what() << '\n';
+    return Exit::failure;
   }
-  if (format == Format::summary) {
+  if (format == Format::summary && !db) {
     pipeline.finish();
   } else {
     pipeline.finish(on_pose);
+  }
+  if (db) {
+    try {
+      flush_rows();
+    } catch (const service::PostgresError& e) {
+      io.err << "replay: " << e.what() << '\n';
+      return Exit::failure;
+    }
+    if (without_time > 0) {
+      io.err << file.reader().name() << ": " << without_time
+             << " poses without a time were not stored\n";
+    }
+    io.err << file.reader().name() << ": " << stored << " poses stored as run " << run << '\n';
+    out.buffer() += run + '\n';
+    return Exit::success;
   }
   if (show_progress) io.err << "\r\033[K" << std::flush;
   // A run that ends without a pose says which axes it waited for (docs/interface.md).

@@ -26,6 +26,9 @@ struct ReplayOptions {
   bool velocity = false;  ///< csv: append vx,vy,vz,feed
   bool progress = true;   ///< a progress bar on stderr when it is a terminal and the file is large
   std::optional<std::int32_t> tool_number;  ///< machines whose tools name no `active` source
+  std::string postgres;   ///< --postgres CONNINFO: every pose into PostgreSQL, as one run
+  std::string run_label;  ///< --run-label: the run's label (default: the file's name)
+  std::string version;    ///< toolpose's, for the run's row (set by main)
 };
 
 void add_replay_options(CLI::App& cmd, ReplayOptions& options);

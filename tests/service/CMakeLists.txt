@@ -44,6 +44,9 @@ toolpose_service_suites(mqtt_test mqtt 180 Publishing Security Fleet)
 # Sparkplug B against a real mosquitto, with Eclipse Tahu's codec (npm) as the oracle.
 toolpose_service_suites(sparkplug_test sparkplug 180 Node PrimaryHost Options)
 
+# PostgreSQL 15: a cluster of the test's own (initdb, pg_ctl) in a temp dir.
+toolpose_service_suites(postgres_test postgres 180 Replay)
+
 # MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
 # MTConnect 2.5 schema (xmllint).
 toolpose_service_suites(mtconnect_test mtconnect 180 Adapter DeviceDocuments)

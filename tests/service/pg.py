@@ -1,0 +1,59 @@
+"""A PostgreSQL 15 cluster of the test's own: initdb in a temp dir, the server on a Unix socket in
+it and a free port number, stopped and removed at the end. As the `postgres` user when the test
+runs as root (the server refuses to run as root)."""
+import os
+import shutil
+import subprocess
+import tempfile
+
+from harness import free_port
+
+BIN = "/usr/lib/postgresql/15/bin"
+
+
+class Cluster:
+    def __init__(self):
+        self.dir = tempfile.mkdtemp(prefix="toolpose-pg-")
+        self.data = os.path.join(self.dir, "data")
+        self.socket = os.path.join(self.dir, "socket")
+        os.makedirs(self.socket)
+        self.port = free_port()
+        self.as_postgres = os.geteuid() == 0
+        if self.as_postgres:
+            shutil.chown(self.dir, "postgres")
+            shutil.chown(self.socket, "postgres")
+        self.run(f"{BIN}/initdb", "-D", self.data, "-A", "trust", "-U", "postgres", "--no-sync")
+        self.start()
+
+    def run(self, *args):
+        cmd = (["runuser", "-u", "postgres", "--"] if self.as_postgres else []) + list(args)
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        if r.returncode != 0:
+            raise RuntimeError(" ".join(args) + ": " + r.stdout + r.stderr)
+        return r.stdout
+
+    def start(self):
+        self.run(f"{BIN}/pg_ctl", "-D", self.data, "-l", os.path.join(self.dir, "server.log"), "-w", "-o",
+                 f"-p {self.port} -k {self.socket} -c listen_addresses='' -c fsync=off", "start")
+
+    def stop(self, mode="fast"):
+        self.run(f"{BIN}/pg_ctl", "-D", self.data, "-m", mode, "-w", "stop")
+
+    @property
+    def conninfo(self):
+        return f"host={self.socket} port={self.port} dbname=postgres user=postgres"
+
+    def sql(self, query):
+        """Rows of `query` as lists of strings (psql's unaligned output)."""
+        r = subprocess.run(["psql", "-X", "-q", "-A", "-t", "-F", "\t", "-v", "ON_ERROR_STOP=1", "-d", self.conninfo,
+                            "-c", query], capture_output=True, text=True, timeout=60)
+        if r.returncode != 0:
+            raise RuntimeError(f"psql: {query}: {r.stderr}")
+        return [line.split("\t") for line in r.stdout.splitlines() if line]
+
+    def close(self):
+        try:
+            self.stop("immediate")
+        except RuntimeError:
+            pass
+        shutil.rmtree(self.dir, ignore_errors=True)
