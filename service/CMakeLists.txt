@@ -37,6 +37,7 @@ toolpose_library(service
   src/mqtt_client.cpp
   src/options.cpp
   src/pose_view.cpp
+  src/postgres_sink.cpp
   src/server.cpp
   src/shdr.cpp
   src/sparkplug.cpp

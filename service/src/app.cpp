@@ -23,6 +23,7 @@
 #include "toolpose/service/auth.hpp"
 #include "toolpose/service/data_path.hpp"
 #include "toolpose/service/mqtt.hpp"
+#include "toolpose/service/postgres.hpp"
 #include "toolpose/service/server.hpp"
 #include "toolpose/service/shdr.hpp"
 #include "toolpose/service/sparkplug.hpp"
@@ -252,6 +253,7 @@ int run_service(const ServiceOptions& o) {
       sinks.add(make_mqtt_sink(o.mqtt, context));
       sinks.add(make_shdr_sink(o.shdr, context));
       sinks.add(make_sparkplug_sink(o.sparkplug, o.mqtt, context));
+      sinks.add(make_postgres_sink(o.postgres, context));
     } catch (const SinkError& e) {
       std::cerr << "toolposed: " << e.what() << '\n';
       return e.exit_code();

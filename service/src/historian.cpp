@@ -1,6 +1,9 @@
 #include "toolpose/service/historian.hpp"
 
+#include <poll.h>
+
 #include <algorithm>
+#include <chrono>
 #include <ctime>
 #include <stdexcept>
 
@@ -182,8 +185,46 @@ bool append_copy_row(std::string& out, std::string_view run, const machine::Mach
   return true;
 }
 
-PostgresWriter::PostgresWriter(const PostgresTarget& target) {
-  conn_ = PQconnectdb(target.conninfo.c_str());
+PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* stop) {
+  // The connection is made without blocking (PQconnectStart, PQconnectPoll in a poll loop), so
+  // that a database host that drops packets holds no one: the attempt gives up after the
+  // string's connect_timeout (default 10 s), or at once when `stop` is set (docs/interface.md,
+  // "Limits").
+  int timeout_s = 10;
+  if (PQconninfoOption* options = PQconninfoParse(target.conninfo.c_str(), nullptr)) {
+    for (PQconninfoOption* o = options; o->keyword; ++o) {
+      if (std::string_view(o->keyword) == "connect_timeout" && o->val && std::atoi(o->val) > 0) {
+        timeout_s = std::max(2, std::atoi(o->val));
+      }
+    }
+    PQconninfoFree(options);
+  }
+  const char* keywords[] = {"dbname", nullptr};
+  const char* values[] = {target.conninfo.c_str(), nullptr};
+  conn_ = PQconnectStartParams(keywords, values, 1);  // 1: dbname is the whole connection string
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
+  PostgresPollingStatusType polling = PGRES_POLLING_WRITING;
+  std::string failure;
+  while (conn_ && PQstatus(conn_) != CONNECTION_BAD && polling != PGRES_POLLING_OK &&
+         polling != PGRES_POLLING_FAILED) {
+    pollfd fd{PQsocket(conn_),
+              static_cast<short>(polling == PGRES_POLLING_READING ? POLLIN : POLLOUT), 0};
+    const int ready = poll(&fd, 1, 200);
+    if (stop && stop->load()) {
+      failure = "stopping";
+      break;
+    }
+    if (std::chrono::steady_clock::now() > deadline) {
+      failure = "no answer within " + std::to_string(timeout_s) + " s";
+      break;
+    }
+    if (ready > 0) polling = PQconnectPoll(conn_);
+  }
+  if (!failure.empty()) {
+    PQfinish(conn_);
+    conn_ = nullptr;
+    throw PostgresError("cannot connect to PostgreSQL (" + target.shown + "): " + failure);
+  }
   if (PQstatus(conn_) != CONNECTION_OK) {
     std::string why = PQerrorMessage(conn_);
     while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
@@ -212,6 +253,14 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target) {
                         ", newer than this toolpose's " + std::to_string(kSchemaVersion) +
                         ": upgrade toolpose");
   }
+}
+
+int PostgresWriter::socket() const {
+  return conn_ ? PQsocket(conn_) : -1;
+}
+
+bool PostgresWriter::connected() const {
+  return conn_ && PQstatus(conn_) == CONNECTION_OK;
 }
 
 PostgresWriter::~PostgresWriter() {

@@ -7,6 +7,7 @@
 
 #include "toolpose/service/cli.hpp"
 #include "toolpose/service/mqtt.hpp"
+#include "toolpose/service/postgres.hpp"
 #include "toolpose/service/shdr.hpp"
 
 namespace toolpose::service {
@@ -61,6 +62,7 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   add_mqtt_options(app, o.mqtt);
   add_shdr_options(app, o.shdr);
   add_sparkplug_options(app, o.sparkplug);
+  add_postgres_options(app, o.postgres);
   app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
                  "uuid of the MTConnect Device (default: toolpose-<machine name>)");
   app.add_option("--max-connections", o.max_connections,

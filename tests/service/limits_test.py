@@ -125,13 +125,17 @@ class Limits(unittest.TestCase):
             f.connect_ex(("127.0.0.1", port))
             fillers.append(f)
         try:
-            svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--mqtt", f"mqtt://127.0.0.1:{port}")
-            time.sleep(2)  # the connect is under way
-            status, h = svc.json("/healthz")
-            self.assertEqual(h["mqtt"]["state"], "connecting")
-            start = time.time()
-            self.assertEqual(svc.stop(signal.SIGTERM, timeout=10), 0)
-            self.assertLess(time.time() - start, 5)
+            # The same for the PostgreSQL historian, with a connect_timeout longer than the stop.
+            for sink, args in (("mqtt", ["--mqtt", f"mqtt://127.0.0.1:{port}"]),
+                               ("postgres", ["--postgres", f"host=127.0.0.1 port={port} dbname=x user=x "
+                                             "connect_timeout=60"])):
+                svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", *args)
+                time.sleep(2)  # the connect is under way
+                status, h = svc.json("/healthz")
+                self.assertEqual(h[sink]["state"], "connecting", sink)
+                start = time.time()
+                self.assertEqual(svc.stop(signal.SIGTERM, timeout=10), 0)
+                self.assertLess(time.time() - start, 5, sink)
         finally:
             for f in fillers:
                 f.close()

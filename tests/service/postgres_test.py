@@ -6,9 +6,11 @@ import json
 import os
 import subprocess
 import tempfile
+import time
 import unittest
 
-from harness import TOOLPOSE, data, replay_jsonl
+from harness import TOOLPOSE, Service, data, replay_jsonl
+from mqtt_test import metric
 from pg import Cluster
 
 CIRCLE = data("examples/recordings/circle.log")
@@ -156,6 +158,75 @@ class Replay(unittest.TestCase):
                           "toolpose", r.stderr)
         finally:
             other.close()
+
+
+class Live(unittest.TestCase):
+    """toolposed --postgres: the poses of a service as one run, the database going away and
+    coming back, the stop."""
+
+    def setUp(self):
+        self.pg = Cluster()
+
+    def tearDown(self):
+        self.pg.close()
+
+    def health(self, svc):
+        return svc.json("/healthz")[1]["postgres"]
+
+    def test_every_pose_of_a_replay_and_the_clean_stop(self):
+        svc = Service("--replay", CIRCLE, "--rate", "0", "--postgres", self.pg.conninfo, "--postgres-rate-hz", "0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") == 1201, 20))
+            h = self.health(svc)
+            self.assertEqual(h["state"], "connected")
+            self.assertEqual(h["database"], self.pg.conninfo)
+            run = h["run"]
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        [[machine, label]] = self.pg.sql(f"SELECT machine, label FROM toolpose_runs WHERE run = '{run}'")
+        self.assertEqual((machine, label), ("mill-turn-xyc", "toolposed"))
+        stored = self.pg.sql(f"SELECT sequence, timestamp_ns, x, y, z FROM toolpose_poses WHERE run = '{run}' "
+                             "ORDER BY sequence")
+        expected = replay_jsonl(CIRCLE)
+        self.assertEqual([int(r[0]) for r in stored], [p["sequence"] for p in expected])
+        self.assertEqual([int(r[1]) for r in stored], [p["timestamp_ns"] for p in expected])
+        self.assertEqual([[float(v) for v in r[2:5]] for r in stored], [p["position"] for p in expected])
+        self.assertIn(f"PostgreSQL: writing to {self.pg.conninfo} as run {run}", svc.proc_stderr)
+
+    def test_the_rate_and_a_database_that_goes_away_and_comes_back(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--postgres", self.pg.conninfo,
+                      "--postgres-rate-hz", "20")
+        try:
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") >= 20, 20))
+            self.pg.stop()
+            self.assertTrue(svc.wait_for(lambda: self.health(svc)["state"] == "disconnected", 20))
+            self.assertEqual(svc.json("/healthz")[1]["status"], "degraded")
+            self.assertTrue(svc.wait_for(
+                lambda: metric(svc, 'toolpose_postgres_rows_dropped_total{reason="unreachable"}') > 0, 20))
+            self.pg.start()
+            self.assertTrue(svc.wait_for(lambda: self.health(svc)["state"] == "connected", 40))
+            before = metric(svc, "toolpose_postgres_rows_written_total")
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") > before + 10,
+                                         20))
+            # The rate: 20 poses a second at most (batches are at most a second old).
+            t0, n0 = time.time(), metric(svc, "toolpose_postgres_rows_written_total")
+            time.sleep(3)
+            t1, n1 = time.time(), metric(svc, "toolpose_postgres_rows_written_total")
+            self.assertLessEqual(n1 - n0, 20 * (t1 - t0) + 20)
+            self.assertGreaterEqual(n1 - n0, 20 * (t1 - t0) - 25)
+            run = self.health(svc)["run"]
+        finally:
+            svc.stop()
+        runs = self.pg.sql("SELECT count(*) FROM toolpose_runs")
+        self.assertEqual(runs, [["1"]])  # the same run across the reconnect
+        [[n]] = self.pg.sql(f"SELECT count(*) FROM toolpose_poses WHERE run = '{run}'")
+        self.assertGreater(int(n), 30)
+
+    def test_a_password_in_the_string_is_refused(self):
+        with self.assertRaises(RuntimeError) as e:
+            Service("--replay", CIRCLE, "--postgres", self.pg.conninfo + " password=hunter2")
+        self.assertIn("--postgres: the connection string holds a password", str(e.exception))
+        self.assertNotIn("hunter2", str(e.exception))
 
 
 if __name__ == "__main__":

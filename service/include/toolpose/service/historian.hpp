@@ -3,6 +3,7 @@
 /// schema, a pose as a COPY row, and a writer on libpq's C API that `toolpose replay --postgres`
 /// uses (and the live sink will). The row format and the checks are pure functions.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -54,8 +55,9 @@ class PostgresError : public std::runtime_error {
 /// One connection, blocking calls: for the command line (and the live sink's own thread).
 class PostgresWriter {
  public:
-  /// Connects and brings the schema to kSchemaVersion. Throws PostgresError.
-  explicit PostgresWriter(const PostgresTarget& target);
+  /// Connects and brings the schema to kSchemaVersion. Throws PostgresError. The connect gives
+  /// up after the string's connect_timeout (default 10 s) or when `stop` is set.
+  explicit PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* stop = nullptr);
   ~PostgresWriter();
   PostgresWriter(const PostgresWriter&) = delete;
   PostgresWriter& operator=(const PostgresWriter&) = delete;
@@ -66,6 +68,11 @@ class PostgresWriter {
   /// Writes COPY rows (append_copy_row's) in one transaction, creating the day partitions
   /// `days_ns` fall in first. Throws PostgresError; nothing of the batch is then stored.
   void write(const std::string& rows, const std::vector<std::int64_t>& days_ns);
+  /// The connection's socket (-1 when none): shut down from another thread, it ends a call that
+  /// waits for a database that does not answer.
+  int socket() const;
+  /// False once the connection is broken.
+  bool connected() const;
 
  private:
   void exec(const std::string& sql, const char* what);

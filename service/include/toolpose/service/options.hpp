@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "toolpose/service/mqtt.hpp"
+#include "toolpose/service/postgres.hpp"
 #include "toolpose/service/shdr.hpp"
 #include "toolpose/service/sparkplug.hpp"
 
@@ -41,6 +42,7 @@ struct ServiceOptions {
   MqttArgs mqtt;            ///< off unless --mqtt is given
   ShdrArgs shdr;            ///< off unless --shdr is given
   SparkplugArgs sparkplug;  ///< off unless --sparkplug is given
+  PostgresArgs postgres;    ///< off unless --postgres is given
   std::string mtconnect_uuid;
 };
 

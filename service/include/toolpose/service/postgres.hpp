@@ -1,0 +1,25 @@
+#pragma once
+/// The PostgreSQL historian sink (docs/interface.md, "PostgreSQL"): `toolposed --postgres
+/// CONNINFO [--postgres-rate-hz N]`. The rows and the schema are historian.hpp's.
+
+#include <memory>
+#include <string>
+
+#include "toolpose/service/sink.hpp"
+
+namespace CLI {
+class App;
+}  // namespace CLI
+
+namespace toolpose::service {
+
+struct PostgresArgs {
+  std::string conninfo;  ///< --postgres; empty: no historian
+  double rate_hz = 100;  ///< poses written per second at most; 0: every pose
+};
+void add_postgres_options(CLI::App& app, PostgresArgs& args);
+/// The sink the options ask for, null without --postgres. Throws SinkError (exit 2) for a
+/// connection string that is not one or holds a password. It connects on its own thread.
+std::unique_ptr<Sink> make_postgres_sink(const PostgresArgs& args, SinkContext& context);
+
+}  // namespace toolpose::service
