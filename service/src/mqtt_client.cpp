@@ -1,7 +1,6 @@
 #include "mqtt_client.hpp"
 
 #include <poll.h>
-#include <sys/eventfd.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -40,23 +39,14 @@ MqttClient::MqttClient(MqttEndpoint endpoint, Telemetry& telemetry, PosePacing& 
       telemetry_(telemetry),
       pacing_(pacing),
       hooks_(std::move(hooks)),
+      wakeup_(telemetry),
       backoff_(kMinBackoff) {
-  wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  if (wake_fd_ < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
-  // Called on the data path: a system call only when the client waits for a pose (every pose at
-  // rate 0; the first one after each due time otherwise), an atomic exchange else.
-  listener_ = telemetry_.add_pose_listener([this] {
-    if (!want_wake_.exchange(false, std::memory_order_acq_rel)) return;
-    const std::uint64_t one = 1;
-    (void)!write(wake_fd_, &one, sizeof one);  // non-blocking; a full counter still wakes
-  });
   create();
 }
 
 MqttClient::~MqttClient() {
   join();
   if (mosq_) mosquitto_destroy(mosq_);
-  if (wake_fd_ >= 0) close(wake_fd_);
 }
 
 void MqttClient::create() {
@@ -209,7 +199,7 @@ void MqttClient::run() {
     const auto now = Clock::now();
     if (!connected_socket_ && now >= retry_at_) connect();
     const int sock = connected_socket_ ? mosquitto_socket(mosq_) : -1;
-    pollfd fds[2] = {{wake_fd_, POLLIN, 0}, {sock, 0, 0}};
+    pollfd fds[2] = {{wakeup_.fd(), POLLIN, 0}, {sock, 0, 0}};
     if (sock >= 0) {
       fds[1].events = static_cast<short>(POLLIN | (mosquitto_want_write(mosq_) ? POLLOUT : 0));
     }
@@ -220,11 +210,8 @@ void MqttClient::run() {
     bool has_new_pose = connected && pose_held();
     const bool wait_for_pose =
         connected && !has_new_pose && (pacing_.rate_hz == 0 || now >= pacing_.due);
-    want_wake_.store(wait_for_pose, std::memory_order_release);
-    if (wait_for_pose) {
-      telemetry_.poses_taken(listener_);
-      has_new_pose = pose_held();
-    }
+    wakeup_.want(wait_for_pose);
+    if (wait_for_pose) has_new_pose = pose_held();
     auto until = now + std::chrono::seconds(1);
     if (!connected_socket_) until = std::min(until, retry_at_);
     if (has_new_pose) until = pacing_.rate_hz == 0 ? now : std::min(until, pacing_.due);
@@ -234,10 +221,7 @@ void MqttClient::run() {
         0, std::chrono::duration_cast<std::chrono::milliseconds>(until - now).count());
     const int n = poll(fds, sock >= 0 ? 2 : 1, static_cast<int>(std::min<long>(wait_ms, 1000)));
     if (n < 0 && errno != EINTR) break;
-    if (fds[0].revents & POLLIN) {
-      std::uint64_t count;
-      (void)!read(wake_fd_, &count, sizeof count);
-    }
+    if (fds[0].revents & POLLIN) wakeup_.drain();
     if (connected_socket_) {
       int rc = MOSQ_ERR_SUCCESS;
       if (fds[1].revents & (POLLIN | POLLHUP | POLLERR)) rc = mosquitto_loop_read(mosq_, 1);
@@ -301,8 +285,7 @@ void MqttClient::start() {
 void MqttClient::stop() {
   if (!thread_.joinable()) return;
   stopping_ = true;
-  const std::uint64_t one = 1;
-  (void)!write(wake_fd_, &one, sizeof one);
+  wakeup_.wake();
 }
 
 void MqttClient::join() {

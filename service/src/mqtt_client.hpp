@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "pose_wakeup.hpp"
 #include "toolpose/service/mqtt.hpp"
 #include "toolpose/service/telemetry.hpp"
 
@@ -100,11 +101,9 @@ class MqttClient {
   PosePacing& pacing_;
   Hooks hooks_;
   mosquitto* mosq_ = nullptr;
-  int wake_fd_ = -1;
-  std::size_t listener_ = 0;
+  PoseWakeup wakeup_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};
-  std::atomic<bool> want_wake_{false};  // waiting for a pose: the listener wakes the thread
   std::atomic<MqttState> state_{MqttState::disconnected};
   std::atomic<std::uint64_t> reconnects_{0};
   bool connected_socket_ = false;

@@ -4,7 +4,6 @@
 // this version).
 
 #include <poll.h>
-#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -21,6 +20,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include "pose_wakeup.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/service/cli.hpp"
 #include "toolpose/service/documents.hpp"
@@ -52,19 +52,9 @@ class PostgresSink : public Sink {
         view_(context.setup, context.telemetry, context.api_config.stale_ms,
               context.api_config.euler_order),
         version_(context.version),
-        machine_document_(machine::machine_to_json(*context.setup.machine).dump()) {
-    wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (wake_fd_ < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
-    listener_ = telemetry_.add_pose_listener([this] {
-      if (!want_wake_.exchange(false, std::memory_order_acq_rel)) return;
-      const std::uint64_t one = 1;
-      (void)!write(wake_fd_, &one, sizeof one);
-    });
-  }
-  ~PostgresSink() override {
-    join();
-    if (wake_fd_ >= 0) close(wake_fd_);
-  }
+        machine_document_(machine::machine_to_json(*context.setup.machine).dump()),
+        wakeup_(context.telemetry) {}
+  ~PostgresSink() override { join(); }
 
   std::string_view name() const override { return "postgres"; }
   void start() override {
@@ -73,8 +63,7 @@ class PostgresSink : public Sink {
   void stop() override {
     if (!thread_.joinable()) return;
     stopping_ = true;
-    const std::uint64_t one = 1;
-    (void)!write(wake_fd_, &one, sizeof one);
+    wakeup_.wake();
   }
   // The last batch gets 4 s; a database that does not answer by then has its socket shut, so
   // that the service's stop stays within 5 s (docs/interface.md, "Limits").
@@ -231,9 +220,7 @@ class PostgresSink : public Sink {
       const auto now = Clock::now();
       if (!writer_ && now >= retry_at_) connect();
       const bool waiting = rows_count_ == 0;
-      // Set the wish first, then look: a pose after the look still wakes us.
-      want_wake_.store(true, std::memory_order_release);
-      telemetry_.poses_taken(listener_);
+      wakeup_.want(true);  // before the look: a pose after it still wakes us
       take_poses();
       if (rows_count_ >= kBatchRows || (rows_count_ > 0 && now - first_row_at_ >= kBatchAge)) {
         write_batch();
@@ -242,12 +229,9 @@ class PostgresSink : public Sink {
       if (rows_count_ > 0) until = std::min(until, first_row_at_ + kBatchAge);
       if (!writer_) until = std::min(until, retry_at_);
       const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now());
-      pollfd fd{wake_fd_, POLLIN, 0};
+      pollfd fd{wakeup_.fd(), POLLIN, 0};
       poll(&fd, 1, static_cast<int>(std::clamp<long>(ms.count(), 0, 1000)));
-      if (fd.revents & POLLIN) {
-        std::uint64_t n;
-        (void)!read(wake_fd_, &n, sizeof n);
-      }
+      if (fd.revents & POLLIN) wakeup_.drain();
     }
     // A clean stop writes what it holds.
     take_poses();
@@ -284,11 +268,9 @@ class PostgresSink : public Sink {
   std::int64_t last_time_ns_ = 0;
   std::int64_t last_written_ns_ = 0;
   std::string logged_;
-  int wake_fd_ = -1;
-  std::size_t listener_ = 0;
+  PoseWakeup wakeup_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};
-  std::atomic<bool> want_wake_{false};
   std::atomic<int> state_{0};  // 0 disconnected, 1 connecting, 2 connected
   std::atomic<double> lag_s_{0};
   std::atomic<std::uint64_t> written_{0};
