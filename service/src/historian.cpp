@@ -108,25 +108,13 @@ DayPartition day_partition(std::int64_t ns) {
 
 namespace {
 
-// COPY's text format: a backslash, a tab and line ends in a value are escaped.
-void append_copy_text(std::string& out, std::string_view text) {
-  for (char c : text) {
-    switch (c) {
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        out += c;
-    }
+// COPY's text format escapes a backslash, a tab and line ends in a value. The one text value is
+// JSON from append_string, which has none of the last three raw (it writes \t, \n, \r): only its
+// backslashes are doubled.
+void append_copy_json(std::string& out, std::string_view json) {
+  for (char c : json) {
+    if (c == '\\') out += '\\';
+    out += c;
   }
 }
 
@@ -180,7 +168,7 @@ bool append_copy_row(std::string& out, std::string_view run, const machine::Mach
     append_double(joints, pose.values[i]);
   }
   joints += '}';
-  append_copy_text(out, joints);
+  append_copy_json(out, joints);
   out += '\n';
   return true;
 }

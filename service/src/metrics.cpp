@@ -37,6 +37,19 @@ void gauge(std::string& out, const char* name, const char* help, double value) {
   out += '\n';
 }
 
+void counters(std::string& out, const char* name, const char* help, const char* label,
+              std::initializer_list<std::pair<const char*, std::uint64_t>> values) {
+  header(out, name, help, "counter");
+  for (const auto& [value, n] : values) {
+    out += name;
+    out += '{';
+    out += label;
+    out += "=\"";
+    out += value;
+    out += "\"} " + std::to_string(n) + '\n';
+  }
+}
+
 }  // namespace prometheus
 
 namespace {
@@ -148,16 +161,13 @@ std::string render_metrics(const Telemetry& t,
     out += "toolpose_http_requests_total{code=\"" + std::to_string(code) + "\"} " +
            std::to_string(n) + '\n';
   }
-  header(out, "toolpose_http_auth_failures_total",
-         "Requests refused for their token (docs/interface.md, \"Tokens\"), by reason.", "counter");
-  for (const auto& [reason, n] :
-       {std::pair{"missing", &c.auth_missing}, std::pair{"unknown", &c.auth_unknown},
-        std::pair{"read_only_token", &c.auth_read_only_token},
-        std::pair{"no_tokens", &c.auth_no_tokens}}) {
-    out += "toolpose_http_auth_failures_total{reason=\"";
-    out += reason;
-    out += "\"} " + std::to_string(n->load()) + "\n";
-  }
+  prometheus::counters(
+      out, "toolpose_http_auth_failures_total",
+      "Requests refused for their token (docs/interface.md, \"Tokens\"), by reason.", "reason",
+      {{"missing", c.auth_missing.load()},
+       {"unknown", c.auth_unknown.load()},
+       {"read_only_token", c.auth_read_only_token.load()},
+       {"no_tokens", c.auth_no_tokens.load()}});
   counter(out, "toolpose_http_connections_refused_total",
           "HTTP connections answered 503 busy: --max-connections were open.",
           c.http_connections_refused.load());

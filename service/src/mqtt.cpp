@@ -342,18 +342,12 @@ void MqttPublisher::append_metrics(std::string& out) const {
   const MqttCounters& m = impl_->counters;
   prometheus::gauge(out, "toolpose_mqtt_connected", "1 while connected to the MQTT broker.",
                     impl_->client.state() == MqttState::connected ? 1 : 0);
-  prometheus::header(out, "toolpose_mqtt_messages_published_total",
-                     "MQTT messages handed to the client, per topic.", "counter");
-  const std::pair<const char*, const std::atomic<std::uint64_t>*> topics[] = {
-      {"status", &m.status_published},
-      {"machine", &m.machine_published},
-      {"pose", &m.pose_published},
-      {"health", &m.health_published}};
-  for (const auto& [topic, n] : topics) {
-    out += "toolpose_mqtt_messages_published_total{topic=\"";
-    out += topic;
-    out += "\"} " + std::to_string(n->load()) + '\n';
-  }
+  prometheus::counters(out, "toolpose_mqtt_messages_published_total",
+                       "MQTT messages handed to the client, per topic.", "topic",
+                       {{"status", m.status_published.load()},
+                        {"machine", m.machine_published.load()},
+                        {"pose", m.pose_published.load()},
+                        {"health", m.health_published.load()}});
   prometheus::counter(out, "toolpose_mqtt_poses_dropped_total",
                       "Poses not published: broker unreachable or slow, or out of the history.",
                       m.poses_dropped.load());

@@ -102,13 +102,12 @@ class PostgresSink : public Sink {
   void append_metrics(std::string& out) const override {
     prometheus::counter(out, "toolpose_postgres_rows_written_total",
                         "Poses written to PostgreSQL (committed).", written_.load());
-    prometheus::header(out, "toolpose_postgres_rows_dropped_total",
-                       "Poses not written to PostgreSQL, by reason.", "counter");
-    for (std::size_t r = 0; r < kReasons; ++r) {
-      out += "toolpose_postgres_rows_dropped_total{reason=\"";
-      out += kReasonNames[r];
-      out += "\"} " + std::to_string(dropped_[r].load()) + '\n';
-    }
+    prometheus::counters(out, "toolpose_postgres_rows_dropped_total",
+                         "Poses not written to PostgreSQL, by reason.", "reason",
+                         {{kReasonNames[unreachable], dropped_[unreachable].load()},
+                          {kReasonNames[refused], dropped_[refused].load()},
+                          {kReasonNames[no_time], dropped_[no_time].load()},
+                          {kReasonNames[history], dropped_[history].load()}});
     prometheus::gauge(out, "toolpose_postgres_spool_bytes",
                       "Bytes in the spool (none in this version).", 0);
   }

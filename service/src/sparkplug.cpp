@@ -93,13 +93,13 @@ class SparkplugNode : public Sink {
   }
 
   void append_metrics(std::string& out) const override {
-    prometheus::header(out, "toolpose_sparkplug_messages_total",
-                       "Sparkplug B messages handed to the client, per type.", "counter");
-    for (std::size_t t = 0; t < kMessages; ++t) {
-      out += "toolpose_sparkplug_messages_total{type=\"";
-      out += kMessageNames[t];
-      out += "\"} " + std::to_string(messages_[t].load()) + '\n';
-    }
+    prometheus::counters(out, "toolpose_sparkplug_messages_total",
+                         "Sparkplug B messages handed to the client, per type.", "type",
+                         {{kMessageNames[nbirth], messages_[nbirth].load()},
+                          {kMessageNames[ndeath], messages_[ndeath].load()},
+                          {kMessageNames[dbirth], messages_[dbirth].load()},
+                          {kMessageNames[ddata], messages_[ddata].load()},
+                          {kMessageNames[ddeath], messages_[ddeath].load()}});
     prometheus::counter(out, "toolpose_sparkplug_rebirths_total",
                         "Rebirths asked for by NCMD or DCMD.", rebirths_.load());
     prometheus::counter(out, "toolpose_sparkplug_poses_dropped_total",

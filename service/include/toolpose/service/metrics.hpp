@@ -2,6 +2,7 @@
 /// /metrics in the Prometheus text exposition format (version 0.0.4).
 
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,6 +28,9 @@ void header(std::string& out, const char* name, const char* help, const char* ty
 void counter(std::string& out, const char* name, const char* help, std::uint64_t value);
 /// A gauge with no labels: header and sample.
 void gauge(std::string& out, const char* name, const char* help, double value);
+/// A counter with one label: header, then `name{label="value"} count` per pair.
+void counters(std::string& out, const char* name, const char* help, const char* label,
+              std::initializer_list<std::pair<const char*, std::uint64_t>> values);
 }  // namespace prometheus
 
 }  // namespace toolpose::service
