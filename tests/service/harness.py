@@ -99,6 +99,12 @@ def _complete(out):
     return m is not None and len(body) >= int(m.group(1))
 
 
+def toolposed_fails(*args, timeout=20):
+    """A toolposed that is expected to stop at its start (a usage or file error): its result."""
+    return subprocess.run([TOOLPOSED, "--listen", "127.0.0.1:0", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
 def read_to_end(sock):
     """Everything a socket (plain or TLS) delivers until the peer closes."""
     out = b""

@@ -12,7 +12,7 @@ import tempfile
 import time
 import unittest
 
-from harness import SOURCE_DIR, Service, data
+from harness import SOURCE_DIR, Service, data, toolposed_fails
 from mqtt_test import Broker, metric
 
 CIRCLE = data("examples/recordings/circle.log")
@@ -329,9 +329,7 @@ class PrimaryHost(unittest.TestCase):
 
 class Options(unittest.TestCase):
     def run_toolposed(self, *args):
-        from harness import TOOLPOSED
-        return subprocess.run([TOOLPOSED, "--replay", CIRCLE, "--listen", "127.0.0.1:0", *args], capture_output=True,
-                              text=True, timeout=20)
+        return toolposed_fails("--replay", CIRCLE, *args)
 
     def test_bad_options_are_named(self):
         cases = [

@@ -15,7 +15,7 @@ import time
 import unittest
 import warnings
 
-from harness import Service, data, read_to_end
+from harness import Service, data, read_to_end, toolposed_fails
 
 CIRCLE = data("examples/recordings/circle.log")
 
@@ -364,10 +364,7 @@ class StartErrors(unittest.TestCase):
     """A pair that does not load stops the start with exit 1, naming the file and the reason."""
 
     def start(self, *args):
-        import subprocess as sp
-        from harness import TOOLPOSED
-        return sp.run([TOOLPOSED, "--replay", CIRCLE, "--listen", "127.0.0.1:0", *args], capture_output=True,
-                      text=True, timeout=20)
+        return toolposed_fails("--replay", CIRCLE, *args)
 
     def test_each_bad_pair_is_named(self):
         pki = Pki()
