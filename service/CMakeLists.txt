@@ -40,6 +40,7 @@ toolpose_library(service
   src/postgres_sink.cpp
   src/server.cpp
   src/shdr.cpp
+  src/spool.cpp
   src/sparkplug.cpp
   src/sparkplug_payload.cpp
   $<TARGET_OBJECTS:toolpose_sparkplug_proto>
@@ -49,7 +50,7 @@ toolpose_library(service
 target_link_libraries(toolpose_service
   PUBLIC toolpose::machine toolpose::can_io
   PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::SSL OpenSSL::Crypto
-          PkgConfig::PROTOBUF_C PkgConfig::LIBPQ)
+          PkgConfig::PROTOBUF_C PkgConfig::LIBPQ ZLIB::ZLIB)
 target_include_directories(toolpose_service PRIVATE ${sparkplug_gen})
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)

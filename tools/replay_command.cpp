@@ -1,6 +1,7 @@
 #include "replay_command.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <ostream>
@@ -147,8 +148,8 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   std::optional<service::PostgresWriter> db;
   std::string run;
   std::string rows;
-  std::vector<std::int64_t> days;
   std::uint64_t stored = 0, without_time = 0;
+  std::int64_t copy_day = -1;  // the day of the COPY that is open, -1 when none is
   if (!o.postgres.empty()) {
     service::PostgresTarget target;
     try {
@@ -158,20 +159,38 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     }
     try {
       db.emplace(target);
-      const std::string label =
+      if (db->migrated_from() > 0) {
+        io.err << "replay: the toolpose schema was migrated from version " << db->migrated_from()
+               << " to " << service::kSchemaVersion << '\n';
+      }
+      service::RunRow row;
+      row.run = service::new_run_id();
+      row.machine = setup.machine->name;
+      row.started = can::iso_time(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                      std::chrono::system_clock::now().time_since_epoch())
+                                      .count());
+      row.version = o.version;
+      row.label =
           !o.run_label.empty() ? o.run_label : std::filesystem::path(o.file).filename().string();
-      run = db->start_run(setup.machine->name, o.version, label,
-                          machine::machine_to_json(*setup.machine).dump());
+      row.machine_document = machine::machine_to_json(*setup.machine).dump();
+      db->add_run(row);
+      run = row.run;
     } catch (const service::PostgresError& e) {
       io.err << "replay: " << e.what() << '\n';
       return Exit::failure;
     }
   }
-  auto flush_rows = [&] {
-    if (rows.empty()) return;
-    db->write(rows, days);
+  // One COPY a day of the recording (a day's partition is made before its rows), the rows sent
+  // as they are made so that the server works on them meanwhile.
+  auto send_rows = [&] {
+    db->copy_put(rows);
     rows.clear();
-    days.clear();
+  };
+  auto end_copy = [&] {
+    if (copy_day < 0) return;
+    send_rows();
+    stored += db->copy_commit();
+    copy_day = -1;
   };
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);
@@ -195,14 +214,19 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
                                             : Format::summary;
   auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
     if (db) {
-      if (!service::append_copy_row(rows, run, m, pose, info)) {
+      if (info.time_ns == can::kNoTimestamp) {
         ++without_time;  // not stored, and said
         return;
       }
-      ++stored;
-      const std::int64_t day = info.time_ns / 86'400'000'000'000;
-      if (days.empty() || days.back() / 86'400'000'000'000 != day) days.push_back(info.time_ns);
-      if (rows.size() > (8u << 20)) flush_rows();  // COPY batches of about 8 MB
+      const std::int64_t day = info.time_ns / service::kDayNs;
+      if (day != copy_day) {
+        end_copy();
+        const std::int64_t days[] = {info.time_ns};
+        db->copy_begin(days);
+        copy_day = day;
+      }
+      service::append_copy_row(rows, run, m, pose, info);
+      if (rows.size() >= (256u << 10)) send_rows();
       return;
     }
     if (format == Format::jsonl) {
@@ -248,7 +272,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   }
   if (db) {
     try {
-      flush_rows();
+      end_copy();
     } catch (const service::PostgresError& e) {
       io.err << "replay: " << e.what() << '\n';
       return Exit::failure;

@@ -3,8 +3,12 @@
 #include <poll.h>
 
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
+#include <random>
 #include <stdexcept>
 
 #include <libpq-fe.h>
@@ -58,9 +62,11 @@ PostgresTarget check_conninfo(const std::string& conninfo) {
 }
 
 std::string schema_sql() {
-  // Partitioned by the pose's time, a partition a day: a unique key of a partitioned table must
-  // hold the partition key, so the primary key is (run, sequence, time) — as unique as (run,
-  // sequence), since a pose's time is fixed by it (docs/interface.md, "PostgreSQL").
+  // Partitioned by the pose's time, a partition a day. A unique key of a partitioned table must
+  // hold the partition key, so the primary key is (run, time, sequence): as unique as (run,
+  // sequence), since a pose's time is fixed by it, and the index that "the poses of run R between
+  // T1 and T2" reads. A BRIN index on time serves "the last hour": poses arrive in time order,
+  // and it costs almost nothing to keep (docs/interface.md, "PostgreSQL").
   return R"sql(
 CREATE TABLE IF NOT EXISTS toolpose_schema (version integer NOT NULL);
 CREATE TABLE IF NOT EXISTS toolpose_runs (
@@ -71,8 +77,9 @@ CREATE TABLE IF NOT EXISTS toolpose_runs (
   label text,
   machine_document jsonb);
 CREATE INDEX IF NOT EXISTS toolpose_runs_machine ON toolpose_runs (machine, started);
+CREATE INDEX IF NOT EXISTS toolpose_runs_label ON toolpose_runs (label);
 CREATE TABLE IF NOT EXISTS toolpose_poses (
-  run uuid NOT NULL REFERENCES toolpose_runs (run),
+  run uuid NOT NULL,
   sequence bigint NOT NULL,
   time timestamptz NOT NULL,
   timestamp_ns bigint NOT NULL,
@@ -83,10 +90,29 @@ CREATE TABLE IF NOT EXISTS toolpose_poses (
   skew_ns bigint,
   tool integer,
   joints jsonb NOT NULL,
-  PRIMARY KEY (run, sequence, time)) PARTITION BY RANGE (time);
-CREATE INDEX IF NOT EXISTS toolpose_poses_run_time ON toolpose_poses (run, time);
-CREATE INDEX IF NOT EXISTS toolpose_poses_time ON toolpose_poses (time);
+  PRIMARY KEY (run, time, sequence)) PARTITION BY RANGE (time);
+CREATE INDEX IF NOT EXISTS toolpose_poses_time ON toolpose_poses USING brin (time);
 )sql";
+}
+
+std::span<const Migration> migrations() {
+  // Version 1 (toolpose 0.3's first historian) had a foreign key from the poses to their run,
+  // the primary key (run, sequence, time) and B-tree indexes on (run, time) and time. Version 2
+  // writes twice as fast: no foreign key (toolpose adds the run before its poses), and one
+  // B-tree instead of three (docs/performance.md, "replay --postgres").
+  static constexpr Migration kMigrations[] = {
+      {1, "no foreign key; primary key (run, time, sequence); BRIN on time",
+       R"sql(
+ALTER TABLE toolpose_poses DROP CONSTRAINT IF EXISTS toolpose_poses_run_fkey;
+ALTER TABLE toolpose_poses DROP CONSTRAINT toolpose_poses_pkey;
+ALTER TABLE toolpose_poses ADD PRIMARY KEY (run, time, sequence);
+DROP INDEX IF EXISTS toolpose_poses_run_time;
+DROP INDEX IF EXISTS toolpose_poses_time;
+CREATE INDEX toolpose_poses_time ON toolpose_poses USING brin (time);
+CREATE INDEX IF NOT EXISTS toolpose_runs_label ON toolpose_runs (label);
+)sql"},
+  };
+  return kMigrations;
 }
 
 DayPartition day_partition(std::int64_t ns) {
@@ -104,6 +130,41 @@ DayPartition day_partition(std::int64_t ns) {
   p.to = date(day + 1);
   p.name = "toolpose_poses_" + p.from.substr(0, 4) + p.from.substr(5, 2) + p.from.substr(8, 2);
   return p;
+}
+
+bool partition_expired(std::string_view name, std::int64_t now_ns, int days) {
+  constexpr std::string_view prefix = "toolpose_poses_";
+  if (name.size() != prefix.size() + 8 || name.substr(0, prefix.size()) != prefix) return false;
+  std::tm tm{};
+  int ymd = 0;
+  for (char c : name.substr(prefix.size())) {
+    if (c < '0' || c > '9') return false;
+    ymd = ymd * 10 + (c - '0');
+  }
+  tm.tm_year = ymd / 10000 - 1900;
+  tm.tm_mon = ymd / 100 % 100 - 1;
+  tm.tm_mday = ymd % 100;
+  const std::int64_t start_ns = static_cast<std::int64_t>(timegm(&tm)) * 1'000'000'000;
+  return start_ns + kDayNs <= now_ns - days * kDayNs;
+}
+
+std::string new_run_id() {
+  std::random_device random;
+  std::array<std::uint8_t, 16> b{};
+  for (std::size_t i = 0; i < b.size(); i += 4) {
+    const std::uint32_t v = random();
+    for (std::size_t k = 0; k < 4; ++k) b[i + k] = static_cast<std::uint8_t>(v >> (8 * k));
+  }
+  b[6] = static_cast<std::uint8_t>((b[6] & 0x0F) | 0x40);  // version 4
+  b[8] = static_cast<std::uint8_t>((b[8] & 0x3F) | 0x80);  // RFC 4122 variant
+  static constexpr char hex[] = "0123456789abcdef";
+  std::string out;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (i == 4 || i == 6 || i == 8 || i == 10) out += '-';
+    out += hex[b[i] >> 4];
+    out += hex[b[i] & 15];
+  }
+  return out;
 }
 
 namespace {
@@ -173,10 +234,12 @@ bool append_copy_row(std::string& out, std::string_view run, const machine::Mach
   return true;
 }
 
-PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* stop) {
+PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* cancel,
+                               Tick tick)
+    : cancel_(cancel), tick_(std::move(tick)) {
   // The connection is made without blocking (PQconnectStart, PQconnectPoll in a poll loop), so
   // that a database host that drops packets holds no one: the attempt gives up after the
-  // string's connect_timeout (default 10 s), or at once when `stop` is set (docs/interface.md,
+  // string's connect_timeout (default 10 s), or at once when `cancel` is set (docs/interface.md,
   // "Limits").
   int timeout_s = 10;
   if (PQconninfoOption* options = PQconninfoParse(target.conninfo.c_str(), nullptr)) {
@@ -198,7 +261,7 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<b
     pollfd fd{PQsocket(conn_),
               static_cast<short>(polling == PGRES_POLLING_READING ? POLLIN : POLLOUT), 0};
     const int ready = poll(&fd, 1, 200);
-    if (stop && stop->load()) {
+    if (cancel_ && cancel_->load()) {
       failure = "stopping";
       break;
     }
@@ -206,6 +269,7 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<b
       failure = "no answer within " + std::to_string(timeout_s) + " s";
       break;
     }
+    if (tick_) tick_();
     if (ready > 0) polling = PQconnectPoll(conn_);
   }
   if (!failure.empty()) {
@@ -223,111 +287,273 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<b
   // "already exists, skipping" and the like are not for the user's terminal.
   PQsetNoticeProcessor(
       conn_, [](void*, const char*) {}, nullptr);
-  // One writer at a time creates the schema (an advisory lock, held for the transaction).
-  exec("BEGIN; SELECT pg_advisory_xact_lock(7357001);" + schema_sql() +
-           "INSERT INTO toolpose_schema (version) SELECT " + std::to_string(kSchemaVersion) +
-           " WHERE NOT EXISTS (SELECT 1 FROM toolpose_schema); COMMIT;",
-       "creating the schema");
-  PGresult* r = PQexec(conn_, "SELECT max(version) FROM toolpose_schema");
-  const int version =
-      PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 && !PQgetisnull(r, 0, 0)
-          ? std::atoi(PQgetvalue(r, 0, 0))
-          : 0;
-  PQclear(r);
+  PQsetnonblocking(conn_, 1);
+  // One writer at a time looks at the schema and creates or migrates it: an advisory lock,
+  // held for the transaction.
+  exec("BEGIN; SELECT pg_advisory_xact_lock(7357001)", "locking the schema");
+  int version = 0;
+  if (query_value("SELECT to_regclass('toolpose_schema') IS NOT NULL", "reading the schema") ==
+      "t") {
+    const std::string v =
+        query_value("SELECT max(version) FROM toolpose_schema", "reading the schema version");
+    version = v.empty() ? 0 : std::atoi(v.c_str());
+  }
   if (version > kSchemaVersion) {
+    exec("ROLLBACK", "ending the schema check");
     PQfinish(conn_);
     conn_ = nullptr;
     throw PostgresError("the database's toolpose schema is version " + std::to_string(version) +
                         ", newer than this toolpose's " + std::to_string(kSchemaVersion) +
                         ": upgrade toolpose");
   }
-}
-
-int PostgresWriter::socket() const {
-  return conn_ ? PQsocket(conn_) : -1;
-}
-
-bool PostgresWriter::connected() const {
-  return conn_ && PQstatus(conn_) == CONNECTION_OK;
+  if (version == 0) {
+    exec(schema_sql() + "INSERT INTO toolpose_schema (version) VALUES (" +
+             std::to_string(kSchemaVersion) + ")",
+         "creating the schema");
+  } else if (version < kSchemaVersion) {
+    for (const Migration& m : migrations()) {
+      if (m.from < version) continue;
+      exec(std::string(m.sql), ("migrating the schema from version " + std::to_string(m.from) +
+                                " (" + std::string(m.what) + ")")
+                                   .c_str());
+    }
+    exec("UPDATE toolpose_schema SET version = " + std::to_string(kSchemaVersion),
+         "recording the schema version");
+    migrated_from_ = version;
+  }
+  exec("COMMIT", "committing the schema");
+  schema_ready_ = true;
 }
 
 PostgresWriter::~PostgresWriter() {
   if (conn_) PQfinish(conn_);
 }
 
+bool PostgresWriter::connected() const {
+  return conn_ && !broken_ && PQstatus(conn_) == CONNECTION_OK;
+}
+
+void PostgresWriter::lost(const char* what, const std::string& why) {
+  broken_ = true;
+  std::string text = why;
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  throw PostgresError(std::string("PostgreSQL: ") + what + ": " + text);
+}
+
+// Waits for the socket (poll, 200 ms at a time): gives up when cancelled or when the server
+// has not answered for kCallTimeout (after the schema is ready: a migration may take long),
+// ticks meanwhile.
+void PostgresWriter::wait(short events, const char* what) {
+  constexpr auto kCallTimeout = std::chrono::seconds(30);
+  const auto since = std::chrono::steady_clock::now();
+  for (;;) {
+    pollfd fd{PQsocket(conn_), events, 0};
+    const int ready = poll(&fd, 1, 200);
+    if (cancel_ && cancel_->load()) lost(what, "given up: stopping");
+    if (tick_) tick_();
+    if (ready > 0) return;
+    if (ready < 0 && errno != EINTR) lost(what, std::strerror(errno));
+    if (schema_ready_ && std::chrono::steady_clock::now() - since > kCallTimeout) {
+      lost(what, "no answer within 30 s");
+    }
+  }
+}
+
+// Everything queued goes out; answers that arrive meanwhile are read (libpq's non-blocking
+// rule: a full send buffer may wait for the server to be read).
+void PostgresWriter::flush(const char* what) {
+  for (;;) {
+    const int r = PQflush(conn_);
+    if (r == 0) return;
+    if (r < 0) lost(what, PQerrorMessage(conn_));
+    wait(POLLOUT | POLLIN, what);
+    if (!PQconsumeInput(conn_)) lost(what, PQerrorMessage(conn_));
+  }
+}
+
+pg_result* PostgresWriter::next_result(const char* what) {
+  flush(what);
+  while (PQisBusy(conn_)) {
+    wait(POLLIN, what);
+    if (!PQconsumeInput(conn_)) lost(what, PQerrorMessage(conn_));
+  }
+  return PQgetResult(conn_);
+}
+
+void PostgresWriter::send(const std::string& sql, const char* what) {
+  if (!connected()) lost(what, "no connection");
+  if (!PQsendQuery(conn_, sql.c_str())) lost(what, PQerrorMessage(conn_));
+}
+
+// The results of what was sent: the rows the last command touched, or PostgresError with the
+// first error (the transaction rolled back). `keep` takes the first result, when asked.
+std::uint64_t PostgresWriter::finish(const char* what, pg_result** keep) {
+  std::string error;
+  std::uint64_t rows = 0;
+  while (pg_result* r = next_result(what)) {
+    const ExecStatusType s = PQresultStatus(r);
+    if (s == PGRES_COMMAND_OK || s == PGRES_TUPLES_OK) {
+      rows = std::strtoull(PQcmdTuples(r), nullptr, 10);
+    } else if (error.empty()) {
+      error = PQresultErrorMessage(r);
+    }
+    if (keep && !*keep && error.empty()) {
+      *keep = r;
+    } else {
+      PQclear(r);
+    }
+  }
+  if (PQstatus(conn_) != CONNECTION_OK) lost(what, error.empty() ? PQerrorMessage(conn_) : error);
+  if (!error.empty()) {
+    if (keep && *keep) PQclear(*keep);
+    if (PQtransactionStatus(conn_) == PQTRANS_INERROR) {
+      send("ROLLBACK", "rolling back");
+      finish("rolling back");
+    }
+    while (!error.empty() && (error.back() == '\n' || error.back() == ' ')) error.pop_back();
+    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error);
+  }
+  return rows;
+}
+
 void PostgresWriter::exec(const std::string& sql, const char* what) {
-  PGresult* r = PQexec(conn_, sql.c_str());
-  const ExecStatusType s = PQresultStatus(r);
-  if (s != PGRES_COMMAND_OK && s != PGRES_TUPLES_OK) {
-    std::string why = PQerrorMessage(conn_);
-    while (!why.empty() && (why.back() == '\n' || why.back() == ' ')) why.pop_back();
-    PQclear(r);
-    PQclear(PQexec(conn_, "ROLLBACK"));
-    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + why);
-  }
-  PQclear(r);
+  send(sql, what);
+  finish(what);
 }
 
-std::string PostgresWriter::start_run(const std::string& machine, const std::string& version,
-                                      const std::string& label,
-                                      const std::string& machine_document) {
-  const char* params[4] = {machine.c_str(), version.c_str(), label.c_str(),
-                           machine_document.c_str()};
-  PGresult* r = PQexecParams(conn_,
-                             "INSERT INTO toolpose_runs (run, machine, started, version, label, "
-                             "machine_document) VALUES (gen_random_uuid(), $1, now(), $2, $3, "
-                             "$4::jsonb) RETURNING run",
-                             4, nullptr, params, nullptr, nullptr, 0);
-  if (PQresultStatus(r) != PGRES_TUPLES_OK || PQntuples(r) != 1) {
-    const std::string why = PQerrorMessage(conn_);
-    PQclear(r);
-    throw PostgresError("PostgreSQL: adding the run: " + why);
-  }
-  std::string run = PQgetvalue(r, 0, 0);
+std::string PostgresWriter::query_value(const std::string& sql, const char* what) {
+  send(sql, what);
+  pg_result* r = nullptr;
+  finish(what, &r);
+  std::string value;
+  if (r && PQntuples(r) > 0 && !PQgetisnull(r, 0, 0)) value = PQgetvalue(r, 0, 0);
   PQclear(r);
-  return run;
+  return value;
 }
 
-void PostgresWriter::write(const std::string& rows, const std::vector<std::int64_t>& days_ns) {
+void PostgresWriter::add_run(const RunRow& run) {
+  const char* params[6] = {run.run.c_str(),     run.machine.c_str(), run.started.c_str(),
+                           run.version.c_str(), run.label.c_str(),   run.machine_document.c_str()};
+  if (!connected()) lost("adding the run", "no connection");
+  if (!PQsendQueryParams(conn_,
+                         "INSERT INTO toolpose_runs (run, machine, started, version, label, "
+                         "machine_document) VALUES ($1::uuid, $2, $3::timestamptz, $4, $5, "
+                         "$6::jsonb) ON CONFLICT (run) DO NOTHING",
+                         6, nullptr, params, nullptr, nullptr, 0)) {
+    lost("adding the run", PQerrorMessage(conn_));
+  }
+  finish("adding the run");
+}
+
+void PostgresWriter::make_partitions(std::span<const std::int64_t> days_ns) {
+  std::string sql;
   for (std::int64_t ns : days_ns) {
     const DayPartition p = day_partition(ns);
     if (std::find(partitions_.begin(), partitions_.end(), p.name) != partitions_.end()) continue;
-    exec("CREATE TABLE IF NOT EXISTS " + p.name +
-             " PARTITION OF toolpose_poses FOR VALUES FROM ('" + p.from + "') TO ('" + p.to + "')",
-         ("creating partition " + p.name).c_str());
+    sql += "CREATE TABLE IF NOT EXISTS " + p.name +
+           " PARTITION OF toolpose_poses FOR VALUES FROM ('" + p.from + "') TO ('" + p.to + "');";
     partitions_.push_back(p.name);
   }
-  exec("BEGIN", "starting a batch");
-  PGresult* copy =
-      PQexec(conn_, ("COPY toolpose_poses (" + std::string(kCopyColumns) + ") FROM STDIN").c_str());
-  const bool copying = PQresultStatus(copy) == PGRES_COPY_IN;
-  PQclear(copy);
-  if (!copying) {
-    const std::string why = PQerrorMessage(conn_);
-    PQclear(PQexec(conn_, "ROLLBACK"));
-    throw PostgresError("PostgreSQL: starting COPY: " + why);
+  if (sql.empty()) return;
+  // Two writers making the same day would race in the catalog: the schema's lock orders them.
+  exec("BEGIN; SELECT pg_advisory_xact_lock(7357001);" + sql + "COMMIT", "creating partitions");
+}
+
+std::vector<std::string> PostgresWriter::drop_expired(std::int64_t now_ns, int days) {
+  send(
+      "SELECT c.relname FROM pg_inherits i JOIN pg_class c ON c.oid = i.inhrelid "
+      "WHERE i.inhparent = 'toolpose_poses'::regclass ORDER BY 1",
+      "listing partitions");
+  pg_result* r = nullptr;
+  finish("listing partitions", &r);
+  std::vector<std::string> expired;
+  for (int i = 0; r && i < PQntuples(r); ++i) {
+    const std::string name = PQgetvalue(r, i, 0);
+    if (partition_expired(name, now_ns, days)) expired.push_back(name);
   }
-  // In pieces of at most 1 MiB: libpq takes any size, the server's messages are capped at 1 GB.
+  PQclear(r);
+  if (expired.empty()) return expired;
+  std::string sql = "BEGIN; SELECT pg_advisory_xact_lock(7357001);";
+  for (const std::string& name : expired) {
+    sql += "DROP TABLE IF EXISTS " + name + ";";
+    std::erase(partitions_, name);
+  }
+  exec(sql + "COMMIT", "dropping expired partitions");
+  return expired;
+}
+
+void PostgresWriter::copy_start(const std::string& sql, const char* what) {
+  send(sql, what);
+  pg_result* r = next_result(what);
+  const bool copying = r && PQresultStatus(r) == PGRES_COPY_IN;
+  const std::string error = r ? PQresultErrorMessage(r) : "no answer";
+  PQclear(r);
+  if (!copying) {
+    while ((r = next_result(what)) != nullptr) PQclear(r);
+    if (PQstatus(conn_) != CONNECTION_OK) lost(what, error);
+    exec("ROLLBACK", "rolling back");
+    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error);
+  }
+}
+
+void PostgresWriter::copy_put(std::string_view rows) {
+  // In pieces of at most 1 MiB (the server's messages are capped at 1 GB), each sent before the
+  // next is queued: the socket's pace is the writer's.
   for (std::size_t at = 0; at < rows.size();) {
     const std::size_t n = std::min<std::size_t>(rows.size() - at, 1 << 20);
-    if (PQputCopyData(conn_, rows.data() + at, static_cast<int>(n)) != 1) {
-      throw PostgresError(std::string("PostgreSQL: COPY: ") + PQerrorMessage(conn_));
+    int r;
+    while ((r = PQputCopyData(conn_, rows.data() + at, static_cast<int>(n))) == 0) {
+      flush("COPY");
     }
+    if (r < 0) lost("COPY", PQerrorMessage(conn_));
+    flush("COPY");
     at += n;
   }
-  if (PQputCopyEnd(conn_, nullptr) != 1) {
-    throw PostgresError(std::string("PostgreSQL: COPY: ") + PQerrorMessage(conn_));
-  }
-  PGresult* r = PQgetResult(conn_);
-  const bool ok = PQresultStatus(r) == PGRES_COMMAND_OK;
-  const std::string why = ok ? "" : PQerrorMessage(conn_);
-  PQclear(r);
-  while ((r = PQgetResult(conn_)) != nullptr) PQclear(r);
-  if (!ok) {
-    PQclear(PQexec(conn_, "ROLLBACK"));
-    throw PostgresError("PostgreSQL: COPY: " + why);
-  }
+}
+
+std::uint64_t PostgresWriter::copy_end(const char* what) {
+  int r;
+  while ((r = PQputCopyEnd(conn_, nullptr)) == 0) flush(what);
+  if (r < 0) lost(what, PQerrorMessage(conn_));
+  return finish(what);
+}
+
+void PostgresWriter::copy_begin(std::span<const std::int64_t> days_ns) {
+  make_partitions(days_ns);
+  exec("BEGIN", "starting a batch");
+  copy_start("COPY toolpose_poses (" + std::string(kCopyColumns) + ") FROM STDIN", "starting COPY");
+}
+
+std::uint64_t PostgresWriter::copy_commit() {
+  const std::uint64_t n = copy_end("COPY");
   exec("COMMIT", "committing a batch");
+  return n;
+}
+
+std::uint64_t PostgresWriter::write(std::string_view rows, std::span<const std::int64_t> days_ns,
+                                    bool again) {
+  if (!again) {
+    copy_begin(days_ns);
+    copy_put(rows);
+    return copy_commit();
+  }
+  // A batch that may be stored in part already: COPY into a temporary table, then the rows
+  // whose key is not there yet.
+  make_partitions(days_ns);
+  exec(
+      "BEGIN; CREATE TEMP TABLE IF NOT EXISTS toolpose_staging (LIKE toolpose_poses) "
+      "ON COMMIT DELETE ROWS",
+      "starting a spooled batch");
+  copy_start("COPY toolpose_staging (" + std::string(kCopyColumns) + ") FROM STDIN",
+             "starting COPY");
+  copy_put(rows);
+  copy_end("COPY");
+  send("INSERT INTO toolpose_poses (" + std::string(kCopyColumns) + ") SELECT " +
+           std::string(kCopyColumns) + " FROM toolpose_staging ON CONFLICT DO NOTHING",
+       "storing a spooled batch");
+  const std::uint64_t n = finish("storing a spooled batch");
+  exec("COMMIT", "committing a batch");
+  return n;
 }
 
 }  // namespace toolpose::service

@@ -1,10 +1,10 @@
 // The PostgreSQL historian sink (docs/interface.md, "PostgreSQL"): toolposed's poses as one run,
 // in COPY batches of at most a second or 10000 rows, on a thread of its own; never a wait in the
-// data path. While the database is unreachable poses are dropped and counted (the spool is not in
-// this version).
+// data path. While the database is unreachable the batches go to the spool (spool.hpp), and are
+// written from it before new ones once the database is back; without a spool they are dropped
+// and counted.
 
 #include <poll.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -12,6 +12,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <filesystem>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -21,12 +22,14 @@
 #include <CLI/CLI.hpp>
 
 #include "pose_wakeup.hpp"
+#include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/machine_file.hpp"
 #include "toolpose/service/cli.hpp"
 #include "toolpose/service/documents.hpp"
 #include "toolpose/service/historian.hpp"
 #include "toolpose/service/metrics.hpp"
 #include "toolpose/service/postgres.hpp"
+#include "toolpose/service/spool.hpp"
 
 namespace toolpose::service {
 
@@ -38,8 +41,24 @@ constexpr auto kBatchAge = std::chrono::seconds(1);
 constexpr auto kMinBackoff = std::chrono::seconds(1);
 constexpr auto kMaxBackoff = std::chrono::seconds(30);
 
-enum Dropped : std::size_t { unreachable, refused, no_time, history, kReasons };
-constexpr const char* kReasonNames[kReasons] = {"unreachable", "refused", "no_time", "history"};
+enum Dropped : std::size_t {
+  unreachable,
+  refused,
+  no_time,
+  history,
+  spool_full,
+  spool_error,
+  kReasons
+};
+constexpr const char* kReasonNames[kReasons] = {"unreachable", "refused",    "no_time",
+                                                "history",     "spool_full", "spool_error"};
+constexpr auto kMaintenance = std::chrono::hours(1);
+
+std::int64_t wall_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 }  // namespace
 
@@ -51,9 +70,35 @@ class PostgresSink : public Sink {
         telemetry_(context.telemetry),
         view_(context.setup, context.telemetry, context.api_config.stale_ms,
               context.api_config.euler_order),
-        version_(context.version),
-        machine_document_(machine::machine_to_json(*context.setup.machine).dump()),
-        wakeup_(context.telemetry) {}
+        wakeup_(context.telemetry) {
+    run_.run = new_run_id();
+    run_.machine = context.setup.machine->name;
+    run_.started = can::iso_time(wall_now_ns());
+    run_.version = context.version;
+    run_.label = "toolposed";
+    run_.machine_document = machine::machine_to_json(*context.setup.machine).dump();
+    if (!args_.spool.empty()) {
+      spool_.emplace(args_.spool, args_.spool_max, run_);
+      spooled_bytes_ = spool_->bytes();
+      if (spool_->found_segments() > 0) {
+        spdlog::info(
+            "PostgreSQL spool {}: {} segments with {} poses from an earlier run, {} "
+            "bytes, to be written first",
+            args_.spool, spool_->found_segments(), spool_->found_poses(), spool_->bytes());
+      }
+      if (spool_->torn() > 0) {
+        spdlog::warn(
+            "PostgreSQL spool {}: {} segments end in a torn record (power lost while "
+            "writing?); their last record is skipped",
+            args_.spool, spool_->torn());
+      }
+      for (const std::string& name : spool_->ignored()) {
+        spdlog::warn("PostgreSQL spool {}: {} is not a spool segment; left alone", args_.spool,
+                     name);
+      }
+      torn_ = spool_->torn();
+    }
+  }
   ~PostgresSink() override { join(); }
 
   std::string_view name() const override { return "postgres"; }
@@ -65,14 +110,15 @@ class PostgresSink : public Sink {
     stopping_ = true;
     wakeup_.wake();
   }
-  // The last batch gets 4 s; a database that does not answer by then has its socket shut, so
-  // that the service's stop stays within 5 s (docs/interface.md, "Limits").
+  // The last batch gets 4 s; a database that does not answer by then is given up (the batch
+  // goes to the spool when there is one), so that the service's stop stays within 5 s
+  // (docs/interface.md, "Limits").
   void join() override {
     stop();
     if (!thread_.joinable()) return;
     std::unique_lock lock(mu_);
     if (!done_cv_.wait_for(lock, std::chrono::seconds(4), [this] { return done_; })) {
-      if (socket_ >= 0) ::shutdown(socket_, SHUT_RDWR);
+      cancel_ = true;
     }
     lock.unlock();
     thread_.join();
@@ -85,31 +131,34 @@ class PostgresSink : public Sink {
     out += "\",\"database\":";
     machine::append_string(out, target_.shown);
     out += ",\"run\":";
-    {
-      std::lock_guard lock(mu_);
-      if (run_.empty()) {
-        out += "null";
-      } else {
-        machine::append_string(out, run_);
-      }
-    }
+    machine::append_string(out, run_.run);
     out += ",\"lag_s\":";
     machine::append_number(out, lag_s_.load());
-    out += ",\"spooled_bytes\":0}";
+    out += ",\"spooled_bytes\":";
+    out += std::to_string(spooled_bytes_.load());
+    out += ",\"spooled_poses\":";
+    out += std::to_string(spooled_poses_.load());
+    out += '}';
     return s == 2;
   }
 
   void append_metrics(std::string& out) const override {
     prometheus::counter(out, "toolpose_postgres_rows_written_total",
                         "Poses written to PostgreSQL (committed).", written_.load());
-    prometheus::counters(out, "toolpose_postgres_rows_dropped_total",
-                         "Poses not written to PostgreSQL, by reason.", "reason",
-                         {{kReasonNames[unreachable], dropped_[unreachable].load()},
-                          {kReasonNames[refused], dropped_[refused].load()},
-                          {kReasonNames[no_time], dropped_[no_time].load()},
-                          {kReasonNames[history], dropped_[history].load()}});
+    auto n = [this](Dropped r) { return std::pair{kReasonNames[r], dropped_[r].load()}; };
+    prometheus::counters(
+        out, "toolpose_postgres_rows_dropped_total", "Poses not written to PostgreSQL, by reason.",
+        "reason",
+        {n(unreachable), n(refused), n(no_time), n(history), n(spool_full), n(spool_error)});
     prometheus::gauge(out, "toolpose_postgres_spool_bytes",
-                      "Bytes in the spool (none in this version).", 0);
+                      "Bytes in the spool (--postgres-spool).",
+                      static_cast<double>(spooled_bytes_.load()));
+    prometheus::counter(out, "toolpose_postgres_spool_torn_records_total",
+                        "Spool records found cut short or failing their checksum (skipped).",
+                        torn_.load());
+    prometheus::counter(out, "toolpose_postgres_partitions_dropped_total",
+                        "Day partitions dropped by --postgres-retention-days.",
+                        partitions_dropped_.load());
   }
 
  private:
@@ -123,37 +172,71 @@ class PostgresSink : public Sink {
     spdlog::warn("PostgreSQL: {} (retrying with backoff up to 30 s)", line);
   }
 
+  void disconnected(const std::string& why) {
+    log_once(why);
+    if (!spool_ && pending_.poses > 0) {
+      drop(unreachable, pending_.poses);
+      pending_ = SpoolBatch{};
+    }
+    writer_.reset();
+    state_ = 0;
+    retry_at_ = Clock::now() + backoff_;
+    backoff_ = std::min<Clock::duration>(backoff_ * 2, kMaxBackoff);
+  }
+
   void connect() {
     state_ = 1;
     try {
-      writer_.emplace(target_, &stopping_);
-      socket_ = writer_->socket();
-      std::string run_id;
-      {
-        std::lock_guard lock(mu_);
-        run_id = run_;
+      writer_.emplace(target_, &cancel_, [this] { collect(); });
+      if (writer_->migrated_from() > 0) {
+        spdlog::info("PostgreSQL: the toolpose schema was migrated from version {} to {}",
+                     writer_->migrated_from(), kSchemaVersion);
       }
-      if (run_id.empty()) {
-        run_id = writer_->start_run(view_.machine().name, version_, "toolposed", machine_document_);
-        std::lock_guard lock(mu_);
-        run_ = run_id;
-      }
-      run_id_ = run_id;
+      writer_->add_run(run_);
       state_ = 2;
       backoff_ = kMinBackoff;
       logged_.clear();
-      spdlog::info("PostgreSQL: writing to {} as run {}", target_.shown, run_id);
+      spdlog::info("PostgreSQL: writing to {} as run {}", target_.shown, run_.run);
+      maintain();
     } catch (const PostgresError& e) {
-      writer_.reset();
-      socket_ = -1;
-      state_ = 0;
-      log_once(e.what());
-      retry_at_ = Clock::now() + backoff_;
-      backoff_ = std::min<Clock::duration>(backoff_ * 2, kMaxBackoff);
+      disconnected(e.what());
     }
   }
 
-  // New poses since the last one taken: every one (rate 0), or the newest once a period.
+  // Today's and tomorrow's partitions, and the retention: at the connect and once an hour.
+  void maintain() {
+    const std::int64_t now = wall_now_ns();
+    const std::int64_t days[] = {now, now + kDayNs};
+    writer_->make_partitions(days);
+    if (args_.retention_days > 0) {
+      for (const std::string& name : writer_->drop_expired(now, args_.retention_days)) {
+        spdlog::info("PostgreSQL: dropped partition {} (older than {} days)", name,
+                     args_.retention_days);
+        partitions_dropped_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    maintain_at_ = Clock::now() + kMaintenance;
+  }
+
+  bool writing_direct() const {
+    return writer_ && writer_->connected() && (!spool_ || spool_->empty());
+  }
+
+  // New poses since the last one taken, into the pending batch: every one (rate 0), or the
+  // newest once a period. A due batch that cannot go to the database now goes to the spool.
+  // Runs in the loop and, as the writer's tick, while the writer waits for the database.
+  void collect() {
+    take_poses();
+    const auto now = Clock::now();
+    if (pending_.poses > 0 && spool_ && !writing_direct() && batch_due(now)) to_spool(pending_);
+    spooled_bytes_ = spool_ ? spool_->bytes() : 0;
+    spooled_poses_ = spool_ ? spool_->poses() : 0;
+  }
+
+  bool batch_due(Clock::time_point now) const {
+    return pending_.poses >= kBatchRows || (pending_.poses > 0 && now - first_row_at_ >= kBatchAge);
+  }
+
   void take_poses() {
     const auto bounds = telemetry_.history_bounds();
     if (bounds.empty) return;
@@ -172,7 +255,7 @@ class PostgresSink : public Sink {
       due_ = now + period_of(args_.rate_hz);
     }
     next_ = bounds.last_sequence + 1;
-    if (last_written_ns_ != 0 && last_time_ns_ != 0) {
+    if (pending_.poses == 0 && (!spool_ || spool_->empty()) && last_written_ns_ != 0) {
       const double lag = static_cast<double>(last_time_ns_ - last_written_ns_) / 1e9;
       lag_s_ = lag > 0 ? lag : 0.0;
     }
@@ -180,63 +263,129 @@ class PostgresSink : public Sink {
 
   void store(std::uint64_t sequence, Clock::time_point now) {
     if (!view_.load(sequence)) return drop(history, 1);
-    if (state_ != 2) return drop(unreachable, 1);
-    if (!append_copy_row(rows_, run_id_, view_.machine(), view_.pose(), view_.info())) {
+    if (state_ == 0 && !spool_) return drop(unreachable, 1);  // kept while connecting
+    if (!append_copy_row(pending_.rows, run_.run, view_.machine(), view_.pose(), view_.info())) {
       return drop(no_time, 1);
     }
-    if (rows_count_ == 0) first_row_at_ = now;
-    ++rows_count_;
-    last_time_ns_ = view_.info().time_ns;
-    constexpr std::int64_t kDay = 86'400'000'000'000;
-    if (days_.empty() || days_.back() / kDay != last_time_ns_ / kDay)
-      days_.push_back(last_time_ns_);
+    if (pending_.poses == 0) first_row_at_ = now;
+    ++pending_.poses;
+    last_time_ns_ = pending_.last_ns = view_.info().time_ns;
+    if (pending_.days.empty() || pending_.days.back() / kDayNs != last_time_ns_ / kDayNs) {
+      pending_.days.push_back(last_time_ns_);
+    }
+    if (last_time_ns_ - last_written_ns_ > 0 && state_ != 2) {
+      lag_s_ = static_cast<double>(last_time_ns_ - last_written_ns_) / 1e9;
+    }
   }
 
-  void write_batch() {
-    if (rows_count_ == 0 || !writer_) return;
+  void to_spool(SpoolBatch& batch) {
     try {
-      writer_->write(rows_, days_);
-      written_.fetch_add(rows_count_, std::memory_order_relaxed);
-      last_written_ns_ = last_time_ns_;
-    } catch (const PostgresError& e) {
-      log_once(e.what());
-      drop(writer_->connected() ? refused : unreachable, rows_count_);
-      if (!writer_->connected()) {
-        writer_.reset();
-        socket_ = -1;
-        state_ = 0;
-        retry_at_ = Clock::now() + backoff_;
-        backoff_ = std::min<Clock::duration>(backoff_ * 2, kMaxBackoff);
-      }
+      const std::uint64_t before = spool_->dropped();
+      spool_->append(batch);
+      drop(spool_full, spool_->dropped() - before);
+    } catch (const SpoolError& e) {
+      drop(spool_error, batch.poses);
+      if (logged_spool_ != e.what()) spdlog::error("PostgreSQL: {}", e.what());
+      logged_spool_ = e.what();
     }
-    rows_.clear();
-    days_.clear();
-    rows_count_ = 0;
+    batch = SpoolBatch{};
+  }
+
+  void committed(std::uint64_t rows, std::int64_t last_ns) {
+    written_.fetch_add(rows, std::memory_order_relaxed);
+    last_written_ns_ = std::max(last_written_ns_, last_ns);
+  }
+
+  // The pending batch, straight to the database.
+  void write_batch() {
+    SpoolBatch batch = std::move(pending_);
+    pending_ = SpoolBatch{};
+    try {
+      committed(writer_->write(batch.rows, batch.days), batch.last_ns);
+    } catch (const PostgresError& e) {
+      if (writer_->connected()) {
+        log_once(e.what());
+        drop(refused, batch.poses);
+        return;
+      }
+      // Whether the commit arrived is not known: spooled, it is written again without doubles.
+      if (spool_) {
+        to_spool(batch);
+      } else {
+        drop(unreachable, batch.poses);
+      }
+      disconnected(e.what());
+    }
+  }
+
+  // The oldest segment of the spool, batch by batch; removed once all of it is committed.
+  void drain_one() {
+    std::optional<SpoolSegment> segment = spool_->oldest();
+    if (!segment) return;
+    try {
+      if (segment->run) writer_->add_run(*segment->run);
+      for (const SpoolBatch& b : segment->batches) {
+        committed(writer_->write(b.rows, b.days, true), b.last_ns);
+      }
+      spool_->remove(*segment);
+    } catch (const PostgresError& e) {
+      if (!writer_->connected()) return disconnected(e.what());
+      // The database will not take it (its rows do not fit the table): kept aside for a person,
+      // not retried for ever.
+      std::uint64_t poses = 0;
+      for (const SpoolBatch& b : segment->batches) poses += b.poses;
+      drop(refused, poses);
+      const std::filesystem::path aside = segment->path.string() + ".refused";
+      std::error_code ec;
+      std::filesystem::rename(segment->path, aside, ec);
+      spdlog::error("PostgreSQL: {}; spool segment kept as {}", e.what(), aside.string());
+      spool_->remove(*segment);
+    }
   }
 
   void run() {
     while (!stopping_) {
       const auto now = Clock::now();
       if (!writer_ && now >= retry_at_) connect();
-      const bool waiting = rows_count_ == 0;
       wakeup_.want(true);  // before the look: a pose after it still wakes us
-      take_poses();
-      if (rows_count_ >= kBatchRows || (rows_count_ > 0 && now - first_row_at_ >= kBatchAge)) {
+      collect();
+      if (writer_ && spool_ && !spool_->empty()) {
+        drain_one();
+      } else if (writer_ && batch_due(Clock::now())) {
         write_batch();
       }
-      auto until = now + (waiting ? std::chrono::seconds(1) : kBatchAge);
-      if (rows_count_ > 0) until = std::min(until, first_row_at_ + kBatchAge);
+      if (writer_ && Clock::now() >= maintain_at_) {
+        try {
+          maintain();
+        } catch (const PostgresError& e) {
+          if (!writer_->connected()) disconnected(e.what());
+          maintain_at_ = Clock::now() + kMaintenance;
+          spdlog::warn("{}", e.what());
+        }
+      }
+      collect();
+      auto until = now + std::chrono::seconds(1);
+      if (pending_.poses > 0) until = std::min(until, first_row_at_ + kBatchAge);
       if (!writer_) until = std::min(until, retry_at_);
+      if (writer_ && spool_ && !spool_->empty()) until = now;  // more to drain
       const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now());
       pollfd fd{wakeup_.fd(), POLLIN, 0};
       poll(&fd, 1, static_cast<int>(std::clamp<long>(ms.count(), 0, 1000)));
       if (fd.revents & POLLIN) wakeup_.drain();
     }
-    // A clean stop writes what it holds.
+    // A clean stop writes what it holds: to the database when it is there and nothing is
+    // spooled, else to the spool, for the next start.
     take_poses();
-    write_batch();
+    if (pending_.poses > 0) {
+      if (writing_direct()) {
+        write_batch();
+      } else if (spool_) {
+        to_spool(pending_);
+      } else {
+        drop(unreachable, pending_.poses);
+      }
+    }
     writer_.reset();
-    socket_ = -1;
     state_ = 0;
     std::lock_guard lock(mu_);
     done_ = true;
@@ -247,32 +396,34 @@ class PostgresSink : public Sink {
   PostgresArgs args_;
   Telemetry& telemetry_;
   PoseView view_;
-  std::string version_;
-  std::string machine_document_;
+  RunRow run_;
+  std::optional<Spool> spool_;
   std::optional<PostgresWriter> writer_;
-  std::atomic<int> socket_{-1};
   mutable std::mutex mu_;
   std::condition_variable done_cv_;
   bool done_ = false;
-  std::string run_;     // under mu_, for /healthz
-  std::string run_id_;  // the thread's copy
-  std::string rows_;
-  std::vector<std::int64_t> days_;
-  std::size_t rows_count_ = 0;
+  SpoolBatch pending_;
   Clock::time_point first_row_at_{};
   Clock::time_point due_{};
   Clock::time_point retry_at_{};
+  Clock::time_point maintain_at_{};
   Clock::duration backoff_ = kMinBackoff;
   std::uint64_t next_ = 0;
   std::int64_t last_time_ns_ = 0;
   std::int64_t last_written_ns_ = 0;
   std::string logged_;
+  std::string logged_spool_;
   PoseWakeup wakeup_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};
+  std::atomic<bool> cancel_{false};
   std::atomic<int> state_{0};  // 0 disconnected, 1 connecting, 2 connected
   std::atomic<double> lag_s_{0};
   std::atomic<std::uint64_t> written_{0};
+  std::atomic<std::uint64_t> spooled_bytes_{0};
+  std::atomic<std::uint64_t> spooled_poses_{0};
+  std::atomic<std::uint64_t> torn_{0};
+  std::atomic<std::uint64_t> partitions_dropped_{0};
   std::atomic<std::uint64_t> dropped_[kReasons] = {};
 };
 
@@ -281,6 +432,21 @@ void add_postgres_options(CLI::App& app, PostgresArgs& args) {
       "--postgres", args.conninfo,
       "Write the poses to PostgreSQL: a libpq connection string (no password in it: a passfile)");
   cli::add_sink_rate(app, "--postgres-rate-hz", args.rate_hz, "Poses written", postgres);
+  auto* spool = app.add_option("--postgres-spool", args.spool,
+                               "While the database is away, keep the poses in this directory "
+                               "and write them once it is back (default: none, they are dropped)")
+                    ->needs(postgres);
+  app.add_option("--postgres-spool-max", args.spool_max,
+                 "The spool's bound: the oldest poses are dropped beyond it (bytes, or with "
+                 "KiB/MiB/GiB; default 1 GiB, at least 1 MiB)")
+      ->transform(CLI::AsSizeValue(false))
+      ->check(CLI::Range(std::uint64_t{1} << 20, std::uint64_t{1} << 50))
+      ->needs(spool);
+  app.add_option("--postgres-retention-days", args.retention_days,
+                 "Drop the day partitions of toolpose_poses older than this many days (checked "
+                 "at the connect and hourly; default: keep everything)")
+      ->check(CLI::Range(1, 36500))
+      ->needs(postgres);
 }
 
 std::unique_ptr<Sink> make_postgres_sink(const PostgresArgs& args, SinkContext& context) {
@@ -291,7 +457,11 @@ std::unique_ptr<Sink> make_postgres_sink(const PostgresArgs& args, SinkContext& 
   } catch (const std::invalid_argument& e) {
     throw SinkError(e.what(), 2);
   }
-  return std::make_unique<PostgresSink>(std::move(target), args, context);
+  try {
+    return std::make_unique<PostgresSink>(std::move(target), args, context);
+  } catch (const SpoolError& e) {
+    throw SinkError(e.what(), 1);
+  }
 }
 
 }  // namespace toolpose::service

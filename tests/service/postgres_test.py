@@ -154,7 +154,7 @@ class Replay(unittest.TestCase):
             other.sql("UPDATE toolpose_schema SET version = 99")
             r = replay(CIRCLE, "--postgres", other.conninfo)
             self.assertEqual(r.returncode, 1)
-            self.assertIn("the database's toolpose schema is version 99, newer than this toolpose's 1: upgrade "
+            self.assertIn("the database's toolpose schema is version 99, newer than this toolpose's 2: upgrade "
                           "toolpose", r.stderr)
         finally:
             other.close()

@@ -1,11 +1,14 @@
 #pragma once
 /// Poses in PostgreSQL (docs/interface.md, "PostgreSQL"): the connection string's rules, the
-/// schema, a pose as a COPY row, and a writer on libpq's C API that `toolpose replay --postgres`
-/// uses (and the live sink will). The row format and the checks are pure functions.
+/// schema and its migrations, a pose as a COPY row, and a writer on libpq's C API (non-blocking
+/// mode) that `toolpose replay --postgres` and the live sink use. The row format, the schema and
+/// the checks are pure functions.
 
 #include <atomic>
 #include <cstdint>
-#include <memory>
+#include <functional>
+#include <span>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,6 +17,7 @@
 #include "toolpose/machine/pose_json.hpp"
 
 struct pg_conn;
+struct pg_result;
 
 namespace toolpose::service {
 
@@ -27,9 +31,17 @@ struct PostgresTarget {
 PostgresTarget check_conninfo(const std::string& conninfo);
 
 /// The schema version this build writes (toolpose_schema.version).
-inline constexpr int kSchemaVersion = 1;
-/// The statements that create what is missing, at kSchemaVersion.
+inline constexpr int kSchemaVersion = 2;
+/// The statements that create the schema at kSchemaVersion in an empty database.
 std::string schema_sql();
+/// One step of the schema's history: the statements that bring version `from` to `from + 1`.
+struct Migration {
+  int from;
+  std::string_view what;
+  std::string_view sql;
+};
+std::span<const Migration> migrations();
+
 /// The day partition of toolpose_poses that holds `ns` (UTC): its name and bounds.
 struct DayPartition {
   std::string name;  ///< toolpose_poses_YYYYMMDD
@@ -37,6 +49,11 @@ struct DayPartition {
   std::string to;    ///< the day after
 };
 DayPartition day_partition(std::int64_t ns);
+inline constexpr std::int64_t kDayNs = 86'400'000'000'000;
+/// Whether retention of `days` drops the partition named `name` at `now_ns`: once the whole of
+/// its day is more than `days` days old. False for a name that is not a day partition's.
+bool partition_expired(std::string_view name, std::int64_t now_ns, int days);
+
 /// The pose as a row of `COPY toolpose_poses FROM STDIN` (text format, its escapes), appended;
 /// false (and nothing appended) for a pose without time, which is not stored.
 bool append_copy_row(std::string& out, std::string_view run, const machine::Machine& m,
@@ -46,37 +63,82 @@ inline constexpr std::string_view kCopyColumns =
     "run, sequence, time, timestamp_ns, x, y, z, qw, qx, qy, qz, feed, valid, skew_ns, tool, "
     "joints";
 
+/// A row of toolpose_runs. The run id is made by toolpose (a random UUID), so that poses can be
+/// spooled before the database has seen the run.
+struct RunRow {
+  std::string run;
+  std::string machine;
+  std::string started;  ///< ISO time
+  std::string version;
+  std::string label;
+  std::string machine_document;  ///< JSON
+};
+/// A random (version 4) UUID in its text form.
+std::string new_run_id();
+
 /// A failure talking to the database: what() says what toolpose tried and what PostgreSQL said.
 class PostgresError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
-/// One connection, blocking calls: for the command line (and the live sink's own thread).
+/// One connection in libpq's non-blocking mode: every call polls the socket, and gives up when
+/// `cancel` is set (the connection is then broken). For the command line and the live sink's
+/// own thread.
 class PostgresWriter {
  public:
-  /// Connects and brings the schema to kSchemaVersion. Throws PostgresError. The connect gives
-  /// up after the string's connect_timeout (default 10 s) or when `stop` is set.
-  explicit PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* stop = nullptr);
+  /// Called about every 200 ms while a call waits for the database.
+  using Tick = std::function<void()>;
+  /// Connects and brings the schema to kSchemaVersion (creating or migrating it under an
+  /// advisory lock). Throws PostgresError. The connect gives up after the string's
+  /// connect_timeout (default 10 s), or when `cancel` is set.
+  explicit PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* cancel = nullptr,
+                          Tick tick = {});
   ~PostgresWriter();
   PostgresWriter(const PostgresWriter&) = delete;
   PostgresWriter& operator=(const PostgresWriter&) = delete;
 
-  /// A new row of toolpose_runs; returns its uuid.
-  std::string start_run(const std::string& machine, const std::string& version,
-                        const std::string& label, const std::string& machine_document);
-  /// Writes COPY rows (append_copy_row's) in one transaction, creating the day partitions
-  /// `days_ns` fall in first. Throws PostgresError; nothing of the batch is then stored.
-  void write(const std::string& rows, const std::vector<std::int64_t>& days_ns);
-  /// The connection's socket (-1 when none): shut down from another thread, it ends a call that
-  /// waits for a database that does not answer.
-  int socket() const;
+  /// The version the schema was migrated from at the connect, 0 when none was.
+  int migrated_from() const { return migrated_from_; }
+  /// The run's row, unless it is there already.
+  void add_run(const RunRow& run);
+  /// Creates the day partitions of the days `days_ns` fall in, where missing.
+  void make_partitions(std::span<const std::int64_t> days_ns);
+  /// Drops the day partitions expired at `now_ns` (partition_expired); returns their names.
+  std::vector<std::string> drop_expired(std::int64_t now_ns, int days);
+  /// Writes COPY rows (append_copy_row's) in one transaction, after make_partitions(days_ns);
+  /// returns the rows stored. With `again`, rows that are stored already (a batch whose commit
+  /// was not confirmed, then spooled) are skipped. Throws PostgresError; nothing of the batch is
+  /// then stored.
+  std::uint64_t write(std::string_view rows, std::span<const std::int64_t> days_ns,
+                      bool again = false);
+
+  /// A COPY left open across calls, for a replay: begin, put rows as they are made (the
+  /// server works on them meanwhile), commit. One transaction.
+  void copy_begin(std::span<const std::int64_t> days_ns);
+  void copy_put(std::string_view rows);
+  std::uint64_t copy_commit();
+
   /// False once the connection is broken.
   bool connected() const;
 
  private:
+  void wait(short events, const char* what);
+  void flush(const char* what);
+  pg_result* next_result(const char* what);
+  void send(const std::string& sql, const char* what);
+  std::uint64_t finish(const char* what, pg_result** keep = nullptr);
   void exec(const std::string& sql, const char* what);
+  std::string query_value(const std::string& sql, const char* what);
+  [[noreturn]] void lost(const char* what, const std::string& why);
+  void copy_start(const std::string& sql, const char* what);
+  std::uint64_t copy_end(const char* what);
   pg_conn* conn_ = nullptr;
+  const std::atomic<bool>* cancel_;
+  Tick tick_;
+  bool broken_ = false;
+  bool schema_ready_ = false;
+  int migrated_from_ = 0;
   std::vector<std::string> partitions_;  // made already (this connection)
 };
 
