@@ -146,7 +146,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
   machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
   // PostgreSQL (docs/interface.md, "PostgreSQL"): the string checked before anything is read.
   std::optional<service::PostgresWriter> db;
-  std::string run;
+  std::string run, run_field;
   std::string rows;
   std::uint64_t stored = 0, without_time = 0;
   std::int64_t copy_day = -1;  // the day of the COPY that is open, -1 when none is
@@ -175,6 +175,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
       row.machine_document = machine::machine_to_json(*setup.machine).dump();
       db->add_run(row);
       run = row.run;
+      run_field = service::copy_run_field(run);
     } catch (const service::PostgresError& e) {
       io.err << "replay: " << e.what() << '\n';
       return Exit::failure;
@@ -225,7 +226,7 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
         db->copy_begin(days);
         copy_day = day;
       }
-      service::append_copy_row(rows, run, m, pose, info);
+      service::append_copy_row(rows, run_field, m, pose, info);
       if (rows.size() >= (256u << 10)) send_rows();
       return;
     }

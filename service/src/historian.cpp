@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -169,68 +170,101 @@ std::string new_run_id() {
 
 namespace {
 
-// COPY's text format escapes a backslash, a tab and line ends in a value. The one text value is
-// JSON from append_string, which has none of the last three raw (it writes \t, \n, \r): only its
-// backslashes are doubled.
-void append_copy_json(std::string& out, std::string_view json) {
-  for (char c : json) {
-    if (c == '\\') out += '\\';
-    out += c;
-  }
+void put_be(std::string& out, std::uint64_t v, int bytes) {
+  for (int k = bytes - 1; k >= 0; --k) out += static_cast<char>((v >> (8 * k)) & 0xFF);
 }
 
-void append_double(std::string& out, double v) {
-  machine::append_number(out, v + 0.0);
+// A field: its length (int32) and its bytes, big-endian.
+void field_i64(std::string& out, std::int64_t v) {
+  put_be(out, 8, 4);
+  put_be(out, static_cast<std::uint64_t>(v), 8);
 }
+
+void field_f64(std::string& out, double v) {
+  put_be(out, 8, 4);
+  put_be(out, std::bit_cast<std::uint64_t>(v + 0.0), 8);  // + 0.0: no negative zero
+}
+
+void field_null(std::string& out) {
+  put_be(out, 0xFFFFFFFFu, 4);  // length -1
+}
+
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// PostgreSQL's timestamptz: microseconds since 2000-01-01 UTC. Nanoseconds are cut off, as in
+// every toolpose time (time_format.hpp).
+constexpr std::int64_t kPostgresEpochUs = 946'684'800'000'000;
 
 }  // namespace
 
-bool append_copy_row(std::string& out, std::string_view run, const machine::Machine& m,
+std::string copy_run_field(std::string_view run) {
+  std::string out;
+  put_be(out, 16, 4);
+  int half = -1;
+  for (char c : run) {
+    const int v = hex_value(c);
+    if (v < 0) continue;  // the dashes
+    if (half < 0) {
+      half = v;
+    } else {
+      out += static_cast<char>(half << 4 | v);
+      half = -1;
+    }
+  }
+  if (out.size() != 20) throw std::invalid_argument("not a UUID: " + std::string(run));
+  return out;
+}
+
+bool append_copy_row(std::string& out, std::string_view run_field, const machine::Machine& m,
                      const machine::Pose& pose, const machine::LivePoseInfo& info) {
   if (info.time_ns == can::kNoTimestamp) return false;
-  out += run;
-  out += '\t';
-  out += std::to_string(info.sequence);
-  out += '\t';
-  out += can::iso_time(info.time_ns);
-  out += '\t';
-  out += std::to_string(info.time_ns);
-  for (int k = 0; k < 3; ++k) {
-    out += '\t';
-    append_double(out, pose.T_reference_tool.p[k]);
-  }
+  put_be(out, 16, 2);  // the number of fields
+  out += run_field;
+  field_i64(out, static_cast<std::int64_t>(info.sequence));
+  const std::int64_t us =
+      (info.time_ns >= 0 ? info.time_ns : info.time_ns - 999) / 1000 - kPostgresEpochUs;
+  field_i64(out, us);
+  field_i64(out, info.time_ns);
+  for (int k = 0; k < 3; ++k) field_f64(out, pose.T_reference_tool.p[k]);
   for (double q :
        {pose.quaternion.w(), pose.quaternion.x(), pose.quaternion.y(), pose.quaternion.z()}) {
-    out += '\t';
-    append_double(out, q);
+    field_f64(out, q);
   }
-  out += '\t';
   if (pose.velocity) {
-    append_double(out, pose.velocity->feed_mm_min);
+    field_f64(out, pose.velocity->feed_mm_min);
   } else {
-    out += "\\N";
+    field_null(out);
   }
-  out += '\t';
-  out += machine::live_pose_valid(m, pose, info) ? 't' : 'f';
-  out += '\t';
-  out += std::to_string(info.skew_ns);
-  out += '\t';
+  put_be(out, 1, 4);
+  out += machine::live_pose_valid(m, pose, info) ? '\1' : '\0';
+  field_i64(out, info.skew_ns);
   if (m.tools && info.tool_number >= 0) {
-    out += std::to_string(info.tool_number);
+    put_be(out, 4, 4);
+    put_be(out, static_cast<std::uint32_t>(info.tool_number), 4);
   } else {
-    out += "\\N";
+    field_null(out);
   }
-  out += '\t';
-  std::string joints = "{";
+  // jsonb: a version byte (1), then the JSON text. Its length is written once it is known.
+  const std::size_t length_at = out.size();
+  out.append(4, '\0');
+  out += '\1';
+  out += '{';
   for (std::size_t i = 0; i < m.values.size(); ++i) {
-    if (i) joints += ", ";
-    machine::append_string(joints, m.values[i].name);
-    joints += ": ";
-    append_double(joints, pose.values[i]);
+    if (i) out += ", ";
+    machine::append_string(out, m.values[i].name);
+    out += ": ";
+    machine::append_number(out, pose.values[i] + 0.0);
   }
-  joints += '}';
-  append_copy_json(out, joints);
-  out += '\n';
+  out += '}';
+  const auto length = static_cast<std::uint32_t>(out.size() - length_at - 4);
+  for (int k = 0; k < 4; ++k) {
+    out[length_at + k] = static_cast<char>((length >> (8 * (3 - k))) & 0xFF);
+  }
   return true;
 }
 
@@ -494,6 +528,7 @@ void PostgresWriter::copy_start(const std::string& sql, const char* what) {
     exec("ROLLBACK", "rolling back");
     throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error);
   }
+  copy_put(kCopyHeader);
 }
 
 void PostgresWriter::copy_put(std::string_view rows) {
@@ -512,6 +547,7 @@ void PostgresWriter::copy_put(std::string_view rows) {
 }
 
 std::uint64_t PostgresWriter::copy_end(const char* what) {
+  copy_put(std::string_view("\xFF\xFF", 2));  // binary COPY's trailer: a field count of -1
   int r;
   while ((r = PQputCopyEnd(conn_, nullptr)) == 0) flush(what);
   if (r < 0) lost(what, PQerrorMessage(conn_));
@@ -521,7 +557,8 @@ std::uint64_t PostgresWriter::copy_end(const char* what) {
 void PostgresWriter::copy_begin(std::span<const std::int64_t> days_ns) {
   make_partitions(days_ns);
   exec("BEGIN", "starting a batch");
-  copy_start("COPY toolpose_poses (" + std::string(kCopyColumns) + ") FROM STDIN", "starting COPY");
+  copy_start("COPY toolpose_poses (" + std::string(kCopyColumns) + ") FROM STDIN (FORMAT binary)",
+             "starting COPY");
 }
 
 std::uint64_t PostgresWriter::copy_commit() {
@@ -544,7 +581,7 @@ std::uint64_t PostgresWriter::write(std::string_view rows, std::span<const std::
       "BEGIN; CREATE TEMP TABLE IF NOT EXISTS toolpose_staging (LIKE toolpose_poses) "
       "ON COMMIT DELETE ROWS",
       "starting a spooled batch");
-  copy_start("COPY toolpose_staging (" + std::string(kCopyColumns) + ") FROM STDIN",
+  copy_start("COPY toolpose_staging (" + std::string(kCopyColumns) + ") FROM STDIN (FORMAT binary)",
              "starting COPY");
   copy_put(rows);
   copy_end("COPY");

@@ -77,6 +77,7 @@ class PostgresSink : public Sink {
     run_.version = context.version;
     run_.label = "toolposed";
     run_.machine_document = machine::machine_to_json(*context.setup.machine).dump();
+    run_field_ = copy_run_field(run_.run);
     if (!args_.spool.empty()) {
       spool_.emplace(args_.spool, args_.spool_max, run_);
       spooled_bytes_ = spool_->bytes();
@@ -264,7 +265,7 @@ class PostgresSink : public Sink {
   void store(std::uint64_t sequence, Clock::time_point now) {
     if (!view_.load(sequence)) return drop(history, 1);
     if (state_ == 0 && !spool_) return drop(unreachable, 1);  // kept while connecting
-    if (!append_copy_row(pending_.rows, run_.run, view_.machine(), view_.pose(), view_.info())) {
+    if (!append_copy_row(pending_.rows, run_field_, view_.machine(), view_.pose(), view_.info())) {
       return drop(no_time, 1);
     }
     if (pending_.poses == 0) first_row_at_ = now;
@@ -397,6 +398,7 @@ class PostgresSink : public Sink {
   Telemetry& telemetry_;
   PoseView view_;
   RunRow run_;
+  std::string run_field_;
   std::optional<Spool> spool_;
   std::optional<PostgresWriter> writer_;
   mutable std::mutex mu_;

@@ -54,10 +54,17 @@ inline constexpr std::int64_t kDayNs = 86'400'000'000'000;
 /// its day is more than `days` days old. False for a name that is not a day partition's.
 bool partition_expired(std::string_view name, std::int64_t now_ns, int days);
 
-/// The pose as a row of `COPY toolpose_poses FROM STDIN` (text format, its escapes), appended;
-/// false (and nothing appended) for a pose without time, which is not stored.
-bool append_copy_row(std::string& out, std::string_view run, const machine::Machine& m,
+/// The pose as a tuple of `COPY toolpose_poses (kCopyColumns) FROM STDIN (FORMAT binary)`,
+/// appended (PostgreSQL's binary COPY: a field count, then each field's length and big-endian
+/// bytes; the writer adds the stream's header and trailer). `run_field` is copy_run_field's.
+/// False (and nothing appended) for a pose without time, which is not stored.
+bool append_copy_row(std::string& out, std::string_view run_field, const machine::Machine& m,
                      const machine::Pose& pose, const machine::LivePoseInfo& info);
+/// The run's uuid as a binary COPY field (made once per run). Throws std::invalid_argument for
+/// text that is not a UUID.
+std::string copy_run_field(std::string_view run);
+/// The signature, flags and header extension that open a binary COPY stream.
+inline constexpr std::string_view kCopyHeader{"PGCOPY\n\xFF\r\n\0\0\0\0\0\0\0\0\0", 19};
 /// The columns of that COPY, in order.
 inline constexpr std::string_view kCopyColumns =
     "run, sequence, time, timestamp_ns, x, y, z, qw, qx, qy, qz, feed, valid, skew_ns, tool, "
