@@ -215,6 +215,30 @@ def replay(t, build, runs, recording):
     t.ratios["jsonl_lines_per_s"] = statistics.median(rate(jsonl))
 
 
+def postgres(t, build, runs, recording):
+    """replay --postgres into a PostgreSQL 15 cluster of its own (tests/service/pg.py's: a temp
+    dir, a Unix socket, fsync off), a new run each time, into the same growing table."""
+    sys.path.insert(0, os.path.join(ROOT, "tests", "service"))
+    from pg import Cluster
+    log("postgres: replay --postgres into a cluster in a temp dir")
+    pg = Cluster(port=free_port())
+    try:
+        toolpose = os.path.join(build, "tools", "toolpose")
+        seconds, poses = [], 0
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            r = subprocess.run([toolpose, "replay", recording, "--postgres", pg.conninfo], capture_output=True,
+                               text=True, check=True)
+            seconds.append(time.perf_counter() - t0)
+            poses = int(re.search(r"(\d+) poses stored as run", r.stderr).group(1))
+        sec = f"PostgreSQL ({poses:,} poses a run, local PostgreSQL 15, Unix socket, fsync off)"
+        rate = t.add(sec, "toolpose replay --postgres (binary COPY)", "poses/s", [poses / s for s in seconds],
+                     "whole process, commit included")
+        t.target("postgres_replay_poses_per_s", "replay --postgres >= 200000 poses/s", rate, rate >= 200_000)
+    finally:
+        pg.close()
+
+
 # ---- 3. HTTP and 4. latency ----
 
 def free_port():
@@ -568,7 +592,8 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
     ap.add_argument("--latency-seconds", type=float, default=10)
     ap.add_argument("--markdown", help="also write the table as Markdown to this file")
-    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "http", "mqtt", "sparkplug"])
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "postgres", "http", "mqtt",
+                                                          "sparkplug"])
     args = ap.parse_args()
 
     t = Table()
@@ -578,10 +603,12 @@ def main():
         forward_kinematics(t, args.build, args.runs)
     if "path" in args.only:
         frame_path(t, args.build, args.runs)
-    if {"replay", "http", "mqtt", "sparkplug"} & set(args.only):
+    if {"replay", "postgres", "http", "mqtt", "sparkplug"} & set(args.only):
         make_recording(args.build, recording)
     if "replay" in args.only:
         replay(t, args.build, args.runs, recording)
+    if "postgres" in args.only:
+        postgres(t, args.build, args.runs, recording)
     if "http" in args.only:
         http_and_latency(t, args.build, args.runs, recording, args.latency_seconds)
     if "mqtt" in args.only:

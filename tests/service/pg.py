@@ -6,18 +6,19 @@ import shutil
 import subprocess
 import tempfile
 
-from harness import free_port
-
 BIN = "/usr/lib/postgresql/15/bin"
 
 
 class Cluster:
-    def __init__(self):
+    def __init__(self, port=None):
+        if port is None:
+            from harness import free_port  # bench/compare.py passes its own
+            port = free_port()
         self.dir = tempfile.mkdtemp(prefix="toolpose-pg-")
         self.data = os.path.join(self.dir, "data")
         self.socket = os.path.join(self.dir, "socket")
         os.makedirs(self.socket)
-        self.port = free_port()
+        self.port = port
         self.as_postgres = os.geteuid() == 0
         if self.as_postgres:
             shutil.chown(self.dir, "postgres")
