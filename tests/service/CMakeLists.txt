@@ -1,6 +1,8 @@
 # The data path in C++, and tests against a real toolposed (Python standard library only), one
 # CTest entry per class.
 toolpose_add_test(data_path_test LIBS toolpose::service)
+toolpose_add_test(historian_test LIBS toolpose::service
+                  DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 toolpose_add_test(sparkplug_payload_test LIBS toolpose::service
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
