@@ -9,7 +9,10 @@ import tempfile
 import time
 import unittest
 
-from harness import TOOLPOSE, Service, data, replay_jsonl
+import shutil
+import signal
+
+from harness import TOOLPOSE, Service, data, replay_jsonl, toolposed_fails
 from mqtt_test import metric
 from pg import Cluster
 
@@ -22,6 +25,36 @@ COLUMNS = "sequence, time, timestamp_ns, x, y, z, qw, qx, qy, qz, feed, valid, s
 
 def replay(*args):
     return subprocess.run([TOOLPOSE, "replay", *args], capture_output=True, text=True, timeout=120)
+
+
+# The schema as toolpose wrote it at version 1 (its first historian), for the migration test.
+SCHEMA_V1 = """
+CREATE TABLE toolpose_schema (version integer NOT NULL);
+CREATE TABLE toolpose_runs (run uuid PRIMARY KEY, machine text NOT NULL, started timestamptz NOT NULL,
+  version text NOT NULL, label text, machine_document jsonb);
+CREATE INDEX toolpose_runs_machine ON toolpose_runs (machine, started);
+CREATE TABLE toolpose_poses (run uuid NOT NULL REFERENCES toolpose_runs (run), sequence bigint NOT NULL,
+  time timestamptz NOT NULL, timestamp_ns bigint NOT NULL, x double precision, y double precision,
+  z double precision, qw double precision, qx double precision, qy double precision, qz double precision,
+  feed double precision, valid boolean NOT NULL, skew_ns bigint, tool integer, joints jsonb NOT NULL,
+  PRIMARY KEY (run, sequence, time)) PARTITION BY RANGE (time);
+CREATE INDEX toolpose_poses_run_time ON toolpose_poses (run, time);
+CREATE INDEX toolpose_poses_time ON toolpose_poses (time);
+INSERT INTO toolpose_schema VALUES (1);
+"""
+
+
+def shifted(path, start):
+    """The recording moved in time so that it starts at `start` (Unix seconds): a temp file."""
+    with open(path) as f:
+        lines = f.read().splitlines()
+    first = float(lines[0].split()[0].strip("()"))
+    moved = tempfile.NamedTemporaryFile("w", suffix=".log", delete=False)
+    for line in lines:
+        t, rest = line.split(" ", 1)
+        moved.write(f"({float(t.strip('()')) - first + start:.6f}) {rest}\n")
+    moved.close()
+    return moved.name
 
 
 def iso(t):
@@ -95,17 +128,9 @@ class Replay(unittest.TestCase):
 
     def test_a_recording_across_midnight_fills_two_partitions(self):
         # circle.log moved so that it starts three seconds before midnight UTC.
-        with open(CIRCLE) as f:
-            lines = f.read().splitlines()
-        first = float(lines[0].split()[0].strip("()"))
-        shift = (1765065600 - 3) - first  # 2025-12-07T00:00:00Z - 3 s
-        moved = tempfile.NamedTemporaryFile("w", suffix=".log", delete=False)
-        for line in lines:
-            t, rest = line.split(" ", 1)
-            moved.write(f"({float(t.strip('()')) + shift:.6f}) {rest}\n")
-        moved.close()
-        self.addCleanup(os.unlink, moved.name)
-        r = replay(moved.name, "--postgres", self.pg.conninfo)
+        moved = shifted(CIRCLE, 1765065600 - 3)  # 2025-12-07T00:00:00Z - 3 s
+        self.addCleanup(os.unlink, moved)
+        r = replay(moved, "--postgres", self.pg.conninfo)
         self.assertEqual(r.returncode, 0, r.stderr)
         run = r.stdout.strip()
         days = self.pg.sql(f"SELECT tableoid::regclass, count(*) FROM toolpose_poses WHERE run = '{run}' "
@@ -158,6 +183,64 @@ class Replay(unittest.TestCase):
                           "toolpose", r.stderr)
         finally:
             other.close()
+
+
+class Schema(unittest.TestCase):
+    """The schema: made, migrated from version 1 with its poses kept, the indexes the two
+    questions of docs/interface.md use."""
+
+    def setUp(self):
+        self.pg = Cluster()
+
+    def tearDown(self):
+        self.pg.close()
+
+    def test_a_version_1_database_is_migrated_and_keeps_its_poses(self):
+        self.pg.sql(SCHEMA_V1)
+        self.pg.sql("CREATE TABLE toolpose_poses_20251206 PARTITION OF toolpose_poses "
+                    "FOR VALUES FROM ('2025-12-06') TO ('2025-12-07')")
+        old = "6f1c1a52-8d7e-4b39-9a43-2f0c6d1e9b10"
+        self.pg.sql(f"INSERT INTO toolpose_runs VALUES ('{old}', 'mill-turn-xyc', now(), 'toolpose 0.3', 'old', '{{}}')")
+        self.pg.sql(f"INSERT INTO toolpose_poses SELECT '{old}', s, '2025-12-06T05:00:00Z'::timestamptz + s * "
+                    "interval '1 ms', 0, 1, 2, 3, 1, 0, 0, 0, NULL, true, 0, NULL, '{\"X\": 1}' "
+                    "FROM generate_series(1, 50) s")
+        r = replay(CIRCLE, "--postgres", self.pg.conninfo)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("replay: the toolpose schema was migrated from version 1 to 2", r.stderr)
+        self.assertEqual(self.pg.sql("SELECT version FROM toolpose_schema"), [["2"]])
+        # Version 2: no foreign key, the primary key (run, time, sequence), BRIN on time.
+        self.assertEqual(self.pg.sql("SELECT count(*) FROM pg_constraint WHERE contype = 'f' "
+                                     "AND conrelid = 'toolpose_poses'::regclass"), [["0"]])
+        self.assertEqual(self.pg.sql("SELECT pg_get_constraintdef(oid) FROM pg_constraint WHERE contype = 'p' "
+                                     "AND conrelid = 'toolpose_poses'::regclass"),
+                         [["PRIMARY KEY (run, \"time\", sequence)"]])
+        self.assertEqual(self.pg.sql("SELECT indexdef FROM pg_indexes WHERE indexname = 'toolpose_poses_time'"),
+                         [["CREATE INDEX toolpose_poses_time ON ONLY public.toolpose_poses USING brin (\"time\")"]])
+        self.assertEqual(self.pg.sql("SELECT count(*) FROM pg_indexes WHERE indexname = 'toolpose_poses_run_time'"),
+                         [["0"]])
+        # The old run's poses are there, and the new one's beside them.
+        self.assertEqual(self.pg.sql(f"SELECT count(*), max(sequence) FROM toolpose_poses WHERE run = '{old}'"),
+                         [["50", "50"]])
+        self.assertEqual(self.pg.sql(f"SELECT count(*) FROM toolpose_poses WHERE run = '{r.stdout.strip()}'"),
+                         [["1201"]])
+        # A second start finds version 2: nothing to migrate.
+        again = replay(CIRCLE, "--postgres", self.pg.conninfo)
+        self.assertEqual(again.returncode, 0, again.stderr)
+        self.assertNotIn("migrated", again.stderr)
+
+    def test_the_two_questions_use_the_indexes(self):
+        for _ in range(3):
+            self.assertEqual(replay(CIRCLE, "--postgres", self.pg.conninfo).returncode, 0)
+        self.pg.sql("ANALYZE")
+        [[run]] = self.pg.sql("SELECT run FROM toolpose_runs LIMIT 1")
+        plan = "\n".join(r[0] for r in self.pg.sql(
+            "SET enable_seqscan = off; EXPLAIN SELECT * FROM toolpose_poses WHERE run = "
+            f"'{run}' AND time BETWEEN '2025-12-06T05:46:41Z' AND '2025-12-06T05:46:42Z'"))
+        self.assertIn("toolpose_poses_20251206_pkey", plan)
+        plan = "\n".join(r[0] for r in self.pg.sql(
+            "SET enable_seqscan = off; EXPLAIN SELECT p.* FROM toolpose_poses p JOIN toolpose_runs r USING (run) "
+            "WHERE r.machine = 'mill-turn-xyc' AND p.time > '2025-12-06T05:46:44Z'"))
+        self.assertRegex(plan, r"toolpose_poses_20251206_(pkey|time_idx)")
 
 
 class Live(unittest.TestCase):
@@ -221,6 +304,157 @@ class Live(unittest.TestCase):
         self.assertEqual(runs, [["1"]])  # the same run across the reconnect
         [[n]] = self.pg.sql(f"SELECT count(*) FROM toolpose_poses WHERE run = '{run}'")
         self.assertGreater(int(n), 30)
+
+    def poses_of(self, run):
+        return [int(r[0]) for r in self.pg.sql(f"SELECT sequence FROM toolpose_poses WHERE run = '{run}' "
+                                                 "ORDER BY sequence")]
+
+    def test_a_database_restart_with_a_spool_loses_no_pose(self):
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--postgres", self.pg.conninfo,
+                      "--postgres-rate-hz", "0", "--postgres-spool", spool)
+        try:
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") >= 200, 20))
+            self.pg.stop()
+            self.assertTrue(svc.wait_for(lambda: self.health(svc)["spooled_poses"] >= 400, 20))
+            self.assertEqual(self.health(svc)["state"], "disconnected")
+            self.assertGreater(metric(svc, "toolpose_postgres_spool_bytes"), 0)
+            self.assertTrue(any(f.endswith(".spool") for f in os.listdir(spool)))
+            self.pg.start()
+            self.assertTrue(svc.wait_for(lambda: self.health(svc)["state"] == "connected"
+                                         and self.health(svc)["spooled_bytes"] == 0, 40))
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") >= 1000, 20))
+            run = self.health(svc)["run"]
+            for reason in ("unreachable", "refused", "history", "spool_full", "spool_error"):
+                self.assertEqual(metric(svc, f'toolpose_postgres_rows_dropped_total{{reason="{reason}"}}'), 0,
+                                 reason)
+            [[newest]] = self.pg.sql("SELECT max(sequence) FROM toolpose_poses")
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        seqs = self.poses_of(run)
+        self.assertEqual(seqs, list(range(seqs[0], seqs[-1] + 1)))  # no gap, no double
+        self.assertEqual(seqs[0], 1)
+        self.assertGreaterEqual(seqs[-1], int(newest))
+        self.assertEqual([f for f in os.listdir(spool) if f.endswith(".spool")], [])
+        self.assertIn("PostgreSQL: writing to", svc.proc_stderr)
+
+    def test_kill_9_loses_at_most_the_last_second_and_the_next_start_writes_the_spool(self):
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        args = ("--postgres", self.pg.conninfo, "--postgres-rate-hz", "0", "--postgres-spool", spool)
+        first = Service("--replay", CIRCLE, "--rate", "1", "--loop", *args)
+        try:
+            self.assertTrue(first.wait_for(lambda: metric(first, "toolpose_postgres_rows_written_total") >= 200,
+                                           20))
+            run = self.health(first)["run"]
+            self.pg.stop()
+            self.assertTrue(first.wait_for(lambda: self.health(first)["spooled_poses"] >= 400, 20))
+            last = first.json("/api/v1/pose")[1]["sequence"]
+        finally:
+            self.assertEqual(first.stop(signal.SIGKILL), -signal.SIGKILL)
+        self.pg.start()
+        second = Service("--replay", CIRCLE, "--rate", "0", *args)
+        try:
+            self.assertTrue(second.wait_for(lambda: self.health(second)["spooled_bytes"] == 0
+                                            and self.health(second)["state"] == "connected", 40))
+        finally:
+            self.assertEqual(second.stop(), 0)
+        self.assertRegex(second.proc_stderr, r"PostgreSQL spool .*: \d+ segments with \d+ poses from an earlier "
+                                             r"run, \d+ bytes, to be written first")
+        seqs = self.poses_of(run)
+        self.assertEqual(seqs, list(range(1, seqs[-1] + 1)))
+        # circle.log forms 200 poses a second; what was not a second old at the kill may be lost.
+        self.assertGreaterEqual(seqs[-1], last - 250)
+        self.assertEqual(len(self.pg.sql("SELECT run FROM toolpose_runs")), 2)
+
+    def test_a_database_away_from_the_start_and_a_torn_record(self):
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        self.pg.stop()
+        args = ("--postgres", self.pg.conninfo, "--postgres-rate-hz", "0", "--postgres-spool", spool)
+        first = Service("--replay", CIRCLE, "--rate", "1", *args)  # 6 s: a batch (record) a second
+        try:
+            self.assertTrue(first.wait_for(lambda: self.health(first)["spooled_poses"] == 1201, 20))
+            run = self.health(first)["run"]
+        finally:
+            self.assertEqual(first.stop(), 0)
+        [segment] = [f for f in os.listdir(spool) if f.endswith(".spool")]
+        path = os.path.join(spool, segment)
+        os.truncate(path, os.path.getsize(path) - 5)  # power lost while the last record was written
+        with open(os.path.join(spool, "README"), "w") as f:
+            f.write("a file of the user's\n")
+        self.pg.start()
+        second = Service("--replay", CIRCLE, "--rate", "0", *args)
+        try:
+            self.assertTrue(second.wait_for(lambda: self.health(second)["spooled_bytes"] == 0, 40))
+            self.assertEqual(metric(second, "toolpose_postgres_spool_torn_records_total"), 1)
+        finally:
+            self.assertEqual(second.stop(), 0)
+        self.assertIn("segments end in a torn record", second.proc_stderr)
+        self.assertIn("README is not a spool segment; left alone", second.proc_stderr)
+        self.assertTrue(os.path.exists(os.path.join(spool, "README")))
+        seqs = self.poses_of(run)
+        self.assertGreater(len(seqs), 0)
+        self.assertEqual(seqs, list(range(1, len(seqs) + 1)))  # the whole records, from the first
+        self.assertLess(len(seqs), 1201)  # the torn one is not
+        # The run's row came from the spool.
+        self.assertEqual(self.pg.sql(f"SELECT label FROM toolpose_runs WHERE run = '{run}'"), [["toolposed"]])
+
+    def test_retention_drops_old_days_and_the_next_day_is_made_ahead(self):
+        old = shifted(CIRCLE, time.time() - 10 * 86400)
+        today = shifted(CIRCLE, time.time() - 60)
+        self.addCleanup(os.unlink, old)
+        self.addCleanup(os.unlink, today)
+        for f in (old, today):
+            self.assertEqual(replay(f, "--postgres", self.pg.conninfo).returncode, 0)
+        day = lambda t: "toolpose_poses_" + time.strftime("%Y%m%d", time.gmtime(t))
+        parts = lambda: [r[0] for r in self.pg.sql(
+            "SELECT relname FROM pg_class WHERE relname LIKE 'toolpose_poses_2%' AND relkind = 'r' ORDER BY 1")]
+        self.assertIn(day(time.time() - 10 * 86400), parts())
+        svc = Service("--replay", CIRCLE, "--rate", "0", "--postgres", self.pg.conninfo,
+                      "--postgres-retention-days", "3")
+        try:
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_partitions_dropped_total") >= 1, 20))
+        finally:
+            svc.stop()
+        kept = parts()
+        self.assertNotIn(day(time.time() - 10 * 86400), kept)
+        self.assertIn(day(time.time()), kept)
+        self.assertIn(day(time.time() + 86400), kept)  # tomorrow's, made ahead
+        self.assertIn(f"PostgreSQL: dropped partition {day(time.time() - 10 * 86400)} (older than 3 days)",
+                      svc.proc_stderr)
+
+    def test_the_spool_options(self):
+        r = toolposed_fails("--replay", CIRCLE, "--postgres-spool", "/tmp/x")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--postgres-spool requires --postgres", r.stderr)
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        base = ("--replay", CIRCLE, "--postgres", self.pg.conninfo)
+        for bad in ("1000", "1KiB", "lots"):
+            r = toolposed_fails(*base, "--postgres-spool", spool, "--postgres-spool-max", bad)
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("--postgres-spool-max", r.stderr)
+        r = toolposed_fails(*base, "--postgres-spool-max", "1GiB")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--postgres-spool-max requires --postgres-spool", r.stderr)
+        for bad in ("0", "-1", "x"):
+            r = toolposed_fails(*base, "--postgres-retention-days", bad)
+            self.assertEqual(r.returncode, 2, bad)
+        # A directory that cannot be one, and a spool in use.
+        blocker = os.path.join(spool, "file")
+        open(blocker, "w").close()
+        r = toolposed_fails(*base, "--postgres-spool", os.path.join(blocker, "spool"))
+        self.assertEqual(r.returncode, 1)
+        self.assertIn(f"--postgres-spool {blocker}/spool: ", r.stderr)
+        svc = Service(*base, "--postgres-spool", spool, "--postgres-spool-max", "64MiB")
+        try:
+            r = toolposed_fails(*base, "--postgres-spool", spool)
+            self.assertEqual(r.returncode, 1)
+            self.assertIn(f"--postgres-spool {spool}: another toolposed spools there", r.stderr)
+        finally:
+            self.assertEqual(svc.stop(), 0)
 
     def test_a_password_in_the_string_is_refused(self):
         with self.assertRaises(RuntimeError) as e:
