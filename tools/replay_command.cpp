@@ -191,6 +191,8 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     if (copy_day < 0) return;
     send_rows();
     stored += db->copy_commit();
+    const std::int64_t days[] = {copy_day * service::kDayNs};
+    db->summarize(days);
     copy_day = -1;
   };
   can::CandumpFile file(o.file);

@@ -67,7 +67,9 @@ std::string schema_sql() {
   // hold the partition key, so the primary key is (run, time, sequence): as unique as (run,
   // sequence), since a pose's time is fixed by it, and the index that "the poses of run R between
   // T1 and T2" reads. A BRIN index on time serves "the last hour": poses arrive in time order,
-  // and it costs almost nothing to keep (docs/interface.md, "PostgreSQL").
+  // and it costs almost nothing to keep. Its new page ranges match every query until they are
+  // summarized: autovacuum does that (autosummarize), and the writers summarize what they wrote
+  // (summarize()) (docs/interface.md, "PostgreSQL").
   return R"sql(
 CREATE TABLE IF NOT EXISTS toolpose_schema (version integer NOT NULL);
 CREATE TABLE IF NOT EXISTS toolpose_runs (
@@ -92,7 +94,8 @@ CREATE TABLE IF NOT EXISTS toolpose_poses (
   tool integer,
   joints jsonb NOT NULL,
   PRIMARY KEY (run, time, sequence)) PARTITION BY RANGE (time);
-CREATE INDEX IF NOT EXISTS toolpose_poses_time ON toolpose_poses USING brin (time);
+CREATE INDEX IF NOT EXISTS toolpose_poses_time ON toolpose_poses USING brin (time)
+  WITH (autosummarize = on);
 )sql";
 }
 
@@ -109,7 +112,7 @@ ALTER TABLE toolpose_poses DROP CONSTRAINT toolpose_poses_pkey;
 ALTER TABLE toolpose_poses ADD PRIMARY KEY (run, time, sequence);
 DROP INDEX IF EXISTS toolpose_poses_run_time;
 DROP INDEX IF EXISTS toolpose_poses_time;
-CREATE INDEX toolpose_poses_time ON toolpose_poses USING brin (time);
+CREATE INDEX toolpose_poses_time ON toolpose_poses USING brin (time) WITH (autosummarize = on);
 CREATE INDEX IF NOT EXISTS toolpose_runs_label ON toolpose_runs (label);
 )sql"},
   };
@@ -491,6 +494,19 @@ void PostgresWriter::make_partitions(std::span<const std::int64_t> days_ns) {
   if (sql.empty()) return;
   // Two writers making the same day would race in the catalog: the schema's lock orders them.
   exec("BEGIN; SELECT pg_advisory_xact_lock(7357001);" + sql + "COMMIT", "creating partitions");
+}
+
+void PostgresWriter::summarize(std::span<const std::int64_t> days_ns) {
+  std::string sql;
+  for (std::int64_t ns : days_ns) {
+    if (!sql.empty()) sql += " UNION ALL ";
+    sql +=
+        "SELECT brin_summarize_new_values(i.indexrelid) FROM pg_index i JOIN pg_class c ON "
+        "c.oid = i.indexrelid JOIN pg_am a ON a.oid = c.relam WHERE a.amname = 'brin' AND "
+        "i.indrelid = to_regclass('" +
+        day_partition(ns).name + "')";
+  }
+  if (!sql.empty()) exec(sql, "summarizing the time index");
 }
 
 std::vector<std::string> PostgresWriter::drop_expired(std::int64_t now_ns, int days) {

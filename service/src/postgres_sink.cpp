@@ -204,11 +204,14 @@ class PostgresSink : public Sink {
     }
   }
 
-  // Today's and tomorrow's partitions, and the retention: at the connect and once an hour.
+  // Today's and tomorrow's partitions, the time index of yesterday's and today's summarized,
+  // and the retention: at the connect and once an hour.
   void maintain() {
     const std::int64_t now = wall_now_ns();
     const std::int64_t days[] = {now, now + kDayNs};
     writer_->make_partitions(days);
+    const std::int64_t written[] = {now - kDayNs, now};
+    writer_->summarize(written);
     if (args_.retention_days > 0) {
       for (const std::string& name : writer_->drop_expired(now, args_.retention_days)) {
         spdlog::info("PostgreSQL: dropped partition {} (older than {} days)", name,

@@ -215,7 +215,8 @@ class Schema(unittest.TestCase):
                                      "AND conrelid = 'toolpose_poses'::regclass"),
                          [["PRIMARY KEY (run, \"time\", sequence)"]])
         self.assertEqual(self.pg.sql("SELECT indexdef FROM pg_indexes WHERE indexname = 'toolpose_poses_time'"),
-                         [["CREATE INDEX toolpose_poses_time ON ONLY public.toolpose_poses USING brin (\"time\")"]])
+                         [["CREATE INDEX toolpose_poses_time ON ONLY public.toolpose_poses USING brin (\"time\") "
+                           "WITH (autosummarize='on')"]])
         self.assertEqual(self.pg.sql("SELECT count(*) FROM pg_indexes WHERE indexname = 'toolpose_poses_run_time'"),
                          [["0"]])
         # The old run's poses are there, and the new one's beside them.

@@ -111,6 +111,9 @@ class PostgresWriter {
   void add_run(const RunRow& run);
   /// Creates the day partitions of the days `days_ns` fall in, where missing.
   void make_partitions(std::span<const std::int64_t> days_ns);
+  /// Summarizes the new page ranges of the time index (BRIN) in the partitions of `days_ns`:
+  /// until then a query by time reads all of them.
+  void summarize(std::span<const std::int64_t> days_ns);
   /// Drops the day partitions expired at `now_ns` (partition_expired); returns their names.
   std::vector<std::string> drop_expired(std::int64_t now_ns, int days);
   /// Writes COPY rows (append_copy_row's) in one transaction, after make_partitions(days_ns);
