@@ -109,6 +109,7 @@ class PostgresSink : public Sink {
   void stop() override {
     if (!thread_.joinable()) return;
     stopping_ = true;
+    if (state_ == 1) cancel_ = true;  // a connect in progress has nothing to finish
     wakeup_.wake();
   }
   // The last batch gets 4 s; a database that does not answer by then is given up (the batch
@@ -222,8 +223,11 @@ class PostgresSink : public Sink {
     maintain_at_ = Clock::now() + kMaintenance;
   }
 
+  // Whether a due batch goes to the database now. Not while a write is under way: a database
+  // that hangs mid-batch must not hold more than a second of poses in memory (the tick spools
+  // them meanwhile; written again later, a batch cannot be stored twice).
   bool writing_direct() const {
-    return writer_ && writer_->connected() && (!spool_ || spool_->empty());
+    return !in_write_ && writer_ && writer_->connected() && (!spool_ || spool_->empty());
   }
 
   // New poses since the last one taken, into the pending batch: every one (rate 0), or the
@@ -304,9 +308,12 @@ class PostgresSink : public Sink {
   void write_batch() {
     SpoolBatch batch = std::move(pending_);
     pending_ = SpoolBatch{};
+    in_write_ = true;
     try {
       committed(writer_->write(batch.rows, batch.days), batch.last_ns);
+      in_write_ = false;
     } catch (const PostgresError& e) {
+      in_write_ = false;
       if (writer_->connected()) {
         log_once(e.what());
         drop(refused, batch.poses);
@@ -408,6 +415,7 @@ class PostgresSink : public Sink {
   std::condition_variable done_cv_;
   bool done_ = false;
   SpoolBatch pending_;
+  bool in_write_ = false;
   Clock::time_point first_row_at_{};
   Clock::time_point due_{};
   Clock::time_point retry_at_{};

@@ -68,6 +68,10 @@ printf '\x08\x01\x12\x1a\x0a\x14Node Control/Rebirth\x20\x0b\x70\x01' > "$corpus
 printf '\x08\x01\x12\x09\x0a\x01x\x10\x03\x20\x0a\x69\x00\x00\x00\x00\x00\x00\xf0\x3f\x18\x07' \
   > "$corpus_root/sparkplug/double"
 
+# The spool: a whole segment (a run and two batches) and the same with its last record torn.
+mkdir -p "$corpus_root/spool"
+cp tests/fuzz/corpus/spool/* "$corpus_root/spool/"
+
 # One harness per core at a time (FUZZ_JOBS, default nproc): each runs its full FUZZ_SECONDS.
 run_one() {
   local target=$1
@@ -90,7 +94,7 @@ run_one() {
 
 mkdir -p "$build/artifacts"
 jobs_max=${FUZZ_JOBS:-$(nproc)}
-targets=(candump dbc eds decode machine urdf tools http sparkplug)
+targets=(candump dbc eds decode machine urdf tools http sparkplug spool)
 for target in "${targets[@]}"; do mkdir -p "$build/artifacts/$target"; done
 for target in "${targets[@]}"; do
   while (( $(jobs -rp | wc -l) >= jobs_max )); do wait -n || true; done

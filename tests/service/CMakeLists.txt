@@ -47,7 +47,7 @@ toolpose_service_suites(mqtt_test mqtt 180 Publishing Security Fleet)
 toolpose_service_suites(sparkplug_test sparkplug 180 Node PrimaryHost Options)
 
 # PostgreSQL 15: a cluster of the test's own (initdb, pg_ctl) in a temp dir.
-toolpose_service_suites(postgres_test postgres 240 Replay Schema Live)
+toolpose_service_suites(postgres_test postgres 240 Replay Tls Schema Live)
 
 # MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
 # MTConnect 2.5 schema (xmllint).

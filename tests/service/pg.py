@@ -10,7 +10,8 @@ BIN = "/usr/lib/postgresql/15/bin"
 
 
 class Cluster:
-    def __init__(self, port=None):
+    def __init__(self, port=None, tls=None):
+        """`tls`: (certificate, key) files: the server also listens on 127.0.0.1 with ssl on."""
         if port is None:
             from harness import free_port  # bench/compare.py passes its own
             port = free_port()
@@ -24,6 +25,16 @@ class Cluster:
             shutil.chown(self.dir, "postgres")
             shutil.chown(self.socket, "postgres")
         self.run(f"{BIN}/initdb", "-D", self.data, "-A", "trust", "-U", "postgres", "--no-sync")
+        self.settings = "-c listen_addresses=''"
+        if tls:
+            for src, name in zip(tls, ("server.crt", "server.key")):
+                dst = os.path.join(self.dir, name)
+                shutil.copy(src, dst)
+                os.chmod(dst, 0o600)
+                if self.as_postgres:
+                    shutil.chown(dst, "postgres")
+            self.settings = (f"-c listen_addresses=127.0.0.1 -c ssl=on -c ssl_cert_file={self.dir}/server.crt "
+                             f"-c ssl_key_file={self.dir}/server.key")
         self.start()
 
     def run(self, *args):
@@ -35,7 +46,7 @@ class Cluster:
 
     def start(self):
         self.run(f"{BIN}/pg_ctl", "-D", self.data, "-l", os.path.join(self.dir, "server.log"), "-w", "-o",
-                 f"-p {self.port} -k {self.socket} -c listen_addresses='' -c fsync=off", "start")
+                 f"-p {self.port} -k {self.socket} {self.settings} -c fsync=off", "start")
 
     def stop(self, mode="fast"):
         self.run(f"{BIN}/pg_ctl", "-D", self.data, "-m", mode, "-w", "stop")

@@ -185,6 +185,31 @@ class Replay(unittest.TestCase):
             other.close()
 
 
+class Tls(unittest.TestCase):
+    """sslmode as libpq has it: a server with ssl on, its certificate checked or refused."""
+
+    def test_sslmode_verify_full_checks_the_servers_certificate(self):
+        from tls_test import Pki
+        pki = Pki()
+        self.addCleanup(pki.close)
+        pg = Cluster(tls=pki.issue("db"))
+        self.addCleanup(pg.close)
+        tcp = f"host=localhost port={pg.port} dbname=postgres user=postgres sslmode=verify-full"
+        r = replay(CIRCLE, "--postgres", f"{tcp} sslrootcert={pki.path('ca.pem')}")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(pg.sql(f"SELECT count(*) FROM toolpose_poses WHERE run = '{r.stdout.strip()}'"), [["1201"]])
+        r = replay(CIRCLE, "--postgres", f"{tcp} sslrootcert={pki.path('other-ca.pem')}")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn(f"cannot connect to PostgreSQL (host=localhost port={pg.port} dbname=postgres user=postgres)",
+                      r.stderr)
+        self.assertIn("certificate verify failed", r.stderr)
+        # The name checked is the host's, wherever hostaddr points.
+        r = replay(CIRCLE, "--postgres", f"host=db.plant hostaddr=127.0.0.1 port={pg.port} dbname=postgres "
+                                         f"user=postgres sslmode=verify-full sslrootcert={pki.path('ca.pem')}")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn('does not match host name "db.plant"', r.stderr)
+
+
 class Schema(unittest.TestCase):
     """The schema: made, migrated from version 1 with its poses kept, the indexes the two
     questions of docs/interface.md use."""
