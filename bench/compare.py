@@ -215,6 +215,36 @@ def replay(t, build, runs, recording):
     t.ratios["jsonl_lines_per_s"] = statistics.median(rate(jsonl))
 
 
+def cpu_seconds(pid):
+    """User + system CPU of a process so far (/proc/PID/stat, clock ticks)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def idle_replay(t, build, runs, seconds=10):
+    """toolposed replaying 8000 frames/s at real time with no client: its CPU (cores)."""
+    recording = os.path.join(build, "bench-data", "replay-8000fps.log")
+    if not os.path.exists(recording):
+        subprocess.run([os.path.join(build, "tools", "toolpose"), "sim", "circle", "--rate", "2667", "--duration",
+                        "60", "--out", recording], check=True)
+    log(f"idle replay: toolposed --replay at 8000 frames/s, no client, {seconds} s a run")
+    cores = []
+    for _ in range(runs):
+        port = free_port()
+        d = toolposed(build, recording, port, loop=True)
+        try:
+            time.sleep(1)
+            c0, t0 = cpu_seconds(d.proc.pid), time.perf_counter()
+            time.sleep(seconds)
+            cores.append((cpu_seconds(d.proc.pid) - c0) / (time.perf_counter() - t0))
+        finally:
+            d.stop()
+    sec = "Idle replay (toolposed --replay --rate 1, 8000 frames/s, no client)"
+    value = t.add(sec, "toolposed CPU", "cores", cores, "user + system, /proc")
+    t.target("idle_replay_cores", "idle replay: CPU <= 0.05 cores", value, value <= 0.05)
+
+
 def postgres(t, build, runs, recording):
     """replay --postgres into a PostgreSQL 15 cluster of its own (tests/service/pg.py's: a temp
     dir, a Unix socket, fsync off), a new run each time, into the same growing table."""
@@ -592,8 +622,8 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
     ap.add_argument("--latency-seconds", type=float, default=10)
     ap.add_argument("--markdown", help="also write the table as Markdown to this file")
-    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "postgres", "http", "mqtt",
-                                                          "sparkplug"])
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "idle", "postgres", "http",
+                                                          "mqtt", "sparkplug"])
     args = ap.parse_args()
 
     t = Table()
@@ -607,6 +637,8 @@ def main():
         make_recording(args.build, recording)
     if "replay" in args.only:
         replay(t, args.build, args.runs, recording)
+    if "idle" in args.only:
+        idle_replay(t, args.build, args.runs)
     if "postgres" in args.only:
         postgres(t, args.build, args.runs, recording)
     if "http" in args.only:

@@ -1,5 +1,6 @@
 #include "toolpose/can/replay_source.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <vector>
 
@@ -56,10 +57,11 @@ TEST(ReplaySource, RealTimePacingFollowsTheRecordedTimes) {
   std::atomic<bool> stop{false};
   src.run(sink, stop);
   ASSERT_EQ(sink.stamps.size(), 4u);
+  // Each frame when it is due, plus the 1 ms batching window (a frame is never early).
   EXPECT_EQ(sink.delivered_at[0], 1'000);
-  EXPECT_EQ(sink.delivered_at[1], 1'000 + 10'000'000);
-  EXPECT_EQ(sink.delivered_at[2], 1'000 + 40'000'000);
-  EXPECT_EQ(sink.delivered_at[3], 1'000 + 40'000'000 + 2'000'000'000);
+  EXPECT_EQ(sink.delivered_at[1], 1'000 + 10'000'000 + 1'000'000);
+  EXPECT_EQ(sink.delivered_at[2], 1'000 + 40'000'000 + 1'000'000);
+  EXPECT_EQ(sink.delivered_at[3], 1'000 + 40'000'000 + 2'000'000'000 + 1'000'000);
   EXPECT_EQ(sink.stamps[3], 130'040'000'000);  // recorded times are kept
   EXPECT_EQ(sink.malformed, std::vector<std::uint64_t>{3});
   EXPECT_EQ(sink.states.back(), SourceState::finished);
@@ -73,7 +75,7 @@ TEST(ReplaySource, RateFactorAndAsFastAsPossible) {
   o.rate = 2;
   o.max_gap_ns = 0;
   ReplaySource(write_log("rate.log"), o, clock).run(sink, std::atomic<bool>{false});
-  EXPECT_EQ(sink.delivered_at[3], 1'000 + 30'040'000'000 / 2);
+  EXPECT_EQ(sink.delivered_at[3], 1'000 + 30'040'000'000 / 2 + 500'000);  // 1 ms recorded
   FakeClock fast_clock;
   Sink fast;
   fast.clock = &fast_clock;
@@ -81,6 +83,39 @@ TEST(ReplaySource, RateFactorAndAsFastAsPossible) {
   ReplaySource(write_log("fast.log"), o, fast_clock).run(fast, std::atomic<bool>{false});
   EXPECT_TRUE(fast_clock.waits.empty());
   EXPECT_EQ(fast.stamps.size(), 4u);
+}
+
+TEST(ReplaySource, AtRealTimeOneWakeUpAMillisecondHandsOverEveryFrameDueByThen) {
+  // 8000 frames a second for 50 ms: a frame every 125 µs.
+  const std::string path = ::testing::TempDir() + "dense.log";
+  {
+    std::ofstream out(path);
+    for (int i = 0; i < 400; ++i) {
+      char line[64];
+      std::snprintf(line, sizeof line, "(100.%06d) can0 %03X#00\n", i * 125, 0x181 + i % 3);
+      out << line;
+    }
+  }
+  FakeClock clock;
+  struct Batches : Sink {
+    std::size_t calls = 0;
+    void on_frames(std::span<const CanFrame> f) override {
+      ++calls;
+      Sink::on_frames(f);
+    }
+  } sink;
+  sink.clock = &clock;
+  ReplayOptions o;
+  o.rate = 1;
+  ReplaySource(path, o, clock).run(sink, std::atomic<bool>{false});
+  ASSERT_EQ(sink.stamps.size(), 400u);
+  EXPECT_LE(clock.waits.size(), 51u);  // not 399
+  EXPECT_LE(sink.calls, 51u);
+  for (std::size_t i = 0; i < 400; ++i) {
+    const std::int64_t due = 1'000 + static_cast<std::int64_t>(i) * 125'000;
+    EXPECT_GE(sink.delivered_at[i], due) << i;
+    EXPECT_LE(sink.delivered_at[i], due + 1'000'000) << i;
+  }
 }
 
 // Plays `path` looped as fast as possible until `frames` frames came: their times and first bytes.

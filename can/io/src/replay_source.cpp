@@ -25,6 +25,11 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   std::int64_t previous_ns = 0;
   bool have_previous = false;
   const std::int64_t start_wall = clock_.now_ns();
+  // The wall time the source last woke for (frames due by then go in its batch), and the
+  // batching window: 1 ms of recorded time.
+  std::int64_t wake_ns = start_wall;
+  const std::int64_t window_ns =
+      paced ? static_cast<std::int64_t>(1'000'000.0 / options_.rate) : 0;
   bool said_wall_clock = false;
   auto flush = [&] {
     if (!batch.empty()) sink.on_frames(batch);
@@ -114,11 +119,17 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
       have_previous = true;
       previous_ns = f.timestamp_ns;
       if (paced) {
+        // A quiet replay (docs/interface.md, "Replay"): a frame that is not due yet ends the
+        // batch, and the source sleeps until it is due plus 1 ms of recorded time, then hands
+        // over every frame due by then in one batch: at most one wake-up per millisecond of the
+        // recording, whatever its frame rate. Frames are never early, and at most 1 ms late;
+        // their times are the recording's.
         const auto due =
             start_wall + static_cast<std::int64_t>(static_cast<double>(play_ns) / options_.rate);
-        if (clock_.now_ns() < due) {
-          flush();  // hand over what is due before waiting
-          clock_.sleep_until(due);
+        if (due > wake_ns) {
+          flush();
+          wake_ns = due + window_ns;
+          clock_.sleep_until(wake_ns);
         }
       }
       if (untimed) {
