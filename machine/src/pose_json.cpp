@@ -13,6 +13,7 @@
 namespace toolpose::machine {
 
 namespace kin = toolpose::kinematics;
+using namespace std::string_view_literals;
 
 nlohmann::ordered_json json_vector(const Eigen::Vector3d& v) {
   return nlohmann::ordered_json::array(
@@ -21,14 +22,30 @@ nlohmann::ordered_json json_vector(const Eigen::Vector3d& v) {
 
 void append_number(std::string& out, double v) {
   if (!std::isfinite(v)) {
-    out += "null";
+    out += "null"sv;
     return;
   }
-  char buf[32];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v + 0.0);
-  std::string_view s(buf, static_cast<std::size_t>(end - buf));
-  out += s;
-  if (s.find_first_of(".e") == std::string_view::npos) out += ".0";
+  v += 0.0;  // no negative zero
+  // Written in place. Whole numbers below 100000 in magnitude (0.0, 1.0, -90.0: a third of a
+  // pose's numbers) are their digits and ".0": what the shortest round trip gives for them
+  // (from 100000 on, "1e+05" is shorter), at a fraction of its cost.
+  const std::size_t at = out.size();
+  out.resize(at + 32);
+  char* const first = out.data() + at;
+  char* end;
+  if (std::fabs(v) < 100000 && v == static_cast<double>(static_cast<std::int32_t>(v))) {
+    end = std::to_chars(first, first + 32, static_cast<std::int32_t>(v)).ptr;
+    *end++ = '.';
+    *end++ = '0';
+  } else {
+    end = std::to_chars(first, first + 32, v).ptr;
+    if (std::string_view(first, static_cast<std::size_t>(end - first)).find_first_of(".e") ==
+        std::string_view::npos) {
+      *end++ = '.';
+      *end++ = '0';
+    }
+  }
+  out.resize(static_cast<std::size_t>(end - out.data()));
 }
 
 void append_string(std::string& out, std::string_view s) {
@@ -36,24 +53,24 @@ void append_string(std::string& out, std::string_view s) {
   for (char c : s) {
     switch (c) {
       case '"':
-        out += "\\\"";
+        out += "\\\""sv;
         break;
       case '\\':
-        out += "\\\\";
+        out += "\\\\"sv;
         break;
       case '\n':
-        out += "\\n";
+        out += "\\n"sv;
         break;
       case '\r':
-        out += "\\r";
+        out += "\\r"sv;
         break;
       case '\t':
-        out += "\\t";
+        out += "\\t"sv;
         break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           static constexpr char kHex[] = "0123456789abcdef";
-          out += "\\u00";
+          out += "\\u00"sv;
           out += kHex[(c >> 4) & 0xF];
           out += kHex[c & 0xF];
         } else {
@@ -104,14 +121,14 @@ void append_integer(std::string& out, std::int64_t v) {
 // "0x0637": `digits` upper-case hex digits, written without allocating.
 void append_hex(std::string& out, unsigned v, int digits) {
   static constexpr char kHex[] = "0123456789ABCDEF";
-  out += "0x";
+  out += "0x"sv;
   for (int k = digits - 1; k >= 0; --k) out += kHex[(v >> (4 * k)) & 0xF];
 }
 
 void append_key(std::string& out, std::string_view key) {
   out += '"';
   out += key;
-  out += "\":";
+  out += "\":"sv;
 }
 
 // A key that comes from a machine file (a joint name): escaped like every string.
@@ -141,39 +158,39 @@ void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
     if (r) out += ',';
     append_vector(out, T.R.row(r).transpose());
   }
-  out += "],";
+  out += "],"sv;
   append_key(out, "quaternion");
   const kin::Quaternion& q = pose.quaternion;
   append_numbers(out, {q.w(), q.x(), q.y(), q.z()});
   out += ',';
   append_key(out, "euler");
-  out += "{\"order\":\"";
+  out += "{\"order\":\""sv;
   out += kin::to_string(pose.euler_order);
-  out += "\",\"angles\":";
+  out += "\",\"angles\":"sv;
   append_vector(out, pose.euler_rad.unaryExpr(&kin::rad_to_deg));
-  out += "},";
+  out += "},"sv;
   append_key(out, "axis_angle");
-  out += "{\"axis\":";
+  out += "{\"axis\":"sv;
   append_vector(out, pose.axis_angle.axis);
-  out += ",\"angle\":";
+  out += ",\"angle\":"sv;
   append_number(out, kin::rad_to_deg(pose.axis_angle.angle_rad));
-  out += "},";
+  out += "},"sv;
   append_key(out, "tool_axis");
   append_vector(out, pose.tool_axis());
 }
 
 // ,"velocity":{...} or null.
 void append_velocity(std::string& out, const Pose& pose) {
-  out += ",\"velocity\":";
+  out += ",\"velocity\":"sv;
   if (!pose.velocity) {
-    out += "null";
+    out += "null"sv;
     return;
   }
-  out += "{\"linear\":";
+  out += "{\"linear\":"sv;
   append_vector(out, pose.velocity->linear_mm_s);
-  out += ",\"angular\":";
+  out += ",\"angular\":"sv;
   append_vector(out, pose.velocity->angular_deg_s);
-  out += ",\"feed\":";
+  out += ",\"feed\":"sv;
   append_number(out, pose.velocity->feed_mm_min);
   out += '}';
 }
@@ -184,69 +201,69 @@ std::string fk_pose_json(const Machine& m, const Pose& pose, std::int32_t tool_n
   std::string out = "{";
   append_geometry(out, m, pose);
   if (pose.velocity) append_velocity(out, pose);
-  out += ",\"joints\":{";
+  out += ",\"joints\":{"sv;
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     if (i) out += ',';
     append_name_key(out, m.values[i].name);
-    out += "{\"value\":";
+    out += "{\"value\":"sv;
     append_number(out, pose.values[i]);
-    out += ",\"unit\":";
+    out += ",\"unit\":"sv;
     append_string(out, m.values[i].unit);
-    out += ",\"within_limits\":";
-    out += pose.values_in_limits[i] ? "true" : "false";
+    out += ",\"within_limits\":"sv;
+    out += pose.values_in_limits[i] ? "true"sv : "false"sv;
     out += '}';
   }
   out += '}';
   const bool tool_ok = append_tool_json(out, m, tool_number);
-  out += ",\"valid\":";
-  out += pose.within_limits && tool_ok ? "true" : "false";
+  out += ",\"valid\":"sv;
+  out += pose.within_limits && tool_ok ? "true"sv : "false"sv;
   out += '}';
   return out;
 }
 
 void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
                            const LivePoseInfo& info) {
-  out += "{\"sequence\":";
+  out += "{\"sequence\":"sv;
   append_integer(out, static_cast<std::int64_t>(info.sequence));
-  out += ",\"time\":";
+  out += ",\"time\":"sv;
   can::append_json_time(out, info.time_ns);
-  out += ",\"timestamp_ns\":";
+  out += ",\"timestamp_ns\":"sv;
   can::append_json_timestamp(out, info.time_ns);
   out += ',';
   append_geometry(out, m, pose);
   append_velocity(out, pose);
-  out += ",\"skew_ns\":";
+  out += ",\"skew_ns\":"sv;
   can::append_json_timestamp(out, info.skew_ns);
-  out += ",\"joints\":{";
+  out += ",\"joints\":{"sv;
   bool valid = pose.within_limits;
   for (std::size_t i = 0; i < m.values.size(); ++i) {
     const SampleInfo& s = info.samples[i];
     valid = valid && !s.stale;
     if (i) out += ',';
     append_name_key(out, m.values[i].name);
-    out += "{\"value\":";
+    out += "{\"value\":"sv;
     append_number(out, pose.values[i]);
-    out += ",\"unit\":";
+    out += ",\"unit\":"sv;
     append_string(out, m.values[i].unit);
-    out += ",\"time\":";
+    out += ",\"time\":"sv;
     can::append_json_time(out, s.time_ns);
-    out += ",\"age_ms\":";
+    out += ",\"age_ms\":"sv;
     append_number(out, s.age_ms);
-    out += ",\"stale\":";
-    out += s.stale ? "true" : "false";
-    out += ",\"within_limits\":";
-    out += pose.values_in_limits[i] ? "true" : "false";
+    out += ",\"stale\":"sv;
+    out += s.stale ? "true"sv : "false"sv;
+    out += ",\"within_limits\":"sv;
+    out += pose.values_in_limits[i] ? "true"sv : "false"sv;
     if (info.drive_layout && info.drive_layout->node_of_value[i] >= 0) {
       const auto k = static_cast<std::size_t>(info.drive_layout->node_of_value[i]);
-      out += ",\"drive\":";
+      out += ",\"drive\":"sv;
       append_drive_json(out, info.drive_layout->node_ids[k], info.drives[k], info.time_ns);
     }
     out += '}';
   }
   out += '}';
   valid = append_tool_json(out, m, info.tool_number, info.tool_table) && valid;
-  out += ",\"valid\":";
-  out += valid ? "true" : "false";
+  out += ",\"valid\":"sv;
+  out += valid ? "true"sv : "false"sv;
   out += '}';
 }
 
@@ -261,27 +278,27 @@ bool live_pose_valid(const Machine& m, const Pose& pose, const LivePoseInfo& inf
 bool append_tool_json(std::string& out, const Machine& m, std::int32_t number,
                       const ToolTable* table) {
   if (!m.tools) return true;
-  out += ",\"tool\":";
+  out += ",\"tool\":"sv;
   if (number == kNoToolYet) {
-    out += "null";
+    out += "null"sv;
     return false;
   }
-  out += "{\"number\":";
+  out += "{\"number\":"sv;
   append_integer(out, number);
   const Tool* t = number == 0 ? nullptr : (table ? *table : m.tools->table).find(number);
   if (!t) {  // 0 is "no tool" and is known; any other number the table does not list is not
-    out += number == 0 ? ",\"known\":true}" : ",\"known\":false}";
+    out += number == 0 ? ",\"known\":true}"sv : ",\"known\":false}"sv;
     return number == 0;
   }
-  out += ",\"pocket\":";
+  out += ",\"pocket\":"sv;
   append_integer(out, t->pocket);
-  out += ",\"offset\":";
+  out += ",\"offset\":"sv;
   append_vector(out, t->offset_mm);
-  out += ",\"diameter\":";
+  out += ",\"diameter\":"sv;
   append_number(out, t->diameter_mm ? *t->diameter_mm : std::nan(""));
-  out += ",\"comment\":";
+  out += ",\"comment\":"sv;
   append_string(out, t->comment);
-  out += ",\"known\":true}";
+  out += ",\"known\":true}"sv;
   return true;
 }
 
@@ -297,33 +314,33 @@ void apply_heartbeat_loss(LivePoseInfo& info) {
 }
 
 void append_drive_json(std::string& out, unsigned node, const DriveSample& d, std::int64_t now_ns) {
-  out += "{\"node\":";
+  out += "{\"node\":"sv;
   append_integer(out, node);
-  out += ",\"nmt\":\"";
+  out += ",\"nmt\":\""sv;
   out += can::nmt_state_name(d.nmt);
-  out += "\",\"heartbeat_age_ms\":";
+  out += "\",\"heartbeat_age_ms\":"sv;
   append_number(out, d.heartbeat_age_ms(now_ns));
-  out += ",\"state\":";
+  out += ",\"state\":"sv;
   if (d.has_statusword) {
     out += '"';
     out += can::cia402_state_name(can::cia402_state(d.statusword));
-    out += "\",\"statusword\":\"";
+    out += "\",\"statusword\":\""sv;
     append_hex(out, d.statusword, 4);
     out += '"';
   } else {
-    out += "null,\"statusword\":null";
+    out += "null,\"statusword\":null"sv;
   }
-  out += ",\"emcy\":";
+  out += ",\"emcy\":"sv;
   if (d.emcy_active) {
-    out += "{\"code\":\"";
+    out += "{\"code\":\""sv;
     append_hex(out, d.emcy_code, 4);
-    out += "\",\"register\":\"";
+    out += "\",\"register\":\""sv;
     append_hex(out, d.emcy_register, 2);
-    out += "\",\"time\":";
+    out += "\",\"time\":"sv;
     can::append_json_time(out, d.emcy_time_ns);
     out += '}';
   } else {
-    out += "null";
+    out += "null"sv;
   }
   out += '}';
 }

@@ -1,6 +1,8 @@
 #include "toolpose/machine/pose.hpp"
 
+#include <charconv>
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -127,6 +129,40 @@ TEST(Pose, EulerOrderIsSelectable) {
   const Eigen::Matrix3d R = kinematics::euler_to_matrix(kinematics::EulerOrder::ZXZ, p.euler_rad);
   EXPECT_TRUE(test::near(R, p.T_reference_tool.R, 1e-15));
   EXPECT_EQ(nlohmann::json::parse(fk_pose_json(default_machine(), p))["euler"]["order"], "ZXZ");
+}
+
+}  // namespace
+}  // namespace toolpose::machine
+
+namespace toolpose::machine {
+namespace {
+
+// append_number's whole-number path writes what the shortest round trip (std::to_chars) writes,
+// with ".0" after digits alone: every whole number around its bound, and doubles near them.
+TEST(PoseJsonNumbers, WholeNumbersAreTheShortestRoundTrip) {
+  auto reference = [](double v) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, v + 0.0).ptr;
+    std::string s(buf, end);
+    if (s.find_first_of(".e") == std::string::npos) s += ".0";
+    return s;
+  };
+  std::string out;
+  for (double v = -100010; v <= 100010; v += 1) {
+    for (double x : {v, std::nextafter(v, 1e9), std::nextafter(v, -1e9), v / 8, v * 1e-3}) {
+      out.clear();
+      append_number(out, x);
+      ASSERT_EQ(out, reference(x)) << x;
+    }
+  }
+  for (double x : {-0.0, 1e5, -1e5, 1e15, 1e16, 123456789012345678.0, 5e-324, 1e300}) {
+    out = "[";
+    append_number(out, x);
+    EXPECT_EQ(out, "[" + reference(x)) << x;
+  }
+  out.clear();
+  append_number(out, std::nan(""));
+  EXPECT_EQ(out, "null");
 }
 
 }  // namespace
