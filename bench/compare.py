@@ -245,6 +245,71 @@ def idle_replay(t, build, runs, seconds=10):
     t.target("idle_replay_cores", "idle replay: CPU <= 0.05 cores", value, value <= 0.05)
 
 
+def count_events(port, clients, seconds, pid):
+    """`clients` event streams read for `seconds`: events delivered, and toolposed's CPU meanwhile."""
+    import selectors
+    sel = selectors.DefaultSelector()
+    socks = []
+    for _ in range(clients):
+        s = socket.create_connection(("127.0.0.1", port))
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        s.sendall(b"GET /api/v1/stream?max_rate_hz=0 HTTP/1.1\r\nHost: bench\r\n\r\n")
+        s.setblocking(False)
+        sel.register(s, selectors.EVENT_READ, [b"", 0])
+        socks.append(s)
+    marker = b"event: pose"
+
+    def read(deadline, counting):
+        events = 0
+        while time.perf_counter() < deadline:
+            for key, _ in sel.select(0.05):
+                try:
+                    chunk = key.fileobj.recv(1 << 20)
+                except BlockingIOError:
+                    continue
+                if not chunk:
+                    raise RuntimeError("toolposed closed an event stream")
+                state = key.data
+                data = state[0] + chunk
+                n = data.count(marker)
+                state[0] = data[-(len(marker) - 1):]
+                if counting:
+                    events += n
+        return events
+
+    read(time.perf_counter() + 1, False)  # every stream under way
+    c0, t0 = cpu_seconds(pid), time.perf_counter()
+    events = read(t0 + seconds, True)
+    elapsed = time.perf_counter() - t0
+    cpu = cpu_seconds(pid) - c0
+    for s in socks:
+        s.close()
+    return events / elapsed, cpu / elapsed, cpu / max(events, 1)
+
+
+def fanout(t, build, runs, recording, seconds=5):
+    """Event-stream fan-out: 1, 10 and 100 clients of every pose, 2000 poses a second."""
+    sec = "Event-stream fan-out (toolposed --replay --rate 2: 2000 poses/s, every pose to every client)"
+    log("fan-out: 1, 10, 100 event-stream clients")
+    for clients in (1, 10, 100):
+        per_event, delivered = [], []
+        for _ in range(runs):
+            port = free_port()
+            cmd = [os.path.join(build, "service", "toolposed"), "--replay", recording, "--rate", "2", "--loop",
+                   "--listen", f"127.0.0.1:{port}", "--log-level", "warn", "--max-connections", "400"]
+            d = Daemon(cmd, f"http://127.0.0.1:{port}/healthz")
+            try:
+                rate, _, cpu_per_event = count_events(port, clients, seconds, d.proc.pid)
+            finally:
+                d.stop()
+            per_event.append(cpu_per_event * 1e6)
+            delivered.append(rate)
+        t.add(sec, f"{clients} clients: events delivered", "events/s", delivered)
+        value = t.add(sec, f"{clients} clients: toolposed CPU per event", "us", per_event)
+        if clients == 100:
+            t.target("sse_cpu_us_per_event_100", "fan-out: CPU per event, 100 clients <= 1 us", value, value <= 1)
+
+
 def postgres(t, build, runs, recording):
     """replay --postgres into a PostgreSQL 15 cluster of its own (tests/service/pg.py's: a temp
     dir, a Unix socket, fsync off), a new run each time, into the same growing table."""
@@ -622,8 +687,8 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="runs per figure (median, min, max)")
     ap.add_argument("--latency-seconds", type=float, default=10)
     ap.add_argument("--markdown", help="also write the table as Markdown to this file")
-    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "idle", "postgres", "http",
-                                                          "mqtt", "sparkplug"])
+    ap.add_argument("--only", nargs="*", default=["fk", "path", "replay", "idle", "fanout", "postgres",
+                                                          "http", "mqtt", "sparkplug"])
     args = ap.parse_args()
 
     t = Table()
@@ -633,12 +698,14 @@ def main():
         forward_kinematics(t, args.build, args.runs)
     if "path" in args.only:
         frame_path(t, args.build, args.runs)
-    if {"replay", "postgres", "http", "mqtt", "sparkplug"} & set(args.only):
+    if {"replay", "fanout", "postgres", "http", "mqtt", "sparkplug"} & set(args.only):
         make_recording(args.build, recording)
     if "replay" in args.only:
         replay(t, args.build, args.runs, recording)
     if "idle" in args.only:
         idle_replay(t, args.build, args.runs)
+    if "fanout" in args.only:
+        fanout(t, args.build, args.runs, recording)
     if "postgres" in args.only:
         postgres(t, args.build, args.runs, recording)
     if "http" in args.only:

@@ -85,6 +85,7 @@ std::string demo_mismatch(const machine::MachineSetup& setup,
 // An exit code when a file does not load (said on stderr), nothing when all is well.
 std::optional<int> server_options_of(const ServiceOptions& o, ServerOptions& out) {
   out.max_connections = o.max_connections;
+  out.stream_coalesce = std::chrono::microseconds(std::llround(o.stream_coalesce_ms * 1000));
   out.cors_origins = o.cors_origins;
   if (!o.api_tokens.empty()) {
     try {

@@ -4,6 +4,8 @@
 
 #include <array>
 #include <chrono>
+#include <memory>
+#include <vector>
 
 #include <boost/asio/write.hpp>
 
@@ -12,7 +14,8 @@
 namespace toolpose::service {
 
 // The event stream: `id:`, `event: pose`, `data:` per pose; pulls from the history, so a slow
-// client never holds up the data path. Its only buffer is the batch being written.
+// client never holds up the data path. It holds only the events being written, which it shares
+// with every other stream.
 template <class Stream>
 class StreamSession : public EventStream,
                       public std::enable_shared_from_this<StreamSession<Stream>> {
@@ -46,6 +49,7 @@ class StreamSession : public EventStream,
     res->keep_alive(true);
     auto sr = std::make_shared<http::response_serializer<http::empty_body>>(*res);
     writing_ = true;
+    headers_timed_ = true;
     beast::get_lowest_layer(stream_).expires_after(server_->options.write_timeout);
     http::async_write_header(
         stream_, *sr, [self = shared_from_this(), res, sr](beast::error_code ec, std::size_t) {
@@ -88,10 +92,23 @@ class StreamSession : public EventStream,
       stream_.socket().async_read_some(net::buffer(discard_), std::move(on_read));
     }
   }
-  // A write ended: no timeout until the next one (a TLS read shares the stream's timer).
+  // A write ended. The headers' write has the stream's own timeout; the events' writes are
+  // watched by the server's sweep (check_write), which costs no timer per write.
   void done_writing() {
     writing_ = false;
-    beast::get_lowest_layer(stream_).expires_never();
+    if (headers_timed_) {
+      headers_timed_ = false;
+      beast::get_lowest_layer(stream_).expires_never();  // a TLS read shares this timer
+    }
+  }
+
+  void check_write(std::chrono::steady_clock::time_point now) override {
+    if (!writing_ || closed_ || headers_timed_ ||
+        now - write_started_ <= server_->options.write_timeout)
+      return;
+    write_timed_out_ = true;
+    beast::error_code ignored;
+    beast::get_lowest_layer(stream_).socket().cancel(ignored);  // the write ends, aborted
   }
 
   void arm_keep_alive() {
@@ -116,7 +133,6 @@ class StreamSession : public EventStream,
         return finish("fell behind the history; disconnected");
       }
     }
-    out_.clear();
     const auto now = std::chrono::steady_clock::now();
     if (!catching_up_ && max_rate_hz_ > 0) {
       // Decimated: at most max_rate_hz events per second, always the newest pose.
@@ -136,39 +152,47 @@ class StreamSession : public EventStream,
       server_->stream_counters.decimated += b.last_sequence - next_;
       next_ = b.last_sequence;
     }
-    std::size_t n = 0;
-    while (next_ <= b.last_sequence && n < kBatch) {
-      const std::size_t mark = out_.size();
-      out_ += "id: " + std::to_string(next_) + "\nevent: pose\ndata: ";
-      if (!server_->api.view().render(next_, out_, frames_)) {
-        out_.resize(mark);
-        break;
-      }
-      out_ += "\n\n";
+    // The events due, rendered once for every stream (HttpServer::Impl::event_bytes), in one
+    // gathered write.
+    held_.clear();
+    buffers_.clear();
+    while (next_ <= b.last_sequence && held_.size() < kBatch) {
+      auto event = server_->event_bytes(next_, frames_);
+      if (!event) break;
+      buffers_.push_back(net::buffer(*event));
+      held_.push_back(std::move(event));
       ++next_;
-      ++n;
     }
     if (next_ > b.last_sequence) catching_up_ = false;
-    if (out_.empty()) return;
+    if (held_.empty()) return;
     last_sent_ = now;
     sent_any_ = true;
-    write(std::move(out_));
+    writing_ = true;
+    write_started_ = now;
+    net::async_write(stream_, buffers_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       self->held_.clear();  // the last stream to write an event frees it
+                       self->written(ec);
+                     });
+  }
+
+  void written(beast::error_code ec) {
+    done_writing();
+    if (ec == beast::error::timeout || (ec && write_timed_out_)) {
+      ++server_->stream_counters.dropped;
+      return finish("a write took too long; disconnected");
+    }
+    if (ec) return finish("");
+    pump();
   }
 
   void write(std::string text) {
     writing_ = true;
+    write_started_ = std::chrono::steady_clock::now();
     pending_ = std::move(text);
-    beast::get_lowest_layer(stream_).expires_after(server_->options.write_timeout);
-    net::async_write(stream_, net::buffer(pending_),
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
-                       self->done_writing();
-                       if (ec == beast::error::timeout) {
-                         ++self->server_->stream_counters.dropped;
-                         return self->finish("a write took too long; disconnected");
-                       }
-                       if (ec) return self->finish("");
-                       self->pump();
-                     });
+    net::async_write(
+        stream_, net::buffer(pending_),
+        [self = shared_from_this()](beast::error_code ec, std::size_t) { self->written(ec); });
   }
 
   void finish(const std::string& why) {
@@ -194,12 +218,16 @@ class StreamSession : public EventStream,
   net::steady_timer keep_alive_timer_;
   net::steady_timer defer_timer_;  // a decimated stream's next send
   bool deferred_ = false;
-  std::string out_;
-  std::string pending_;
+  std::vector<std::shared_ptr<const std::string>> held_;  // the events being written
+  std::vector<net::const_buffer> buffers_;
+  std::string pending_;  // a keep-alive comment being written
   std::array<char, 256> discard_{};
   std::chrono::steady_clock::time_point last_sent_{};
   bool sent_any_ = false;
   bool writing_ = false;
+  bool headers_timed_ = false;    // the headers' write, under the stream's own timeout
+  bool write_timed_out_ = false;  // the sweep cancelled a write that took too long
+  std::chrono::steady_clock::time_point write_started_{};
   bool closed_ = false;
   bool stopping_ = false;
   bool client_gone_ = false;

@@ -70,6 +70,11 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
                  "busy")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+  app.add_option("--stream-coalesce-ms", o.stream_coalesce_ms,
+                 "Event streams get the poses of this window in one write, at most one write a "
+                 "window per client (0: each pose as it comes)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   // HTTPS (docs/interface.md, "HTTPS"): the pair together, the client CA only with it.
   auto* tls_cert = app.add_option("--tls-cert", o.tls_cert,
                                   "Server certificate chain (PEM): the port speaks HTTPS (TLS 1.2 "

@@ -3,8 +3,8 @@
 #include <openssl/err.h>
 #include <openssl/ssl.h>
 #include <boost/asio/dispatch.hpp>
-#include <boost/asio/strand.hpp>
 #include <boost/asio/write.hpp>
+#include <charconv>
 
 #include "http_session.hpp"
 #include "server_impl.hpp"
@@ -36,8 +36,9 @@ ApiResponse busy_response(std::size_t max_connections) {
 }
 
 void HttpServer::Impl::accept() {
-  acceptor.async_accept(net::make_strand(io), [self = shared_from_this()](beast::error_code ec,
-                                                                          tcp::socket socket) {
+  // The io_context's own executor, no strand: one thread runs it, and a strand's bookkeeping
+  // on every handler of every stream write was a third of the fan-out's CPU.
+  acceptor.async_accept(io, [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
     if (self->stopping) return;
     const bool full = self->open_connections >= self->options.max_connections;
     if (!ec && full && !self->options.tls) {
@@ -125,9 +126,63 @@ void HttpServer::Impl::handshake_failed(tcp::socket& socket, const beast::error_
                peer.port(), ec.message(), more);
 }
 
+std::shared_ptr<const std::string> HttpServer::Impl::event_bytes(std::uint64_t sequence,
+                                                                 machine::FramePair frames) {
+  ++events_sent;
+  RenderedEvent& slot = rendered[sequence % rendered.size()];
+  if (slot.bytes && slot.sequence == sequence && slot.frames.reference == frames.reference &&
+      slot.frames.tool == frames.tool) {
+    return slot.bytes;
+  }
+  auto text = std::make_shared<std::string>();
+  text->reserve(slot.bytes ? slot.bytes->size() + 64 : 1536);
+  *text += "id: ";
+  char id[24];
+  text->append(id, std::to_chars(id, id + sizeof id, sequence).ptr);
+  *text += "\nevent: pose\ndata: ";
+  if (!api.view().render(sequence, *text, frames)) {
+    --events_sent;
+    return nullptr;
+  }
+  *text += "\n\n";
+  ++events_rendered;
+  slot = RenderedEvent{sequence, frames, text};
+  return text;
+}
+
 void HttpServer::Impl::new_poses() {
   telemetry.poses_taken(listener);  // first: a pose published from now on announces again
-  if (stopping) return;
+  if (stopping || fan_out_armed) return;
+  const auto now = std::chrono::steady_clock::now();
+  const auto window = options.stream_coalesce;
+  if (window.count() > 0 && now - last_fan_out < window) {
+    // The streams were written to less than a window ago: the poses of the rest of it go out
+    // together.
+    fan_out_armed = true;
+    fan_out_timer.expires_at(last_fan_out + window);
+    fan_out_timer.async_wait([self = shared_from_this()](beast::error_code ec) {
+      self->fan_out_armed = false;
+      if (!ec && !self->stopping) self->fan_out();
+    });
+    return;
+  }
+  fan_out();
+}
+
+void HttpServer::Impl::sweep_streams() {
+  sweep_timer.expires_after(std::chrono::seconds(1));
+  sweep_timer.async_wait([self = shared_from_this()](beast::error_code ec) {
+    if (ec || self->stopping) return;
+    const auto now = std::chrono::steady_clock::now();
+    for (auto& w : self->streams) {
+      if (auto s = w.lock()) s->check_write(now);
+    }
+    self->sweep_streams();
+  });
+}
+
+void HttpServer::Impl::fan_out() {
+  last_fan_out = std::chrono::steady_clock::now();
   streams.remove_if([](const auto& w) { return w.expired(); });
   for (auto& w : streams) {
     if (auto s = w.lock()) s->notify();
@@ -163,6 +218,11 @@ void HttpServer::append_metrics(std::string& out) const {
                       "Stream clients disconnected for falling behind.", c.dropped.load());
   prometheus::counter(out, "toolpose_stream_events_decimated_total",
                       "Poses not sent to rate-limited stream clients.", c.decimated.load());
+  prometheus::counter(out, "toolpose_stream_events_sent_total", "Events written to stream clients.",
+                      impl_->events_sent.load());
+  prometheus::counter(out, "toolpose_stream_events_rendered_total",
+                      "Events rendered (once per pose and frame pair, shared by every client).",
+                      impl_->events_rendered.load());
 }
 
 void HttpServer::listen(const tcp::endpoint& endpoint) {
@@ -171,6 +231,7 @@ void HttpServer::listen(const tcp::endpoint& endpoint) {
   impl_->acceptor.bind(endpoint);
   impl_->acceptor.listen(net::socket_base::max_listen_connections);
   impl_->accept();
+  impl_->sweep_streams();
 }
 
 tcp::endpoint HttpServer::local_endpoint() const {
@@ -182,6 +243,8 @@ void HttpServer::shutdown() {
     impl->stopping = true;
     beast::error_code ec;
     impl->acceptor.close(ec);
+    impl->fan_out_timer.cancel();
+    impl->sweep_timer.cancel();
     for (auto& w : impl->streams) {
       if (auto s = w.lock()) s->stop();
     }

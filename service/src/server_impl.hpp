@@ -4,6 +4,7 @@
 // small conversions between Beast and the API.
 
 #include <atomic>
+#include <chrono>
 #include <list>
 #include <memory>
 #include <string>
@@ -56,11 +57,19 @@ struct EventStream {
   virtual ~EventStream() = default;
   virtual void notify() = 0;
   virtual void stop() = 0;
+  // A write pending since before `now` − the write timeout ends the stream.
+  virtual void check_write(std::chrono::steady_clock::time_point now) = 0;
 };
 
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   Impl(net::io_context& io_, Api& api_, Telemetry& t, ServerOptions o)
-      : io(io_), api(api_), telemetry(t), options(std::move(o)), acceptor(io_) {}
+      : io(io_),
+        api(api_),
+        telemetry(t),
+        options(std::move(o)),
+        acceptor(io_),
+        sweep_timer(io_),
+        fan_out_timer(io_) {}
 
   net::io_context& io;
   Api& api;
@@ -81,6 +90,33 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   };
   std::shared_ptr<StreamCounters> stream_counters_ptr = std::make_shared<StreamCounters>();
   StreamCounters& stream_counters = *stream_counters_ptr;
+
+  // Render once (docs/architecture.md, "Event streams"): the bytes of a pose's event (`id:`,
+  // `event: pose`, `data:` and the pose object) are made once per pose and frame pair, and every
+  // stream that sends them, decimated or not, writes the same refcounted buffer. A ring by
+  // sequence, on the io_context's one thread.
+  struct RenderedEvent {
+    std::uint64_t sequence = 0;
+    machine::FramePair frames;
+    std::shared_ptr<const std::string> bytes;
+  };
+  static constexpr std::size_t kRenderedEvents = 256;
+  std::vector<RenderedEvent> rendered = std::vector<RenderedEvent>(kRenderedEvents);
+  std::atomic<std::uint64_t> events_rendered{0};  // each pose once per frame pair, when shared
+  std::atomic<std::uint64_t> events_sent{0};      // events handed to streams
+  // New poses reach the streams at most once per options.stream_coalesce: a write costs a
+  // system call (and on loopback the receiver's TCP work) whatever it carries, so poses that
+  // come within the window share one write per client.
+  void fan_out();
+  // Once a second: streams whose write has waited longer than options.write_timeout are
+  // dropped. One timer for all, not one armed per write (that was a sixth of the fan-out).
+  void sweep_streams();
+  net::steady_timer sweep_timer;
+  net::steady_timer fan_out_timer;
+  bool fan_out_armed = false;
+  std::chrono::steady_clock::time_point last_fan_out{};
+  // The event of pose `sequence` for `frames`; null when the history no longer holds it.
+  std::shared_ptr<const std::string> event_bytes(std::uint64_t sequence, machine::FramePair frames);
 
   // A connection counted while it lives: the session holds it, and hands it to the event stream
   // it becomes.

@@ -351,6 +351,36 @@ class Stream(unittest.TestCase):
         ids = [int(e["id"]) for e in events]
         self.assertEqual(ids, list(range(ids[0], ids[0] + 5)))  # every pose, in order
 
+    def test_streams_share_one_render_that_equals_each_clients_own(self):
+        # Two streams of every pose, one of another frame pair, one decimated: the events each
+        # gets (written from buffers rendered once and shared) are the pose objects that
+        # /api/v1/poses renders for that client alone.
+        queries = ["?max_rate_hz=0", "?max_rate_hz=0", "?max_rate_hz=0&reference=base&tool=y_slide",
+                   "?max_rate_hz=20"]
+        socks = [open_stream(self.svc.port, q) for q in queries]
+        got = [read_events(s, 30)[1] for s in socks]
+        for s in socks:
+            s.close()
+        compared = 0
+        for query, events in zip(queries, got):
+            self.assertEqual(len(events), 30, query)
+            frames = query.split("max_rate_hz=")[1].split("&", 1)[1:] or [""]
+            for e in events:
+                status, page = self.svc.json(f"/api/v1/poses?from={e['id']}&count=1&{frames[0]}")
+                self.assertEqual(status, 200)
+                if not page["poses"] or page["poses"][0]["sequence"] != int(e["id"]):
+                    continue  # no longer in the history
+                self.assertEqual(json.loads(e["data"]), page["poses"][0], query)
+                compared += 1
+        self.assertGreater(compared, 100)
+        # The two every-pose streams got the same bytes for the poses both got.
+        a = {e["id"]: e["data"] for e in got[0]}
+        both = [e for e in got[1] if e["id"] in a]
+        self.assertGreater(len(both), 0)
+        for e in both:
+            self.assertEqual(e["data"], a[e["id"]])
+        self.assertNotEqual(json.loads(got[2][0]["data"])["reference_frame"], "spindle")
+
     def test_decimation(self):
         s = open_stream(self.svc.port, "?max_rate_hz=10")
         start = time.time()

@@ -29,6 +29,10 @@ struct ServerOptions {
   /// Open HTTP connections, event streams included; one more is answered 503 `busy` and closed
   /// (docs/interface.md, "Limits").
   std::size_t max_connections = 512;
+  /// Event streams are written at most once per this window (docs/interface.md, "Event
+  /// stream"): poses that come within it go out together, one write per client. 0: each pose
+  /// as it comes.
+  std::chrono::microseconds stream_coalesce{5000};
   /// Tokens and roles (docs/interface.md, "Tokens"); empty: reads open, writes forbidden.
   Authorizer auth;
   std::size_t max_body = 64 * 1024;  ///< a write's JSON body at most (413 beyond)
