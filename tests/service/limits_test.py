@@ -7,7 +7,7 @@ import socket
 import time
 import unittest
 
-from harness import Service, data, raw_request
+from harness import Service, data, raw_request, toolposed_fails
 
 CIRCLE = data("examples/recordings/circle.log")
 
@@ -61,6 +61,45 @@ class Limits(unittest.TestCase):
             for s in held:
                 s.close()
             self.assertEqual(svc.stop(), 0)
+
+    def test_a_stream_client_that_stops_reading_is_dropped_after_ten_seconds(self):
+        svc = Service("--replay", data("examples/recordings/circle.log"), "--rate", "20", "--loop")
+        try:
+            stuck = socket.socket()
+            stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # fills in a moment
+            stuck.connect(("127.0.0.1", svc.port))
+            stuck.sendall(b"GET /api/v1/stream?max_rate_hz=0 HTTP/1.1\r\nHost: x\r\n\r\n")
+            # A reading client beside it is not held up, and gets every event in order.
+            reader = socket.create_connection(("127.0.0.1", svc.port))
+            reader.sendall(b"GET /api/v1/stream?max_rate_hz=0 HTTP/1.1\r\nHost: x\r\n\r\n")
+            reader.settimeout(1)
+            start = time.time()
+            dropped = lambda: "toolpose_stream_clients_dropped_total 1\n" in svc.get("/metrics")[1].decode()
+            data_read = b""
+            while not dropped() and time.time() - start < 40:
+                try:
+                    data_read += reader.recv(1 << 20)
+                except socket.timeout:
+                    pass
+            elapsed = time.time() - start
+            self.assertTrue(dropped(), "the stuck client was not dropped")
+            self.assertGreaterEqual(elapsed, 10)
+            ids = [int(line[4:]) for line in data_read.decode(errors="replace").split("\n")
+                   if line.startswith("id: ") and line[4:].isdigit()]
+            self.assertGreater(len(ids), 1000)
+            self.assertEqual(ids, list(range(ids[0], ids[0] + len(ids))))
+            self.assertIn("toolpose_stream_clients 1\n", svc.get("/metrics")[1].decode())
+            stuck.close()
+            reader.close()
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertIn("stream client: a write took too long; disconnected", svc.proc_stderr)
+
+    def test_stream_coalesce_ms_is_checked(self):
+        for bad in ("-1", "1001", "x"):
+            r = toolposed_fails("--replay", data("examples/recordings/circle.log"), "--stream-coalesce-ms", bad)
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("--stream-coalesce-ms", r.stderr)
 
     def test_shdr_drops_an_agent_whose_line_never_ends_and_memory_stays_bounded(self):
         svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--shdr", "0")
