@@ -209,9 +209,12 @@ def replay(t, build, runs, recording):
     py_rate = t.add(sec, "python-can CanutilsLogReader + unpack X, Y, C", "lines/s", rate(python),
                     "its loop alone (no start-up)")
     t.target("replay_vs_python_can", "replay: toolpose / python-can >= 50", tp_rate / py_rate, tp_rate / py_rate >= 50)
-    t.target("replay_slowdown_vs_wc", "replay: wc -l / toolpose <= 10 (within 10x)", wc_rate / tp_rate,
-             wc_rate / tp_rate <= 10)
+    t.target("replay_slowdown_vs_wc", "replay: wc -l / toolpose <= 3", wc_rate / tp_rate,
+             wc_rate / tp_rate <= 3)
     t.ratios["replay_vs_log2long"] = tp_rate / l2l_rate
+    jsonl_rate = statistics.median(rate(jsonl))
+    t.target("jsonl_over_summary", "replay: jsonl time / summary time <= 2 (the pose JSON's cost)",
+             tp_rate / jsonl_rate, tp_rate / jsonl_rate <= 2)
     t.ratios["jsonl_lines_per_s"] = statistics.median(rate(jsonl))
 
 
