@@ -147,8 +147,7 @@ TEST(CopyRow, EveryColumnInPostgresBinaryLayout) {
   EXPECT_EQ(*f[0], run.substr(4));
   EXPECT_EQ(be_of(*f[1]), 42u);
   // timestamptz: microseconds since 2000-01-01, the nanoseconds cut off.
-  EXPECT_EQ(static_cast<std::int64_t>(be_of(*f[2])),
-            (info.time_ns / 1000) - 946'684'800'000'000);
+  EXPECT_EQ(static_cast<std::int64_t>(be_of(*f[2])), (info.time_ns / 1000) - 946'684'800'000'000);
   EXPECT_EQ(static_cast<std::int64_t>(be_of(*f[3])), info.time_ns);
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(std::bit_cast<double>(be_of(*f[4 + k])), pose.T_reference_tool.p[k] + 0.0);
@@ -168,8 +167,8 @@ TEST(CopyRow, EveryColumnInPostgresBinaryLayout) {
   const machine::MachineSetup xyc = machine::load_setup("");
   machine::PoseSolver solver2(*xyc.machine);
   machine::Pose pose2;
-  solver2.solve(std::vector<double>(xyc.machine->values.size(), 1.0),
-                kinematics::EulerOrder::ZYX, pose2);
+  solver2.solve(std::vector<double>(xyc.machine->values.size(), 1.0), kinematics::EulerOrder::ZYX,
+                pose2);
   info.samples.resize(xyc.machine->values.size());
   std::string row;
   ASSERT_TRUE(append_copy_row(row, run, *xyc.machine, pose2, info));

@@ -28,8 +28,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
   // The wall time the source last woke for (frames due by then go in its batch), and the
   // batching window: 1 ms of recorded time.
   std::int64_t wake_ns = start_wall;
-  const std::int64_t window_ns =
-      paced ? static_cast<std::int64_t>(1'000'000.0 / options_.rate) : 0;
+  const std::int64_t window_ns = paced ? static_cast<std::int64_t>(1'000'000.0 / options_.rate) : 0;
   bool said_wall_clock = false;
   auto flush = [&] {
     if (!batch.empty()) sink.on_frames(batch);

@@ -23,11 +23,11 @@ struct ServiceOptions {
   bool demo = false;
   std::string listen = "127.0.0.1:8080";
   std::size_t max_connections = 512;  ///< HTTP connections, event streams included
-  double stream_coalesce_ms = 5;      ///< --stream-coalesce-ms: event-stream writes at most so often
-  std::string tls_cert;               ///< --tls-cert FILE (docs/interface.md, "HTTPS")
-  std::string tls_key;                ///< --tls-key FILE
-  std::string tls_client_ca;          ///< --tls-client-ca FILE: mutual TLS
-  std::string api_tokens;             ///< --api-tokens FILE (docs/interface.md, "Tokens")
+  double stream_coalesce_ms = 5;  ///< --stream-coalesce-ms: event-stream writes at most so often
+  std::string tls_cert;           ///< --tls-cert FILE (docs/interface.md, "HTTPS")
+  std::string tls_key;            ///< --tls-key FILE
+  std::string tls_client_ca;      ///< --tls-client-ca FILE: mutual TLS
+  std::string api_tokens;         ///< --api-tokens FILE (docs/interface.md, "Tokens")
   bool read_needs_token = false;
   std::vector<std::string> cors_origins;  ///< --cors-origin, repeatable
   std::uint64_t history = 100000;
