@@ -31,6 +31,7 @@ toolpose_library(service
   src/data_path.cpp
   src/documents.cpp
   src/historian.cpp
+  src/postgres_writer.cpp
   src/history.cpp
   src/metrics.cpp
   src/mqtt.cpp
