@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace toolpose::can {
 namespace {
 
@@ -395,6 +399,39 @@ bool low_digits(const char* p, int n, std::uint32_t& out) {
   return eight_digits(padded, out);
 }
 
+#if defined(__SSE2__)
+// SSE2 (every x86-64 CPU; the 16 bytes of a line's parts need no wider vector, so there is
+// nothing to choose at run time): the interface name's length among the 16 bytes at p — the
+// first byte that is not printable ASCII other than '/' — or 16 when all are.
+unsigned name_length_16(const char* p) {
+  const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i ok = _mm_andnot_si128(_mm_cmpeq_epi8(c, _mm_set1_epi8('/')),
+                                      _mm_and_si128(_mm_cmpgt_epi8(c, _mm_set1_epi8(0x20)),
+                                                    _mm_cmplt_epi8(c, _mm_set1_epi8(0x7F))));
+  const unsigned stops = ~static_cast<unsigned>(_mm_movemask_epi8(ok)) & 0xFFFF;
+  return stops ? static_cast<unsigned>(std::countr_zero(stops)) : 16;
+}
+
+// Sixteen hex digits at p as eight bytes, in one vector: false (nothing written) unless all
+// sixteen are '0'-'9', 'a'-'f' or 'A'-'F'.
+bool hex_16(const char* p, std::uint8_t* out) {
+  const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i digit = _mm_sub_epi8(c, _mm_set1_epi8('0'));
+  const __m128i letter = _mm_sub_epi8(_mm_or_si128(c, _mm_set1_epi8(0x20)), _mm_set1_epi8('a'));
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i is_digit = _mm_cmpeq_epi8(_mm_subs_epu8(digit, _mm_set1_epi8(9)), zero);
+  const __m128i is_letter = _mm_cmpeq_epi8(_mm_subs_epu8(letter, _mm_set1_epi8(5)), zero);
+  if (_mm_movemask_epi8(_mm_or_si128(is_digit, is_letter)) != 0xFFFF) return false;
+  const __m128i v = _mm_or_si128(_mm_and_si128(is_digit, digit),
+                                 _mm_and_si128(is_letter, _mm_add_epi8(letter, _mm_set1_epi8(10))));
+  // Each 16-bit lane holds a byte's two digits, the high one first (in the lane's low byte).
+  const __m128i bytes = _mm_or_si128(_mm_slli_epi16(_mm_and_si128(v, _mm_set1_epi16(0x00FF)), 4),
+                                     _mm_srli_epi16(v, 8));
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(out), _mm_packus_epi16(bytes, bytes));
+  return true;
+}
+#endif
+
 // The line exactly as `candump -l` writes it — `(SECONDS.FRACTION) IFACE ID#DATA`, single
 // spaces, a classic frame with whole data bytes, optionally ` R`/` T` — in one forward pass. Any
 // other line (or any error) returns false and goes through the full grammar, which accepts the
@@ -437,10 +474,21 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
       static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
   if (p == end || *p++ != ' ') return false;
   const char* iface = p;
-  while (p<end&& * p> 0x20 && *p < 0x7F && *p != '/') ++p;
-  if (p == iface || p == end || *p != ' ' ||
-      !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
-    return false;
+#if defined(__SSE2__)
+  if (end - p >= 16) {
+    // The name and what ends it in one vector; `f` is all zeros, so only the name is copied.
+    const unsigned n = name_length_16(p);
+    if (n == 0 || n >= kInterfaceNameSize || p[n] != ' ') return false;
+    std::memcpy(f.interface.data(), p, n);
+    p += n;
+  } else
+#endif
+  {
+    while (p<end&& * p> 0x20 && *p < 0x7F && *p != '/') ++p;
+    if (p == iface || p == end || *p != ' ' ||
+        !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
+      return false;
+    }
   }
   const char* id = ++p;
   std::uint32_t id_value = 0;
@@ -460,6 +508,9 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
   std::size_t n = 0;
   if (end - p == 16 || (end - p > 16 && p[16] == ' ')) {
     // Eight data bytes, the usual payload: in one straight run.
+#if defined(__SSE2__)
+    if (!hex_16(p, f.data.data())) return false;
+#else
     unsigned bad = 0;
     for (int k = 0; k < 8; ++k) {
       const unsigned hi = kHexNibble[static_cast<unsigned char>(p[2 * k])];
@@ -468,6 +519,7 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
       f.data[k] = static_cast<std::uint8_t>(hi << 4 | (lo & 0xF));
     }
     if (bad > 15) return false;
+#endif
     n = 8;
     p += 16;
   }

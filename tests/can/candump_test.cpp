@@ -22,6 +22,53 @@ std::vector<int> bytes(const CanFrame& f) {
   return std::vector<int>(f.payload().begin(), f.payload().end());
 }
 
+// The vectorised parts of the log-line fast path (the interface name and the eight data bytes,
+// 16 bytes at once) against the full grammar, which a leading blank selects: every byte value
+// in every position of both, names of every length, and lines that end right after them.
+TEST(Candump, FastPathVectorsAgreeWithTheFullGrammarForEveryByte) {
+  auto same = [](const std::string& line) {
+    CanFrame fast, full;
+    const LineResult a = parse_candump_line(line, fast);
+    const LineResult b = parse_candump_line(" " + line, full);
+    if (a.kind != b.kind || a.error != b.error) return false;
+    return a.kind != LineKind::frame ||
+           (fast.id == full.id && fast.length == full.length && fast.data == full.data &&
+            fast.interface == full.interface && fast.timestamp_ns == full.timestamp_ns);
+  };
+  const std::string head = "(1765000000.000120) ";
+  const std::string data = "0123456789aBcDeF";
+  std::size_t frames = 0;
+  for (int b = 0; b < 256; ++b) {
+    const char c = static_cast<char>(b);
+    if (c == '\n' || c == '\r') continue;  // line ends: not inside a line
+    for (std::size_t k = 0; k < data.size(); ++k) {
+      std::string d = data;
+      d[k] = c;
+      for (const std::string& tail : {std::string(), std::string(" T")}) {
+        const std::string line = head + "can0 181#" + d + tail;
+        ASSERT_TRUE(same(line)) << "data byte " << b << " at " << k;
+        CanFrame f;
+        frames += parse_candump_line(line, f).kind == LineKind::frame;
+      }
+    }
+    for (std::size_t k = 0; k < 15; ++k) {
+      std::string name = "vcan_longer_nam";  // 15 characters: the longest a name may be
+      name[k] = c;
+      ASSERT_TRUE(same(head + name + " 181#" + data)) << "name byte " << b << " at " << k;
+      ASSERT_TRUE(same(head + name.substr(0, k + 1) + " 181#" + data));
+    }
+  }
+  EXPECT_GE(frames, 2u * 16 * 22);  // each of the 22 hex digits in each place stays a frame
+  // 16 characters is one too many; a name may end the line's vector exactly.
+  CanFrame f;
+  EXPECT_EQ(parse_candump_line(head + "abcdefghijklmnop 181#" + data, f).kind, LineKind::malformed);
+  EXPECT_EQ(parse_candump_line(head + "abcdefghijklmno 181#" + data, f).kind, LineKind::frame);
+  EXPECT_EQ(f.interface_name(), "abcdefghijklmno");
+  EXPECT_EQ(f.data[7], 0xEF);
+  EXPECT_EQ(parse_candump_line(head + "c 123#00", f).kind, LineKind::frame);  // shorter than 16
+  EXPECT_EQ(f.interface_name(), "c");
+}
+
 TEST(Candump, LogLineStandard) {
   const CanFrame f = parse_ok("(1436509052.249713) vcan0 123#DEADBEEF");
   EXPECT_EQ(f.timestamp_ns, 1436509052249713000);
