@@ -100,6 +100,36 @@ class Receive(unittest.TestCase):
 
 
 class EndToEnd(unittest.TestCase):
+    def test_the_live_source_at_8000_frames_a_second_loses_nothing_and_reports_its_cpu(self):
+        # 3 axes at 2667 Hz from toolpose sim, live at real time. Every frame must arrive and be
+        # decoded; the CPU per frame (recvmmsg batches) is measured and reported, not asserted:
+        # a figure for docs/performance.md, not a timed test.
+        vcan()
+        svc = Service("--can", "vcan0")
+        try:
+            self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            ticks = os.sysconf("SC_CLK_TCK")
+            def cpu():
+                with open(f"/proc/{svc.proc.pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                return (int(fields[11]) + int(fields[12])) / ticks
+            c0, t0 = cpu(), time.time()
+            sh(TOOLPOSE, "sim", "circle", "--rate", "2667", "--duration", "4", "--can", "vcan0", timeout=60)
+            elapsed = time.time() - t0
+            frames = 3 * round(2667 * 4)
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") >= frames - 3, 10))
+            used = cpu() - c0
+            received = metric(svc, "toolpose_frames_received_total")
+            self.assertEqual(metric(svc, "toolpose_frames_dropped_total"), 0)
+            self.assertEqual(metric(svc, "toolpose_frames_decoded_total"), received)
+            line = (f"vcan: toolposed at {received / elapsed:.0f} frames/s: {used:.2f} s CPU in {elapsed:.2f} s "
+                    f"({used / elapsed:.3f} cores, {used / received * 1e6:.1f} us per frame)")
+            print(line)
+            with open(os.path.join(os.environ["TOOLPOSE_VCAN_RESULTS"], "cpu-per-frame.txt"), "w") as f:
+                f.write(line + "\n")
+        finally:
+            svc.stop()
+
     def test_service_on_vcan_matches_replay_of_the_same_file(self):
         vcan()
         log = os.path.join(TMP, "circle.log")
