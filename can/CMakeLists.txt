@@ -4,6 +4,7 @@
 # other project library. The frame sources are in io/, a library of their own.
 toolpose_library(can
   src/candump.cpp
+  src/candump_format.cpp
   src/canopen.cpp
   src/candump_file.cpp
   src/dbc.cpp

@@ -12,8 +12,6 @@
 namespace toolpose::can {
 namespace {
 
-constexpr std::uint32_t kErrFlag = 0x20000000;
-
 // Hex digit values by character, 0xFF for anything else: one load per digit, and one test
 // (`> 15`) for the OR of several.
 constexpr std::array<std::uint8_t, 256> kHexNibble = [] {
@@ -158,7 +156,7 @@ const char* parse_id(std::string_view digits, CanFrame& f) {
     f.id = id;
     return nullptr;
   }
-  if (id & kErrFlag) {
+  if (id & kCandumpErrorFlag) {
     f.error = true;
     f.id = id & kMaxExtendedId;
     return nullptr;
@@ -365,13 +363,6 @@ const char* parse_human_line(Cursor& c, CanFrame& f, bool& has_time) {
   return nullptr;
 }
 
-constexpr char kHex[] = "0123456789ABCDEF";
-
-char* put_hex(char* p, std::uint32_t v, int digits) {
-  for (int k = digits - 1; k >= 0; --k) p[k] = kHex[v & 0xF], v >>= 4;
-  return p + digits;
-}
-
 // Eight ASCII digits at p as a number, eight at a time in one 64-bit word (the SWAR method of
 // simdjson, Lemire 2018): check that every byte is '0'..'9', then combine neighbouring digits,
 // pairs and quads by three multiplications. False, with nothing consumed, unless all eight are
@@ -535,18 +526,6 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
   return end - p == 2 && p[0] == ' ' && (p[1] == 'R' || p[1] == 'T');
 }
 
-char* put_decimal(char* p, std::uint64_t v, int width) {
-  char tmp[20];
-  int n = 0;
-  do {
-    tmp[n++] = static_cast<char>('0' + v % 10);
-    v /= 10;
-  } while (v != 0);
-  for (int k = n; k < width; ++k) *p++ = '0';
-  while (n > 0) *p++ = tmp[--n];
-  return p;
-}
-
 }  // namespace
 
 LineResult parse_candump_line(std::string_view line, CanFrame& frame) {
@@ -590,44 +569,6 @@ LineResult parse_candump_line(std::string_view line, CanFrame& frame) {
   if (!has_time) frame.timestamp_ns = kNoTimestamp;
   if (error) return {LineKind::malformed, error, has_time, relative};
   return {LineKind::frame, {}, has_time, relative};
-}
-
-std::size_t format_log_line(const CanFrame& f, std::span<char> out) {
-  char* p = out.data();
-  std::int64_t sec = f.timestamp_ns / 1'000'000'000;
-  std::int64_t rem = f.timestamp_ns % 1'000'000'000;
-  if (rem < 0) {
-    rem += 1'000'000'000;
-    --sec;
-  }
-  *p++ = '(';
-  p = put_decimal(p, static_cast<std::uint64_t>(sec < 0 ? 0 : sec), 10);
-  *p++ = '.';
-  p = put_decimal(p, static_cast<std::uint64_t>(rem / 1000), 6);
-  *p++ = ')';
-  *p++ = ' ';
-  const std::string_view iface = f.interface_name();
-  std::memcpy(p, iface.data(), iface.size());
-  p += iface.size();
-  *p++ = ' ';
-  if (f.error) {
-    p = put_hex(p, f.id | kErrFlag, 8);
-  } else {
-    p = f.extended ? put_hex(p, f.id, 8) : put_hex(p, f.id, 3);
-  }
-  *p++ = '#';
-  if (f.remote && !f.fd) {
-    *p++ = 'R';
-    if (f.length > 0) *p++ = kHex[f.length & 0xF];
-    if (f.length == 8 && f.raw_dlc > 8) *p++ = '_', *p++ = kHex[f.raw_dlc & 0xF];
-  } else {
-    if (f.fd) *p++ = '#', *p++ = kHex[(f.brs ? 1 : 0) | (f.esi ? 2 : 0)];
-    const std::size_t n = f.fd ? f.length : (f.length > 8 ? 8 : f.length);
-    for (std::size_t k = 0; k < n; ++k) p = put_hex(p, f.data[k], 2);
-    if (!f.fd && n == 8 && f.raw_dlc > 8) *p++ = '_', *p++ = kHex[f.raw_dlc & 0xF];
-  }
-  *p++ = '\n';
-  return static_cast<std::size_t>(p - out.data());
 }
 
 }  // namespace toolpose::can

@@ -54,6 +54,9 @@
 
 namespace toolpose::can {
 
+/// The error-frame flag in a candump id (CAN_ERR_FLAG, bit 29).
+inline constexpr std::uint32_t kCandumpErrorFlag = 0x20000000;
+
 enum class LineKind {
   frame,      ///< a frame was parsed into the output
   skipped,    ///< blank line, '#' comment or candump notice (DROPCOUNT: ...)
