@@ -333,6 +333,11 @@ class PostgresSink : public Sink {
   void drain_one() {
     std::optional<SpoolSegment> segment = spool_->oldest();
     if (!segment) return;
+    if (segment->unreadable) {
+      spdlog::error("PostgreSQL: a spool segment cannot be read; kept as {}",
+                    segment->path.string());
+      return;
+    }
     try {
       if (segment->run) writer_->add_run(*segment->run);
       for (const SpoolBatch& b : segment->batches) {

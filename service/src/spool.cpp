@@ -283,8 +283,19 @@ std::optional<SpoolSegment> Spool::oldest() {
   if (fd_ >= 0 && segments_.size() == 1) close_segment();
   bool ok = false;
   const std::string bytes = read_file(segments_.front().path, ok);
-  SpoolSegment s = ok ? parse_spool_segment(bytes) : SpoolSegment{};
-  if (!ok) s.torn = true;
+  if (!ok) {
+    // Not a torn record but a file that cannot be read (an I/O error): kept aside for a
+    // person, never removed, and out of the spool.
+    SpoolSegment s;
+    s.path = segments_.front().path.string() + ".unreadable";
+    s.unreadable = true;
+    std::error_code ec;
+    std::filesystem::rename(segments_.front().path, s.path, ec);
+    bytes_ -= segments_.front().bytes;
+    segments_.erase(segments_.begin());
+    return s;
+  }
+  SpoolSegment s = parse_spool_segment(bytes);
   s.path = segments_.front().path;
   front_busy_ = true;
   return s;

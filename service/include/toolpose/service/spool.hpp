@@ -39,6 +39,9 @@ struct SpoolSegment {
   std::vector<SpoolBatch> batches;
   std::uint64_t bytes = 0;
   bool torn = false;  ///< a record that ends early or fails its checksum ended the segment
+  /// The file could not be read: renamed to `path` (NAME.spool.unreadable) and out of the
+  /// spool; nothing in it is used.
+  bool unreadable = false;
 };
 
 /// A segment's bytes as records, pure: what read() makes of them.
