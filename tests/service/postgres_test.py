@@ -427,6 +427,34 @@ class Live(unittest.TestCase):
         # The run's row came from the spool.
         self.assertEqual(self.pg.sql(f"SELECT label FROM toolpose_runs WHERE run = '{run}'"), [["toolposed"]])
 
+    def test_the_spool_bound_drops_the_oldest_poses_and_counts_them(self):
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        self.pg.stop()
+        # 2000 poses a second into a 1 MiB spool (segments of 128 KiB): full within seconds.
+        svc = Service("--replay", CIRCLE, "--rate", "10", "--loop", "--postgres", self.pg.conninfo,
+                      "--postgres-rate-hz", "0", "--postgres-spool", spool, "--postgres-spool-max", "1MiB")
+        full = 'toolpose_postgres_rows_dropped_total{reason="spool_full"}'
+        try:
+            run = self.health(svc)["run"]
+            self.assertTrue(svc.wait_for(lambda: metric(svc, full) > 0, 30))
+            h = self.health(svc)
+            self.assertLessEqual(h["spooled_bytes"], 1 << 20)
+            on_disk = sum(os.path.getsize(os.path.join(spool, f)) for f in os.listdir(spool) if f.endswith(".spool"))
+            self.assertLessEqual(on_disk, 1 << 20)
+            self.pg.start()
+            self.assertTrue(svc.wait_for(lambda: self.health(svc)["state"] == "connected"
+                                         and self.health(svc)["spooled_bytes"] == 0, 40))
+            dropped = metric(svc, full)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        seqs = self.poses_of(run)
+        # The oldest went: what is stored starts after them, and has no gap from there on
+        # (every segment older than the bound went whole; the rest were written in order).
+        self.assertGreater(seqs[0], 1)
+        self.assertEqual(seqs, list(range(seqs[0], seqs[-1] + 1)))
+        self.assertEqual(seqs[0] - 1, dropped)  # each pose stored or counted, none both
+
     def test_retention_drops_old_days_and_the_next_day_is_made_ahead(self):
         old = shifted(CIRCLE, time.time() - 10 * 86400)
         today = shifted(CIRCLE, time.time() - 60)
