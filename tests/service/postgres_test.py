@@ -449,11 +449,11 @@ class Live(unittest.TestCase):
         finally:
             self.assertEqual(svc.stop(), 0)
         seqs = self.poses_of(run)
-        # The oldest went: what is stored starts after them, and has no gap from there on
-        # (every segment older than the bound went whole; the rest were written in order).
+        # The oldest went (while the oldest segment is being written back, the next oldest goes
+        # instead), and every pose up to the last stored one is stored or counted, none both.
         self.assertGreater(seqs[0], 1)
-        self.assertEqual(seqs, list(range(seqs[0], seqs[-1] + 1)))
-        self.assertEqual(seqs[0] - 1, dropped)  # each pose stored or counted, none both
+        self.assertEqual(len(set(seqs)), len(seqs))
+        self.assertEqual(len(seqs) + dropped, seqs[-1])
 
     def test_retention_drops_old_days_and_the_next_day_is_made_ahead(self):
         old = shifted(CIRCLE, time.time() - 10 * 86400)
