@@ -45,6 +45,7 @@ find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)  # Debian libfmt-dev (spdlog's): the pose JSON's shortest doubles
 # libmosquitto (Debian libmosquitto-dev) ships a pkg-config file, no CMake package; urdfdom's
 # CMake package is found only under its own prefix, its pkg-config file everywhere.
 find_package(PkgConfig REQUIRED)

@@ -141,7 +141,7 @@ set(CPACK_DEBIAN_PROGRAMS_PACKAGE_NAME toolpose)
 set(CPACK_DEBIAN_DEVELOPMENT_PACKAGE_NAME toolpose-dev)
 set(CPACK_DEBIAN_DEVELOPMENT_PACKAGE_SHLIBDEPS OFF)
 set(CPACK_DEBIAN_DEVELOPMENT_PACKAGE_DEPENDS
-    "libeigen3-dev (>= 3.4), nlohmann-json3-dev (>= 3.11), libboost-dev (>= 1.74), libspdlog-dev, libcli11-dev, zlib1g-dev, libmosquitto-dev, liburdfdom-dev, libssl-dev, libprotobuf-c-dev, libpq-dev")
+    "libeigen3-dev (>= 3.4), nlohmann-json3-dev (>= 3.11), libboost-dev (>= 1.74), libspdlog-dev, libfmt-dev, libcli11-dev, zlib1g-dev, libmosquitto-dev, liburdfdom-dev, libssl-dev, libprotobuf-c-dev, libpq-dev")
 set(CPACK_DEBIAN_DEVELOPMENT_PACKAGE_ARCHITECTURE amd64)
 set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "Watches a mill-turn machine over CAN and serves the tool pose\n relative to the workpiece spindle over HTTP/JSON (toolposed), with command-line tools\n (toolpose) for candump captures, DBC files and forward kinematics.")
 include(CPack)

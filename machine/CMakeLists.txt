@@ -20,6 +20,6 @@ toolpose_library(machine
   src/urdf.cpp
 )
 target_link_libraries(toolpose_machine PUBLIC toolpose::kinematics toolpose::can nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::URDFDOM)
+                      PRIVATE PkgConfig::URDFDOM fmt::fmt)
 toolpose_embed_text(toolpose_machine default_machine_json
                     ${PROJECT_SOURCE_DIR}/examples/machines/mill-turn-xyc.json)

@@ -2,8 +2,11 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <initializer_list>
 #include <limits>
+
+#include <fmt/format.h>
 
 #include "toolpose/can/frame.hpp"
 
@@ -20,32 +23,114 @@ nlohmann::ordered_json json_vector(const Eigen::Vector3d& v) {
       {json_number(v.x()), json_number(v.y()), json_number(v.z())});
 }
 
+namespace {
+
+// The shortest text that reads back as v, exactly as std::to_chars(first, last, v) writes it
+// (the shorter of fixed and scientific, fixed on a tie; the exponent signed, at least two
+// digits), from the digits of fmt's Dragonbox, which finds them in about half of libstdc++'s
+// time. v is finite and not zero. fmt's `detail::dragonbox::to_decimal` is not fmt's public
+// API: the version check keeps it to the fmt releases whose interface is known (Debian 12's is
+// 9.1); any other falls back to std::to_chars. tests/machine/pose_test.cpp holds it to
+// std::to_chars over millions of doubles.
+char* write_shortest(char* p, double v) {
+#if FMT_VERSION >= 90000 && FMT_VERSION < 120000
+  if (v < 0) {
+    *p++ = '-';
+    v = -v;
+  }
+  const auto dec = fmt::detail::dragonbox::to_decimal(v);
+  // The significand's digits, two at a time from the end.
+  static constexpr char kPairs[] =
+      "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+      "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+      "8081828384858687888990919293949596979899";
+  char digits[20];
+  char* d = digits + 20;
+  std::uint64_t sig = dec.significand;
+  while (sig >= 100) {
+    const std::uint64_t pair = sig % 100;
+    sig /= 100;
+    d -= 2;
+    std::memcpy(d, kPairs + 2 * pair, 2);
+  }
+  if (sig >= 10) {
+    d -= 2;
+    std::memcpy(d, kPairs + 2 * sig, 2);
+  } else {
+    *--d = static_cast<char>('0' + sig);
+  }
+  const int n = static_cast<int>(digits + 20 - d);  // n digits: v = d × 10^e
+  const int e = dec.exponent;
+  const int sci_exponent = e + n - 1;
+  const int abs_exponent = sci_exponent < 0 ? -sci_exponent : sci_exponent;
+  const int sci_length = n + (n > 1 ? 1 : 0) + 2 + (abs_exponent >= 100 ? 3 : 2);  // d.ddde±XX
+  const int fixed_length = e >= 0 ? n + e : (-e < n ? n + 1 : 2 + (-e - n) + n);
+  if (fixed_length <= sci_length) {
+    // A whole number whose shortest digits need zeros after them: to_chars writes its exact
+    // digits there instead (as short, and nearer), which only it knows for every size.
+    if (e > 0) return std::to_chars(p, p + 32, v).ptr;
+    if (e == 0) {
+      std::memcpy(p, d, static_cast<std::size_t>(n));
+      return p + n;
+    }
+    const int whole = n + e;  // digits before the point
+    if (whole > 0) {
+      std::memcpy(p, d, static_cast<std::size_t>(whole));
+      p += whole;
+      *p++ = '.';
+      std::memcpy(p, d + whole, static_cast<std::size_t>(n - whole));
+      return p + (n - whole);
+    }
+    *p++ = '0';
+    *p++ = '.';
+    std::memset(p, '0', static_cast<std::size_t>(-whole));
+    p += -whole;
+    std::memcpy(p, d, static_cast<std::size_t>(n));
+    return p + n;
+  }
+  *p++ = d[0];
+  if (n > 1) {
+    *p++ = '.';
+    std::memcpy(p, d + 1, static_cast<std::size_t>(n - 1));
+    p += n - 1;
+  }
+  *p++ = 'e';
+  *p++ = sci_exponent < 0 ? '-' : '+';
+  if (abs_exponent >= 100) *p++ = static_cast<char>('0' + abs_exponent / 100);
+  *p++ = static_cast<char>('0' + abs_exponent / 10 % 10);
+  *p++ = static_cast<char>('0' + abs_exponent % 10);
+  return p;
+#else
+  return std::to_chars(p, p + 32, v).ptr;
+#endif
+}
+
+}  // namespace
+
 void append_number(std::string& out, double v) {
   if (!std::isfinite(v)) {
     out += "null"sv;
     return;
   }
   v += 0.0;  // no negative zero
-  // Written in place. Whole numbers below 100000 in magnitude (0.0, 1.0, -90.0: a third of a
+  // Whole numbers below 100000 in magnitude (0.0, 1.0, -90.0: a third of a
   // pose's numbers) are their digits and ".0": what the shortest round trip gives for them
   // (from 100000 on, "1e+05" is shorter), at a fraction of its cost.
-  const std::size_t at = out.size();
-  out.resize(at + 32);
-  char* const first = out.data() + at;
+  char buf[40];
   char* end;
   if (std::fabs(v) < 100000 && v == static_cast<double>(static_cast<std::int32_t>(v))) {
-    end = std::to_chars(first, first + 32, static_cast<std::int32_t>(v)).ptr;
+    end = std::to_chars(buf, buf + 32, static_cast<std::int32_t>(v)).ptr;
     *end++ = '.';
     *end++ = '0';
   } else {
-    end = std::to_chars(first, first + 32, v).ptr;
-    if (std::string_view(first, static_cast<std::size_t>(end - first)).find_first_of(".e") ==
+    end = write_shortest(buf, v);
+    if (std::string_view(buf, static_cast<std::size_t>(end - buf)).find_first_of(".e") ==
         std::string_view::npos) {
       *end++ = '.';
       *end++ = '0';
     }
   }
-  out.resize(static_cast<std::size_t>(end - out.data()));
+  out.append(buf, static_cast<std::size_t>(end - buf));
 }
 
 void append_string(std::string& out, std::string_view s) {

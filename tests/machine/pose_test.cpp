@@ -1,7 +1,9 @@
 #include "toolpose/machine/pose.hpp"
 
+#include <bit>
 #include <charconv>
 #include <cmath>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -163,6 +165,47 @@ TEST(PoseJsonNumbers, WholeNumbersAreTheShortestRoundTrip) {
   out.clear();
   append_number(out, std::nan(""));
   EXPECT_EQ(out, "null");
+}
+
+// Every other double goes through fmt's Dragonbox digits and toolpose's layout of them: held to
+// std::to_chars over random bit patterns (every magnitude, subnormals included), random
+// decimals of the sizes a pose has, and the edges of fixed against scientific.
+TEST(PoseJsonNumbers, EveryDoubleIsWrittenAsToCharsWritesIt) {
+  auto reference = [](double v) {
+    char buf[40];
+    const auto end = std::to_chars(buf, buf + sizeof buf, v + 0.0).ptr;
+    std::string s(buf, end);
+    if (s.find_first_of(".e") == std::string::npos) s += ".0";
+    return s;
+  };
+  std::mt19937_64 random(20261217);
+  std::uniform_real_distribution<double> pose_like(-2000, 2000);
+  std::string out;
+  auto check = [&](double v) {
+    if (!std::isfinite(v)) return;
+    out.clear();
+    append_number(out, v);
+    ASSERT_EQ(out, reference(v)) << std::hexfloat << v;
+  };
+  for (int i = 0; i < 2'000'000; ++i) {
+    check(std::bit_cast<double>(random()));
+    check(pose_like(random));
+    check(pose_like(random) * 1e-6);
+  }
+  for (int exponent = -330; exponent <= 310; ++exponent) {
+    for (double mantissa : {1.0, 1.5, 9.999999999999999, 1.2345678901234567, 5.0, 2.5e-3}) {
+      const double v = mantissa * std::pow(10.0, exponent);
+      check(v);
+      check(-v);
+      check(std::nextafter(v, 0.0));
+      check(std::nextafter(v, 1e308));
+    }
+  }
+  for (double v : {1e5, 1e16, 1e17, 1e21, 1e22, 1e23, 123456.0, 1e-4, 1e-5, 0.001, 5e-324,
+                   2.2250738585072014e-308, 1.7976931348623157e308, 0.1, 0.3, 100000.5}) {
+    check(v);
+    check(-v);
+  }
 }
 
 }  // namespace
