@@ -11,7 +11,8 @@ if [[ ! -f $build/build.ninja ]]; then
   CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
 fi
-cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_tools fuzz_http >&2
+cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_tools fuzz_http \
+  fuzz_sparkplug fuzz_spool >&2
 
 corpus_root=${FUZZ_CORPUS:-$build/corpus}
 seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
