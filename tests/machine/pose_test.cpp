@@ -139,16 +139,19 @@ TEST(Pose, EulerOrderIsSelectable) {
 namespace toolpose::machine {
 namespace {
 
+// What append_number must write: the shortest round trip as std::to_chars writes it, with ".0"
+// after digits alone (a JSON number that reads back as a double).
+std::string reference(double v) {
+  char buf[40];
+  const auto end = std::to_chars(buf, buf + sizeof buf, v + 0.0).ptr;
+  std::string s(buf, end);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
 // append_number's whole-number path writes what the shortest round trip (std::to_chars) writes,
 // with ".0" after digits alone: every whole number around its bound, and doubles near them.
 TEST(PoseJsonNumbers, WholeNumbersAreTheShortestRoundTrip) {
-  auto reference = [](double v) {
-    char buf[32];
-    const auto end = std::to_chars(buf, buf + sizeof buf, v + 0.0).ptr;
-    std::string s(buf, end);
-    if (s.find_first_of(".e") == std::string::npos) s += ".0";
-    return s;
-  };
   std::string out;
   for (double v = -100010; v <= 100010; v += 1) {
     for (double x : {v, std::nextafter(v, 1e9), std::nextafter(v, -1e9), v / 8, v * 1e-3}) {
@@ -171,13 +174,6 @@ TEST(PoseJsonNumbers, WholeNumbersAreTheShortestRoundTrip) {
 // std::to_chars over random bit patterns (every magnitude, subnormals included), random
 // decimals of the sizes a pose has, and the edges of fixed against scientific.
 TEST(PoseJsonNumbers, EveryDoubleIsWrittenAsToCharsWritesIt) {
-  auto reference = [](double v) {
-    char buf[40];
-    const auto end = std::to_chars(buf, buf + sizeof buf, v + 0.0).ptr;
-    std::string s(buf, end);
-    if (s.find_first_of(".e") == std::string::npos) s += ".0";
-    return s;
-  };
   std::mt19937_64 random(20261217);
   std::uniform_real_distribution<double> pose_like(-2000, 2000);
   std::string out;
