@@ -11,6 +11,7 @@
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/machine/axis_decoder.hpp"
 #include "toolpose/machine/machine_file.hpp"
+#include "toolpose/machine/pose_assembler.hpp"
 #include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 
@@ -82,6 +83,37 @@ void BM_PosePipeline(benchmark::State& bs) {
       benchmark::Counter(static_cast<double>(poses), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_PosePipeline)->Unit(benchmark::kMicrosecond);
+
+/// Pose formation alone (PoseAssembler, cycle mode) over 300 000 frames of three drives at
+/// 1 kHz: bursty (80 µs apart, up to 60 µs of jitter: phase-locked) or spread evenly over the
+/// period (never locked: the silence is looked for at every frame).
+void BM_PoseFormation(benchmark::State& bs) {
+  const bool bursty = bs.range(0) == 0;
+  std::vector<std::int64_t> times;
+  std::uint32_t seed = 12345u;
+  for (int k = 0; k < 100'000; ++k) {
+    for (int axis = 0; axis < 3; ++axis) {
+      seed = seed * 1664525u + 1013904223u;  // a fixed linear congruential sequence
+      const std::int64_t jitter = bursty ? static_cast<std::int64_t>(seed >> 8) % 60'000 : 0;
+      times.push_back(std::int64_t{k} * 1'000'000 + (bursty ? axis * 80'000 : axis * 333'333) +
+                      jitter);
+    }
+  }
+  std::uint64_t poses = 0;
+  for (auto _ : bs) {
+    mach::PoseAssembler a(3, {});
+    auto on_pose = [&](const mach::FormedPose& p) { benchmark::DoNotOptimize(p.sequence); };
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      const mach::AxisSample s{static_cast<int>(i % 3), 1.0, false};
+      a.add_frame(times[i], std::span<const mach::AxisSample>(&s, 1), on_pose);
+    }
+    poses += a.poses();
+  }
+  bs.SetItemsProcessed(static_cast<std::int64_t>(bs.iterations() * times.size()));
+  bs.counters["poses"] =
+      benchmark::Counter(static_cast<double>(poses) / static_cast<double>(bs.iterations()));
+}
+BENCHMARK(BM_PoseFormation)->ArgName("even")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 /// The pose object written into a reused buffer (what GET /api/v1/pose and the
 /// stream send).

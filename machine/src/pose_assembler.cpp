@@ -25,34 +25,9 @@ std::int64_t median(std::array<std::int64_t, N> values, std::size_t count) {
 
 }  // namespace
 
-bool PoseAssembler::bursty() const {
-  // The axes' median offsets from the reference axis (axis 0's last report, or the first axis
-  // that has reported): a bursty bus keeps them within a small part of the period, whatever
-  // order its drives answer in; a bus spread evenly over the period has them far apart.
-  // Each axis's offset is the circular mean of its last ones (an offset near ±P/2 is one place
-  // on the circle, not two).
-  double lo = 0, hi = 0;
-  const double to_angle = 2 * 3.141592653589793 / period_ns_;
-  for (const AxisTiming& a : timing_) {
-    const std::size_t n = std::min(a.offset_count, kRing);
-    if (a.last_ns == can::kNoTimestamp) continue;  // not heard yet
-    if (n < 2) return false;                       // an axis heard once: too soon to tell
-    double sx = 0, sy = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      sx += std::cos(static_cast<double>(a.offsets[k]) * to_angle);
-      sy += std::sin(static_cast<double>(a.offsets[k]) * to_angle);
-    }
-    const double m = std::atan2(sy, sx) / to_angle;
-    lo = std::min(lo, m);
-    hi = std::max(hi, m);
-  }
-  return hi - lo <= 3 * period_ns_ / 8;
-}
-
-void PoseAssembler::place_next_cut(std::int64_t after_ns) {
+PoseAssembler::Silence PoseAssembler::silence(std::int64_t p) const {
   // Phases of the recent frames relative to the newest, in [0, P): the widest gap between two
-  // neighbours (around the circle) is the silence between bursts; the boundary is its middle.
-  const auto p = static_cast<std::int64_t>(period_ns_);
+  // neighbours (around the circle) is the silence between bursts.
   const std::size_t n = std::min(recent_count_, kPhaseWindow);
   const std::int64_t ref = recent_ns_[(recent_count_ - 1) % kPhaseWindow];
   std::array<std::int64_t, kPhaseWindow> phase{};
@@ -61,28 +36,39 @@ void PoseAssembler::place_next_cut(std::int64_t after_ns) {
     phase[k] = d < 0 ? d + p : d;
   }
   std::sort(phase.begin(), phase.begin() + static_cast<std::ptrdiff_t>(n));
-  std::int64_t best_gap = phase[0] + p - phase[n - 1], middle = phase[n - 1] + best_gap / 2;
+  // The gap before phase[g]: g = 0 is the one around the circle, from phase[n − 1] to P.
+  Silence out;
+  out.widest = phase[0] + p - phase[n - 1];
   for (std::size_t k = 1; k < n; ++k) {
     const std::int64_t gap = phase[k] - phase[k - 1];
-    if (gap > best_gap) {
-      best_gap = gap;
-      middle = phase[k - 1] + gap / 2;
+    if (gap > out.widest) {
+      out.second = out.widest;
+      out.widest = gap;
+      out.g = k;
+    } else {
+      out.second = std::max(out.second, gap);
     }
   }
-  // The first ref + middle + j·P after `after_ns`.
-  std::int64_t cut = ref + middle % p;
-  if (cut <= after_ns) {
-    cut += ((after_ns - cut) / p + 1) * p;
-  } else {
-    cut -= ((cut - after_ns - 1) / p) * p;
-  }
-  next_cut_ns_ = cut;
+  // The frames after it in phase order up to the frames before it are one burst as received:
+  // its first phase is the envelope of burst starts, its last the envelope of burst ends, both
+  // taken into the burst that holds the newest frame.
+  out.start_ns = ref + (out.g == 0 ? 0 : phase[out.g] - p);
+  out.end_ns = ref + phase[out.g == 0 ? n - 1 : out.g - 1];
+  out.period_ns = p;
+  return out;
 }
 
-void PoseAssembler::count_interval(double interval_ns, double period_ns) {
-  // Counted as the whole number of periods it spans (a skipped report spans two): delays cancel
-  // in the sum, so the mean of every interval is the exact period.
-  const double periods = std::round(interval_ns / period_ns);
+bool PoseAssembler::bursty(const Silence& s) const {
+  // A bursty bus leaves a silence of at least 3P/8 between bursts as received (a burst spread
+  // over at most P/4, frames delayed by at most half the rest); a bus spread evenly over the
+  // period leaves several gaps of about the same width, none of them the silence.
+  return recent_count_ >= 2 * timing_.size() && 8 * s.widest >= 3 * s.period_ns &&
+         s.widest >= 2 * s.second;
+}
+
+void PoseAssembler::count_interval(double interval_ns, double periods) {
+  // Delays cancel in the sum, so the mean of every interval, counted in the whole periods it
+  // spans (a skipped report spans two), is the exact period.
   if (periods >= 1) {
     interval_sum_ns_ += interval_ns;
     interval_periods_ += periods;
@@ -97,9 +83,17 @@ void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> 
       const std::int64_t interval = t_ns - a.last_ns;
       a.intervals[a.interval_count++ % kRing] = interval;
       new_interval = true;
-      if (period_ns_ > 0) count_interval(static_cast<double>(interval), period_ns_);
+      // While locked the bursts between two reports are counted, not guessed from the
+      // interval: a delay near the bound makes an interval look like none or two periods.
+      if (locked_ && a.last_burst != kNoBurst) {
+        count_interval(static_cast<double>(interval), static_cast<double>(bursts_ - a.last_burst));
+      } else if (period_ns_ > 0) {
+        count_interval(static_cast<double>(interval),
+                       std::round(static_cast<double>(interval) / period_ns_));
+      }
     }
     a.last_ns = t_ns;
+    a.last_burst = locked_ ? bursts_ : kNoBurst;
   }
   // The coarse period from the medians: while it is being learnt, then every 16th interval.
   if (new_interval && (!locked_ || ++intervals_since_coarse_ % 16 == 0)) {
@@ -111,62 +105,107 @@ void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> 
       const auto m = static_cast<double>(median(a.intervals, a.interval_count));
       if (coarse == 0 || m < coarse) coarse = m;
     }
-    // A median a third away from the period in use is a new bus rate: the mean starts again.
-    // Otherwise the mean is the period, and the measure by which later intervals are counted.
-    if (coarse > 0 && (period_ns_ == 0 || std::abs(coarse - period_ns_) > period_ns_ / 3)) {
+    // A median a third away from the period in use (while locked: half above or a third
+    // below, since a drive's last eight intervals may stray that far near the bound) is a new
+    // bus rate: the mean starts again, and so does the lock. Otherwise the mean is the period,
+    // and the measure by which later intervals are counted.
+    const bool new_rate = locked_ ? coarse > 1.5 * period_ns_ || 1.5 * coarse < period_ns_
+                                  : std::abs(coarse - period_ns_) > period_ns_ / 3;
+    if (coarse > 0 && (period_ns_ == 0 || new_rate)) {
       // Counted again from the intervals each axis still holds.
       interval_sum_ns_ = 0;
       interval_periods_ = 0;
-      for (const AxisTiming& a : timing_) {
-        for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k)
-          count_interval(static_cast<double>(a.intervals[k]), coarse);
+      for (AxisTiming& a : timing_) {
+        for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k) {
+          const auto interval = static_cast<double>(a.intervals[k]);
+          count_interval(interval, std::round(interval / coarse));
+        }
+        a.last_burst = kNoBurst;
       }
       period_ns_ = coarse;
+      locked_ = false;
     }
   }
   if (new_interval && interval_periods_ > 0) period_ns_ = interval_sum_ns_ / interval_periods_;
-  // Offsets from the reference axis's last report (the first axis heard), for the spread:
-  // reduced modulo the period when the spread is measured.
-  if (reference_axis_ < 0) reference_axis_ = samples.front().axis;
-  const std::int64_t ref_ns = timing_[static_cast<std::size_t>(reference_axis_)].last_ns;
-  for (const AxisSample& s : samples) {
-    AxisTiming& a = timing_[static_cast<std::size_t>(s.axis)];
-    a.offsets[a.offset_count++ % kRing] = t_ns - ref_ns;
-  }
 }
 
 bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample> samples) {
   if (samples.empty() || t_ns == can::kNoTimestamp) return false;
-  learn_timing(t_ns, samples);
   recent_ns_[recent_count_++ % kPhaseWindow] = t_ns;
   const std::int64_t previous = last_sample_ns_;
   last_sample_ns_ = t_ns;
-  if (period_ns_ <= 0 || previous == can::kNoTimestamp) return false;
-  if (!locked_) {
-    // Locked once the period is known and the bus shows itself bursty: cuts from the next
-    // boundary after the frame before this one.
-    if (!bursty()) return false;
-    locked_ = true;
-    place_next_cut(previous);
-  }
-  if (t_ns < next_cut_ns_) return false;
-  // A boundary lies between the frame before and this one: a new burst. The next boundary is
-  // placed from the phases seen so far, this frame's included; every 8th burst the spread is
-  // measured again (a bus that is no longer bursty is formed by the other rules).
-  // The spread is measured again every 64th burst, the phase at every burst of the first 32,
-  // then at every 8th (the period is exact by then: in between, the boundary moves on by it).
-  ++cuts_;
-  if (cuts_ % 64 == 0 && !bursty()) {
-    locked_ = false;
-    return true;
-  }
-  if (cuts_ < 32 || cuts_ % 8 == 0) {
-    place_next_cut(t_ns);
-  } else {
+  bool boundary = false;
+  if (locked_) {
+    // The boundary after the open burst is the middle of the silence between the envelope of
+    // burst ends and that of burst starts one period on. Delays never make a frame early, so
+    // for any delay up to half the silence every frame of the burst comes before it and every
+    // frame of the next one after it (docs/interface.md, "Phase lock").
     const auto p = static_cast<std::int64_t>(period_ns_);
-    next_cut_ns_ += ((t_ns - next_cut_ns_) / p + 1) * p;
+    const std::int64_t cut = next_cut_ns();
+    if (t_ns >= cut) {
+      // A new burst (or, after a pause, the first after several periods): the envelopes move
+      // on by the periods passed, a little less tight each time so that they follow a period
+      // that is not yet exact, and take this frame.
+      const std::int64_t periods = (t_ns - cut) / p + 1;
+      const auto widen = static_cast<std::int64_t>(std::min<std::uint64_t>(32, 4 + cuts_));
+      const std::int64_t leak = periods * (p / widen);
+      burst_start_ns_ = std::min(burst_start_ns_ + periods * p + leak, t_ns);
+      burst_end_ns_ = std::max(burst_end_ns_ + periods * p - leak, t_ns);
+      bursts_ += static_cast<std::uint64_t>(periods);
+      boundary = true;
+    } else {
+      burst_end_ns_ = std::max(burst_end_ns_, t_ns);
+    }
   }
-  return true;
+  learn_timing(t_ns, samples);
+  if (period_ns_ <= 0 || previous == can::kNoTimestamp) return boundary;
+  if (!locked_) {
+    // Locked once the period is known and the bus shows itself bursty. The envelopes come
+    // from the recent frames' phases.
+    const Silence found = silence(static_cast<std::int64_t>(period_ns_));
+    // In a capture's first bursts at once, so that a capture that starts mid-burst is back in
+    // phase by its third; later (a bus that did not look bursty, or was unlocked) only once the
+    // silence has shown in 16 frames running, so that a rare wide gap on an evenly spread bus
+    // with jitter does not lock it.
+    bursty_run_ = bursty(found) ? bursty_run_ + 1 : 0;
+    if (bursty_run_ == 0 || (recent_count_ > 4 * timing_.size() && bursty_run_ < kPhaseWindow)) {
+      return boundary;
+    }
+    locked_ = true;
+    // The period measured so far came from intervals guessed whole by rounding; from now on the
+    // bursts between two reports count them. It keeps the weight of one period.
+    if (interval_periods_ > 1) {
+      interval_sum_ns_ = period_ns_;
+      interval_periods_ = 1;
+    }
+    burst_start_ns_ = found.start_ns;
+    burst_end_ns_ = found.end_ns;
+    cuts_ = 0;
+    // The middle of the silence in front of the open burst: the frame before this one lies
+    // before it when this one starts the burst. Each axis's last report is put in its burst:
+    // before that middle, one more burst back per period.
+    const auto p = static_cast<std::int64_t>(period_ns_);
+    const std::int64_t before = (burst_start_ns_ + burst_end_ns_ - p) / 2;
+    if (previous < before) {
+      ++bursts_;
+      boundary = true;
+    }
+    for (AxisTiming& a : timing_) {
+      if (a.last_ns == can::kNoTimestamp) continue;
+      const std::int64_t back = a.last_ns >= before ? 0 : (before - a.last_ns) / p + 1;
+      a.last_burst = bursts_ - static_cast<std::uint64_t>(back);
+    }
+    return boundary;
+  }
+  // The spread is measured again every 64th burst: a bus that is no longer bursty is formed by
+  // the other rules.
+  if (boundary && ++cuts_ % 64 == 0) {
+    // With some slack below the lock's own thresholds: a bursty bus near the bound leaves a
+    // silence close to them.
+    const Silence s = silence(static_cast<std::int64_t>(period_ns_));
+    if (4 * s.widest < s.period_ns || 2 * s.widest < 3 * s.second) locked_ = false;
+  }
+  return boundary;
 }
 
 void PoseAssembler::close_cycle() {

@@ -165,6 +165,48 @@ TEST(PoseAssemblerPhaseLock, EvenlySpreadFramesAreFormedByTheUsualRules) {
   for (const auto& v : r.values) EXPECT_EQ(v[0], v[2]);
 }
 
+// Two drives half a period apart, each frame delayed by up to half the silence (a quarter of the
+// period), order kept: the phases leave two gaps of about the same width, never one silence, so
+// the bus is never locked and every pose pairs the two drives of one cycle, as sent.
+TEST(PoseAssemblerPhaseLock, TwoDrivesHalfAPeriodApartWithJitterAreNeverLocked) {
+  PoseAssembler a(2, {});
+  Recorder r;
+  std::uint32_t seed = 777u;
+  std::int64_t previous = 0;
+  for (int k = 0; k < 5000; ++k) {
+    for (int axis = 0; axis < 2; ++axis) {
+      seed = seed * 1664525u + 1013904223u;
+      const std::int64_t delay = static_cast<std::int64_t>(seed >> 8) % 250'001;
+      previous = std::max(previous, k * kMs + axis * 500'000 + delay);
+      frame(a, r, previous, axis, k);
+      ASSERT_FALSE(a.phase_locked()) << "cycle " << k;
+    }
+  }
+  ASSERT_EQ(r.poses.size(), 5000u);
+  for (const auto& v : r.values) ASSERT_EQ(v[0], v[1]);
+}
+
+// A bus that halves its rate while locked (the SYNC period goes from 1 ms to 2 ms): the lock is
+// given up, the new period learnt and locked to, and the poses are one per burst again.
+TEST(PoseAssemblerPhaseLock, ABusThatChangesItsRateIsLockedAgainAtTheNewOne) {
+  PoseAssembler a(3, {});
+  Recorder r;
+  std::int64_t t0 = 0;
+  int cycle = 0;
+  for (const std::int64_t period : {kMs, 2 * kMs}) {
+    for (int k = 0; k < 200; ++k, ++cycle) {
+      for (int axis = 0; axis < 3; ++axis)
+        frame(a, r, t0 + k * period + axis * 60'000, axis, cycle);
+    }
+    t0 += 200 * period;
+  }
+  a.finish(r);
+  EXPECT_TRUE(a.phase_locked());
+  EXPECT_NEAR(static_cast<double>(a.learnt_period_ns()), 2.0 * kMs, 2000);  // within 0.1 %
+  EXPECT_EQ(r.poses.size(), 400u);
+  for (const auto& v : r.values) EXPECT_EQ(v[0], v[2]);
+}
+
 void sync(PoseAssembler& a, Recorder& r, std::int64_t t) {
   a.sync(t, r);
 }

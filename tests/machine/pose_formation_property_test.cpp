@@ -189,25 +189,32 @@ Outcome run_seeds(double fraction) {
   return o;
 }
 
-// Measured (docs/performance.md, "Pose formation"): the phase-locked cut forms the same poses
-// for all but a few of the 1200 captures with delays up to a quarter of half the silence (the
-// formation of round 2 differed in 190 of them at a tenth); at the full bound a capture's first
-// bursts, where the period is known only from two or three intervals, still differ in about one
-// capture in seventeen (133 of 2297). The thresholds hold those figures, so that a change that
-// makes them worse fails; docs/interface.md states the gap to the rule.
-TEST(PoseFormationProperty, DelaysUpToAQuarterOfTheBoundChangeAlmostNoPose) {
+// Measured (docs/performance.md, "Pose formation"): up to half the bound no delayed capture of
+// the 1200 forms other poses from its third burst on. Closer to the bound a capture's first
+// bursts, where the period is known only from two or three intervals that the delays shift by
+// up to half the silence each, still differ in about one capture in fifty (45 of 2297; 9 of
+// 2235 at three quarters). The thresholds hold those figures, so that a change that makes them
+// worse fails; docs/interface.md states the gap to the rule.
+TEST(PoseFormationProperty, DelaysUpToAQuarterOfTheBoundChangeNoPose) {
   const Outcome o = run_seeds(0.25);
   EXPECT_GT(o.compared, 1400);
   EXPECT_GT(o.bursty, 300);
   EXPECT_EQ(o.mixed, 0);
-  EXPECT_LE(o.differ, 4) << "of " << o.compared;
+  EXPECT_EQ(o.differ, 0) << "of " << o.compared;
+}
+
+TEST(PoseFormationProperty, DelaysUpToHalfTheBoundChangeNoPose) {
+  const Outcome o = run_seeds(0.5);
+  EXPECT_GT(o.compared, 1700);
+  EXPECT_EQ(o.mixed, 0);
+  EXPECT_EQ(o.differ, 0) << "of " << o.compared;
 }
 
 TEST(PoseFormationProperty, DelaysUpToTheBound) {
   const Outcome o = run_seeds(1.0);
   EXPECT_GT(o.compared, 2000);
   EXPECT_EQ(o.mixed, 0);
-  EXPECT_LE(o.differ, o.compared / 12) << "of " << o.compared;
+  EXPECT_LE(o.differ, o.compared / 40) << "of " << o.compared;
 }
 
 }  // namespace

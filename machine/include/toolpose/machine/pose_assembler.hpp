@@ -9,17 +9,17 @@
 ///   At the end of the input the open cycle is formed.
 ///   Phase lock (docs/interface.md, "Phase lock"): once some axis has reported three times, the
 ///   bus's period P is known (the smallest of the axes' median report intervals, refined by the
-///   mean of every interval since). A bus whose axes report within a small part of the period
-///   of each other (the spread of their median offsets at most 3P/8) is bursty: the phases of
-///   its recent frames, taken modulo P, leave a silence, and a burst boundary is put in the
-///   middle of the widest gap between them (measured at every burst of the first 32, then at
-///   every 8th; the spread every 64th). A frame after that boundary closes the open cycle
-///   like an axis reporting again. Delays never make a frame early, so the middle of the
-///   observed silence stays inside the true one for any delay up to half the silence: poses
-///   do not depend on the adapter's jitter, on frames handed over in groups, or on the order in
-///   which the drives of one burst answer. A capture that starts in the middle of a burst is
-///   back in phase from its third burst on. Buses spread wider are formed by the rules above
-///   alone, which delays that keep the order do not change.
+///   mean of every interval since, counted in whole periods; once locked, in the bursts counted
+///   between the two reports). A bus whose recent frames' phases, taken modulo P, leave one
+///   silence (the widest gap at least 3P/8 and twice every other) is bursty and locked: two
+///   envelopes, the earliest burst start and the latest burst end as received, move on by P at
+///   each burst, and a frame at or after the middle between them (one period on) closes the
+///   open cycle like an axis reporting again. Delays never make a frame early, so that middle
+///   stays inside the true silence for any delay up to half of it: poses do not depend on the
+///   adapter's jitter, on frames handed over in groups, or on the order in which the drives of
+///   one burst answer. A capture that starts in the middle of a burst is back in phase from its
+///   third burst on. Buses spread wider are formed by the rules above alone, which delays that
+///   keep the order do not change.
 /// - sync: a SYNC frame (sync()) opens sampling period k; samples that follow carry values sampled
 ///   at that SYNC, and get its time. The pose of period k is formed when every axis has reported
 ///   in it, or else when SYNC k+1 arrives (counted incomplete; silent axes keep their last value;
@@ -116,8 +116,11 @@ class PoseAssembler {
   std::int64_t learnt_period_ns() const { return static_cast<std::int64_t>(period_ns_ + 0.5); }
   /// Whether phase lock cuts bursts (the bus is bursty and its period known).
   bool phase_locked() const { return locked_; }
-  /// The next burst boundary (frame time) while phase-locked.
-  std::int64_t next_cut_ns() const { return next_cut_ns_; }
+  /// The next burst boundary (frame time) while phase-locked: the middle of the silence between
+  /// the envelope of burst ends and that of burst starts one period on.
+  std::int64_t next_cut_ns() const {
+    return (burst_start_ns_ + burst_end_ns_ + static_cast<std::int64_t>(period_ns_)) / 2;
+  }
 
  private:
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
@@ -149,19 +152,18 @@ class PoseAssembler {
   bool cycle_open_ = false;
   std::int64_t cycle_start_ns_ = 0;
   std::uint64_t sequence_ = 0;
-  // Phase lock. Per axis: the last report time, the last report intervals and offsets from the
-  // reference axis (rings of kRing), how many of each.
+  // Phase lock. Per axis: the last report time and burst, the last report intervals (a ring of
+  // kRing) and how many.
   static constexpr std::size_t kRing = 8;
+  static constexpr std::uint64_t kNoBurst = std::numeric_limits<std::uint64_t>::max();
   struct AxisTiming {
     std::int64_t last_ns = can::kNoTimestamp;
+    std::uint64_t last_burst = kNoBurst;  // the burst of the last report, while locked
     std::array<std::int64_t, kRing> intervals{};
     std::size_t interval_count = 0;
-    std::array<std::int64_t, kRing> offsets{};  // from the reference axis's last report
-    std::size_t offset_count = 0;
   };
   std::vector<AxisTiming> timing_;
   std::int64_t last_sample_ns_ = can::kNoTimestamp;
-  int reference_axis_ = -1;     // the first axis heard: offsets are measured from its reports
   double period_ns_ = 0;        // 0 while unknown
   double interval_sum_ns_ = 0;  // every interval since the bus rate was set, and in periods:
   double interval_periods_ = 0;
@@ -169,14 +171,28 @@ class PoseAssembler {
   static constexpr std::size_t kPhaseWindow = 16;
   std::array<std::int64_t, kPhaseWindow> recent_ns_{};
   std::size_t recent_count_ = 0;
-  bool locked_ = false;  // bursty and the period known: bursts are cut
-  std::int64_t next_cut_ns_ = 0;
-  std::uint64_t cuts_ = 0;
+  bool locked_ = false;         // bursty and the period known: bursts are cut
+  std::size_t bursty_run_ = 0;  // frames running that showed a silence, while unlocked
+  // While locked: the envelopes of burst starts and ends, taken into the open burst (the
+  // earliest start and the latest end seen, moved on by the period), and the bursts counted.
+  std::int64_t burst_start_ns_ = 0;
+  std::int64_t burst_end_ns_ = 0;
+  // Counted from 2^32, so that a report put bursts back at the lock never wraps to kNoBurst.
+  std::uint64_t bursts_ = std::uint64_t{1} << 32;
+  std::uint64_t cuts_ = 0;  // bursts since the lock
   std::uint64_t intervals_since_coarse_ = 0;
   void learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples);
-  void count_interval(double interval_ns, double period_ns);  // into the mean
-  void place_next_cut(std::int64_t after_ns);                 // the first boundary after `after_ns`
-  bool bursty() const;
+  void count_interval(double interval_ns, double periods);  // into the mean
+  // The widest gap between the recent frames' phases, the next widest, and the envelopes of
+  // the burst they leave.
+  struct Silence {
+    std::size_t g = 0;
+    std::int64_t widest = 0, second = 0;
+    std::int64_t start_ns = 0, end_ns = 0;
+    std::int64_t period_ns = 0;  // the period the phases were taken with
+  };
+  Silence silence(std::int64_t period_ns) const;
+  bool bursty(const Silence& s) const;
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
   std::int64_t period_ns_start_ = kNoPeriod;
