@@ -156,6 +156,7 @@ class EndToEnd(unittest.TestCase):
                 time.sleep(0.5)  # candump has bound its socket
                 sh("canplayer", "vcan0=can0", "-I", log, timeout=60)
                 dump.wait(timeout=40)
+                dump.stderr.close()
             with open(capture) as f:
                 captured = [l.split()[2] for l in f]
             self.assertEqual(captured, sent)  # every frame went over the bus, in order
@@ -181,8 +182,17 @@ class EndToEnd(unittest.TestCase):
             def times(path):
                 with open(path) as f:
                     return [float(l.split()[0].strip("()")) for l in f]
-            shift = [c - s for s, c in zip(times(log), times(capture))]
-            spread_ms = (max(shift) - min(shift)) * 1e3
+            # A steady drift of canplayer's clock against the recording's is a period a little
+            # longer or shorter, which the formation follows: the shifts are taken about their
+            # least-squares line, and their spread about it is the delay that counts.
+            sent_t, shift = times(log), [c - s for s, c in zip(times(log), times(capture))]
+            mt, ms = sum(sent_t) / len(shift), sum(shift) / len(shift)
+            slope = (sum((t - mt) * (d - ms) for t, d in zip(sent_t, shift)) /
+                     sum((t - mt) ** 2 for t in sent_t))
+            residual = [d - ms - slope * (t - mt) for t, d in zip(sent_t, shift)]
+            spread_ms = (max(residual) - min(residual)) * 1e3
+            print(f"vcan: canplayer's pacing: drift {slope * 1e6:.0f} ppm, frames shifted by up to "
+                  f"{spread_ms:.1f} ms about it")
             if spread_ms > (50 - 0.24) / 2:
                 print(f"vcan: canplayer's pacing shifted frames by up to {spread_ms:.1f} ms, beyond "
                       "the bound: the recording is not compared")
