@@ -135,6 +135,7 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
   const std::int64_t previous = last_sample_ns_;
   last_sample_ns_ = t_ns;
   bool boundary = false;
+  if (locked_ && period_ns_ < kMinLockPeriodNs) locked_ = false;  // the period fell (a new rate)
   if (locked_) {
     // The boundary after the open burst is the middle of the silence between the envelope of
     // burst ends and that of burst starts one period on. Delays never make a frame early, so
@@ -158,7 +159,7 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
     }
   }
   learn_timing(t_ns, samples);
-  if (period_ns_ <= 0 || previous == can::kNoTimestamp) return boundary;
+  if (period_ns_ < kMinLockPeriodNs || previous == can::kNoTimestamp) return boundary;
   if (!locked_) {
     // Locked once the period is known and the bus shows itself bursty. The envelopes come
     // from the recent frames' phases.

@@ -1,4 +1,4 @@
-# libFuzzer harnesses (clang only): every parser and the HTTP request path. Built with
+# libFuzzer harnesses (clang only): every parser, pose formation and the HTTP request path. Built with
 # -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_SANITIZE=address,undefined; run by tests/fuzz/run.sh.
 function(toolpose_fuzzer name)
   add_executable(${name} ${name}.cpp)
@@ -12,6 +12,7 @@ toolpose_fuzzer(fuzz_dbc toolpose::can)
 toolpose_fuzzer(fuzz_eds toolpose::can)
 toolpose_fuzzer(fuzz_decode toolpose::can)
 toolpose_fuzzer(fuzz_machine toolpose::machine)
+toolpose_fuzzer(fuzz_formation toolpose::machine)
 toolpose_fuzzer(fuzz_urdf toolpose::machine)
 toolpose_fuzzer(fuzz_tools toolpose::machine)
 toolpose_fuzzer(fuzz_http toolpose::service)

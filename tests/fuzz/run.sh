@@ -12,7 +12,7 @@ if [[ ! -f $build/build.ninja ]]; then
     -DTOOLPOSE_FUZZ=ON -DTOOLPOSE_BUILD_TESTS=OFF -DTOOLPOSE_SANITIZE=address,undefined >&2
 fi
 cmake --build "$build" --target fuzz_candump fuzz_dbc fuzz_eds fuzz_decode fuzz_machine fuzz_urdf fuzz_tools fuzz_http \
-  fuzz_sparkplug fuzz_spool >&2
+  fuzz_sparkplug fuzz_spool fuzz_formation >&2
 
 corpus_root=${FUZZ_CORPUS:-$build/corpus}
 seed() {  # seed NAME FILES... : one seed file per line (candump) or per file
@@ -73,6 +73,21 @@ printf '\x08\x01\x12\x09\x0a\x01x\x10\x03\x20\x0a\x69\x00\x00\x00\x00\x00\x00\xf
 mkdir -p "$corpus_root/spool"
 cp tests/fuzz/corpus/spool/* "$corpus_root/spool/"
 
+# Pose formation: a bursty bus of three drives at 1 kHz (80 µs apart), and the same with
+# delays of up to 400 µs (records: axis, step in µs; see fuzz_formation.cpp).
+mkdir -p "$corpus_root/formation"
+python3 - "$corpus_root/formation" <<'PY'
+import random, struct, sys
+for name, jitter in (("bursty", 0), ("delayed", 400)):
+    rng, out, t = random.Random(1), bytearray([2]) + struct.pack("<H", 20000), 0
+    for k in range(300):
+        for axis in range(3):
+            want = k * 1000 + axis * 80 + rng.randint(0, jitter)
+            step, t = max(0, want - t), t + max(0, want - t)
+            out += bytes([axis]) + struct.pack("<h", step)
+    open(f"{sys.argv[1]}/{name}", "wb").write(out)
+PY
+
 # One harness per core at a time (FUZZ_JOBS, default nproc): each runs its full FUZZ_SECONDS.
 run_one() {
   local target=$1
@@ -95,7 +110,7 @@ run_one() {
 
 mkdir -p "$build/artifacts"
 jobs_max=${FUZZ_JOBS:-$(nproc)}
-targets=(candump dbc eds decode machine urdf tools http sparkplug spool)
+targets=(candump dbc eds decode machine urdf tools http sparkplug spool formation)
 for target in "${targets[@]}"; do mkdir -p "$build/artifacts/$target"; done
 for target in "${targets[@]}"; do
   while (( $(jobs -rp | wc -l) >= jobs_max )); do wait -n || true; done

@@ -171,7 +171,10 @@ class PoseAssembler {
   static constexpr std::size_t kPhaseWindow = 16;
   std::array<std::int64_t, kPhaseWindow> recent_ns_{};
   std::size_t recent_count_ = 0;
-  bool locked_ = false;         // bursty and the period known: bursts are cut
+  bool locked_ = false;  // bursty and the period known: bursts are cut
+  // No CAN bus repeats faster than this (a frame takes 50 µs at 1 Mbit/s): times closer than
+  // that are not a bus's period, and are never locked to.
+  static constexpr double kMinLockPeriodNs = 1000;
   std::size_t bursty_run_ = 0;  // frames running that showed a silence, while unlocked
   // While locked: the envelopes of burst starts and ends, taken into the open burst (the
   // earliest start and the latest end seen, moved on by the period), and the bursts counted.
