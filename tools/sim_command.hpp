@@ -45,6 +45,10 @@ struct SimOptions {
 
 void add_sim_options(CLI::App& cmd, SimOptions& options);
 
+/// Throws UsageError for a program parameter given (`--radius`, ...) that `program` does not
+/// take, naming those it does (sim_options.cpp).
+void check_sim_params(SimProgram program, const SimOptions& options);
+
 /// Generates the program's frames in time order (pure: no clock, no IO). Throws UsageError for
 /// options that make no program (a parameter of another program, a fault or silence after the
 /// end), machine::InputFileError for a machine sim cannot drive. Returns warnings for the user:
