@@ -38,13 +38,14 @@ PoseAssembler::Silence PoseAssembler::silence(std::int64_t p) const {
   std::sort(phase.begin(), phase.begin() + static_cast<std::ptrdiff_t>(n));
   // The gap before phase[g]: g = 0 is the one around the circle, from phase[n − 1] to P.
   Silence out;
+  std::size_t g = 0;
   out.widest = phase[0] + p - phase[n - 1];
   for (std::size_t k = 1; k < n; ++k) {
     const std::int64_t gap = phase[k] - phase[k - 1];
     if (gap > out.widest) {
       out.second = out.widest;
       out.widest = gap;
-      out.g = k;
+      g = k;
     } else {
       out.second = std::max(out.second, gap);
     }
@@ -52,8 +53,8 @@ PoseAssembler::Silence PoseAssembler::silence(std::int64_t p) const {
   // The frames after it in phase order up to the frames before it are one burst as received:
   // its first phase is the envelope of burst starts, its last the envelope of burst ends, both
   // taken into the burst that holds the newest frame.
-  out.start_ns = ref + (out.g == 0 ? 0 : phase[out.g] - p);
-  out.end_ns = ref + phase[out.g == 0 ? n - 1 : out.g - 1];
+  out.start_ns = ref + (g == 0 ? 0 : phase[g] - p);
+  out.end_ns = ref + phase[g == 0 ? n - 1 : g - 1];
   out.period_ns = p;
   return out;
 }

@@ -182,14 +182,13 @@ class PoseAssembler {
   std::int64_t burst_end_ns_ = 0;
   // Counted from 2^32, so that a report put bursts back at the lock never wraps to kNoBurst.
   std::uint64_t bursts_ = std::uint64_t{1} << 32;
-  std::uint64_t cuts_ = 0;  // bursts since the lock
+  std::uint64_t cuts_ = 0;  // boundaries since the lock
   std::uint64_t intervals_since_coarse_ = 0;
   void learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples);
   void count_interval(double interval_ns, double periods);  // into the mean
   // The widest gap between the recent frames' phases, the next widest, and the envelopes of
   // the burst they leave.
   struct Silence {
-    std::size_t g = 0;
     std::int64_t widest = 0, second = 0;
     std::int64_t start_ns = 0, end_ns = 0;
     std::int64_t period_ns = 0;  // the period the phases were taken with
