@@ -113,7 +113,9 @@ class Tokens(unittest.TestCase):
         try:
             self.assertEqual(request(svc, "GET", "/api/v1/tools")[0].status, 401)
             self.assertEqual(request(svc, "GET", "/")[0].status, 200)  # the page holds no data
-            self.assertEqual(request(svc, "GET", "/healthz")[0].status, 200)
+            # /healthz needs no token. It is 503 (source "missing") until the replay has opened
+            # its file, so it is awaited: without a token it would stay 401.
+            self.assertTrue(svc.wait_for(lambda: request(svc, "GET", "/healthz")[0].status == 200))
             self.assertEqual(request(svc, "GET", "/api/v1/tools", token=READ)[0].status, 200)
             c = svc.conn()
             c.request("GET", f"/api/v1/stream?access_token={READ}&max_rate_hz=10")
