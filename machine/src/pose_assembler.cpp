@@ -25,9 +25,10 @@ std::int64_t median(std::array<std::int64_t, N> values, std::size_t count) {
 
 }  // namespace
 
-PoseAssembler::Silence PoseAssembler::silence(std::int64_t p) const {
+PoseAssembler::Silence PoseAssembler::silence() const {
   // Phases of the recent frames relative to the newest, in [0, P): the widest gap between two
   // neighbours (around the circle) is the silence between bursts.
+  const std::int64_t p = period();
   const std::size_t n = std::min(recent_count_, kPhaseWindow);
   const std::int64_t ref = recent_ns_[(recent_count_ - 1) % kPhaseWindow];
   std::array<std::int64_t, kPhaseWindow> phase{};
@@ -55,7 +56,6 @@ PoseAssembler::Silence PoseAssembler::silence(std::int64_t p) const {
   // taken into the burst that holds the newest frame.
   out.start_ns = ref + (g == 0 ? 0 : phase[g] - p);
   out.end_ns = ref + phase[g == 0 ? n - 1 : g - 1];
-  out.period_ns = p;
   return out;
 }
 
@@ -63,7 +63,7 @@ bool PoseAssembler::bursty(const Silence& s) const {
   // A bursty bus leaves a silence of at least 3P/8 between bursts as received (a burst spread
   // over at most P/4, frames delayed by at most half the rest); a bus spread evenly over the
   // period leaves several gaps of about the same width, none of them the silence.
-  return recent_count_ >= 2 * timing_.size() && 8 * s.widest >= 3 * s.period_ns &&
+  return recent_count_ >= 2 * timing_.size() && 8 * s.widest >= 3 * period() &&
          s.widest >= 2 * s.second;
 }
 
@@ -142,7 +142,7 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
     // burst ends and that of burst starts one period on. Delays never make a frame early, so
     // for any delay up to half the silence every frame of the burst comes before it and every
     // frame of the next one after it (docs/interface.md, "Phase lock").
-    const auto p = static_cast<std::int64_t>(period_ns_);
+    const std::int64_t p = period();
     const std::int64_t cut = next_cut_ns();
     if (t_ns >= cut) {
       // A new burst (or, after a pause, the first after several periods): the envelopes move
@@ -164,7 +164,7 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
   if (!locked_) {
     // Locked once the period is known and the bus shows itself bursty. The envelopes come
     // from the recent frames' phases.
-    const Silence found = silence(static_cast<std::int64_t>(period_ns_));
+    const Silence found = silence();
     // In a capture's first bursts at once, so that a capture that starts mid-burst is back in
     // phase by its third; later (a bus that did not look bursty, or was unlocked) only once the
     // silence has shown in 16 frames running, so that a rare wide gap on an evenly spread bus
@@ -186,7 +186,7 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
     // The middle of the silence in front of the open burst: the frame before this one lies
     // before it when this one starts the burst. Each axis's last report is put in its burst:
     // before that middle, one more burst back per period.
-    const auto p = static_cast<std::int64_t>(period_ns_);
+    const std::int64_t p = period();
     const std::int64_t before = (burst_start_ns_ + burst_end_ns_ - p) / 2;
     if (previous < before) {
       ++bursts_;
@@ -204,8 +204,8 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
   if (boundary && ++cuts_ % 64 == 0) {
     // With some slack below the lock's own thresholds: a bursty bus near the bound leaves a
     // silence close to them.
-    const Silence s = silence(static_cast<std::int64_t>(period_ns_));
-    if (4 * s.widest < s.period_ns || 2 * s.widest < 3 * s.second) locked_ = false;
+    const Silence s = silence();
+    if (4 * s.widest < period() || 2 * s.widest < 3 * s.second) locked_ = false;
   }
   return boundary;
 }

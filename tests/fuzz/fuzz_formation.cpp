@@ -57,7 +57,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (!untimed && p.skew_ns != newest - oldest) std::abort();
     ++formed;
   };
-  // A time from 2025 on, moved by each record: a step in µs (any sign) or, rarely, no time.
+  // A time from 2025 on, moved by each record: a step (any sign) in µs, or in ns
+  // when the record's top bit is set; rarely no time.
   std::int64_t t = 1'765'000'000'000'000'000;
   while (in.n >= 3) {
     const auto op = in.take<std::uint8_t>();

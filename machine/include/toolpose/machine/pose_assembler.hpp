@@ -118,11 +118,10 @@ class PoseAssembler {
   bool phase_locked() const { return locked_; }
   /// The next burst boundary (frame time) while phase-locked: the middle of the silence between
   /// the envelope of burst ends and that of burst starts one period on.
-  std::int64_t next_cut_ns() const {
-    return (burst_start_ns_ + burst_end_ns_ + static_cast<std::int64_t>(period_ns_)) / 2;
-  }
+  std::int64_t next_cut_ns() const { return (burst_start_ns_ + burst_end_ns_ + period()) / 2; }
 
  private:
+  std::int64_t period() const { return static_cast<std::int64_t>(period_ns_); }  // whole ns
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
   void close_cycle();
   // Cycle mode: notes the report times of a frame's samples and says whether the silence before
@@ -191,9 +190,8 @@ class PoseAssembler {
   struct Silence {
     std::int64_t widest = 0, second = 0;
     std::int64_t start_ns = 0, end_ns = 0;
-    std::int64_t period_ns = 0;  // the period the phases were taken with
   };
-  Silence silence(std::int64_t period_ns) const;
+  Silence silence() const;  // of the recent frames, at the period learnt
   bool bursty(const Silence& s) const;
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
