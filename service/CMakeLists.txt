@@ -42,6 +42,7 @@ toolpose_library(service
   src/server.cpp
   src/shdr.cpp
   src/spool.cpp
+  src/systemd.cpp
   src/sparkplug.cpp
   src/sparkplug_payload.cpp
   $<TARGET_OBJECTS:toolpose_sparkplug_proto>

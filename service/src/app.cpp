@@ -15,6 +15,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
 
 #include "resolve.hpp"
 #include "toolpose/can/candump.hpp"
@@ -27,6 +28,7 @@
 #include "toolpose/service/server.hpp"
 #include "toolpose/service/shdr.hpp"
 #include "toolpose/service/sparkplug.hpp"
+#include "toolpose/service/systemd.hpp"
 #include "toolpose/service/tls.hpp"
 
 namespace toolpose::embedded {
@@ -118,6 +120,39 @@ std::optional<int> server_options_of(const ServiceOptions& o, ServerOptions& out
   return std::nullopt;
 }
 
+// SIGHUP with --api-tokens: the token file again (docs/interface.md, "Tokens"); a file that
+// does not load keeps the tokens in use.
+void reload_tokens(const ServiceOptions& o, HttpServer& server) {
+  try {
+    std::vector<ApiToken> tokens = load_token_file(o.api_tokens);
+    const std::size_t n = tokens.size();
+    server.set_authorizer(Authorizer(std::move(tokens), o.read_needs_token));
+    spdlog::info("SIGHUP: tokens reloaded: {} from {}", n, o.api_tokens);
+  } catch (const TokenFileError& e) {
+    spdlog::error("SIGHUP: --api-tokens: {}; the tokens in use are kept", e.what());
+  }
+}
+
+// systemd's STATUS= line: the source's state and the poses a second since the last one.
+std::function<std::string()> status_text(const Telemetry& telemetry, const ApiConfig& api) {
+  struct Last {
+    std::uint64_t poses = 0;
+    std::chrono::steady_clock::time_point at = std::chrono::steady_clock::now();
+  };
+  auto last = std::make_shared<Last>();
+  return [&telemetry, &api, last] {
+    const auto now = std::chrono::steady_clock::now();
+    const std::uint64_t poses = telemetry.counters.poses.load(std::memory_order_relaxed);
+    const double seconds = std::chrono::duration<double>(now - last->at).count();
+    const double rate = seconds > 0 ? static_cast<double>(poses - last->poses) / seconds : 0;
+    last->poses = poses;
+    last->at = now;
+    const auto [state, detail] = telemetry.source_state();
+    return fmt::format("source {} {} ({}); {:.0f} poses/s", api.source_kind, api.source_name,
+                       can::to_string(state), rate);
+  };
+}
+
 }  // namespace
 
 int run_service(const ServiceOptions& o) {
@@ -157,7 +192,9 @@ int run_service(const ServiceOptions& o) {
 
   // A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now,
   // with exit code 1, not later in /healthz.
-  if (o.can_interface.empty() && !o.demo) {
+  // Standard input is read once, by the source: a look at it here would take its first lines
+  // (docs/interface.md, "Running unattended").
+  if (o.can_interface.empty() && !o.demo && o.replay_file != "-") {
     try {
       can::CandumpFile file(o.replay_file);
       can::CanFrame frame;
@@ -212,14 +249,21 @@ int run_service(const ServiceOptions& o) {
     Api api(setup, telemetry, api_config, embedded::dashboard_html, &sinks);
     ServerOptions server_options;
     if (const auto code = server_options_of(o, server_options)) return *code;
-    // SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS").
+    HttpServer server(io, api, telemetry, server_options);
+    // SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS"),
+    // and the token file ("Tokens").
     // Handled without TLS too, so that a stray HUP does not end the service.
     net::signal_set hangup(io, SIGHUP);
     std::function<void()> on_hangup = [&] {
       hangup.async_wait([&](const boost::system::error_code& e, int) {
         if (e) return;
+        bool reloaded = false;
+        if (!o.api_tokens.empty()) {
+          reloaded = true;
+          reload_tokens(o, server);
+        }
         if (!server_options.tls) {
-          spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
+          if (!reloaded) spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
         } else {
           const TlsContexts::Reload r = server_options.tls->reload();
           if (r.ok) {
@@ -232,7 +276,6 @@ int run_service(const ServiceOptions& o) {
       });
     };
     on_hangup();
-    HttpServer server(io, api, telemetry, server_options);
     sinks.add(server);
     std::string host;
     unsigned short port = 0;
@@ -275,19 +318,40 @@ int run_service(const ServiceOptions& o) {
     SourceRunner runner(source, data, setup);
     sinks.start();
     runner.start();
+    ServiceWatch watch(
+        io, SystemdNotifier::from_environment(),
+        {[&](std::int64_t now, std::int64_t max_age) { return runner.alive(now, max_age); },
+         status_text(telemetry, api_config)});
+    watch.ready();
 
+    // The stop (docs/interface.md, "Limits", "Stopping"): every reader is told, and whatever
+    // still runs on the I/O thread 4 s later is cut off, so that the service ends within 5 s.
+    net::steady_timer stop_deadline(io);
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);
+      watch.stopping();
       hangup.cancel();
       sinks.stop();
-      runner.stop();
+      runner.request_stop();  // never a join here: a source may wait on a pipe
+      stop_deadline.expires_after(std::chrono::seconds(4));
+      stop_deadline.async_wait([&](const boost::system::error_code& ec) {
+        if (ec) return;
+        spdlog::warn("shutdown: still busy after 4 s: the I/O thread stops now");
+        io.stop();
+      });
     });
-    io.run();
+    run_guarded(io, [&](const char* what) {
+      telemetry.counters.internal_errors.fetch_add(1, std::memory_order_relaxed);
+      spdlog::error("internal error in a handler (served on): {}", what);
+    });
     runner.stop();
     sinks.join();  // MQTT: the retained status says offline
     spdlog::info("stopped");
     return 0;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "toolposed: out of memory: stopping (systemd restarts the unit)\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;

@@ -1,6 +1,7 @@
 #include "toolpose/service/data_path.hpp"
 
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 
 #include <spdlog/spdlog.h>
@@ -139,16 +140,28 @@ void DataPath::finish() {
   telemetry_.announce_poses();
 }
 
-// The steady clock, but a sleep ends early when the runner stops.
+// The steady clock, but a sleep ends early when the runner stops; it beats the source thread's
+// heartbeat at least once a second while it sleeps (a replay at a slow rate sleeps long).
 struct StoppableClock : can::Clock {
-  explicit StoppableClock(std::atomic<bool>& flag) : stop(flag) {}
-  std::int64_t now_ns() override { return steady_now_ns(); }
+  StoppableClock(std::atomic<bool>& flag, Heartbeat& h) : stop(flag), heartbeat(h) {}
+  std::int64_t now_ns() override {
+    const std::int64_t now = steady_now_ns();
+    heartbeat.beat(now);
+    return now;
+  }
   void sleep_until(std::int64_t t_ns) override {
     std::unique_lock lock(mutex);
-    wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t_ns)),
-                    [this] { return stop.load(); });
+    constexpr std::int64_t kBeat_ns = 1'000'000'000;
+    for (std::int64_t now = steady_now_ns(); now < t_ns && !stop.load(); now = steady_now_ns()) {
+      heartbeat.beat(now);
+      const std::int64_t until = std::min(t_ns, now + kBeat_ns);
+      wake.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(until)),
+                      [this] { return stop.load(); });
+    }
+    heartbeat.beat(steady_now_ns());
   }
   std::atomic<bool>& stop;
+  Heartbeat& heartbeat;
   std::mutex mutex;
   std::condition_variable wake;
 };
@@ -160,18 +173,50 @@ struct SourceRunner::Impl {
   std::thread thread;
   std::atomic<bool> stop{false};
   boost::asio::io_context io;  // the SocketCAN source's executor
+  Heartbeat heartbeat;
+  can::ReadCancel cancel;  // ends a wait on standard input when stopped
 
-  StoppableClock clock{stop};
+  StoppableClock clock{stop, heartbeat};
+
+  // A sink that hands everything on to the next one; those below add to on_frames.
+  struct Forwarding : can::FrameSink {
+    explicit Forwarding(can::FrameSink& n) : next(n) {}
+    void on_frames(std::span<const can::CanFrame> frames) override { next.on_frames(frames); }
+    void on_state(can::SourceState state, std::string_view detail) override {
+      next.on_state(state, detail);
+    }
+    void on_dropped(std::uint64_t frames) override { next.on_dropped(frames); }
+    void on_clock(std::string_view timestamps, std::uint64_t restamped,
+                  std::uint64_t held_back) override {
+      next.on_clock(timestamps, restamped, held_back);
+    }
+    void on_malformed(std::uint64_t line, std::string_view reason) override {
+      next.on_malformed(line, reason);
+    }
+    can::FrameSink& next;
+  };
+
+  // Frames reach the data path through here: each batch beats the heartbeat.
+  struct Beating : Forwarding {
+    Beating(can::FrameSink& s, Heartbeat& h) : Forwarding(s), heartbeat(h) {}
+    void on_frames(std::span<const can::CanFrame> frames) override {
+      heartbeat.beat(steady_now_ns());
+      next.on_frames(frames);
+    }
+    Heartbeat& heartbeat;
+  };
 
   void run_replay() {
     can::ReplayOptions o;
     o.rate = config.rate;
     o.loop = config.loop;
+    o.cancel = &cancel;
+    Beating sink(data, heartbeat);
     try {
       if (!config.text.empty()) {
-        can::ReplaySource(config.name, config.text, o, clock).run(data, stop);
+        can::ReplaySource(config.name, config.text, o, clock).run(sink, stop);
       } else {
-        can::ReplaySource(config.name, o, clock).run(data, stop);
+        can::ReplaySource(config.name, o, clock).run(sink, stop);
       }
       data.finish();
     } catch (const std::exception& e) {
@@ -181,22 +226,11 @@ struct SourceRunner::Impl {
 
   // Drives that send only on change leave cycles open: a timer closes them at their deadline.
   // It is armed only while a cycle is open, so an idle bus costs nothing.
-  struct CycleTimer : can::FrameSink {
-    CycleTimer(DataPath& d, boost::asio::io_context& io) : data(d), timer(io) {}
+  struct CycleTimer : Forwarding {
+    CycleTimer(DataPath& d, boost::asio::io_context& io) : Forwarding(d), data(d), timer(io) {}
     void on_frames(std::span<const can::CanFrame> frames) override {
       data.on_frames(frames);
       arm();
-    }
-    void on_state(can::SourceState state, std::string_view detail) override {
-      data.on_state(state, detail);
-    }
-    void on_dropped(std::uint64_t frames) override { data.on_dropped(frames); }
-    void on_clock(std::string_view timestamps, std::uint64_t restamped,
-                  std::uint64_t held_back) override {
-      data.on_clock(timestamps, restamped, held_back);
-    }
-    void on_malformed(std::uint64_t line, std::string_view reason) override {
-      data.on_malformed(line, reason);
     }
     void arm() {
       if (armed) return;
@@ -221,9 +255,19 @@ struct SourceRunner::Impl {
     o.interface = config.name;
     o.filters = filters;
     o.receive_buffer_bytes = config.receive_buffer_bytes;
-    CycleTimer sink(data, io);
+    CycleTimer cycles(data, io);
+    Beating sink(cycles, heartbeat);
     can::SocketCanSource source(io, o, sink);
     source.start();
+    boost::asio::steady_timer beat(io);  // an idle bus: the thread still turns
+    std::function<void()> arm_beat = [&] {
+      heartbeat.beat(steady_now_ns());
+      beat.expires_after(std::chrono::milliseconds(500));
+      beat.async_wait([&](const boost::system::error_code& ec) {
+        if (!ec) arm_beat();
+      });
+    };
+    arm_beat();
     // An exception out of the source or the data path does not take the process down: the
     // source is reported down (the log says it once) and opened again, as for a missing
     // interface.
@@ -234,6 +278,8 @@ struct SourceRunner::Impl {
       } catch (const std::exception& e) {
         if (stop.load()) return;
         io.restart();
+        // A stop between the check above and the restart would be undone by it: look again.
+        if (stop.load()) return;
         source.recover(std::string(config.name) + ": the source failed: " + e.what());
       }
     }
@@ -241,7 +287,7 @@ struct SourceRunner::Impl {
 };
 
 SourceRunner::SourceRunner(SourceConfig config, DataPath& data, const machine::MachineSetup& setup)
-    : impl_(new Impl{std::move(config), data, {}, {}, {}, {}}) {
+    : impl_(new Impl{std::move(config), data, {}, {}, {}, {}, {}, {}}) {
   for (const auto& id : machine::receive_ids(setup)) impl_->filters.push_back({id.id, id.extended});
 }
 
@@ -250,23 +296,34 @@ SourceRunner::~SourceRunner() {
 }
 
 void SourceRunner::start() {
+  impl_->heartbeat.beat(steady_now_ns());
   impl_->thread = std::thread([this] {
     if (impl_->config.kind == SourceConfig::Kind::replay) {
       impl_->run_replay();
     } else {
       impl_->run_socketcan();
     }
+    impl_->heartbeat.ended();
   });
 }
 
-void SourceRunner::stop() {
+void SourceRunner::request_stop() {
   {
     std::lock_guard lock(impl_->clock.mutex);
     impl_->stop = true;
   }
   impl_->clock.wake.notify_all();
+  impl_->cancel.cancel();
   impl_->io.stop();
+}
+
+void SourceRunner::stop() {
+  request_stop();
   if (impl_->thread.joinable()) impl_->thread.join();
+}
+
+bool SourceRunner::alive(std::int64_t steady_now_ns, std::int64_t max_age_ns) const {
+  return impl_->heartbeat.alive(steady_now_ns, max_age_ns);
 }
 
 }  // namespace toolpose::service

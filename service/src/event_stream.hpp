@@ -20,10 +20,13 @@ template <class Stream>
 class StreamSession : public EventStream,
                       public std::enable_shared_from_this<StreamSession<Stream>> {
  public:
+  /// `reset`: the client's Last-Event-ID is beyond the newest pose (a client of an earlier start
+  /// of toolposed): the stream opens with `event: reset` (docs/interface.md, "Event stream").
   StreamSession(Stream stream, std::shared_ptr<HttpServer::Impl> server,
                 std::uint64_t next_sequence, bool catching_up, double max_rate_hz, unsigned version,
-                machine::FramePair frames)
+                machine::FramePair frames, bool reset = false)
       : stream_(std::move(stream)),
+        reset_(reset),
         server_(std::move(server)),
         next_(next_sequence),
         catching_up_(catching_up),
@@ -57,6 +60,7 @@ class StreamSession : public EventStream,
           if (ec) return self->finish("writing headers: " + ec.message());
           self->watch_for_close();
           self->arm_keep_alive();
+          if (self->reset_) return self->send_reset();
           self->pump();
         });
   }
@@ -66,9 +70,11 @@ class StreamSession : public EventStream,
     if (!writing_ && !closed_) pump();
   }
 
+  // Shutdown closes the stream now, a write in flight or not: a client that stopped reading
+  // must not hold the service's stop (the sweep that times writes out has stopped by then).
   void stop() override {
     stopping_ = true;
-    if (!writing_) finish("");
+    finish("");
   }
 
  private:
@@ -109,6 +115,16 @@ class StreamSession : public EventStream,
     write_timed_out_ = true;
     beast::error_code ignored;
     beast::get_lowest_layer(stream_).socket().cancel(ignored);  // the write ends, aborted
+  }
+
+  // `event: reset` with the sequence the stream goes on from; its `id:` is the newest pose's, so
+  // a reconnect after it resumes from here rather than from the earlier start's id.
+  void send_reset() {
+    const Telemetry::Snapshot b = server_->telemetry.history_bounds();
+    const std::uint64_t last = b.empty ? 0 : b.last_sequence;
+    next_ = last + 1;
+    catching_up_ = false;
+    write(fmt::format("id: {}\nevent: reset\ndata: {{\"next_sequence\": {}}}\n\n", last, last + 1));
   }
 
   void arm_keep_alive() {
@@ -209,6 +225,7 @@ class StreamSession : public EventStream,
   }
 
   Stream stream_;
+  bool reset_;
   std::shared_ptr<HttpServer::Impl> server_;
   std::uint64_t next_;
   bool catching_up_;

@@ -246,7 +246,11 @@ void Session<Stream>::on_read(beast::error_code ec) {
     bool catching_up = false;
     std::optional<std::uint64_t> resume;
     if (auto it = req.find("Last-Event-ID"); it != req.end()) resume = parse_count(sv(it->value()));
+    // A Last-Event-ID beyond the newest pose comes from a client of an earlier start (sequences
+    // start at 1 with each): `event: reset`, then live (docs/interface.md, "Event stream").
+    bool reset = resume && *resume > b.last_sequence;
     if (auto f = routed.integer("from")) {
+      reset = false;
       // Past the next sequence is a pose that is not coming: out_of_range, as on /poses.
       if (*f > b.last_sequence + 1) {
         respond(error_response(400, "out_of_range",
@@ -257,7 +261,7 @@ void Session<Stream>::on_read(beast::error_code ec) {
       }
       resume = *f - (*f > 0 ? 1 : 0);  // ?from= is the first to send; Last-Event-ID the last seen
     }
-    if (resume) {
+    if (resume && !reset) {
       next = std::max<std::uint64_t>(*resume + 1, b.first_sequence);
       catching_up = next <= b.last_sequence;
     }
@@ -269,7 +273,7 @@ void Session<Stream>::on_read(beast::error_code ec) {
     }
     server_->api.count_response(200);
     auto s = std::make_shared<StreamSession<Stream>>(std::move(stream_), server_, next, catching_up,
-                                                     rate, req.version(), frames);
+                                                     rate, req.version(), frames, reset);
     s->hold(std::move(slot_));
     server_->streams.push_back(s);
     s->start();

@@ -175,6 +175,9 @@ std::string render_metrics(const Telemetry& t,
           "HTTPS connections whose TLS handshake failed (a protocol version, a client "
           "certificate, plain HTTP on the TLS port).",
           c.tls_handshake_failures.load());
+  counter(out, "toolpose_internal_errors_total",
+          "Exceptions out of a handler on the I/O thread: logged, counted, served on.",
+          c.internal_errors.load());
   gauge(out, "toolpose_history_bytes", "Memory held by the pose history.",
         static_cast<double>(t.history_memory_bytes()));
   header(out, "toolpose_pose_latency_seconds", "Frame receipt to pose published.", "histogram");

@@ -158,6 +158,13 @@ class PostgresSink : public Sink {
     prometheus::counter(out, "toolpose_postgres_spool_torn_records_total",
                         "Spool records found cut short or failing their checksum (skipped).",
                         torn_.load());
+    prometheus::counter(out, "toolpose_postgres_spool_disk_full_total",
+                        "Spool segments dropped, oldest first, because the disk was full.",
+                        disk_full_.load());
+    prometheus::counter(out, "toolpose_postgres_transient_errors_total",
+                        "Errors a retry cures (read-only, a lock timeout, a lost connection): "
+                        "the batch is kept and written again.",
+                        transient_errors_.load());
     prometheus::counter(out, "toolpose_postgres_partitions_dropped_total",
                         "Day partitions dropped by --postgres-retention-days.",
                         partitions_dropped_.load());
@@ -246,6 +253,7 @@ class PostgresSink : public Sink {
   }
 
   void take_poses() {
+    if (Clock::now() < paused_until_) return;  // a held batch waits out its backoff
     const auto bounds = telemetry_.history_bounds();
     if (bounds.empty) return;
     if (next_ == 0) next_ = bounds.first_sequence;
@@ -289,8 +297,17 @@ class PostgresSink : public Sink {
   void to_spool(SpoolBatch& batch) {
     try {
       const std::uint64_t before = spool_->dropped();
+      const std::uint64_t full_before = spool_->disk_full_drops();
       spool_->append(batch);
       drop(spool_full, spool_->dropped() - before);
+      disk_full_.store(spool_->disk_full_drops(), std::memory_order_relaxed);
+      if (spool_->disk_full_drops() > full_before && full_before == 0) {
+        // Once: the counter tells how often since.
+        spdlog::warn(
+            "PostgreSQL spool {}: the disk is full: the oldest segment was dropped to make room "
+            "(toolpose_postgres_spool_disk_full_total counts them)",
+            args_.spool);
+      }
     } catch (const SpoolError& e) {
       drop(spool_error, batch.poses);
       if (logged_spool_ != e.what()) spdlog::error("PostgreSQL: {}", e.what());
@@ -304,28 +321,53 @@ class PostgresSink : public Sink {
     last_written_ns_ = std::max(last_written_ns_, last_ns);
   }
 
-  // The pending batch, straight to the database.
+  // The pending batch, straight to the database (after a batch held from a transient error).
   void write_batch() {
+    if (held_.poses > 0 && !write_one(held_, true)) return;
+    if (pending_.poses == 0) return;
     SpoolBatch batch = std::move(pending_);
     pending_ = SpoolBatch{};
+    write_one(batch, false);
+  }
+
+  // One batch; false when it failed. Only an error of the data itself refuses it; any other
+  // (docs/interface.md, "Running unattended": read-only, a lock timeout, a connection lost) keeps
+  // it — in the spool, or without one held in memory — and the connection is made again after
+  // the backoff.
+  bool write_one(SpoolBatch& batch, bool again) {
     in_write_ = true;
     try {
-      committed(writer_->write(batch.rows, batch.days), batch.last_ns);
+      committed(writer_->write(batch.rows, batch.days, again), batch.last_ns);
       in_write_ = false;
+      batch = SpoolBatch{};
+      backoff_ = kMinBackoff;
+      return true;
     } catch (const PostgresError& e) {
       in_write_ = false;
-      if (writer_->connected()) {
+      if (writer_->connected() && e.fault() == PostgresFault::data) {
         log_once(e.what());
         drop(refused, batch.poses);
-        return;
+        batch = SpoolBatch{};
+        return false;
       }
-      // Whether the commit arrived is not known: spooled, it is written again without doubles.
-      if (spool_) {
-        to_spool(batch);
-      } else {
-        drop(unreachable, batch.poses);
+      transient_errors_.fetch_add(1, std::memory_order_relaxed);
+      if (!spool_ && writer_->connected()) {
+        // No spool: the batch is held, the connection kept, and the poses since stay in the
+        // history (the buffer without a spool) until the backoff is over.
+        if (&batch != &held_) {
+          held_ = std::move(batch);
+          batch = SpoolBatch{};
+        }
+        log_once(e.what());
+        paused_until_ = Clock::now() + backoff_;
+        backoff_ = std::min<Clock::duration>(backoff_ * 2, kMaxBackoff);
+        return false;
       }
+      // Whether the commit arrived is not known: written again, without doubles.
+      if (spool_) to_spool(batch);
+      if (&batch != &held_ && batch.poses > 0) drop(unreachable, batch.poses);
       disconnected(e.what());
+      return false;
     }
   }
 
@@ -345,7 +387,9 @@ class PostgresSink : public Sink {
       }
       spool_->remove(*segment);
     } catch (const PostgresError& e) {
-      if (!writer_->connected()) return disconnected(e.what());
+      // Only an error of the data keeps the segment aside; any other is retried after the
+      // backoff, on a new connection.
+      if (!writer_->connected() || e.fault() != PostgresFault::data) return disconnected(e.what());
       // The database will not take it (its rows do not fit the table): kept aside for a person,
       // not retried for ever.
       std::uint64_t poses = 0;
@@ -367,7 +411,8 @@ class PostgresSink : public Sink {
       collect();
       if (writer_ && spool_ && !spool_->empty()) {
         drain_one();
-      } else if (writer_ && batch_due(Clock::now())) {
+      } else if (writer_ && Clock::now() >= paused_until_ &&
+                 (held_.poses > 0 || batch_due(Clock::now()))) {
         write_batch();
       }
       if (writer_ && Clock::now() >= maintain_at_) {
@@ -391,6 +436,7 @@ class PostgresSink : public Sink {
     }
     // A clean stop writes what it holds: to the database when it is there and nothing is
     // spooled, else to the spool, for the next start.
+    paused_until_ = {};
     take_poses();
     if (pending_.poses > 0) {
       if (writing_direct()) {
@@ -401,6 +447,7 @@ class PostgresSink : public Sink {
         drop(unreachable, pending_.poses);
       }
     }
+    if (held_.poses > 0) drop(unreachable, held_.poses);  // no spool, and not written
     writer_.reset();
     state_ = 0;
     std::lock_guard lock(mu_);
@@ -431,6 +478,10 @@ class PostgresSink : public Sink {
   std::int64_t last_written_ns_ = 0;
   std::string logged_;
   std::string logged_spool_;
+  SpoolBatch held_;  // without a spool: the batch a transient error kept, written first
+  Clock::time_point paused_until_{};  // without a spool: no poses taken, none written, until
+  std::atomic<std::uint64_t> transient_errors_{0};
+  std::atomic<std::uint64_t> disk_full_{0};
   PoseWakeup wakeup_;
   std::thread thread_;
   std::atomic<bool> stopping_{false};

@@ -14,9 +14,28 @@
 
 namespace toolpose::service {
 
+PostgresFault classify_sqlstate(std::string_view sqlstate) {
+  const std::string_view cls = sqlstate.substr(0, 2);
+  return cls == "22" || cls == "23" ? PostgresFault::data : PostgresFault::transient;
+}
+
 PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<bool>* cancel,
                                Tick tick)
     : cancel_(cancel), tick_(std::move(tick)) {
+  connect(target);
+  // Whatever fails after the connect (a schema the role may not create, a lock that times out)
+  // must not leave the connection, its socket and its server backend behind: a constructor that
+  // throws runs no destructor.
+  try {
+    prepare_schema();
+  } catch (...) {
+    PQfinish(conn_);
+    conn_ = nullptr;
+    throw;
+  }
+}
+
+void PostgresWriter::connect(const PostgresTarget& target) {
   // The connection is made without blocking (PQconnectStart, PQconnectPoll in a poll loop), so
   // that a database host that drops packets holds no one: the attempt gives up after the
   // string's connect_timeout (default 10 s), or at once when `cancel` is set (docs/interface.md,
@@ -68,6 +87,13 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<b
   PQsetNoticeProcessor(
       conn_, [](void*, const char*) {}, nullptr);
   PQsetnonblocking(conn_, 1);
+}
+
+void PostgresWriter::prepare_schema() {
+  // A lock another session holds (the schema's, a partition's, a table's) is waited for at most
+  // kLockTimeout, then the statement fails with 55P03 and the rows are kept (docs/interface.md,
+  // "Running unattended"): no wait without a bound while poses pile up.
+  exec("SET lock_timeout = '" + std::to_string(kLockTimeoutSeconds) + "s'", "setting lock_timeout");
   // One writer at a time looks at the schema and creates or migrates it: an advisory lock,
   // held for the transaction.
   exec("BEGIN; SELECT pg_advisory_xact_lock(7357001)", "locking the schema");
@@ -80,8 +106,6 @@ PostgresWriter::PostgresWriter(const PostgresTarget& target, const std::atomic<b
   }
   if (version > kSchemaVersion) {
     exec("ROLLBACK", "ending the schema check");
-    PQfinish(conn_);
-    conn_ = nullptr;
     throw PostgresError("the database's toolpose schema is version " + std::to_string(version) +
                         ", newer than this toolpose's " + std::to_string(kSchemaVersion) +
                         ": upgrade toolpose");
@@ -169,6 +193,7 @@ void PostgresWriter::send(const std::string& sql, const char* what) {
 // first error (the transaction rolled back). `keep` takes the first result, when asked.
 std::uint64_t PostgresWriter::finish(const char* what, pg_result** keep) {
   std::string error;
+  std::string sqlstate;
   std::uint64_t rows = 0;
   while (pg_result* r = next_result(what)) {
     const ExecStatusType s = PQresultStatus(r);
@@ -176,6 +201,7 @@ std::uint64_t PostgresWriter::finish(const char* what, pg_result** keep) {
       rows = std::strtoull(PQcmdTuples(r), nullptr, 10);
     } else if (error.empty()) {
       error = PQresultErrorMessage(r);
+      if (const char* state = PQresultErrorField(r, PG_DIAG_SQLSTATE)) sqlstate = state;
     }
     if (keep && !*keep && error.empty()) {
       *keep = r;
@@ -191,7 +217,7 @@ std::uint64_t PostgresWriter::finish(const char* what, pg_result** keep) {
       finish("rolling back");
     }
     while (!error.empty() && (error.back() == '\n' || error.back() == ' ')) error.pop_back();
-    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error);
+    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error, sqlstate);
   }
   return rows;
 }
@@ -280,12 +306,14 @@ void PostgresWriter::copy_start(const std::string& sql, const char* what) {
   pg_result* r = next_result(what);
   const bool copying = r && PQresultStatus(r) == PGRES_COPY_IN;
   const std::string error = r ? PQresultErrorMessage(r) : "no answer";
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  const std::string sqlstate = state ? state : "";
   PQclear(r);
   if (!copying) {
     while ((r = next_result(what)) != nullptr) PQclear(r);
     if (PQstatus(conn_) != CONNECTION_OK) lost(what, error);
     exec("ROLLBACK", "rolling back");
-    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error);
+    throw PostgresError(std::string("PostgreSQL: ") + what + ": " + error, sqlstate);
   }
   copy_put(kCopyHeader);
 }

@@ -238,6 +238,10 @@ tcp::endpoint HttpServer::local_endpoint() const {
   return impl_->acceptor.local_endpoint();
 }
 
+void HttpServer::set_authorizer(Authorizer auth) {
+  impl_->options.auth = std::move(auth);
+}
+
 void HttpServer::shutdown() {
   net::dispatch(impl_->io, [impl = impl_] {
     impl->stopping = true;

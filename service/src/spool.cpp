@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -53,9 +54,22 @@ std::string errno_text() {
   return std::strerror(errno);
 }
 
+// Segments toolpose writes are numbered from 0 up: a number at or beyond 2^63 (twenty digits can
+// say more than a uint64_t holds) is no segment of ours, and is left alone, not parsed into an
+// exception or a wrapped next number.
+constexpr std::uint64_t kMaxSegmentNumber = std::uint64_t{1} << 63;
+
 bool is_segment_name(const std::string& name) {
-  return name.size() == 26 && name.ends_with(".spool") &&
-         std::all_of(name.begin(), name.begin() + 20, [](char c) { return c >= '0' && c <= '9'; });
+  if (name.size() != 26 || !name.ends_with(".spool")) return false;
+  std::uint64_t number = 0;
+  const auto [end, ec] = std::from_chars(name.data(), name.data() + 20, number);
+  return ec == std::errc() && end == name.data() + 20 && number < kMaxSegmentNumber;
+}
+
+std::uint64_t segment_number(const std::string& name) {
+  std::uint64_t number = 0;
+  std::from_chars(name.data(), name.data() + 20, number);  // is_segment_name said it fits
+  return number;
 }
 
 std::string read_file(const std::filesystem::path& path, bool& ok) {
@@ -180,7 +194,7 @@ Spool::Spool(std::filesystem::path dir, std::uint64_t max_bytes, RunRow run)
     found_poses_ += seg.poses;
     bytes_ += seg.bytes;
     segments_.push_back(seg);
-    next_number_ = std::max<std::uint64_t>(next_number_, std::stoull(name.substr(0, 20)) + 1);
+    next_number_ = std::max<std::uint64_t>(next_number_, segment_number(name) + 1);
   }
   found_segments_ = segments_.size();
 }
@@ -201,25 +215,26 @@ void Spool::sync_dir() {
   fsync(dir_fd_);
 }
 
-void Spool::open_segment() {
+int Spool::open_segment(std::filesystem::path& path) {
   char name[32];
   std::snprintf(name, sizeof name, "%020llu.spool", static_cast<unsigned long long>(next_number_));
-  const std::filesystem::path path = dir_ / name;
+  path = dir_ / name;
   const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_APPEND | O_CLOEXEC, 0600);
-  if (fd < 0) throw SpoolError("spool " + path.string() + ": " + errno_text());
+  if (fd < 0) return errno;
   const std::string head = std::string(kSpoolHeader) + run_record_;
-  if (write(fd, head.data(), head.size()) != static_cast<ssize_t>(head.size()) ||
-      fdatasync(fd) != 0) {
-    const std::string why = errno_text();
+  const ssize_t n = write(fd, head.data(), head.size());
+  if (n != static_cast<ssize_t>(head.size()) || fdatasync(fd) != 0) {
+    const int err = n < 0 || n == static_cast<ssize_t>(head.size()) ? errno : ENOSPC;
     close(fd);
     unlink(path.c_str());
-    throw SpoolError("spool " + path.string() + ": " + why);
+    return err;
   }
   sync_dir();  // the new name is durable too
   ++next_number_;
   fd_ = fd;
   segments_.push_back(Segment{path, head.size(), 0});
   bytes_ += head.size();
+  return 0;
 }
 
 void Spool::close_segment() {
@@ -254,28 +269,49 @@ void Spool::append(const SpoolBatch& batch) {
     return;
   }
   if (fd_ >= 0 && segments_.back().bytes + rec.size() > segment_bytes_) close_segment();
-  if (fd_ < 0) open_segment();
+  for (;;) {
+    std::filesystem::path path;
+    int err = fd_ < 0 ? open_segment(path) : 0;
+    if (err == 0) {
+      path = segments_.back().path;
+      err = write_record(rec);
+      if (err == 0) break;
+    }
+    // A full disk: the oldest whole segment goes, as the bound does (never the one written
+    // to, nor one being written to the database), and the record is tried again.
+    const std::size_t oldest = front_busy_ ? 1 : 0;
+    const std::size_t open = fd_ >= 0 ? 1 : 0;
+    if ((err == ENOSPC || err == EDQUOT) && segments_.size() > oldest + open) {
+      ++disk_full_drops_;
+      remove_front();
+      continue;
+    }
+    throw SpoolError("spool " + path.string() + ": " +
+                     (err > 0 ? std::strerror(err) : "nothing written"));
+  }
   Segment& seg = segments_.back();
+  seg.bytes += rec.size();
+  seg.poses += batch.poses;
+  bytes_ += rec.size();
+}
+
+int Spool::write_record(const std::string& rec) {
+  const Segment& seg = segments_.back();
   std::size_t done = 0;
+  int err = 0;
   while (done < rec.size()) {
     const ssize_t n = write(fd_, rec.data() + done, rec.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
-      const std::string why = n < 0 ? errno_text() : "nothing written";
-      // What was written of the record is cut off again, so that the segment stays whole.
-      if (ftruncate(fd_, static_cast<off_t>(seg.bytes)) != 0) close_segment();
-      throw SpoolError("spool " + seg.path.string() + ": " + why);
+      err = n < 0 ? errno : -1;
+      break;
     }
     done += static_cast<std::size_t>(n);
   }
-  if (fdatasync(fd_) != 0) {
-    const std::string why = errno_text();
-    if (ftruncate(fd_, static_cast<off_t>(seg.bytes)) != 0) close_segment();
-    throw SpoolError("spool " + seg.path.string() + ": " + why);
-  }
-  seg.bytes += rec.size();
-  seg.poses += batch.poses;
-  bytes_ += rec.size();
+  if (err == 0 && fdatasync(fd_) != 0) err = errno;
+  // What was written of the record is cut off again, so that the segment stays whole.
+  if (err != 0 && ftruncate(fd_, static_cast<off_t>(seg.bytes)) != 0) close_segment();
+  return err;
 }
 
 std::optional<SpoolSegment> Spool::oldest() {

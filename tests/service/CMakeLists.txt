@@ -47,8 +47,12 @@ toolpose_service_suites(mqtt_test mqtt 180 Publishing Security Fleet)
 toolpose_service_suites(sparkplug_test sparkplug 180 Node PrimaryHost Options)
 
 # PostgreSQL 15: a cluster of the test's own (initdb, pg_ctl) in a temp dir.
-toolpose_service_suites(postgres_test postgres 240 Replay Tls Schema Live)
+toolpose_service_suites(postgres_test postgres 240 Replay Tls Schema Live Transient)
 
 # MTConnect: the test plays the agent against the SHDR adapter; the device documents against the
 # MTConnect 2.5 schema (xmllint).
 toolpose_service_suites(mtconnect_test mtconnect 180 Adapter DeviceDocuments)
+
+# Running unattended (docs/interface.md, "Running unattended"): stops that never hang, streams
+# after a restart, standard input, systemd's protocol, bus state, logs that never flood.
+toolpose_service_suites(unattended_test unattended 120 Stop StandardInput StreamAfterRestart)

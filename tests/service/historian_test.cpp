@@ -271,6 +271,68 @@ TEST_F(SpoolTest, RecordsRoundTripInOrderAcrossSegmentsAndStarts) {
   EXPECT_TRUE(segments().empty());
 }
 
+TEST_F(SpoolTest, ATwentyDigitNameBeyondTheNumbersItWritesIsLeftAloneNotAnException) {
+  {
+    Spool spool(dir_, 4 << 20, run_row());
+    spool.append(batch(3, 'a'));
+  }
+  // Twenty digits say more than a uint64_t holds: it used to throw out_of_range from the start.
+  for (const char* name : {"99999999999999999999.spool", "18446744073709551615.spool"}) {
+    std::ofstream(dir_ / name) << "not ours";
+  }
+  Spool again(dir_, 4 << 20, run_row());
+  EXPECT_EQ(again.found_poses(), 3u);
+  std::vector<std::string> ignored = again.ignored();
+  std::sort(ignored.begin(), ignored.end());
+  EXPECT_EQ(ignored,
+            (std::vector<std::string>{"18446744073709551615.spool", "99999999999999999999.spool"}));
+  again.append(batch(4, 'b'));  // numbered after the segment of ours, not wrapped to 0
+  const auto names = segments();
+  ASSERT_EQ(names.size(), 4u);
+  const std::string first = names[0].filename().string(), second = names[1].filename().string();
+  EXPECT_EQ(first.substr(0, 19), std::string(19, '0'));
+  EXPECT_EQ(std::stoull(second.substr(0, 20)), std::stoull(first.substr(0, 20)) + 1);
+}
+
+// A spool on a full disk drops its oldest whole segment and keeps the newest batch (it used to
+// drop the newest). A 320 KiB tmpfs stands for the disk: root only (mount), else skipped.
+TEST(SpoolDiskFull, TheOldestSegmentGoesFirstAndTheNewestBatchIsKept) {
+  const std::filesystem::path mount =
+      std::filesystem::temp_directory_path() / ("toolpose-full-" + std::to_string(getpid()));
+  std::filesystem::create_directories(mount);
+  const std::string cmd = "mount -t tmpfs -o size=320k tmpfs " + mount.string() + " 2>/dev/null";
+  if (geteuid() != 0 || std::system(cmd.c_str()) != 0) {
+    std::filesystem::remove(mount);
+    GTEST_SKIP() << "needs root to mount a small tmpfs";
+  }
+  struct Unmount {
+    std::filesystem::path at;
+    ~Unmount() {
+      EXPECT_EQ(std::system(("umount " + at.string()).c_str()), 0);
+      std::filesystem::remove_all(at);
+    }
+  } unmount{mount};
+  {
+    // A bound above the disk: only the disk limits. Segments of 128 KiB, batches of 20 kB.
+    Spool spool(mount / "spool", 1 << 20, run_row());
+    std::uint64_t appended = 0;
+    for (int i = 0; i < 40; ++i) {
+      spool.append(batch(1, static_cast<char>('a' + i % 26), 20000));
+      ++appended;
+    }
+    EXPECT_GT(spool.disk_full_drops(), 0u);
+    EXPECT_EQ(spool.poses() + spool.dropped(), appended);  // each batch kept or counted
+    // The newest batch is the last record of the newest segment.
+    std::optional<SpoolSegment> last;
+    while (auto s = spool.oldest()) {
+      last = s;
+      spool.remove(*s);
+    }
+    ASSERT_TRUE(last);
+    EXPECT_EQ(last->batches.back().rows, std::string(20000, static_cast<char>('a' + 39 % 26)));
+  }
+}
+
 TEST_F(SpoolTest, ATornLastRecordIsSkippedAndCountedNeverFatal) {
   {
     Spool spool(dir_, 4 << 20, run_row());

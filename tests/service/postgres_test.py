@@ -269,9 +269,8 @@ class Schema(unittest.TestCase):
         self.assertRegex(plan, r"toolpose_poses_20251206_(pkey|time_idx)")
 
 
-class Live(unittest.TestCase):
-    """toolposed --postgres: the poses of a service as one run, the database going away and
-    coming back, the stop."""
+class WithCluster(unittest.TestCase):
+    """A cluster of the test's own for each test, and the sink's /healthz member."""
 
     def setUp(self):
         self.pg = Cluster()
@@ -281,6 +280,15 @@ class Live(unittest.TestCase):
 
     def health(self, svc):
         return svc.json("/healthz")[1]["postgres"]
+
+    def poses_of(self, run):
+        return [int(r[0]) for r in self.pg.sql(f"SELECT sequence FROM toolpose_poses WHERE run = '{run}' "
+                                                 "ORDER BY sequence")]
+
+
+class Live(WithCluster):
+    """toolposed --postgres: the poses of a service as one run, the database going away and
+    coming back, the stop."""
 
     def test_every_pose_of_a_replay_and_the_clean_stop(self):
         svc = Service("--replay", CIRCLE, "--rate", "0", "--postgres", self.pg.conninfo, "--postgres-rate-hz", "0")
@@ -330,10 +338,6 @@ class Live(unittest.TestCase):
         self.assertEqual(runs, [["1"]])  # the same run across the reconnect
         [[n]] = self.pg.sql(f"SELECT count(*) FROM toolpose_poses WHERE run = '{run}'")
         self.assertGreater(int(n), 30)
-
-    def poses_of(self, run):
-        return [int(r[0]) for r in self.pg.sql(f"SELECT sequence FROM toolpose_poses WHERE run = '{run}' "
-                                                 "ORDER BY sequence")]
 
     def test_a_database_restart_with_a_spool_loses_no_pose(self):
         spool = tempfile.mkdtemp(prefix="toolpose-spool-")
@@ -519,3 +523,85 @@ class Live(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class Transient(WithCluster):
+    """Errors a retry cures keep the batch (docs/interface.md, "Running unattended"): a database
+    that turns read-only and back, a lock another session holds past lock_timeout, a role that
+    may not create the schema (each retry used to leak a connection)."""
+
+    def every_pose_stored(self, svc, spool):
+        """The replay (1201 poses, once) has ended and every pose is in the table, none dropped."""
+        self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 60))
+        self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") == 1201, 60),
+                        metric(svc, "toolpose_postgres_rows_written_total"))
+        for reason in ("unreachable", "refused", "history", "spool_full", "spool_error"):
+            self.assertEqual(metric(svc, f'toolpose_postgres_rows_dropped_total{{reason="{reason}"}}'), 0, reason)
+        run = self.health(svc)["run"]
+        self.assertEqual(self.poses_of(run), list(range(1, 1202)))
+        if spool:
+            self.assertEqual([f for f in os.listdir(spool) if f.endswith((".spool", ".refused"))], [])
+
+    def read_only(self, on):
+        self.pg.sql(f"ALTER SYSTEM SET default_transaction_read_only = {'on' if on else 'off'}")
+        self.pg.sql("SELECT pg_reload_conf()")
+
+    def test_a_database_that_turns_read_only_and_back_loses_nothing(self):
+        for with_spool in (True, False):
+            with self.subTest(spool=with_spool):
+                self.pg.sql("DROP TABLE IF EXISTS toolpose_poses, toolpose_runs, toolpose_schema CASCADE")
+                spool = tempfile.mkdtemp(prefix="toolpose-spool-") if with_spool else None
+                if spool:
+                    self.addCleanup(shutil.rmtree, spool, True)
+                svc = Service("--replay", CIRCLE, "--rate", "1", "--postgres", self.pg.conninfo,
+                              "--postgres-rate-hz", "0", *(["--postgres-spool", spool] if spool else []))
+                try:
+                    self.assertTrue(svc.wait_for(
+                        lambda: metric(svc, "toolpose_postgres_rows_written_total") >= 100, 20))
+                    self.read_only(True)
+                    # A batch is refused by the read-only database, and is kept.
+                    self.assertTrue(svc.wait_for(
+                        lambda: metric(svc, "toolpose_postgres_transient_errors_total") > 0, 20))
+                    self.read_only(False)
+                    self.every_pose_stored(svc, spool)
+                finally:
+                    self.assertEqual(svc.stop(), 0)
+                self.assertIn("read-only transaction", svc.proc_stderr)
+
+    def test_a_lock_held_past_lock_timeout_loses_nothing(self):
+        spool = tempfile.mkdtemp(prefix="toolpose-spool-")
+        self.addCleanup(shutil.rmtree, spool, True)
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--postgres", self.pg.conninfo,
+                      "--postgres-rate-hz", "0", "--postgres-spool", spool)
+        try:
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_postgres_rows_written_total") >= 100, 20))
+            # Another session holds the table for longer than the sink's lock_timeout (5 s).
+            holder = subprocess.Popen(["psql", "-X", "-q", "-d", self.pg.conninfo, "-c",
+                                       "BEGIN; LOCK TABLE toolpose_poses IN ACCESS EXCLUSIVE MODE; "
+                                       "SELECT pg_sleep(7); COMMIT;"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            self.assertEqual(holder.wait(timeout=30), 0)
+            self.every_pose_stored(svc, spool)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertIn("lock timeout", svc.proc_stderr)
+
+    def test_a_schema_the_role_may_not_create_leaks_no_connection(self):
+        self.pg.sql("CREATE ROLE lowly LOGIN")
+        self.pg.sql("REVOKE CREATE ON SCHEMA public FROM PUBLIC")
+        conninfo = self.pg.conninfo.replace("user=postgres", "user=lowly")
+        svc = Service("--demo", "--postgres", conninfo)
+        try:
+            self.assertTrue(svc.wait_for(lambda: "permission denied" in json.dumps(self.health(svc)) or
+                                         metric(svc, 'toolpose_postgres_rows_dropped_total{reason="unreachable"}') > 0,
+                                         20))
+
+            def backends():
+                return int(self.pg.sql("SELECT count(*) FROM pg_stat_activity WHERE usename = 'lowly'")[0][0])
+            # Retries go on with the backoff (1 s, 2 s, 4 s ...): over 8 s at least three; none
+            # leaves its backend behind.
+            time.sleep(8)  # a window of retries, not a wait for a condition
+            self.assertLessEqual(backends(), 1)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertIn("permission denied for schema public", svc.proc_stderr)

@@ -63,7 +63,7 @@ void ReplaySource::run(FrameSink& sink, const std::atomic<bool>& stop) {
     if (in_memory_) {
       opened.emplace(path_, text_);
     } else {
-      opened.emplace(path_);
+      opened.emplace(path_, options_.cancel);
     }
     CandumpFile& file = *opened;
     CanFrame f;

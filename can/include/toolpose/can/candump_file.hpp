@@ -30,7 +30,8 @@ struct LineCounts {
 class CandumpFile {
  public:
   /// Opens a file ("-" for stdin; .gz read transparently). Throws InputError.
-  explicit CandumpFile(const std::string& path) : reader_(path) {}
+  explicit CandumpFile(const std::string& path, const ReadCancel* cancel = nullptr)
+      : reader_(path, 1 << 20, cancel) {}
   /// A recording held in memory.
   CandumpFile(std::string name, std::string_view text) : reader_(std::move(name), text) {}
 

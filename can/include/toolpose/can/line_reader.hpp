@@ -17,10 +17,29 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Ends a read that waits on a pipe (standard input, a FIFO) from another thread: the reader then
+/// sees the end of its input. Regular files never wait, and are read without it.
+class ReadCancel {
+ public:
+  ReadCancel();
+  ~ReadCancel();
+  ReadCancel(const ReadCancel&) = delete;
+  ReadCancel& operator=(const ReadCancel&) = delete;
+  /// From any thread; every reader given this one ends its wait, now and later.
+  void cancel();
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+};
+
 class LineReader {
  public:
-  /// Opens `path`, or standard input for "-". Throws InputError.
-  explicit LineReader(const std::string& path, std::size_t block_size = 1 << 20);
+  /// Opens `path`, or standard input for "-". Throws InputError. A pipe (stdin, a FIFO) is read
+  /// as its data comes, never waiting for a block to fill, gzip-compressed or not; `cancel`, when
+  /// given, ends such a read's wait.
+  explicit LineReader(const std::string& path, std::size_t block_size = 1 << 20,
+                      const ReadCancel* cancel = nullptr);
   /// Reads lines from text already in memory (e.g. a recording compiled into the program); the
   /// text must outlive the reader. `name` is used in messages.
   LineReader(std::string name, std::string_view text);
@@ -46,6 +65,9 @@ class LineReader {
 
  private:
   bool fill();
+  // A pipe's bytes as they come (poll, then read), inflated when they start as gzip: the number
+  // of bytes put at `out`, 0 at the end or when cancelled.
+  std::size_t read_stream(char* out, std::size_t room);
 
   struct Gz;
   std::unique_ptr<Gz> gz_;

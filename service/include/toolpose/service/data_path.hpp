@@ -10,6 +10,7 @@
 
 #include "toolpose/can/source.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
+#include "toolpose/service/systemd.hpp"
 #include "toolpose/service/telemetry.hpp"
 
 namespace toolpose::service {
@@ -75,7 +76,13 @@ class SourceRunner {
   SourceRunner(SourceConfig config, DataPath& data, const machine::MachineSetup& setup);
   ~SourceRunner();
   void start();
+  /// Stops the source and waits for its thread.
   void stop();
+  /// Tells the source to stop, without waiting (from a signal handler on the I/O thread: a
+  /// source that waits on a pipe ends its wait, then its thread ends).
+  void request_stop();
+  /// The source thread turned within `max_age_ns` of now, or has ended (the systemd watchdog).
+  bool alive(std::int64_t steady_now_ns, std::int64_t max_age_ns) const;
 
  private:
   struct Impl;

@@ -83,10 +83,26 @@ struct RunRow {
 /// A random (version 4) UUID in its text form.
 std::string new_run_id();
 
+/// What an error of the database means for the rows (docs/interface.md, "Running
+/// unattended"): `data` — classes 22 and 23, the rows themselves do not fit: refused, never
+/// retried; `transient` — everything else (a lost connection, classes 08, 40, 53, 57, 25006
+/// read-only, 55P03 lock timeout, and errors a person fixes, as a permission): the rows are kept
+/// and written again.
+enum class PostgresFault { transient, data };
+/// By SQLSTATE (five characters; "" for a connection that is gone).
+PostgresFault classify_sqlstate(std::string_view sqlstate);
+
 /// A failure talking to the database: what() says what toolpose tried and what PostgreSQL said.
 class PostgresError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit PostgresError(const std::string& what, std::string sqlstate = {})
+      : std::runtime_error(what), sqlstate_(std::move(sqlstate)) {}
+  /// The server's SQLSTATE, "" when none came (a connection lost, a timeout).
+  const std::string& sqlstate() const { return sqlstate_; }
+  PostgresFault fault() const { return classify_sqlstate(sqlstate_); }
+
+ private:
+  std::string sqlstate_;
 };
 
 /// One connection in libpq's non-blocking mode: every call polls the socket, and gives up when
@@ -132,7 +148,12 @@ class PostgresWriter {
   /// False once the connection is broken.
   bool connected() const;
 
+  /// How long a statement waits for a lock another session holds (lock_timeout).
+  static constexpr int kLockTimeoutSeconds = 5;
+
  private:
+  void connect(const PostgresTarget& target);
+  void prepare_schema();
   void wait(short events, const char* what);
   void flush(const char* what);
   pg_result* next_result(const char* what);

@@ -54,6 +54,9 @@ class HttpServer : public Sink {
   void listen(const boost::asio::ip::tcp::endpoint& endpoint);
   boost::asio::ip::tcp::endpoint local_endpoint() const;
 
+  /// New tokens for the requests from now on (SIGHUP); on the I/O thread.
+  void set_authorizer(Authorizer auth);
+
   /// Stops accepting, lets in-flight responses finish and closes streams and idle connections.
   void shutdown();
 

@@ -69,7 +69,10 @@ class Spool {
 
   /// Appends the batch as one record and makes it durable. Beyond max_bytes the oldest segments
   /// are removed first (their poses counted in dropped()); a batch larger than the bound alone is
-  /// dropped itself. Throws SpoolError when the write fails (the batch is then not spooled).
+  /// dropped itself. A full disk (ENOSPC, EDQUOT) is met the same way: the oldest whole segment
+  /// goes (counted in dropped() and disk_full_drops()), and the write is tried again. Throws
+  /// SpoolError when the write fails otherwise, or with no older segment left to remove (the
+  /// batch is then not spooled).
   void append(const SpoolBatch& batch);
   /// The oldest segment, read back (the one being written is closed first, so that new batches
   /// go to a new one). Kept from the bound until remove() or release().
@@ -82,6 +85,8 @@ class Spool {
   std::uint64_t poses() const;
   /// Poses removed to keep the bound, since the start.
   std::uint64_t dropped() const { return dropped_; }
+  /// Segments removed because the disk was full, since the start.
+  std::uint64_t disk_full_drops() const { return disk_full_drops_; }
   /// Torn records (records that end early or fail their checksum) met since the start.
   std::uint64_t torn() const { return torn_; }
   /// Segments found at the start, and their poses.
@@ -96,7 +101,9 @@ class Spool {
     std::uint64_t bytes = 0;
     std::uint64_t poses = 0;
   };
-  void open_segment();
+  // A new segment for the records from now on, its header durable: 0, or the errno (nothing is
+  // left of it then). `path` names it either way.
+  int open_segment(std::filesystem::path& path);
   void close_segment();
   void remove_front();
   void sync_dir();
@@ -112,6 +119,10 @@ class Spool {
   std::uint64_t next_number_ = 1;
   std::uint64_t bytes_ = 0;
   std::uint64_t dropped_ = 0;
+  std::uint64_t disk_full_drops_ = 0;
+  // Writes the record at the end of the open segment and syncs it; on failure cuts it off again
+  // and returns the errno (0: written).
+  int write_record(const std::string& rec);
   std::uint64_t torn_ = 0;
   std::size_t found_segments_ = 0;
   std::uint64_t found_poses_ = 0;

@@ -53,6 +53,7 @@ struct Counters {
   std::atomic<std::uint64_t> poses{0};
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
   std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
+  std::atomic<std::uint64_t> internal_errors{0};  ///< exceptions out of I/O-thread handlers
   std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
   std::atomic<std::uint64_t> tls_handshake_failures{0};    ///< HTTPS: handshakes that failed
   /// Requests refused for their token (docs/interface.md, "Tokens"), by reason.

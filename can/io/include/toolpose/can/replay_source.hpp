@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string>
 
+#include "toolpose/can/line_reader.hpp"
 #include "toolpose/can/source.hpp"
 
 namespace toolpose::can {
@@ -17,6 +18,8 @@ struct ReplayOptions {
   /// Recorded gaps longer than this are played as this long (canplayer -s); 0 keeps all gaps.
   std::int64_t max_gap_ns = 1'000'000'000;
   std::size_t batch = 64;  ///< frames per on_frames call when not paced (rate 0)
+  /// Ends a wait for a pipe's next line (standard input) when the source is stopped.
+  const ReadCancel* cancel = nullptr;
 };
 
 class ReplaySource {

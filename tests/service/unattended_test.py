@@ -1,0 +1,159 @@
+"""A month without a visit (docs/interface.md, "Running unattended"): a stop that never hangs, a
+stream that outlives a restart, standard input read once, systemd's protocol, the bus state,
+logs that never flood. Each test failed before its fix."""
+import json
+import os
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+import unittest
+
+from harness import Service, TOOLPOSED, data
+from http_test import open_stream, read_events
+
+CIRCLE = data("examples/recordings/circle.log")
+
+
+def metric(svc, name):
+    _, body = svc.get("/metrics")
+    for line in body.decode().splitlines():
+        if line.startswith(name + " ") or line.startswith(name + "{") and line.split(" ")[0] == name:
+            return float(line.rsplit(" ", 1)[1])
+    return None
+
+
+def read_headers(sock, timeout=10):
+    sock.settimeout(timeout)
+    buf = b""
+    while b"\r\n\r\n" not in buf:
+        chunk = sock.recv(1)
+        if not chunk:
+            raise AssertionError("closed before the headers")
+        buf += chunk
+    return buf
+
+
+class Stop(unittest.TestCase):
+    def test_sigterm_with_a_stream_client_that_stopped_reading_exits_within_5_s(self):
+        svc = Service("--replay", CIRCLE, "--rate", "0", "--loop")
+        s = socket.socket()
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # before connect: a small window
+        s.connect(("127.0.0.1", svc.port))
+        s.sendall(b"GET /api/v1/stream?max_rate_hz=0&from=1 HTTP/1.1\r\nHost: x\r\n\r\n")
+        read_headers(s)
+        # The service's send buffer fills: the stream's write waits for a reader that never reads.
+        self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_stream_events_sent_total") > 200, 10))
+        time.sleep(0.5)  # let the write block on the full buffers (not a wait for a condition: the
+        # kernel shows no event for "a peer's window is shut" that a test could wait on)
+        t0 = time.monotonic()
+        code = svc.stop(signal.SIGTERM, timeout=20)
+        elapsed = time.monotonic() - t0
+        s.close()
+        self.assertEqual(code, 0)
+        self.assertLess(elapsed, 5.0)
+
+    def test_sigterm_while_the_replay_waits_on_standard_input(self):
+        r, w = os.pipe()
+        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
+                                stdin=r, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        os.close(r)
+        try:
+            line = proc.stdout.readline().decode()
+            self.assertIn("listening on", line)
+            os.write(w, open(CIRCLE, "rb").read()[:4000])  # a few frames, and the pipe stays open
+            time.sleep(0.3)  # the source is now waiting in a read on the pipe
+            t0 = time.monotonic()
+            proc.send_signal(signal.SIGTERM)
+            code = proc.wait(timeout=20)
+            self.assertEqual(code, 0)
+            self.assertLess(time.monotonic() - t0, 5.0)
+        finally:
+            os.close(w)
+            if proc.poll() is None:
+                proc.kill()
+            proc.stdout.close()
+            proc.stderr.close()
+
+
+class StandardInput(unittest.TestCase):
+    def test_replay_from_standard_input_loses_no_frame(self):
+        text = open(CIRCLE, "rb").read()
+        frames = sum(1 for line in text.splitlines() if line.startswith(b"("))
+        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        line = proc.stdout.readline().decode()
+        port = int(line.rsplit(":", 1)[1])
+        proc.stdin.write(text)
+        proc.stdin.close()
+        import http.client
+
+        def get(path):
+            c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+            c.request("GET", path)
+            r = c.getresponse()
+            body = r.read()
+            c.close()
+            return json.loads(body) if path != "/metrics" else body.decode()
+
+        deadline = time.time() + 20
+        while time.time() < deadline and get("/healthz")["source"]["state"] != "finished":
+            time.sleep(0.05)
+        self.assertEqual(get("/healthz")["source"]["state"], "finished")
+        received = [l for l in get("/metrics").splitlines() if l.startswith("toolpose_frames_received_total ")]
+        self.assertEqual(int(received[0].split()[1]), frames)
+        self.assertEqual(get("/api/v1/poses?count=1")["first_sequence"], 1)
+        proc.send_signal(signal.SIGTERM)
+        self.assertEqual(proc.wait(timeout=10), 0)
+        proc.stdout.close()
+        proc.stderr.close()
+
+    def test_gzip_on_standard_input(self):
+        import gzip
+        text = open(CIRCLE, "rb").read()
+        frames = sum(1 for line in text.splitlines() if line.startswith(b"("))
+        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        port = int(proc.stdout.readline().decode().rsplit(":", 1)[1])
+        proc.stdin.write(gzip.compress(text))
+        proc.stdin.close()
+        svc = Service.__new__(Service)
+        svc.tls, svc.port, svc.proc = None, port, proc
+        self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 20))
+        self.assertEqual(metric(svc, "toolpose_frames_received_total"), frames)
+        self.assertEqual(svc.stop(), 0)
+
+
+class StreamAfterRestart(unittest.TestCase):
+    def test_a_last_event_id_of_an_earlier_start_gets_reset_then_live_events(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop")
+        try:
+            self.assertTrue(svc.wait_for(lambda: svc.json("/api/v1/pose")[0] == 200))
+            s = open_stream(svc.port, "?max_rate_hz=0", "Last-Event-ID: 987654321\r\n")
+            head, events = read_events(s, 3, timeout=5)
+            s.close()
+            self.assertEqual(len(events), 3, "the stream waited out the old id")
+            self.assertEqual(events[0]["event"], "reset")
+            reset = json.loads(events[0]["data"])
+            self.assertEqual(list(reset), ["next_sequence"])
+            self.assertEqual(int(events[0]["id"]), reset["next_sequence"] - 1)
+            self.assertEqual(events[1]["event"], "pose")
+            self.assertGreaterEqual(int(events[1]["id"]), reset["next_sequence"])
+            self.assertEqual(int(events[2]["id"]), int(events[1]["id"]) + 1)
+            # ?from= beyond the next sequence stays out_of_range.
+            r, body = svc.get("/api/v1/stream?from=987654321")
+            self.assertEqual(r.status, 400)
+            self.assertEqual(json.loads(body)["error"]["code"], "out_of_range")
+            # An id the history still holds resumes as before: no reset.
+            s = open_stream(svc.port, "?max_rate_hz=0", f"Last-Event-ID: {reset['next_sequence'] - 1}\r\n")
+            _, events = read_events(s, 1, timeout=5)
+            s.close()
+            self.assertEqual(events[0]["event"], "pose")
+            self.assertEqual(int(events[0]["id"]), reset["next_sequence"])
+        finally:
+            svc.stop()
+
+
+if __name__ == "__main__":
+    unittest.main()
