@@ -3,6 +3,7 @@
 # (parsers and decoders take text and bytes, give values), no Boost, no sockets. Depends on no
 # other project library. The frame sources are in io/, a library of their own.
 toolpose_library(can
+  src/bus_state.cpp
   src/candump.cpp
   src/candump_format.cpp
   src/canopen.cpp

@@ -4,10 +4,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <condition_variable>
 #include <cstdio>
 #include <functional>
 #include <iostream>
+#include <mutex>
 #include <optional>
+#include <thread>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -15,7 +18,6 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
-#include <boost/asio/steady_timer.hpp>
 
 #include "resolve.hpp"
 #include "toolpose/can/candump.hpp"
@@ -152,6 +154,39 @@ std::function<std::string()> status_text(const Telemetry& telemetry, const ApiCo
                        can::to_string(state), rate);
   };
 }
+
+// Stops the I/O loop when the shutdown takes longer than `limit` (a peer that holds a write, a
+// handler that waits): a thread that sleeps until then or until cancelled.
+class StopDeadline {
+ public:
+  StopDeadline(net::io_context& io, std::chrono::seconds limit) : io_(io), limit_(limit) {}
+  ~StopDeadline() { cancel(); }
+  void start() {
+    if (thread_.joinable()) return;
+    thread_ = std::thread([this] {
+      std::unique_lock lock(mutex_);
+      if (wake_.wait_for(lock, limit_, [this] { return cancelled_; })) return;
+      spdlog::warn("shutdown: still busy after {} s: the I/O thread stops now", limit_.count());
+      io_.stop();
+    });
+  }
+  void cancel() {
+    {
+      std::lock_guard lock(mutex_);
+      cancelled_ = true;
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  net::io_context& io_;
+  std::chrono::seconds limit_;
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool cancelled_ = false;
+};
 
 }  // namespace
 
@@ -326,7 +361,9 @@ int run_service(const ServiceOptions& o) {
 
     // The stop (docs/interface.md, "Limits", "Stopping"): every reader is told, and whatever
     // still runs on the I/O thread 4 s later is cut off, so that the service ends within 5 s.
-    net::steady_timer stop_deadline(io);
+    // The deadline is a thread of its own: a timer on the I/O thread would itself keep it
+    // running for those 4 s.
+    StopDeadline deadline(io, std::chrono::seconds(4));
     signals.async_wait([&](const boost::system::error_code& e, int signal) {
       if (e) return;
       spdlog::info("signal {}: shutting down", signal);
@@ -334,17 +371,13 @@ int run_service(const ServiceOptions& o) {
       hangup.cancel();
       sinks.stop();
       runner.request_stop();  // never a join here: a source may wait on a pipe
-      stop_deadline.expires_after(std::chrono::seconds(4));
-      stop_deadline.async_wait([&](const boost::system::error_code& ec) {
-        if (ec) return;
-        spdlog::warn("shutdown: still busy after 4 s: the I/O thread stops now");
-        io.stop();
-      });
+      deadline.start();
     });
     run_guarded(io, [&](const char* what) {
       telemetry.counters.internal_errors.fetch_add(1, std::memory_order_relaxed);
       spdlog::error("internal error in a handler (served on): {}", what);
     });
+    deadline.cancel();
     runner.stop();
     sinks.join();  // MQTT: the retained status says offline
     spdlog::info("stopped");

@@ -29,7 +29,14 @@ void DataPath::on_frames(std::span<const can::CanFrame> frames) {
     ++formed;
   };
   for (const can::CanFrame& f : frames) {
-    if (f.error) telemetry_.counters.error_frames.fetch_add(1, std::memory_order_relaxed);
+    if (f.error) {
+      telemetry_.counters.error_frames.fetch_add(1, std::memory_order_relaxed);
+      bus_.on_error_frame(f);
+      publish_bus();
+    } else {
+      bus_.on_frame();
+      if (bus_.state() != published_bus_) publish_bus();  // each change said, none skipped
+    }
     pipeline_.on_frame(f, on_pose);
   }
   publish_counts();
@@ -46,6 +53,22 @@ std::optional<std::int64_t> DataPath::cycle_deadline_steady_ns() const {
   const auto deadline = pipeline_.assembler().cycle_deadline_ns();  // source clock
   if (!deadline) return std::nullopt;
   return receipt_steady_ns_ + (*deadline - last_frame_source_ns_);
+}
+
+void DataPath::publish_bus() {
+  Counters& t = telemetry_.counters;
+  for (std::size_t k = 0; k < can::kErrorClasses; ++k)
+    t.error_classes[k].store(bus_.counts()[k], std::memory_order_relaxed);
+  if (bus_.state() != published_bus_) {
+    // Said once per change, as the source's state is.
+    if (bus_.state() == can::BusState::error_active || published_bus_ == can::BusState::unknown) {
+      spdlog::info("bus {}", can::to_string(bus_.state()));
+    } else {
+      spdlog::warn("bus {} (was {})", can::to_string(bus_.state()), can::to_string(published_bus_));
+    }
+    published_bus_ = bus_.state();
+    t.bus_state.store(published_bus_, std::memory_order_relaxed);
+  }
 }
 
 void DataPath::publish_counts() {

@@ -53,7 +53,9 @@ HealthReport health_report(const PoseView& view, const Telemetry& telemetry,
   std::string sinks_json;
   const bool sinks_ok = sinks == nullptr || sinks->append_health(sinks_json);
   const bool down = state == can::SourceState::down || state == can::SourceState::missing;
-  const bool ok = all_fresh && drives_ok && sinks_ok && state == can::SourceState::up;
+  const can::BusState bus = telemetry.counters.bus_state.load(std::memory_order_relaxed);
+  const bool ok = all_fresh && drives_ok && sinks_ok && state == can::SourceState::up &&
+                  bus == can::BusState::error_active;
   const char* status = down ? "down" : ok ? "ok" : "degraded";
   HealthReport r;
   r.http_status = down ? 503 : 200;
@@ -68,6 +70,7 @@ HealthReport health_report(const PoseView& view, const Telemetry& telemetry,
     r.body += ",\"timestamps\":";  // one clock per source (docs/interface.md)
     append_string(r.body, clock);
   }
+  r.body += ",\"bus_state\":\"" + std::string(can::to_string(bus)) + '"';
   r.body += "},\"axes\":" + axes_json + canopen_json + sinks_json;
   r.body += ",\"frames_dropped\":" + std::to_string(telemetry.counters.frames_dropped.load());
   r.body += ",\"poses\":" + std::to_string(telemetry.counters.poses.load()) + "}";

@@ -141,6 +141,14 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_decode_errors_total",
           "Frames of mapped messages too short for their signals.", c.decode_errors.load());
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
+  // Each class an error frame carries (docs/interface.md, "Bus state"); a frame may carry several.
+  header(out, "toolpose_can_error_frames_total", "CAN error frames by SocketCAN error class.",
+         "counter");
+  for (std::size_t k = 0; k < can::kErrorClasses; ++k) {
+    out += "toolpose_can_error_frames_total{class=\"";
+    out += can::to_string(static_cast<can::ErrorClass>(k));
+    out += "\"} " + std::to_string(c.error_classes[k].load()) + '\n';
+  }
   counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.",
           c.malformed_lines.load());
   counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());

@@ -155,5 +155,104 @@ class StreamAfterRestart(unittest.TestCase):
             svc.stop()
 
 
+class BusState(unittest.TestCase):
+    """Error frames decoded into the bus state (docs/interface.md, "Bus state"), from a recording
+    as candump logs them (the error flag 0x20000000 in the id)."""
+
+    def recording(self, *error_lines):
+        lines = [l for l in open(CIRCLE).read().splitlines() if l.startswith("(")]
+        t0 = float(lines[0][1:lines[0].index(")")])
+        out, step = [], len(lines) // (len(error_lines) + 1)
+        for k, err in enumerate(error_lines):
+            out += lines[k * step:(k + 1) * step]
+            t = float(out[-1][1:out[-1].index(")")]) + 0.0001
+            out.append(f"({t:.6f}) can0 {err}")
+        out += lines[len(error_lines) * step:]
+        f = tempfile.NamedTemporaryFile("w", suffix=".log", delete=False)
+        f.write("\n".join(out) + "\n")
+        f.close()
+        self.addCleanup(os.unlink, f.name)
+        return f.name
+
+    def run_to_end(self, path):
+        svc = Service("--replay", path, "--rate", "0")
+        self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 20))
+        return svc
+
+    def test_a_clean_bus_is_error_active(self):
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop")
+        self.addCleanup(svc.stop)
+        self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["status"] == "ok"))
+        self.assertEqual(svc.json("/healthz")[1]["source"]["bus_state"], "error_active")
+
+    def test_warning_bus_off_and_passive_from_a_recording(self):
+        path = self.recording("20000004#0008000000000000",   # controller: TX warning
+                              "20000040#0000000000000000",   # bus-off (frames after it: back)
+                              "20000200#0000000000000081")   # counters: RX 129, error passive
+        svc = self.run_to_end(path)
+        health = svc.json("/healthz")[1]
+        self.assertEqual(health["source"]["bus_state"], "error_passive")
+        self.assertEqual(health["status"], "degraded")
+        for cls, n in (("controller", 1), ("bus_off", 1), ("counters", 1), ("protocol", 0)):
+            self.assertEqual(metric(svc, f'toolpose_can_error_frames_total{{class="{cls}"}}'), n, cls)
+        self.assertEqual(metric(svc, "toolpose_error_frames_total"), 3)
+        t0 = time.monotonic()
+        self.assertEqual(svc.stop(), 0)
+        self.assertLess(time.monotonic() - t0, 2.0)  # nothing left to wait for: no deadline waited out
+        self.assertNotIn("still busy", svc.proc_stderr)
+        self.assertIn("bus error_warning (was error_active)", svc.proc_stderr)
+        self.assertIn("bus bus_off (was error_warning)", svc.proc_stderr)
+        self.assertIn("bus error_passive (was error_active)", svc.proc_stderr)
+
+
+class Systemd(unittest.TestCase):
+    """The notification protocol against a NOTIFY_SOCKET the test binds, as systemd does."""
+
+    def test_ready_status_watchdog_and_stopping(self):
+        d = tempfile.mkdtemp(prefix="toolpose-notify-")
+        path = os.path.join(d, "notify")
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        sock.bind(path)
+        self.addCleanup(sock.close)
+        env = {"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "400000"}
+        old = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
+        try:
+            svc = Service("--replay", CIRCLE, "--rate", "1", "--loop")
+        finally:
+            for k, v in old.items():
+                if v is None:
+                    os.environ.pop(k)
+                else:
+                    os.environ[k] = v
+        messages = []
+
+        def receive(until, timeout=10):
+            sock.settimeout(timeout)
+            deadline = time.time() + timeout
+            while time.time() < deadline:
+                messages.append(sock.recv(4096).decode())
+                if until(messages):
+                    return True
+            return False
+        try:
+            self.assertTrue(receive(lambda m: any(x.startswith("READY=1\n") for x in m)))
+            ready = next(x for x in messages if x.startswith("READY=1"))
+            self.assertRegex(ready, r"STATUS=source replay .*circle.log \((up|missing|finished)\); \d+ poses/s")
+            # WATCHDOG=1 every half WatchdogSec (200 ms): five within 2 s.
+            self.assertTrue(receive(lambda m: sum("WATCHDOG=1" in x for x in m) >= 5, 5))
+            self.assertTrue(receive(lambda m: any("poses/s" in x and "(up)" in x for x in m), 10))
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertTrue(receive(lambda m: any(x.startswith("STOPPING=1") for x in m), 5))
+        self.assertIn("systemd: watchdog every 400 ms", svc.proc_stderr)
+
+    def test_the_shipped_unit_is_type_notify_with_a_watchdog(self):
+        unit = open(data("deploy/toolposed.service")).read()
+        self.assertRegex(unit, r"(?m)^Type=notify$")
+        self.assertRegex(unit, r"(?m)^WatchdogSec=\d+")
+        self.assertRegex(unit, r"(?m)^NotifyAccess=main$")
+
+
 if __name__ == "__main__":
     unittest.main()

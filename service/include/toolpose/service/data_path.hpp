@@ -44,8 +44,11 @@ class DataPath : public can::FrameSink {
 
  private:
   void publish_counts();
+  void publish_bus();
+  can::BusState published_bus_ = can::BusState::unknown;
 
   machine::PosePipeline pipeline_;
+  can::BusStateTracker bus_;
   Telemetry& telemetry_;
   double rate_;
   std::optional<can::SourceState> logged_state_;  // the state the log last said

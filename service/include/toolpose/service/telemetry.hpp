@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "toolpose/can/bus_state.hpp"
 #include "toolpose/can/source.hpp"
 #include "toolpose/machine/pose_assembler.hpp"
 #include "toolpose/machine/pose_json.hpp"
@@ -49,6 +50,9 @@ struct Counters {
   std::atomic<std::uint64_t> frames_held_back{0};  ///< stamped before the previous frame
   std::atomic<std::uint64_t> decode_errors{0};
   std::atomic<std::uint64_t> error_frames{0};
+  /// The bus state from the error frames (docs/interface.md, "Bus state"), and each class.
+  std::atomic<can::BusState> bus_state{can::BusState::unknown};
+  std::array<std::atomic<std::uint64_t>, can::kErrorClasses> error_classes{};
   std::atomic<std::uint64_t> malformed_lines{0};
   std::atomic<std::uint64_t> poses{0};
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
