@@ -33,6 +33,7 @@ toolpose_library(service
   src/historian.cpp
   src/postgres_writer.cpp
   src/history.cpp
+  src/log_limit.cpp
   src/metrics.cpp
   src/mqtt.cpp
   src/mqtt_client.cpp

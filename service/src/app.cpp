@@ -124,14 +124,16 @@ std::optional<int> server_options_of(const ServiceOptions& o, ServerOptions& out
 
 // SIGHUP with --api-tokens: the token file again (docs/interface.md, "Tokens"); a file that
 // does not load keeps the tokens in use.
-void reload_tokens(const ServiceOptions& o, HttpServer& server) {
+void reload_tokens(const ServiceOptions& o, HttpServer& server, Counters& counters) {
   try {
     std::vector<ApiToken> tokens = load_token_file(o.api_tokens);
     const std::size_t n = tokens.size();
     server.set_authorizer(Authorizer(std::move(tokens), o.read_needs_token));
     spdlog::info("SIGHUP: tokens reloaded: {} from {}", n, o.api_tokens);
+    counters.reloads_ok.fetch_add(1, std::memory_order_relaxed);
   } catch (const TokenFileError& e) {
     spdlog::error("SIGHUP: --api-tokens: {}; the tokens in use are kept", e.what());
+    counters.reloads_failed.fetch_add(1, std::memory_order_relaxed);
   }
 }
 
@@ -295,7 +297,7 @@ int run_service(const ServiceOptions& o) {
         bool reloaded = false;
         if (!o.api_tokens.empty()) {
           reloaded = true;
-          reload_tokens(o, server);
+          reload_tokens(o, server, telemetry.counters);
         }
         if (!server_options.tls) {
           if (!reloaded) spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
@@ -306,6 +308,8 @@ int run_service(const ServiceOptions& o) {
           } else {
             spdlog::error("{}", r.message);
           }
+          (r.ok ? telemetry.counters.reloads_ok : telemetry.counters.reloads_failed)
+              .fetch_add(1, std::memory_order_relaxed);
         }
         on_hangup();
       });

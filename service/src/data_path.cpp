@@ -137,6 +137,14 @@ void DataPath::on_clock(std::string_view timestamps, std::uint64_t restamped,
   telemetry_.counters.frames_held_back.fetch_add(held_back, std::memory_order_relaxed);
 }
 
+void DataPath::on_clock_step(std::int64_t step_ns, std::int64_t shift_ns) {
+  telemetry_.counters.clock_steps.fetch_add(1, std::memory_order_relaxed);
+  spdlog::warn(
+      "source clock stepped back by {:.3f} s: frame times go on from the last one, {:.3f} s "
+      "behind the wall clock in all since the start",
+      static_cast<double>(step_ns) / 1e9, static_cast<double>(shift_ns) / 1e9);
+}
+
 void DataPath::on_malformed(std::uint64_t line, std::string_view reason) {
   telemetry_.counters.malformed_lines.fetch_add(1, std::memory_order_relaxed);
   spdlog::debug("replay line {}: {}", line, reason);
@@ -215,6 +223,9 @@ struct SourceRunner::Impl {
     }
     void on_malformed(std::uint64_t line, std::string_view reason) override {
       next.on_malformed(line, reason);
+    }
+    void on_clock_step(std::int64_t step_ns, std::int64_t shift_ns) override {
+      next.on_clock_step(step_ns, shift_ns);
     }
     can::FrameSink& next;
   };

@@ -8,6 +8,7 @@
 
 #include "event_stream.hpp"
 #include "server_impl.hpp"
+#include "toolpose/service/log_limit.hpp"
 
 namespace toolpose::service {
 
@@ -215,7 +216,7 @@ void Session<Stream>::on_read(beast::error_code ec) {
       }
       server_->telemetry.count_auth_failure(reason);
       // The path only: a query may hold ?access_token=.
-      spdlog::warn("http: {} {} {} ({}, token {})", r.status, method,
+      warn_limited("http-auth", "http: {} {} {} ({}, token {})", r.status, method,
                    target.substr(0, target.find('?')), reason, d.token ? who : std::string("none"));
       return respond(r, req.keep_alive() && !has_body && !stopping_);
     }

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "toolpose/machine/pose_json.hpp"
+#include "toolpose/service/log_limit.hpp"
 
 namespace toolpose::service {
 namespace prometheus {
@@ -138,6 +139,9 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_frames_held_back_total",
           "Frames stamped before the previous one, held back to its time (never backwards).",
           c.frames_held_back.load());
+  counter(out, "toolpose_clock_steps_total",
+          "Steps back of the source's clock (CLOCK_REALTIME): frame times then go on shifted.",
+          c.clock_steps.load());
   counter(out, "toolpose_decode_errors_total",
           "Frames of mapped messages too short for their signals.", c.decode_errors.load());
   counter(out, "toolpose_error_frames_total", "CAN error frames received.", c.error_frames.load());
@@ -183,6 +187,14 @@ std::string render_metrics(const Telemetry& t,
           "HTTPS connections whose TLS handshake failed (a protocol version, a client "
           "certificate, plain HTTP on the TLS port).",
           c.tls_handshake_failures.load());
+  counter(out, "toolpose_log_lines_suppressed_total",
+          "Repeated warnings not logged: at most one line a second per kind.",
+          log_limiter().suppressed());
+  prometheus::counters(out, "toolpose_reloads_total",
+                       "Files SIGHUP reloaded (token file, TLS pair), by result; a file that does "
+                       "not load keeps the one in use.",
+                       "result",
+                       {{"ok", c.reloads_ok.load()}, {"failed", c.reloads_failed.load()}});
   counter(out, "toolpose_internal_errors_total",
           "Exceptions out of a handler on the I/O thread: logged, counted, served on.",
           c.internal_errors.load());

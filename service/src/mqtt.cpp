@@ -12,6 +12,7 @@
 
 #include <unistd.h>
 
+#include <mosquitto.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -300,6 +301,19 @@ std::unique_ptr<Sink> make_mqtt_sink(const MqttArgs& args, SinkContext& context)
   }
   const std::string name = topic_level(context.setup.machine->name);
   mqtt.topic_prefix = args.topic.empty() ? "toolpose/" + name : args.topic;
+  // A prefix the broker would refuse makes every publish and the will fail: refused now.
+  if (mqtt.topic_prefix.find_first_of("+#") != std::string::npos) {
+    throw SinkError("--mqtt-topic '" + mqtt.topic_prefix +
+                        "': a topic to publish to cannot hold the wildcards + or # (they are for "
+                        "subscriptions)",
+                    2);
+  }
+  if (mosquitto_pub_topic_check((mqtt.topic_prefix + "/pose").c_str()) != MOSQ_ERR_SUCCESS) {
+    throw SinkError("--mqtt-topic '" + mqtt.topic_prefix +
+                        "': not a topic to publish to (empty levels are allowed, NUL and "
+                        "invalid UTF-8 are not, at most 65535 bytes)",
+                    2);
+  }
   char host_name[256] = {};
   gethostname(host_name, sizeof host_name - 1);
   mqtt.client_id = args.client_id.empty() ? "toolpose-" + name + "-" + host_name : args.client_id;
@@ -356,6 +370,9 @@ void MqttPublisher::append_metrics(std::string& out) const {
                       m.poses_decimated.load());
   prometheus::counter(out, "toolpose_mqtt_reconnects_total", "Connection attempts after the first.",
                       impl_->client.reconnects());
+  prometheus::counter(out, "toolpose_mqtt_publish_failures_total",
+                      "Publishes the MQTT client refused (not connected, mostly): logged too.",
+                      impl_->client.publish_failures());
 }
 
 void MqttPublisher::start() {

@@ -1,5 +1,7 @@
 #include "mqtt_client.hpp"
 
+#include "toolpose/service/log_limit.hpp"
+
 #include <poll.h>
 #include <unistd.h>
 
@@ -95,7 +97,14 @@ void MqttClient::set_will(const std::string& topic, std::string_view payload, in
 bool MqttClient::publish(const std::string& topic, std::string_view payload, int qos, bool retain) {
   const int rc = mosquitto_publish(mosq_, nullptr, topic.c_str(), static_cast<int>(payload.size()),
                                    payload.data(), qos, retain);
-  if (rc != MOSQ_ERR_SUCCESS) return false;
+  if (rc != MOSQ_ERR_SUCCESS) {
+    // Counted and said, never silent (docs/interface.md, "Running unattended"); not connected
+    // is the usual reason, and /healthz says that already.
+    publish_failures_.fetch_add(1, std::memory_order_relaxed);
+    warn_limited(endpoint_.log_name + "-publish", "{}: publishing to {} failed: {}",
+                 endpoint_.log_name, topic, mosquitto_strerror(rc));
+    return false;
+  }
   ++pending_;
   return true;
 }

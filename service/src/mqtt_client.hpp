@@ -83,6 +83,10 @@ class MqttClient {
   // Anywhere:
   MqttState state() const { return state_.load(std::memory_order_relaxed); }
   std::uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
+  /// Publishes the client refused (not connected, a bad topic, out of memory).
+  std::uint64_t publish_failures() const {
+    return publish_failures_.load(std::memory_order_relaxed);
+  }
   const MqttEndpoint& endpoint() const { return endpoint_; }
 
  private:
@@ -106,6 +110,7 @@ class MqttClient {
   std::atomic<bool> stopping_{false};
   std::atomic<MqttState> state_{MqttState::disconnected};
   std::atomic<std::uint64_t> reconnects_{0};
+  std::atomic<std::uint64_t> publish_failures_{0};
   bool connected_socket_ = false;
   bool just_connected_ = false;
   int attempts_ = 0;

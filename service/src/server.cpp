@@ -8,6 +8,7 @@
 
 #include "http_session.hpp"
 #include "server_impl.hpp"
+#include "toolpose/service/log_limit.hpp"
 #include "toolpose/service/metrics.hpp"
 
 namespace toolpose::service {
@@ -111,19 +112,8 @@ void HttpServer::Impl::handshake_failed(tcp::socket& socket, const beast::error_
     answer(socket, error_response(400, "bad_request",
                                   "this port speaks HTTPS: use https:// instead of http://"));
   }
-  const auto now = std::chrono::steady_clock::now();
-  if (now - last_handshake_log < std::chrono::seconds(1)) {
-    ++handshake_failures_unlogged;
-    return;
-  }
-  last_handshake_log = now;
-  std::string more;
-  if (handshake_failures_unlogged > 0) {
-    more = fmt::format(" ({} more since the last one logged)", handshake_failures_unlogged);
-  }
-  handshake_failures_unlogged = 0;
-  spdlog::warn("https: TLS handshake with {}:{} failed: {}{}", peer.address().to_string(),
-               peer.port(), ec.message(), more);
+  warn_limited("tls-handshake", "https: TLS handshake with {}:{} failed: {}",
+               peer.address().to_string(), peer.port(), ec.message());
 }
 
 std::shared_ptr<const std::string> HttpServer::Impl::event_bytes(std::uint64_t sequence,

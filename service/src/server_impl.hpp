@@ -132,8 +132,6 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   // A failed TLS handshake: counted, and logged at most once a second (a scanner or a client
   // that speaks plain HTTP to the port must not fill the log).
   void handshake_failed(tcp::socket& socket, const beast::error_code& ec);
-  std::chrono::steady_clock::time_point last_handshake_log{};
-  std::uint64_t handshake_failures_unlogged = 0;
 
   void accept();
   // The data path announced new poses (posted here, coalesced): wake the streams.

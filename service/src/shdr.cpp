@@ -18,6 +18,7 @@
 #include "toolpose/machine/pose_json.hpp"
 #include "toolpose/machine/pose_pipeline.hpp"
 #include "toolpose/service/cli.hpp"
+#include "toolpose/service/log_limit.hpp"
 #include "toolpose/service/metrics.hpp"
 #include "toolpose/service/options.hpp"
 
@@ -107,8 +108,8 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
               pe ? "?" : remote.address().to_string() + ":" + std::to_string(remote.port());
           self->count_agents();
           if (self->counters.agents.load() >= self->options.max_agents) {
-            spdlog::warn("SHDR: agent {} refused: {} agents are connected already", peer,
-                         self->options.max_agents);
+            warn_limited("shdr-refused", "SHDR: agent {} refused: {} agents are connected already",
+                         peer, self->options.max_agents);
             self->counters.refused.fetch_add(1, std::memory_order_relaxed);
             boost::system::error_code ignored;
             socket.close(ignored);
@@ -119,7 +120,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
             self->agents.remove_if([](const auto& a) { return a->closed; });
             self->agents.push_back(agent);
             self->count_agents();
-            spdlog::info("SHDR: agent {} connected", agent->peer);
+            info_limited("shdr-connected", "SHDR: agent {} connected", agent->peer);
             agent->start();
           }
           self->accept();
@@ -231,7 +232,7 @@ struct ShdrServer::Impl : std::enable_shared_from_this<ShdrServer::Impl> {
 
   void drop(Agent& a, const std::string& why) {
     if (a.closed) return;
-    spdlog::warn("SHDR: agent {} dropped: {}", a.peer, why);
+    warn_limited("shdr-dropped", "SHDR: agent {} dropped: {}", a.peer, why);
     counters.dropped.fetch_add(1, std::memory_order_relaxed);
     a.close();
     count_agents();

@@ -16,6 +16,7 @@
 #include "toolpose/can/time_format.hpp"
 #include "toolpose/machine/pose_json.hpp"
 #include "toolpose/service/cli.hpp"
+#include "toolpose/service/log_limit.hpp"
 #include "toolpose/service/metrics.hpp"
 #include "toolpose/service/mqtt.hpp"
 
@@ -300,7 +301,8 @@ class SparkplugNode : public Sink {
     if (topic != t_ncmd_ && topic != t_dcmd_) return;
     const auto command = decode_sparkplug(payload);
     if (!command) {
-      spdlog::warn("Sparkplug: {}: not a Sparkplug B payload ({} bytes), ignored", topic,
+      warn_limited("sparkplug-command",
+                   "Sparkplug: {}: not a Sparkplug B payload ({} bytes), ignored", topic,
                    payload.size());
       return;
     }
@@ -315,7 +317,7 @@ class SparkplugNode : public Sink {
   void on_state(std::string_view payload) {
     const auto j = nlohmann::json::parse(payload, nullptr, false);
     if (j.is_discarded() || !j.is_object() || !j.contains("online") || !j["online"].is_boolean()) {
-      spdlog::warn("Sparkplug: {}: not a STATE message, ignored: {}", t_state_,
+      warn_limited("sparkplug-state", "Sparkplug: {}: not a STATE message, ignored: {}", t_state_,
                    std::string(payload.substr(0, 200)));
       return;
     }

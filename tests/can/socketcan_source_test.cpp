@@ -238,6 +238,27 @@ TEST(FrameClock, ASoftwareClockWithoutStampsTakesTheWallClockAndCountsIt) {
   EXPECT_EQ(c.held_back(), 1u);
 }
 
+// A step back of CLOCK_REALTIME (NTP, an operator): the times go on from the last one at the
+// clock's rate, shifted by the step, instead of standing still until the clock catches up.
+TEST(FrameClock, AStepBackShiftsTheTimesThatFollowAndIsCountedOnce) {
+  FrameClock c;
+  auto wall = [] { return std::int64_t{0}; };
+  const std::int64_t t0 = 1765000000000000000;
+  EXPECT_EQ(c.stamp({t0, 0}, wall), t0);
+  EXPECT_EQ(c.stamp({t0 + 1'000'000, 0}, wall), t0 + 1'000'000);
+  // The clock steps back an hour between two frames 1 ms apart.
+  const std::int64_t hour = 3'600'000'000'000;
+  EXPECT_EQ(c.stamp({t0 + 2'000'000 - hour, 0}, wall), t0 + 1'000'000);  // the step's frame
+  EXPECT_EQ(c.stamp({t0 + 3'000'000 - hour, 0}, wall), t0 + 2'000'000);  // on at the clock's rate
+  EXPECT_EQ(c.steps(), 1u);
+  EXPECT_EQ(c.last_step_ns(), hour - 1'000'000);
+  EXPECT_EQ(c.shift_ns(), hour - 1'000'000);
+  // A small reorder (under kStep_ns) is held back as before, not a step.
+  EXPECT_EQ(c.stamp({t0 + 2'500'000 - hour, 0}, wall), t0 + 2'000'000);
+  EXPECT_EQ(c.steps(), 1u);
+  EXPECT_EQ(c.held_back(), 2u);
+}
+
 TEST_F(SocketPair, DropCounterIsCumulativeSoDeltasAreReported) {
   boost::asio::io_context io;
   RecordingSink sink;

@@ -56,4 +56,4 @@ toolpose_service_suites(mtconnect_test mtconnect 180 Adapter DeviceDocuments)
 
 # Running unattended (docs/interface.md, "Running unattended"): stops that never hang, streams
 # after a restart, standard input, systemd's protocol, bus state, logs that never flood.
-toolpose_service_suites(unattended_test unattended 120 Stop StandardInput StreamAfterRestart Systemd BusState)
+toolpose_service_suites(unattended_test unattended 120 Stop StandardInput StreamAfterRestart Systemd BusState Logs Reload MqttTopic)

@@ -3,6 +3,7 @@ stream that outlives a restart, standard input read once, systemd's protocol, th
 logs that never flood. Each test failed before its fix."""
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -16,8 +17,8 @@ from http_test import open_stream, read_events
 CIRCLE = data("examples/recordings/circle.log")
 
 
-def metric(svc, name):
-    _, body = svc.get("/metrics")
+def metric(svc, name, token=None):
+    _, body = svc.get("/metrics", headers={"Authorization": f"Bearer {token}"} if token else None)
     for line in body.decode().splitlines():
         if line.startswith(name + " ") or line.startswith(name + "{") and line.split(" ")[0] == name:
             return float(line.rsplit(" ", 1)[1])
@@ -203,6 +204,83 @@ class BusState(unittest.TestCase):
         self.assertIn("bus error_warning (was error_active)", svc.proc_stderr)
         self.assertIn("bus bus_off (was error_warning)", svc.proc_stderr)
         self.assertIn("bus error_passive (was error_active)", svc.proc_stderr)
+
+
+def token_file(text):
+    f = tempfile.NamedTemporaryFile("w", suffix=".tokens", delete=False)
+    f.write(text)
+    f.close()
+    os.chmod(f.name, 0o600)
+    return f.name
+
+
+class Logs(unittest.TestCase):
+    """A warning that repeats is logged at most once a second per kind; the next line says how
+    many were not logged."""
+
+    def test_a_burst_of_refused_tokens_logs_a_line_a_second(self):
+        tokens = token_file("reader read r-0123456789abcdef\n")
+        self.addCleanup(os.unlink, tokens)
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--api-tokens", tokens, "--read-needs-token")
+        try:
+            for _ in range(200):
+                r, _ = svc.get("/api/v1/pose")
+                self.assertEqual(r.status, 401)
+            self.assertGreaterEqual(metric(svc, "toolpose_log_lines_suppressed_total", "r-0123456789abcdef"), 190)
+            # A second later the next line of the kind says how many were held back.
+            time.sleep(1.1)  # the limiter's own window, not a wait for a condition
+            self.assertEqual(svc.get("/api/v1/pose")[0].status, 401)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        lines = [l for l in svc.proc_stderr.splitlines() if "http: 401 GET /api/v1/pose" in l]
+        self.assertLessEqual(len(lines), 4, lines)  # 200 refusals within about a second or two
+        self.assertRegex(lines[-1], r"\((\d+) more not logged in the last second\)")
+        held = sum(int(re.search(r"\((\d+) more", l).group(1)) for l in lines if "more not logged" in l)
+        self.assertEqual(held + len(lines), 201)  # every refusal logged or counted in a line
+
+
+class Reload(unittest.TestCase):
+    def test_sighup_reloads_the_token_file(self):
+        tokens = token_file("old read old-0123456789abcdef\n")
+        self.addCleanup(os.unlink, tokens)
+        svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--api-tokens", tokens, "--read-needs-token")
+        try:
+            self.assertTrue(svc.wait_for(lambda: svc.get("/api/v1/axes", headers={
+                "Authorization": "Bearer old-0123456789abcdef"})[0].status == 200))
+            with open(tokens, "w") as f:
+                f.write("new read new-0123456789abcdef\n")
+            svc.proc.send_signal(signal.SIGHUP)
+            self.assertTrue(svc.wait_for(lambda: svc.get("/api/v1/axes", headers={
+                "Authorization": "Bearer new-0123456789abcdef"})[0].status == 200))
+            self.assertEqual(svc.get("/api/v1/axes", headers={
+                "Authorization": "Bearer old-0123456789abcdef"})[0].status, 401)
+            # A file that does not load keeps the tokens in use ...
+            with open(tokens, "w") as f:
+                f.write("broken line\n")
+            svc.proc.send_signal(signal.SIGHUP)
+            self.assertTrue(svc.wait_for(lambda: metric(svc, 'toolpose_reloads_total{result="failed"}',
+                                                        "new-0123456789abcdef") == 1))
+            # ... and the next good one loads.
+            with open(tokens, "w") as f:
+                f.write("third read third-0123456789abcdef\n")
+            os.chmod(tokens, 0o600)
+            svc.proc.send_signal(signal.SIGHUP)
+            self.assertTrue(svc.wait_for(lambda: svc.get("/api/v1/axes", headers={
+                "Authorization": "Bearer third-0123456789abcdef"})[0].status == 200))
+        finally:
+            self.assertEqual(svc.stop(), 0)
+        self.assertEqual(svc.proc_stderr.count("SIGHUP: tokens reloaded: 1 from"), 2)
+        self.assertIn("the tokens in use are kept", svc.proc_stderr)
+
+
+class MqttTopic(unittest.TestCase):
+    def test_a_wildcard_in_the_topic_prefix_is_refused_at_the_start(self):
+        for topic in ("plant/+/mill", "plant/#"):
+            r = subprocess.run([TOOLPOSED, "--listen", "127.0.0.1:0", "--demo", "--mqtt", "mqtt://127.0.0.1:1",
+                                "--mqtt-topic", topic], capture_output=True, text=True, timeout=20)
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn(f"--mqtt-topic '{topic}': a topic to publish to cannot hold the wildcards + or #",
+                          r.stderr)
 
 
 class Systemd(unittest.TestCase):

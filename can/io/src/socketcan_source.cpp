@@ -310,6 +310,10 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
       reported_held_back_ = clock_.held_back();
     }
   }
+  if (clock_.steps() != reported_steps_) {
+    reported_steps_ = clock_.steps();
+    sink_.on_clock_step(clock_.last_step_ns(), clock_.shift_ns());
+  }
   if (!batch_.empty()) sink_.on_frames(batch_);
   return static_cast<unsigned>(n) < kBatch ? ReadResult::drained : ReadResult::more;
 }

@@ -27,6 +27,7 @@ class DataPath : public can::FrameSink {
   void on_clock(std::string_view timestamps, std::uint64_t restamped,
                 std::uint64_t held_back) override;
   void on_malformed(std::uint64_t line, std::string_view reason) override;
+  void on_clock_step(std::int64_t step_ns, std::int64_t shift_ns) override;
 
   /// Time passes without frames (live sources): closes a timed-out cycle. The time is judged on
   /// the source's clock — the frames' own timestamps (kernel or hardware), extrapolated from the

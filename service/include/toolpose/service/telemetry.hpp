@@ -48,6 +48,7 @@ struct Counters {
   std::atomic<std::uint64_t> frames_dropped{0};
   std::atomic<std::uint64_t> frames_restamped{0};  ///< lacked the source clock's stamp
   std::atomic<std::uint64_t> frames_held_back{0};  ///< stamped before the previous frame
+  std::atomic<std::uint64_t> clock_steps{0};       ///< the source's clock stepped back
   std::atomic<std::uint64_t> decode_errors{0};
   std::atomic<std::uint64_t> error_frames{0};
   /// The bus state from the error frames (docs/interface.md, "Bus state"), and each class.
@@ -58,6 +59,8 @@ struct Counters {
   std::atomic<std::uint64_t> tool_changes{0};  ///< machines with tools: tool numbers that changed
   std::atomic<std::uint64_t> tool_errors{0};   ///< tool-number samples that are no tool number
   std::atomic<std::uint64_t> internal_errors{0};  ///< exceptions out of I/O-thread handlers
+  std::atomic<std::uint64_t> reloads_ok{0};       ///< SIGHUP: files (tokens, TLS) reloaded
+  std::atomic<std::uint64_t> reloads_failed{0};   ///< SIGHUP: files that did not load (kept)
   std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
   std::atomic<std::uint64_t> tls_handshake_failures{0};    ///< HTTPS: handshakes that failed
   /// Requests refused for their token (docs/interface.md, "Tokens"), by reason.

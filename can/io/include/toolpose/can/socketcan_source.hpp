@@ -80,9 +80,21 @@ class FrameClock {
   }
   std::uint64_t restamped() const { return restamped_; }
   std::uint64_t held_back() const { return held_back_; }
+  /// A step back of the clock (the software stamps are CLOCK_REALTIME's, which an NTP step or
+  /// an operator moves): a time more than kStep_ns before the previous frame's. Times then go on
+  /// from the previous frame's at the clock's own rate, shifted by the step, rather than standing
+  /// still until the clock has caught up (docs/interface.md, "Running unattended").
+  static constexpr std::int64_t kStep_ns = 100'000'000;
+  std::uint64_t steps() const { return steps_; }
+  /// The size of the last step back, ns; the shift every later time carries in all.
+  std::int64_t last_step_ns() const { return last_step_ns_; }
+  std::int64_t shift_ns() const { return shift_ns_; }
 
  private:
   Kind kind_ = Kind::unknown;
+  std::int64_t shift_ns_ = 0;
+  std::int64_t last_step_ns_ = 0;
+  std::uint64_t steps_ = 0;
   std::int64_t last_ns_ = 0;
   std::int64_t hardware_minus_software_ = 0;
   bool have_offset_ = false;
@@ -109,6 +121,16 @@ std::int64_t FrameClock::stamp(const ReceivedStamps& s, WallNs&& wall_ns) {
     } else {
       t = last_ns_;  // a hardware clock of unknown offset: as late as the last frame
     }
+  }
+  t += shift_ns_;
+  if (t < last_ns_ - kStep_ns) {
+    // The clock stepped back: shifted forward by the step, the times run on from here. The
+    // frame of the step is held back to the previous frame's time, and counted so.
+    last_step_ns_ = last_ns_ - t;
+    shift_ns_ += last_step_ns_;
+    ++steps_;
+    ++held_back_;
+    t = last_ns_;
   }
   if (t < last_ns_) {
     ++held_back_;
@@ -187,7 +209,7 @@ class SocketCanSource {
   std::uint64_t dropped_ = 0;
   std::uint64_t undecodable_ = 0;
   FrameClock clock_;
-  std::uint64_t reported_restamped_ = 0, reported_held_back_ = 0;
+  std::uint64_t reported_restamped_ = 0, reported_held_back_ = 0, reported_steps_ = 0;
   bool reported_clock_ = false;
   int receive_buffer_ = 0;
 

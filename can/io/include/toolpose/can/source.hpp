@@ -39,6 +39,12 @@ class FrameSink {
     (void)restamped;
     (void)held_back;
   }
+  /// The source's clock stepped back by `step_ns` (docs/interface.md, "Running unattended"):
+  /// times go on shifted by `shift_ns` in all since the start.
+  virtual void on_clock_step(std::int64_t step_ns, std::int64_t shift_ns) {
+    (void)step_ns;
+    (void)shift_ns;
+  }
   /// A malformed line in a replayed file.
   virtual void on_malformed(std::uint64_t line, std::string_view reason) {
     (void)line;
