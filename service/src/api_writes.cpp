@@ -72,8 +72,11 @@ std::string write_table_file(const std::string& path, const machine::ToolTable& 
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string why = tmp + ": " + std::strerror(errno);
+  // fsync, then close whatever fsync said: a failed fsync must not leak the descriptor.
+  const int synced = ::fsync(fd) == 0 ? 0 : errno;
+  const int closed = ::close(fd) == 0 ? 0 : errno;
+  if (synced != 0 || closed != 0) {
+    const std::string why = tmp + ": " + std::strerror(synced != 0 ? synced : closed);
     ::unlink(tmp.c_str());
     return why;
   }
@@ -93,30 +96,101 @@ std::string write_table_file(const std::string& path, const machine::ToolTable& 
 
 }  // namespace
 
-ApiResponse Api::write(const Routed& routed, std::string_view method, std::string_view body,
-                       const std::string& who) {
+Api::WriteOutcome Api::begin_write(const Routed& routed, std::string_view method,
+                                   std::string_view body, const std::string& who) {
   const machine::Machine& m = *setup_.machine;
   if (!m.tools || !setup_.tools) {
     return error_response(404, "not_found",
                           "machine '" + m.name + "' has no tools (docs/interface.md, \"Tools\")");
   }
+  if (routed.route->resource == Resource::tool) return put_tool(routed, body, who);
+  if (method == "DELETE") return delete_tool_entry(routed, who);
+  return put_tool_entry(routed, body, who);
+}
+
+void Api::count_write(const Routed& routed, const ApiResponse& r) {
+  if (r.status != 200) return;
   const std::string endpoint =
       routed.route->resource == Resource::tool ? "/api/v1/tool" : "/api/v1/tools/N";
+  auto it = std::find_if(writes_.begin(), writes_.end(),
+                         [&](const auto& w) { return w.first == endpoint; });
+  if (it == writes_.end()) it = writes_.insert(writes_.end(), {endpoint, 0});
+  ++it->second;
+}
+
+ApiResponse Api::commit(TableChange& change, const std::string& why) {
+  if (!why.empty()) {
+    spdlog::error("{}: {}", change.failed, why);
+    return error_response(500, "write_failed", "the tool table was not changed: " + why);
+  }
+  const std::string& file = setup_.machine->tools->table_path;
+  setup_.tools->replace(std::move(change.next));
+  spdlog::info("{}{}", change.done, file.empty() ? std::string() : " (" + file + ")");
+  return change.answer;
+}
+
+ApiResponse Api::write(const Routed& routed, std::string_view method, std::string_view body,
+                       const std::string& who) {
+  WriteOutcome outcome = begin_write(routed, method, body, who);
   ApiResponse r;
-  if (routed.route->resource == Resource::tool) {
-    r = put_tool(routed, body, who);
-  } else if (method == "DELETE") {
-    r = delete_tool_entry(routed, who);
+  if (auto* answer = std::get_if<ApiResponse>(&outcome)) {
+    r = std::move(*answer);
   } else {
-    r = put_tool_entry(routed, body, who);
+    TableChange& change = std::get<TableChange>(outcome);
+    const std::string& file = setup_.machine->tools->table_path;
+    r = commit(change, file.empty() ? std::string() : write_table_file(file, change.next));
   }
-  if (r.status == 200) {
-    auto it = std::find_if(writes_.begin(), writes_.end(),
-                           [&](const auto& w) { return w.first == endpoint; });
-    if (it == writes_.end()) it = writes_.insert(writes_.end(), {endpoint, 0});
-    ++it->second;
-  }
+  count_write(routed, r);
   return r;
+}
+
+void Api::set_offload(Offload offload) {
+  offload_ = std::move(offload);
+}
+
+void Api::write_async(const Routed& routed, std::string_view method, std::string_view body,
+                      const std::string& who, std::function<void(ApiResponse)> done) {
+  // One write at a time, in the order they came: each one's table is the one before it wrote.
+  queued_writes_.push_back({routed, std::string(method), std::string(body), who, std::move(done)});
+  if (!writing_) next_write();
+}
+
+void Api::next_write() {
+  while (!queued_writes_.empty()) {
+    QueuedWrite w = std::move(queued_writes_.front());
+    queued_writes_.pop_front();
+    WriteOutcome outcome = begin_write(w.routed, w.method, w.body, w.who);
+    const std::string& file = setup_.machine->tools->table_path;
+    if (auto* answer = std::get_if<ApiResponse>(&outcome)) {
+      count_write(w.routed, *answer);
+      w.done(std::move(*answer));
+      continue;
+    }
+    auto change = std::make_shared<TableChange>(std::move(std::get<TableChange>(outcome)));
+    if (file.empty()) {
+      ApiResponse r = commit(*change, {});
+      count_write(w.routed, r);
+      w.done(std::move(r));
+      continue;
+    }
+    // The file's write, fsync and rename off the I/O thread (slow storage stalls no client);
+    // the table changes, and the answer goes, when it is done.
+    writing_ = true;
+    auto job = [file, change] { return write_table_file(file, change->next); };
+    auto then = [this, change, routed = w.routed, done = std::move(w.done)](std::string why) {
+      ApiResponse r = commit(*change, why);
+      count_write(routed, r);
+      writing_ = false;
+      done(std::move(r));
+      next_write();
+    };
+    if (offload_) {
+      offload_(std::move(job), std::move(then));
+    } else {
+      then(job());
+    }
+    return;
+  }
 }
 
 ApiResponse Api::put_tool(const Routed&, std::string_view body, const std::string& who) {
@@ -150,8 +224,8 @@ ApiResponse Api::put_tool(const Routed&, std::string_view body, const std::strin
   return r;
 }
 
-ApiResponse Api::put_tool_entry(const Routed& routed, std::string_view body,
-                                const std::string& who) {
+Api::WriteOutcome Api::put_tool_entry(const Routed& routed, std::string_view body,
+                                      const std::string& who) {
   const auto number = routed.integer("number");
   if (!number || *number < 1 || *number > 2147483647) {
     return error_response(400, "bad_request", "the tool number must be from 1 to 2147483647");
@@ -202,49 +276,35 @@ ApiResponse Api::put_tool_entry(const Routed& routed, std::string_view body,
                           "rpy: the table is a LinuxCNC file, which has no orientation");
   }
   machine::update_transform(t);
-  machine::ToolTable next = *view_.current_tools();
-  const machine::Tool* before = next.find(t.number);
+  TableChange change;
+  change.next = *view_.current_tools();
+  const machine::Tool* before = change.next.find(t.number);
   const bool existed = before != nullptr;
   if (before) t.other_words = before->other_words;  // LinuxCNC's I, J, Q... stay as they were
-  next.put(t);
-  const std::string& file = setup_.machine->tools->table_path;
-  if (!file.empty()) {
-    if (const std::string why = write_table_file(file, next); !why.empty()) {
-      spdlog::error("tools: {} could not write tool {}: {}", who, t.number, why);
-      return error_response(500, "write_failed", "the tool table was not changed: " + why);
-    }
-  }
-  setup_.tools->replace(std::move(next));
-  spdlog::info("tools: {} {} tool {}{}", who, existed ? "replaced" : "added", t.number,
-               file.empty() ? std::string() : " (" + file + ")");
-  ApiResponse r;
-  r.body = machine::tool_to_json(t).dump();
-  return r;
+  change.next.put(t);
+  change.failed = "tools: " + who + " could not write tool " + std::to_string(t.number);
+  change.done =
+      "tools: " + who + (existed ? " replaced" : " added") + " tool " + std::to_string(t.number);
+  change.answer.body = machine::tool_to_json(t).dump();
+  return change;
 }
 
-ApiResponse Api::delete_tool_entry(const Routed& routed, const std::string& who) {
+Api::WriteOutcome Api::delete_tool_entry(const Routed& routed, const std::string& who) {
   const auto number = routed.integer("number");
-  machine::ToolTable next = *view_.current_tools();
-  const machine::Tool* t =
-      number && *number <= 2147483647 ? next.find(static_cast<std::int32_t>(*number)) : nullptr;
+  TableChange change;
+  change.next = *view_.current_tools();
+  const machine::Tool* t = number && *number <= 2147483647
+                               ? change.next.find(static_cast<std::int32_t>(*number))
+                               : nullptr;
   if (!t) {
     return error_response(404, "not_found",
                           "no tool " + std::to_string(number.value_or(0)) + " in the table");
   }
-  ApiResponse r;
-  r.body = machine::tool_to_json(*t).dump();
-  next.erase(static_cast<std::int32_t>(*number));
-  const std::string& file = setup_.machine->tools->table_path;
-  if (!file.empty()) {
-    if (const std::string why = write_table_file(file, next); !why.empty()) {
-      spdlog::error("tools: {} could not remove tool {}: {}", who, *number, why);
-      return error_response(500, "write_failed", "the tool table was not changed: " + why);
-    }
-  }
-  setup_.tools->replace(std::move(next));
-  spdlog::info("tools: {} removed tool {}{}", who, *number,
-               file.empty() ? std::string() : " (" + file + ")");
-  return r;
+  change.answer.body = machine::tool_to_json(*t).dump();
+  change.next.erase(static_cast<std::int32_t>(*number));
+  change.failed = "tools: " + who + " could not remove tool " + std::to_string(*number);
+  change.done = "tools: " + who + " removed tool " + std::to_string(*number);
+  return change;
 }
 
 }  // namespace toolpose::service

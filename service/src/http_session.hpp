@@ -19,14 +19,16 @@ ApiResponse busy_response(std::size_t max_connections);
 template <class Stream>
 class Session : public Connection, public std::enable_shared_from_this<Session<Stream>> {
  public:
-  /// `slot`: the connection's place under --max-connections; none: a TLS connection beyond the
-  /// cap, answered 503 `busy` after its handshake. `context`: TLS only.
+  /// `slot`: the connection's place under --max-connections, or with `over_cap` one of the few
+  /// places of TLS connections beyond the cap, answered 503 `busy` after their handshake.
+  /// `context`: TLS only.
   Session(tcp::socket socket, std::shared_ptr<HttpServer::Impl> server, SlotPtr slot,
-          std::shared_ptr<net::ssl::context> context = nullptr)
+          std::shared_ptr<net::ssl::context> context = nullptr, bool over_cap = false)
       : stream_(make_stream(std::move(socket), context.get())),
         server_(std::move(server)),
         slot_(std::move(slot)),
-        context_(std::move(context)) {}
+        context_(std::move(context)),
+        over_cap_(over_cap) {}
 
   using std::enable_shared_from_this<Session<Stream>>::shared_from_this;
 
@@ -39,7 +41,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session<S
                                   self->server_->handshake_failed(self->lowest().socket(), ec);
                                   return self->drain();
                                 }
-                                if (!self->slot_) return self->busy();
+                                if (self->over_cap_) return self->busy();
                                 self->do_read();
                               });
     } else {
@@ -82,8 +84,13 @@ class Session : public Connection, public std::enable_shared_from_this<Session<S
     respond(busy_response(server_->options.max_connections), false);
   }
   // The answer is complete: plain, half-close and let the client close; TLS, close_notify first
-  // (a client that never answers it is cut off after a second).
+  // (a client that never answers it is cut off after a second). After an error answer whose
+  // request was not read to its end, the rest is read and thrown away first (linger).
   void close() {
+    if (linger_) {
+      linger_ = false;
+      return linger();
+    }
     if constexpr (kIsTls<Stream>) {
       lowest().expires_after(std::chrono::seconds(1));
       stream_.async_shutdown(
@@ -93,6 +100,37 @@ class Session : public Connection, public std::enable_shared_from_this<Session<S
       lowest().socket().shutdown(tcp::socket::shutdown_send, ec);
     }
   }
+
+  // nginx's lingering close: what the client still sends of a request we answered without
+  // reading it (a body too large, say) is read and thrown away, at most kLingerBytes for at most
+  // kLingerTime, so that our close is no reset that destroys the answer before the client reads
+  // it (docs/interface.md, "Limits").
+  static constexpr std::size_t kLingerBytes = 4 << 20;
+  static constexpr std::chrono::seconds kLingerTime{2};
+  void linger() {
+    if constexpr (!kIsTls<Stream>) {
+      beast::error_code ec;
+      lowest().socket().shutdown(tcp::socket::shutdown_send, ec);  // the answer, then FIN
+    }
+    lowest().expires_after(kLingerTime);
+    if (!discard_) discard_ = std::make_unique<std::array<char, 16384>>();
+    discard_more();
+  }
+  void discard_more() {
+    auto on_read = [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->lingered_ += n;
+      if (ec || self->lingered_ >= kLingerBytes) return self->close();
+      self->discard_more();
+    };
+    if constexpr (kIsTls<Stream>) {
+      stream_.async_read_some(net::buffer(*discard_), std::move(on_read));
+    } else {
+      lowest().async_read_some(net::buffer(*discard_), std::move(on_read));
+    }
+  }
+  std::unique_ptr<std::array<char, 16384>> discard_;
+  std::size_t lingered_ = 0;
+  bool linger_ = false;
 
   // After a failed handshake (and its plain answer, if any): half-close, then read what the
   // client still sends for a second before closing, so that the close is no reset that could
@@ -114,6 +152,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session<S
   std::shared_ptr<HttpServer::Impl> server_;
   SlotPtr slot_;
   std::shared_ptr<net::ssl::context> context_;  // the pair this connection started with
+  bool over_cap_ = false;
   http::response<http::string_body> response_;
   bool busy_ = false;
   bool stopping_ = false;
@@ -331,11 +370,20 @@ void Session<Stream>::read_body(const Routed& routed, std::string who) {
                      false);
     }
   }
-  // curl and others wait for `100 Continue` before a larger body: say it, then read.
+  // curl and others wait for `100 Continue` before a larger body: say it (a write under the
+  // write timeout, never one that waits on the I/O thread), then read.
   if (beast::iequals(req[http::field::expect], "100-continue")) {
     static constexpr std::string_view kContinue = "HTTP/1.1 100 Continue\r\n\r\n";
-    beast::error_code ignored;
-    net::write(stream_, net::buffer(kContinue.data(), kContinue.size()), ignored);
+    req.erase(http::field::expect);  // said once
+    busy_ = true;
+    lowest().expires_after(server_->options.write_timeout);
+    net::async_write(stream_, net::buffer(kContinue.data(), kContinue.size()),
+                     [self = shared_from_this(), routed, who](beast::error_code ec, std::size_t) {
+                       self->busy_ = false;
+                       if (ec) return self->lowest().close();
+                       self->read_body(routed, who);
+                     });
+    return;
   }
   const Routed kept = routed;  // the route table and parameters outlive the read
   body_parser_.emplace(std::move(*parser_));
@@ -356,7 +404,11 @@ void Session<Stream>::read_body(const Routed& routed, std::string who) {
         if (ec) return self->close();
         const std::string body = std::move(self->body_parser_->get().body());
         self->body_parser_.reset();
-        self->respond(self->server_->api.write(kept, method, body, who), keep_alive);
+        self->busy_ = true;  // answered when the tool table's file is written
+        self->server_->api.write_async(kept, method, body, who, [self, keep_alive](ApiResponse r) {
+          self->busy_ = false;
+          self->respond(r, keep_alive && !self->stopping_);
+        });
       });
 }
 
@@ -367,6 +419,8 @@ void Session<Stream>::respond(const ApiResponse& r, bool keep_alive) {
       parser_ && parser_->is_header_done() && parser_->get().method() == http::verb::head;
   const unsigned version = parser_ && parser_->is_header_done() ? parser_->get().version() : 11;
   response_ = to_http(r, version, keep_alive, head);
+  // An error that ends the connection may leave the request unread: linger before the close.
+  if (!keep_alive && r.status >= 400) linger_ = true;
   if (!cors_origin_.empty()) {
     response_.set(http::field::access_control_allow_origin, cors_origin_);
     response_.set(http::field::vary, "Origin");

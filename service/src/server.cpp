@@ -42,15 +42,18 @@ void HttpServer::Impl::accept() {
   acceptor.async_accept(io, [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
     if (self->stopping) return;
     const bool full = self->open_connections >= self->options.max_connections;
-    if (!ec && full && !self->options.tls) {
-      self->refuse(socket);
+    const bool tls_busy_full = self->busy_handshakes >= Impl::kBusyHandshakes;
+    if (!ec && full && (!self->options.tls || tls_busy_full)) {
+      self->refuse(socket, self->options.tls != nullptr);
     } else if (!ec) {
-      // Beyond the cap a TLS connection gets no slot: its 503 comes after the handshake.
-      SlotPtr slot = full ? nullptr : std::make_shared<Impl::Slot>(*self);
+      // Beyond the cap a TLS connection holds one of the few busy places: its 503 comes after
+      // the handshake.
+      SlotPtr slot = full ? std::make_shared<Impl::Slot>(self->busy_handshakes)
+                          : std::make_shared<Impl::Slot>(*self);
       std::shared_ptr<Connection> s;
       if (self->options.tls) {
         auto tls = std::make_shared<Session<TlsStream>>(std::move(socket), self, std::move(slot),
-                                                        self->options.tls->current());
+                                                        self->options.tls->current(), full);
         tls->start();
         s = std::move(tls);
       } else {
@@ -93,9 +96,10 @@ void answer(tcp::socket& socket, const ApiResponse& r) {
 
 }  // namespace
 
-void HttpServer::Impl::refuse(tcp::socket& socket) {
+void HttpServer::Impl::refuse(tcp::socket& socket, bool tls) {
   telemetry.counters.http_connections_refused.fetch_add(1, std::memory_order_relaxed);
-  answer(socket, busy_response(options.max_connections));
+  // Plain HTTP hears its 503 at once; TLS cannot without a handshake, and is closed.
+  if (!tls) answer(socket, busy_response(options.max_connections));
   beast::error_code ec;
   socket.shutdown(tcp::socket::shutdown_both, ec);
   socket.close(ec);
@@ -181,6 +185,13 @@ void HttpServer::Impl::fan_out() {
 
 HttpServer::HttpServer(net::io_context& io, Api& api, Telemetry& telemetry, ServerOptions options)
     : impl_(std::make_shared<Impl>(io, api, telemetry, options)) {
+  api.set_offload([files = &impl_->files, &io](std::function<std::string()> job,
+                                               std::function<void(std::string)> then) {
+    net::post(*files, [job = std::move(job), then = std::move(then), &io]() mutable {
+      std::string why = job();
+      net::post(io, [then = std::move(then), why = std::move(why)] { then(why); });
+    });
+  });
   // Called on the data path's thread: hand the news to the io_context, only while someone
   // streams (no stream, no work).
   std::weak_ptr<Impl> weak = impl_;

@@ -14,6 +14,7 @@
 #include <spdlog/spdlog.h>
 #include <boost/asio/ssl/context.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl/ssl_stream.hpp>
@@ -70,8 +71,12 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
         acceptor(io_),
         sweep_timer(io_),
         fan_out_timer(io_) {}
+  ~Impl() { files.join(); }
 
   net::io_context& io;
+  // The tool table's file writes (write, fsync, rename), off the I/O thread: slow storage stalls
+  // no client (docs/interface.md, "Writes").
+  net::thread_pool files{1};
   Api& api;
   Telemetry& telemetry;
   ServerOptions options;
@@ -121,14 +126,20 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   // A connection counted while it lives: the session holds it, and hands it to the event stream
   // it becomes.
   struct Slot {
-    explicit Slot(Impl& s) : server(s) { ++server.open_connections; }
-    ~Slot() { --server.open_connections; }
+    explicit Slot(Impl& s) : Slot(s.open_connections) {}
+    explicit Slot(std::size_t& c) : count(c) { ++count; }
+    ~Slot() { --count; }
     Slot(const Slot&) = delete;
     Slot& operator=(const Slot&) = delete;
-    Impl& server;
+    std::size_t& count;
   };
-  // Answers 503 `busy` on a plain connection beyond the cap and closes it.
-  void refuse(tcp::socket& socket);
+  // HTTPS beyond the cap: a few connections are handshaken to hear their 503 `busy`; more are
+  // closed at once, so that the cap bounds descriptors and memory over TLS too
+  // (docs/interface.md, "Limits").
+  static constexpr std::size_t kBusyHandshakes = 8;
+  std::size_t busy_handshakes = 0;
+  // Closes a connection beyond the cap, counted; a plain one hears 503 `busy` first.
+  void refuse(tcp::socket& socket, bool tls = false);
   // A failed TLS handshake: counted, and logged at most once a second (a scanner or a client
   // that speaks plain HTTP to the port must not fill the log).
   void handshake_failed(tcp::socket& socket, const beast::error_code& ec);

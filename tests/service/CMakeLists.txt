@@ -2,6 +2,8 @@
 # CTest entry per class.
 toolpose_add_test(data_path_test LIBS toolpose::service)
 toolpose_add_test(systemd_test LIBS toolpose::service)
+toolpose_add_test(api_writes_test LIBS toolpose::service
+                  DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 toolpose_add_test(historian_test LIBS toolpose::service
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 toolpose_add_test(sparkplug_payload_test LIBS toolpose::service
@@ -56,4 +58,4 @@ toolpose_service_suites(mtconnect_test mtconnect 180 Adapter DeviceDocuments)
 
 # Running unattended (docs/interface.md, "Running unattended"): stops that never hang, streams
 # after a restart, standard input, systemd's protocol, bus state, logs that never flood.
-toolpose_service_suites(unattended_test unattended 120 Stop StandardInput StreamAfterRestart Systemd BusState Logs Reload MqttTopic)
+toolpose_service_suites(unattended_test unattended 120 Stop StandardInput StreamAfterRestart Systemd BusState Logs Reload MqttTopic Bodies)

@@ -6,6 +6,7 @@ import os
 import re
 import signal
 import socket
+import ssl
 import subprocess
 import tempfile
 import time
@@ -281,6 +282,91 @@ class MqttTopic(unittest.TestCase):
             self.assertEqual(r.returncode, 2, r.stderr)
             self.assertIn(f"--mqtt-topic '{topic}': a topic to publish to cannot hold the wildcards + or #",
                           r.stderr)
+
+
+class Bodies(unittest.TestCase):
+    """A body too large is answered 413 over HTTP and HTTPS, and the client can read it: the
+    rest of the request is read and thrown away before the close (nginx's lingering close)."""
+
+    def put(self, sock, size):
+        head = (f"PUT /api/v1/tool HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                f"Content-Length: {size}\r\n\r\n").encode()
+        sock.sendall(head + b"x" * size)
+        out = b""
+        sock.settimeout(10)
+        while True:
+            chunk = sock.recv(65536)
+            if not chunk:
+                return out
+            out += chunk
+
+    def test_plain(self):
+        svc = Service("--demo")
+        try:
+            for size in (70_000, 1_000_000):
+                s = socket.create_connection(("127.0.0.1", svc.port))
+                out = self.put(s, size)
+                s.close()
+                self.assertTrue(out.startswith(b"HTTP/1.1 413 "), (size, out[:100]))
+                self.assertIn(b"payload_too_large", out)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+    def test_https(self):
+        from tls_test import Pki
+        pki = Pki()
+        self.addCleanup(pki.close)
+        cert, key = pki.issue("server")
+        ctx = pki.client_context()
+        svc = Service("--demo", "--tls-cert", cert, "--tls-key", key, tls=ctx)
+        try:
+            for size in (70_000, 1_000_000):
+                raw = socket.create_connection(("127.0.0.1", svc.port))
+                s = ctx.wrap_socket(raw, server_hostname="localhost")
+                out = self.put(s, size)
+                s.close()
+                self.assertTrue(out.startswith(b"HTTP/1.1 413 "), (size, out[:100]))
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+    def test_https_connections_beyond_the_cap_are_closed_at_once(self):
+        from tls_test import Pki
+        pki = Pki()
+        self.addCleanup(pki.close)
+        cert, key = pki.issue("server")
+        ctx = pki.client_context()
+        svc = Service("--demo", "--tls-cert", cert, "--tls-key", key, "--max-connections", "2", tls=ctx)
+        socks = []
+        try:
+            for _ in range(2):  # the cap, held by connections that never send a ClientHello
+                socks.append(socket.create_connection(("127.0.0.1", svc.port)))
+            # Beyond it: a few are handshaken to hear 503 busy, the rest closed at once, so that
+            # the cap bounds descriptors over TLS too (each used to wait for its handshake).
+            extra = [socket.create_connection(("127.0.0.1", svc.port)) for _ in range(40)]
+            socks += extra
+            closed = 0
+            for s in extra:
+                s.settimeout(0.5)
+                try:
+                    if s.recv(1) == b"":
+                        closed += 1
+                except (socket.timeout, ConnectionResetError):
+                    pass
+            self.assertGreaterEqual(closed, 40 - 8)
+            for s in socks:
+                s.close()
+            socks = []
+
+            def refused():
+                try:
+                    return metric(svc, "toolpose_http_connections_refused_total")
+                except (OSError, ssl.SSLError):
+                    return None  # the places free up as the server sees the closes
+            self.assertTrue(svc.wait_for(lambda: (refused() or 0) >= 32))
+        finally:
+            for s in socks:
+                s.close()
+            self.assertEqual(svc.stop(), 0)
 
 
 class Systemd(unittest.TestCase):

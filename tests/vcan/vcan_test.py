@@ -1,6 +1,7 @@
 """Tests against the real SocketCAN stack, run as PID 1's child inside a user-mode Linux guest."""
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -365,6 +366,10 @@ class Load(unittest.TestCase):
         svc = Service("--can", "vcan0", *extra)
         try:
             self.assertTrue(svc.wait_for(lambda: health(svc)[1]["source"]["state"] == "up"))
+            # The receive buffer the kernel gave is said, never 0 (it was read from a closed fd).
+            m = re.search(r"receive buffer (\d+) bytes", health(svc)[1]["source"]["detail"])
+            self.assertIsNotNone(m, health(svc)[1]["source"]["detail"])
+            self.assertGreater(int(m.group(1)), 0)
             cpu0, t0 = cpu_seconds(svc.proc.pid), time.time()
             gens = [subprocess.Popen(["cangen", "vcan0", "-I", i, "-L", "8", "-D", "i", "-g", "0"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

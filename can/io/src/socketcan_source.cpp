@@ -171,7 +171,8 @@ void SocketCanSource::open_socket() {
     backoff_ = options_.min_backoff;
     int rcvbuf = 0;
     socklen_t len = sizeof rcvbuf;
-    getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, &len);
+    // The socket's descriptor: `fd` is the socket's now, and reset above.
+    getsockopt(socket_.native_handle(), SOL_SOCKET, SO_RCVBUF, &rcvbuf, &len);
     receive_buffer_ = rcvbuf;
     std::string detail =
         options_.interface + " (receive buffer " + std::to_string(rcvbuf) + " bytes";

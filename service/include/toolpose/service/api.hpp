@@ -6,10 +6,13 @@
 /// on top of it.
 
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <variant>
 #include <vector>
 
 #include "toolpose/machine/axis_decoder.hpp"
@@ -117,6 +120,16 @@ class Api {
   /// and the NAME of the token that made it, for the log.
   ApiResponse write(const Routed& routed, std::string_view method, std::string_view body,
                     const std::string& who);
+  /// How a write's file step runs: `job` off the I/O thread, then `then` with its result ("" or
+  /// why it failed) back on it. Unset: both at once, on the caller's thread.
+  using Offload =
+      std::function<void(std::function<std::string()> job, std::function<void(std::string)> then)>;
+  void set_offload(Offload offload);
+  /// write(), with the tool table's file written through the offload: `done` gets the answer on
+  /// the I/O thread once the file is written (or could not be). Writes run one at a time, in the
+  /// order they came.
+  void write_async(const Routed& routed, std::string_view method, std::string_view body,
+                   const std::string& who, std::function<void(ApiResponse)> done);
   /// Writes answered, by endpoint, for /metrics.
   const std::vector<std::pair<std::string, std::uint64_t>>& writes() const { return writes_; }
   /// The same for a request already routed (the server routes once).
@@ -139,9 +152,31 @@ class Api {
   ApiResponse axes();
   ApiResponse machine();
   ApiResponse tools();
+  // A change of the tool table, to be made once its file is written: the table after it, the
+  // log lines, the answer.
+  struct TableChange {
+    machine::ToolTable next;
+    std::string failed;  ///< "tools: NAME could not write tool N"
+    std::string done;    ///< "tools: NAME replaced tool N"
+    ApiResponse answer;
+  };
+  using WriteOutcome = std::variant<ApiResponse, TableChange>;
+  WriteOutcome begin_write(const Routed& routed, std::string_view method, std::string_view body,
+                           const std::string& who);
+  ApiResponse commit(TableChange& change, const std::string& why);
+  void count_write(const Routed& routed, const ApiResponse& r);
+  void next_write();
+  struct QueuedWrite {
+    Routed routed;
+    std::string method, body, who;
+    std::function<void(ApiResponse)> done;
+  };
+  std::deque<QueuedWrite> queued_writes_;
+  bool writing_ = false;
+  Offload offload_;
   ApiResponse put_tool(const Routed& r, std::string_view body, const std::string& who);
-  ApiResponse put_tool_entry(const Routed& r, std::string_view body, const std::string& who);
-  ApiResponse delete_tool_entry(const Routed& r, const std::string& who);
+  WriteOutcome put_tool_entry(const Routed& r, std::string_view body, const std::string& who);
+  WriteOutcome delete_tool_entry(const Routed& r, const std::string& who);
   ApiResponse health();
   ApiResponse metrics();
   ApiResponse mtconnect_devices();
