@@ -183,7 +183,8 @@ class ReplayedValues(unittest.TestCase):
             self.assertEqual(json.loads(replayed.stdout)["poses"], 1201)
         status, h = self.svc.json("/healthz")
         self.assertEqual(status, 200)
-        self.assertEqual(h["source"], {"kind": "replay", "name": CIRCLE, "state": "finished", "detail": CIRCLE})
+        self.assertEqual(h["source"], {"kind": "replay", "name": CIRCLE, "state": "finished", "detail": CIRCLE,
+                                       "bus_state": "error_active"})  # docs/interface.md, "Bus state"
         self.assertEqual(h["status"], "degraded")  # finished: the axes are no longer fed
         self.assertEqual(h["frames_dropped"], 0)
         r, body = self.svc.get("/metrics")
