@@ -1,8 +1,14 @@
 #include "toolpose/can/line_reader.hpp"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -34,6 +40,87 @@ TEST(LineReader, SplitsLinesAcrossBlocks) {
                                              "last without newline"};
   EXPECT_EQ(read_all(path, 8), expected);  // tiny blocks force refills and growth
   EXPECT_EQ(read_all(path, 1 << 20), expected);
+}
+
+// A pipe (standard input, a FIFO) is read as its data comes: a line is there as soon as it is
+// written, never after a block has filled; gzip on a pipe is inflated; a cancel ends the wait.
+class Fifo {
+ public:
+  Fifo() : path_(temp_path(".fifo")) {
+    ::unlink(path_.c_str());
+    EXPECT_EQ(::mkfifo(path_.c_str(), 0600), 0);
+  }
+  ~Fifo() { ::unlink(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+TEST(LineReader, APipeGivesEachLineAsItComes) {
+  Fifo fifo;
+  std::FILE* writer = nullptr;
+  std::thread open_writer([&] { writer = std::fopen(fifo.path().c_str(), "w"); });
+  LineReader r(fifo.path());  // opens when the writer does
+  open_writer.join();
+  ASSERT_NE(writer, nullptr);
+  std::string_view line;
+  for (const char* text : {"first", "second"}) {
+    std::fprintf(writer, "%s\n", text);
+    std::fflush(writer);  // one line, and the pipe stays open: gzread would wait for 256 KiB
+    ASSERT_TRUE(r.next(line));
+    EXPECT_EQ(line, text);
+  }
+  std::fclose(writer);
+  EXPECT_FALSE(r.next(line));
+  EXPECT_EQ(r.size(), 0u);  // unknown for a pipe
+}
+
+TEST(LineReader, GzipOnAPipeIsInflated) {
+  Fifo fifo;
+  // Two gzip members, as `cat a.gz b.gz` makes.
+  std::string gz;
+  for (const char* text : {"one\ntwo\n", "three\n"}) {
+    z_stream z{};
+    ASSERT_EQ(deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY), Z_OK);
+    std::string out(256, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(text));
+    z.avail_in = static_cast<uInt>(std::strlen(text));
+    z.next_out = reinterpret_cast<Bytef*>(out.data());
+    z.avail_out = static_cast<uInt>(out.size());
+    ASSERT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+    out.resize(out.size() - z.avail_out);
+    deflateEnd(&z);
+    gz += out;
+  }
+  std::thread writer([&] {
+    std::FILE* f = std::fopen(fifo.path().c_str(), "w");
+    std::fwrite(gz.data(), 1, gz.size(), f);
+    std::fclose(f);
+  });
+  LineReader r(fifo.path());
+  std::vector<std::string> lines;
+  std::string_view line;
+  while (r.next(line)) lines.emplace_back(line);
+  writer.join();
+  EXPECT_EQ(lines, (std::vector<std::string>{"one", "two", "three"}));
+}
+
+TEST(LineReader, ACancelEndsTheWaitOnAPipe) {
+  Fifo fifo;
+  std::FILE* writer = nullptr;
+  std::thread open_writer([&] { writer = std::fopen(fifo.path().c_str(), "w"); });
+  ReadCancel cancel;
+  LineReader r(fifo.path(), 1 << 20, &cancel);
+  open_writer.join();
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    cancel.cancel();
+  });
+  std::string_view line;
+  EXPECT_FALSE(r.next(line));  // the writer never writes: the cancel ends it, as an end
+  canceller.join();
+  std::fclose(writer);
 }
 
 TEST(LineReader, ReadsGzipTransparently) {
