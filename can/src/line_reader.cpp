@@ -49,9 +49,14 @@ struct LineReader::Gz {
     if (raw_begin == raw_end) raw_begin = raw_end = 0;
     for (;;) {
       pollfd fds[2] = {{fd, POLLIN, 0}, {cancel ? cancel->fd() : -1, POLLIN, 0}};
-      if (::poll(fds, cancel ? 2 : 1, -1) < 0) {
+      const int ready = ::poll(fds, cancel ? 2 : 1, cancel ? 1000 : -1);
+      if (ready < 0) {
         if (errno == EINTR) continue;
         throw InputError(name + ": read error: " + std::strerror(errno));
+      }
+      if (ready == 0) {  // a quiet pipe: the waiting thread is alive
+        if (cancel->idle) cancel->idle();
+        continue;
       }
       if (cancel && (fds[1].revents & POLLIN)) return false;
       const ssize_t n = ::read(fd, raw.data() + raw_end, raw.size() - raw_end);

@@ -245,6 +245,7 @@ struct SourceRunner::Impl {
     o.rate = config.rate;
     o.loop = config.loop;
     o.cancel = &cancel;
+    cancel.idle = [this] { heartbeat.beat(steady_now_ns()); };  // a quiet standard input
     Beating sink(data, heartbeat);
     try {
       if (!config.text.empty()) {

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -120,6 +121,23 @@ TEST(LineReader, ACancelEndsTheWaitOnAPipe) {
   std::string_view line;
   EXPECT_FALSE(r.next(line));  // the writer never writes: the cancel ends it, as an end
   canceller.join();
+  std::fclose(writer);
+}
+
+TEST(LineReader, AQuietPipeCallsIdleAboutOnceASecond) {
+  Fifo fifo;
+  std::FILE* writer = nullptr;
+  std::thread open_writer([&] { writer = std::fopen(fifo.path().c_str(), "w"); });
+  ReadCancel cancel;
+  std::atomic<int> idles{0};
+  cancel.idle = [&] {
+    if (++idles == 2) cancel.cancel();
+  };
+  LineReader r(fifo.path(), 1 << 20, &cancel);
+  open_writer.join();
+  std::string_view line;
+  EXPECT_FALSE(r.next(line));  // two idle seconds, then the cancel
+  EXPECT_EQ(idles.load(), 2);
   std::fclose(writer);
 }
 

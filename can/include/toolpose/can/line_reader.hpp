@@ -3,6 +3,7 @@
 /// decompressed transparently (zlib reads uncompressed files unchanged).
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -28,6 +29,9 @@ class ReadCancel {
   /// From any thread; every reader given this one ends its wait, now and later.
   void cancel();
   int fd() const { return fd_; }
+  /// Called about once a second while a reader waits on its pipe (a watchdog's heartbeat: a
+  /// quiet pipe is no hung thread). Set before the reader reads.
+  std::function<void()> idle;
 
  private:
   int fd_ = -1;
