@@ -224,17 +224,20 @@ class Logs(unittest.TestCase):
         self.addCleanup(os.unlink, tokens)
         svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--api-tokens", tokens, "--read-needs-token")
         try:
+            t0 = time.monotonic()
             for _ in range(200):
                 r, _ = svc.get("/api/v1/pose")
                 self.assertEqual(r.status, 401)
-            self.assertGreaterEqual(metric(svc, "toolpose_log_lines_suppressed_total", "r-0123456789abcdef"), 190)
+            burst = time.monotonic() - t0  # a second or so; longer under the sanitizers
+            self.assertGreaterEqual(metric(svc, "toolpose_log_lines_suppressed_total", "r-0123456789abcdef"),
+                                    200 - (int(burst) + 2))
             # A second later the next line of the kind says how many were held back.
             time.sleep(1.1)  # the limiter's own window, not a wait for a condition
             self.assertEqual(svc.get("/api/v1/pose")[0].status, 401)
         finally:
             self.assertEqual(svc.stop(), 0)
         lines = [l for l in svc.proc_stderr.splitlines() if "http: 401 GET /api/v1/pose" in l]
-        self.assertLessEqual(len(lines), 4, lines)  # 200 refusals within about a second or two
+        self.assertLessEqual(len(lines), int(burst) + 3, lines)  # a line a second, and the one after
         self.assertRegex(lines[-1], r"\((\d+) more not logged in the last second\)")
         held = sum(int(re.search(r"\((\d+) more", l).group(1)) for l in lines if "more not logged" in l)
         self.assertEqual(held + len(lines), 201)  # every refusal logged or counted in a line
