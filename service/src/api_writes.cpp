@@ -129,21 +129,6 @@ ApiResponse Api::commit(TableChange& change, const std::string& why) {
   return change.answer;
 }
 
-ApiResponse Api::write(const Routed& routed, std::string_view method, std::string_view body,
-                       const std::string& who) {
-  WriteOutcome outcome = begin_write(routed, method, body, who);
-  ApiResponse r;
-  if (auto* answer = std::get_if<ApiResponse>(&outcome)) {
-    r = std::move(*answer);
-  } else {
-    TableChange& change = std::get<TableChange>(outcome);
-    const std::string& file = setup_.machine->tools->table_path;
-    r = commit(change, file.empty() ? std::string() : write_table_file(file, change.next));
-  }
-  count_write(routed, r);
-  return r;
-}
-
 void Api::set_offload(Offload offload) {
   offload_ = std::move(offload);
 }

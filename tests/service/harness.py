@@ -30,10 +30,12 @@ def data(name):
 class Service:
     """A toolposed process; reads its `listening on` line to learn its port."""
 
-    def __init__(self, *args, timeout=10, tls=None):
-        """`tls`: an ssl.SSLContext for a service started with --tls-cert (its line says https)."""
+    def __init__(self, *args, timeout=10, tls=None, stdin=None):
+        """`tls`: an ssl.SSLContext for a service started with --tls-cert (its line says https).
+        `stdin`: its standard input (a descriptor, or subprocess.PIPE: then proc.stdin), for
+        --replay -."""
         self.tls = tls
-        self.proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", *args],
+        self.proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", *args], stdin=stdin,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         deadline = time.time() + timeout
         line = b""
@@ -85,8 +87,9 @@ class Service:
             self.proc.kill()
             raise
         self.proc_stderr = self.proc.stderr.read().decode(errors="replace")  # the log, for tests
-        self.proc.stdout.close()
-        self.proc.stderr.close()
+        for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
+            if f and not f.closed:
+                f.close()
         return code
 
 

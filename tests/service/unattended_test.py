@@ -58,73 +58,47 @@ class Stop(unittest.TestCase):
 
     def test_sigterm_while_the_replay_waits_on_standard_input(self):
         r, w = os.pipe()
-        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
-                                stdin=r, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        svc = Service("--replay", "-", "--rate", "0", stdin=r)
         os.close(r)
         try:
-            line = proc.stdout.readline().decode()
-            self.assertIn("listening on", line)
-            os.write(w, open(CIRCLE, "rb").read()[:4000])  # a few frames, and the pipe stays open
-            time.sleep(0.3)  # the source is now waiting in a read on the pipe
+            with open(CIRCLE, "rb") as f:
+                head = f.read()[:4000]  # a few frames, and the pipe stays open
+            os.write(w, head)
+            # The source has read what was written (handed on in batches of 64 frames: the first
+            # batch shows it) and waits in a read on the pipe for the rest.
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") > 0))
             t0 = time.monotonic()
-            proc.send_signal(signal.SIGTERM)
-            code = proc.wait(timeout=20)
-            self.assertEqual(code, 0)
+            self.assertEqual(svc.stop(timeout=20), 0)
             self.assertLess(time.monotonic() - t0, 5.0)
         finally:
             os.close(w)
-            if proc.poll() is None:
-                proc.kill()
-            proc.stdout.close()
-            proc.stderr.close()
 
 
 class StandardInput(unittest.TestCase):
+    def replay_stdin(self, data, frames):
+        svc = Service("--replay", "-", "--rate", "0", stdin=subprocess.PIPE)
+        svc.proc.stdin.write(data)
+        svc.proc.stdin.close()
+        try:
+            self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 20))
+            self.assertEqual(metric(svc, "toolpose_frames_received_total"), frames)
+            self.assertEqual(svc.json("/api/v1/poses?count=1")[1]["first_sequence"], 1)
+        finally:
+            self.assertEqual(svc.stop(), 0)
+
+    def circle(self):
+        with open(CIRCLE, "rb") as f:
+            text = f.read()
+        return text, sum(1 for line in text.splitlines() if line.startswith(b"("))
+
     def test_replay_from_standard_input_loses_no_frame(self):
-        text = open(CIRCLE, "rb").read()
-        frames = sum(1 for line in text.splitlines() if line.startswith(b"("))
-        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        line = proc.stdout.readline().decode()
-        port = int(line.rsplit(":", 1)[1])
-        proc.stdin.write(text)
-        proc.stdin.close()
-        import http.client
-
-        def get(path):
-            c = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-            c.request("GET", path)
-            r = c.getresponse()
-            body = r.read()
-            c.close()
-            return json.loads(body) if path != "/metrics" else body.decode()
-
-        deadline = time.time() + 20
-        while time.time() < deadline and get("/healthz")["source"]["state"] != "finished":
-            time.sleep(0.05)
-        self.assertEqual(get("/healthz")["source"]["state"], "finished")
-        received = [l for l in get("/metrics").splitlines() if l.startswith("toolpose_frames_received_total ")]
-        self.assertEqual(int(received[0].split()[1]), frames)
-        self.assertEqual(get("/api/v1/poses?count=1")["first_sequence"], 1)
-        proc.send_signal(signal.SIGTERM)
-        self.assertEqual(proc.wait(timeout=10), 0)
-        proc.stdout.close()
-        proc.stderr.close()
+        text, frames = self.circle()
+        self.replay_stdin(text, frames)
 
     def test_gzip_on_standard_input(self):
         import gzip
-        text = open(CIRCLE, "rb").read()
-        frames = sum(1 for line in text.splitlines() if line.startswith(b"("))
-        proc = subprocess.Popen([TOOLPOSED, "--listen", "127.0.0.1:0", "--replay", "-", "--rate", "0"],
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        port = int(proc.stdout.readline().decode().rsplit(":", 1)[1])
-        proc.stdin.write(gzip.compress(text))
-        proc.stdin.close()
-        svc = Service.__new__(Service)
-        svc.tls, svc.port, svc.proc = None, port, proc
-        self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 20))
-        self.assertEqual(metric(svc, "toolpose_frames_received_total"), frames)
-        self.assertEqual(svc.stop(), 0)
+        text, frames = self.circle()
+        self.replay_stdin(gzip.compress(text), frames)
 
 
 class StreamAfterRestart(unittest.TestCase):
@@ -315,13 +289,17 @@ class Bodies(unittest.TestCase):
         finally:
             self.assertEqual(svc.stop(), 0)
 
-    def test_https(self):
+    def https_service(self, *args):
+        """toolposed --demo over HTTPS with a certificate of the test's own; (service, context)."""
         from tls_test import Pki
         pki = Pki()
         self.addCleanup(pki.close)
         cert, key = pki.issue("server")
         ctx = pki.client_context()
-        svc = Service("--demo", "--tls-cert", cert, "--tls-key", key, tls=ctx)
+        return Service("--demo", "--tls-cert", cert, "--tls-key", key, *args, tls=ctx), ctx
+
+    def test_https(self):
+        svc, ctx = self.https_service()
         try:
             for size in (70_000, 1_000_000):
                 raw = socket.create_connection(("127.0.0.1", svc.port))
@@ -333,12 +311,7 @@ class Bodies(unittest.TestCase):
             self.assertEqual(svc.stop(), 0)
 
     def test_https_connections_beyond_the_cap_are_closed_at_once(self):
-        from tls_test import Pki
-        pki = Pki()
-        self.addCleanup(pki.close)
-        cert, key = pki.issue("server")
-        ctx = pki.client_context()
-        svc = Service("--demo", "--tls-cert", cert, "--tls-key", key, "--max-connections", "2", tls=ctx)
+        svc, _ = self.https_service("--max-connections", "2")
         socks = []
         try:
             for _ in range(2):  # the cap, held by connections that never send a ClientHello

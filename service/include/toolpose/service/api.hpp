@@ -116,18 +116,15 @@ class Api {
   /// Everything but the stream. Unknown paths 404, other methods 405 (with Allow), bad queries
   /// 400 (route_request).
   ApiResponse handle(const ApiRequest& request);
-  /// A write (docs/interface.md, "Writes"): the JSON body (already checked for type and size)
-  /// and the NAME of the token that made it, for the log.
-  ApiResponse write(const Routed& routed, std::string_view method, std::string_view body,
-                    const std::string& who);
   /// How a write's file step runs: `job` off the I/O thread, then `then` with its result ("" or
   /// why it failed) back on it. Unset: both at once, on the caller's thread.
   using Offload =
       std::function<void(std::function<std::string()> job, std::function<void(std::string)> then)>;
   void set_offload(Offload offload);
-  /// write(), with the tool table's file written through the offload: `done` gets the answer on
-  /// the I/O thread once the file is written (or could not be). Writes run one at a time, in the
-  /// order they came.
+  /// A write (docs/interface.md, "Writes"): the JSON body (already checked for type and size)
+  /// and the NAME of the token that made it, for the log. The tool table's file is written
+  /// through the offload; `done` gets the answer on the I/O thread once it is written (or could
+  /// not be). Writes run one at a time, in the order they came.
   void write_async(const Routed& routed, std::string_view method, std::string_view body,
                    const std::string& who, std::function<void(ApiResponse)> done);
   /// Writes answered, by endpoint, for /metrics.

@@ -50,7 +50,6 @@ class Heartbeat {
     return ended_.load(std::memory_order_relaxed) ||
            now_ns - last_.load(std::memory_order_relaxed) <= max_age_ns;
   }
-  std::int64_t last_ns() const { return last_.load(std::memory_order_relaxed); }
 
  private:
   std::atomic<std::int64_t> last_{0};
