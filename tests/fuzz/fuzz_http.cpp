@@ -74,8 +74,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       method, std::string_view(req.target().data(), req.target().size())};
   const toolpose::service::Routed routed = toolpose::service::route_request(request);
   const bool write = !routed.error && (method == "PUT" || method == "DELETE");
-  const toolpose::service::ApiResponse r =
-      write ? world.api->write(routed, method, req.body(), "fuzz") : world.api->handle(routed);
+  toolpose::service::ApiResponse r;
+  if (write) {
+    // No offload is set: the write answers before write_async returns.
+    bool answered = false;
+    world.api->write_async(routed, method, req.body(), "fuzz",
+                           [&](toolpose::service::ApiResponse a) {
+                             r = std::move(a);
+                             answered = true;
+                           });
+    if (!answered) std::abort();
+  } else {
+    r = world.api->handle(routed);
+  }
   if (r.status < 200 || r.status > 599 || r.body.empty()) std::abort();
   return 0;
 }
