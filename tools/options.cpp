@@ -37,7 +37,10 @@ std::shared_ptr<const machine::Machine> with_frames(std::shared_ptr<const machin
 machine::PipelineOptions pipeline_options_from(const std::string& pose_on, double cycle_timeout_ms,
                                                const std::string& euler_order) {
   try {
-    return machine::make_pipeline_options(pose_on, cycle_timeout_ms, euler_order);
+    machine::PipelineOptions p =
+        machine::make_pipeline_options(pose_on, cycle_timeout_ms, euler_order);
+    p.assembler.hold_first_frames = true;  // docs/interface.md, "The first frames are held"
+    return p;
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }

@@ -261,6 +261,12 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
         },
         progress);
   } catch (const StrictError& e) {
+    // The poses of the frames before the bad line, the held ones too.
+    if (format == Format::summary && !db) {
+      pipeline.end_hold();
+    } else {
+      pipeline.end_hold(on_pose);
+    }
     out.flush();
     io.err << e.what() << '\n';
     return Exit::failure;

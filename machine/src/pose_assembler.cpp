@@ -11,7 +11,17 @@ PoseAssembler::PoseAssembler(std::size_t axis_count, AssemblerOptions options)
       axes_(axis_count),
       seen_(axis_count, 0),
       reported_(axis_count, 0),
-      timing_(axis_count) {}
+      timing_(axis_count),
+      holding_(options.pose_on == PoseOn::cycle && options.hold_first_frames),
+      held_reports_(axis_count, 0) {
+  if (holding_) {
+    held_.reserve(kHoldFrames);
+    held_samples_.reserve(kHoldFrames * kMaxSamplesPerFrame);
+    held_scratch_.resize(kHoldFrames);
+    held_bins_.resize(axis_count);
+    held_steps_.resize(axis_count * kSteps);
+  }
+}
 
 namespace {
 
@@ -26,17 +36,22 @@ std::int64_t median(std::array<std::int64_t, N> values, std::size_t count) {
 }  // namespace
 
 PoseAssembler::Silence PoseAssembler::silence() const {
-  // Phases of the recent frames relative to the newest, in [0, P): the widest gap between two
-  // neighbours (around the circle) is the silence between bursts.
-  const std::int64_t p = period();
-  const std::size_t n = std::min(recent_count_, kPhaseWindow);
-  const std::int64_t ref = recent_ns_[(recent_count_ - 1) % kPhaseWindow];
+  // Phases of the recent frames relative to the newest.
   std::array<std::int64_t, kPhaseWindow> phase{};
+  return silence_of(recent_ns_.data(), std::min(recent_count_, kPhaseWindow),
+                    recent_ns_[(recent_count_ - 1) % kPhaseWindow], period(), phase.data());
+}
+
+PoseAssembler::Silence PoseAssembler::silence_of(const std::int64_t* times, std::size_t n,
+                                                 std::int64_t ref, std::int64_t p,
+                                                 std::int64_t* phase) {
+  // Phases relative to `ref`, in [0, P): the widest gap between two neighbours (around the
+  // circle) is the silence between bursts.
   for (std::size_t k = 0; k < n; ++k) {
-    std::int64_t d = (recent_ns_[k] - ref) % p;
+    std::int64_t d = (times[k] - ref) % p;
     phase[k] = d < 0 ? d + p : d;
   }
-  std::sort(phase.begin(), phase.begin() + static_cast<std::ptrdiff_t>(n));
+  std::sort(phase, phase + n);
   // The gap before phase[g]: g = 0 is the one around the circle, from phase[n − 1] to P.
   Silence out;
   std::size_t g = 0;
@@ -53,10 +68,170 @@ PoseAssembler::Silence PoseAssembler::silence() const {
   }
   // The frames after it in phase order up to the frames before it are one burst as received:
   // its first phase is the envelope of burst starts, its last the envelope of burst ends, both
-  // taken into the burst that holds the newest frame.
+  // taken into the burst that holds the frame at `ref`.
   out.start_ns = ref + (g == 0 ? 0 : phase[g] - p);
   out.end_ns = ref + phase[g == 0 ? n - 1 : g - 1];
   return out;
+}
+
+bool PoseAssembler::hold(std::int64_t t_ns, std::span<const AxisSample> samples) {
+  held_.push_back({t_ns, held_samples_.size(), samples.size()});
+  held_samples_.insert(held_samples_.end(), samples.begin(), samples.end());
+  std::size_t most = 0;
+  bool every = true;
+  for (const AxisSample& s : samples) ++held_reports_[static_cast<std::size_t>(s.axis)];
+  for (std::size_t r : held_reports_) {
+    most = std::max(most, r);
+    every = every && r >= 3;
+  }
+  return (most >= kHoldReports && every && held_.size() >= kHoldLeast) ||
+         t_ns - held_.front().t_ns >= kHoldNs || held_.size() == kHoldFrames ||
+         held_samples_.size() + kMaxSamplesPerFrame > held_samples_.capacity();
+}
+
+void PoseAssembler::learn_from_held() {
+  std::fill(held_reports_.begin(), held_reports_.end(), 0);
+  if (held_.empty()) return;
+  // The period from every interval of the held frames (the medians, then the mean counted in
+  // whole periods): delays cancel in the sum, so eight intervals an axis leave an eighth of
+  // one interval's error. Then the per-axis state starts again, the period kept with the weight
+  // of the periods it was counted from, and the held frames are formed with it.
+  for (const HeldFrame& f : held_) {
+    learn_timing(f.t_ns, std::span<const AxisSample>(held_samples_.data() + f.first, f.count));
+  }
+  // The medians of all the held intervals, not of the first two or three, count them.
+  if (const double coarse = coarse_period(); coarse > 0) {
+    recount(coarse);
+    if (interval_periods_ > 0) period_ns_ = interval_sum_ns_ / interval_periods_;
+  }
+  const double weight = interval_periods_;
+  std::fill(timing_.begin(), timing_.end(), AxisTiming{});
+  intervals_since_coarse_ = 0;
+  if (period_ns_ < kMinLockPeriodNs || held_.size() < 2 * timing_.size()) return;
+  // The lock from the phases of every held frame, at the burst of the first. Near the bound the
+  // mean can still be off by a tenth (an interval of 1.5 P is one period or two): of the periods
+  // within P/4 of it, the bus's is the one whose phases, cut in the middle of their widest gap,
+  // put no axis twice into one burst (a wrong period carries frames over the cut as the held
+  // span goes on), and of those the middle (the span runs out at both ends alike); tried in steps
+  // that move the last held frame's phase by P/512.
+  const std::size_t n = held_.size();
+  const std::int64_t first = held_.front().t_ns;
+  const double span = static_cast<double>(held_.back().t_ns - first);
+  auto fold = [&](double p) {
+    for (std::size_t k = 0; k < n; ++k) held_scratch_[k] = held_[k].t_ns;
+    return silence_of(held_scratch_.data(), n, first, static_cast<std::int64_t>(p),
+                      held_scratch_.data());
+  };
+  // How many of the axes' steps from one burst to the next are not the axis's usual one (one
+  // burst for most drives, two for one at half the rate): at the bus's period only its skipped
+  // reports; a longer one puts two reports of an axis into one burst, a shorter one skips bursts.
+  auto irregular = [&](double p, const Silence& s) {
+    const auto whole = static_cast<std::int64_t>(p);
+    const std::int64_t cut = s.start_ns - s.widest / 2;
+    std::fill(held_bins_.begin(), held_bins_.end(), -1);
+    std::fill(held_steps_.begin(), held_steps_.end(), 0);
+    for (const HeldFrame& f : held_) {
+      const std::int64_t bin = (f.t_ns - cut) / whole;
+      for (std::size_t k = 0; k < f.count; ++k) {
+        const auto axis = static_cast<std::size_t>(held_samples_[f.first + k].axis);
+        auto& last = held_bins_[axis];
+        if (last >= 0) ++held_steps_[axis * kSteps + std::min<std::size_t>(bin - last, kSteps - 1)];
+        last = bin;
+      }
+    }
+    std::size_t count = 0;
+    for (std::size_t axis = 0; axis < held_bins_.size(); ++axis) {
+      const auto* h = held_steps_.data() + axis * kSteps;
+      std::size_t all = 0, usual = 0;
+      for (std::size_t k = 0; k < kSteps; ++k) {
+        all += h[k];
+        usual = std::max(usual, h[k]);
+      }
+      count += all - usual;
+    }
+    return count;
+  };
+  // How far off the mean can be: each axis's reports lie within its delays (and its place in
+  // the burst) of one line, so the spread of its residuals over the periods it spans bounds
+  // its own mean's error; an interval counted wrong leaves residuals of half a period. The
+  // widest of the axes', at most P/4.
+  const double p0 = period_ns_;
+  double reach = 0;
+  for (std::size_t axis = 0; axis < timing_.size(); ++axis) {
+    std::int64_t from = can::kNoTimestamp, to = 0;
+    double low = 0, high = 0;
+    for (const HeldFrame& f : held_) {
+      bool has = false;
+      for (std::size_t k = 0; k < f.count; ++k)
+        has = has || static_cast<std::size_t>(held_samples_[f.first + k].axis) == axis;
+      if (!has) continue;
+      if (from == can::kNoTimestamp) from = f.t_ns;
+      to = f.t_ns;
+      const auto d = static_cast<double>(f.t_ns - from);
+      const double r = d - std::round(d / p0) * p0;
+      low = std::min(low, r);
+      high = std::max(high, r);
+    }
+    if (from == can::kNoTimestamp) continue;  // an axis not heard in the hold
+    const double spanned = std::round(static_cast<double>(to - from) / p0);
+    if (spanned < 1) continue;
+    // Residuals that fill half a period: some interval was counted wrong.
+    reach = std::max(reach, 2 * (high - low) >= p0 ? p0 : (high - low) / spanned);
+  }
+  const double range = std::min(p0 / 4, reach);
+  const double step = span > 0 ? std::max({1.0, p0 * p0 / (512 * span), range / 2048}) : p0;
+  const auto steps = static_cast<int>(range / step);
+  // The fewest repeats, and the longest run of periods next to each other that leave them.
+  // Also the widest silence in that run: whether the bus is bursty is judged by it (at the
+  // bound the silence is 3P/8, and a period a little off narrows it).
+  std::size_t best = std::numeric_limits<std::size_t>::max();
+  double lo = p0, hi = p0, run_lo = p0;
+  bool in_run = false;
+  Silence run_widest, widest;
+  double run_widest_p = p0, widest_p = p0;
+  for (int k = -steps; k <= steps; ++k) {
+    const double p = p0 + k * step;
+    const Silence s = fold(p);
+    const std::size_t r = irregular(p, s);
+    if (r < best) {
+      best = r;
+      lo = hi = run_lo = p;
+      in_run = true;
+      widest = run_widest = s;
+      widest_p = run_widest_p = p;
+    } else if (r == best) {
+      if (!in_run) {
+        run_lo = p;
+        run_widest = s;
+        run_widest_p = p;
+      }
+      in_run = true;
+      if (s.widest > run_widest.widest) {
+        run_widest = s;
+        run_widest_p = p;
+      }
+      if (p - run_lo > hi - lo) {
+        lo = run_lo;
+        hi = p;
+        widest = run_widest;
+        widest_p = run_widest_p;
+      }
+    } else {
+      in_run = false;
+    }
+  }
+  // The period is the one of that run that leaves the widest silence: a delay only ever
+  // narrows the silence, and so does a period that is off.
+  period_ns_ = widest_p;
+  interval_sum_ns_ = period_ns_ * weight;
+  if (8 * widest.widest >= 3 * period() && widest.widest >= 2 * widest.second) {
+    locked_ = true;
+    burst_start_ns_ = widest.start_ns;
+    burst_end_ns_ = widest.end_ns;
+    cuts_ = 28;  // the period is known from many bursts: the envelopes widen by P/32 from now on
+  } else {
+    settled_ = true;  // not bursty in many bursts: no quick lock on the first few frames
+  }
 }
 
 bool PoseAssembler::bursty(const Silence& s) const {
@@ -74,6 +249,33 @@ void PoseAssembler::count_interval(double interval_ns, double periods) {
     interval_sum_ns_ += interval_ns;
     interval_periods_ += periods;
   }
+}
+
+double PoseAssembler::coarse_period() const {
+  // The smallest median interval of an axis with two (a drive that reports at a multiple of the
+  // others' rate sets it); 0 while there is none.
+  double coarse = 0;
+  for (const AxisTiming& a : timing_) {
+    if (a.interval_count < 2) continue;
+    const auto m = static_cast<double>(median(a.intervals, a.interval_count));
+    if (coarse == 0 || m < coarse) coarse = m;
+  }
+  return coarse;
+}
+
+void PoseAssembler::recount(double coarse) {
+  // Counted again from the intervals each axis still holds, each in whole periods of `coarse`.
+  interval_sum_ns_ = 0;
+  interval_periods_ = 0;
+  for (AxisTiming& a : timing_) {
+    for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k) {
+      const auto interval = static_cast<double>(a.intervals[k]);
+      count_interval(interval, std::round(interval / coarse));
+    }
+    a.last_burst = kNoBurst;
+  }
+  period_ns_ = coarse;
+  locked_ = false;
 }
 
 void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples) {
@@ -98,34 +300,14 @@ void PoseAssembler::learn_timing(std::int64_t t_ns, std::span<const AxisSample> 
   }
   // The coarse period from the medians: while it is being learnt, then every 16th interval.
   if (new_interval && (!locked_ || ++intervals_since_coarse_ % 16 == 0)) {
-    // The coarse period: the smallest median interval of an axis with two (a drive that reports
-    // at a multiple of the others' rate sets it).
-    double coarse = 0;
-    for (const AxisTiming& a : timing_) {
-      if (a.interval_count < 2) continue;
-      const auto m = static_cast<double>(median(a.intervals, a.interval_count));
-      if (coarse == 0 || m < coarse) coarse = m;
-    }
+    const double coarse = coarse_period();
     // A median a third away from the period in use (while locked: half above or a third
     // below, since a drive's last eight intervals may stray that far near the bound) is a new
     // bus rate: the mean starts again, and so does the lock. Otherwise the mean is the period,
     // and the measure by which later intervals are counted.
     const bool new_rate = locked_ ? coarse > 1.5 * period_ns_ || 1.5 * coarse < period_ns_
                                   : std::abs(coarse - period_ns_) > period_ns_ / 3;
-    if (coarse > 0 && (period_ns_ == 0 || new_rate)) {
-      // Counted again from the intervals each axis still holds.
-      interval_sum_ns_ = 0;
-      interval_periods_ = 0;
-      for (AxisTiming& a : timing_) {
-        for (std::size_t k = 0; k < std::min(a.interval_count, kRing); ++k) {
-          const auto interval = static_cast<double>(a.intervals[k]);
-          count_interval(interval, std::round(interval / coarse));
-        }
-        a.last_burst = kNoBurst;
-      }
-      period_ns_ = coarse;
-      locked_ = false;
-    }
+    if (coarse > 0 && (period_ns_ == 0 || new_rate)) recount(coarse);
   }
   if (new_interval && interval_periods_ > 0) period_ns_ = interval_sum_ns_ / interval_periods_;
 }
@@ -170,7 +352,8 @@ bool PoseAssembler::burst_boundary(std::int64_t t_ns, std::span<const AxisSample
     // silence has shown in 16 frames running, so that a rare wide gap on an evenly spread bus
     // with jitter does not lock it.
     bursty_run_ = bursty(found) ? bursty_run_ + 1 : 0;
-    if (bursty_run_ == 0 || (recent_count_ > 4 * timing_.size() && bursty_run_ < kPhaseWindow)) {
+    if (bursty_run_ == 0 ||
+        ((settled_ || recent_count_ > 4 * timing_.size()) && bursty_run_ < kPhaseWindow)) {
       return boundary;
     }
     locked_ = true;

@@ -213,6 +213,7 @@ int run_service(const ServiceOptions& o) {
       }
     }
     pipeline_options = machine::make_pipeline_options(o.pose_on, o.cycle_timeout_ms);
+    pipeline_options.assembler.hold_first_frames = true;  // docs/interface.md
     pipeline_options.stale_ms = o.stale_ms;
     pipeline_options.tool_number = o.tool_number;
     pipeline_options = machine::resolve_pipeline_options(setup, pipeline_options);

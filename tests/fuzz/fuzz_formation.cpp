@@ -1,7 +1,8 @@
 // libFuzzer: pose formation (docs/interface.md, "When a pose is formed", "Phase lock") over any
 // sequence of frames: times that jump, stand still or go back, any axis, in every mode. Never
 // a crash, a division by zero or an overflow the sanitizers see; and what must hold whatever the
-// timing: sequence numbers run 1, 2, 3, ...; a frame forms at most two poses; no pose before
+// timing: sequence numbers run 1, 2, 3, ...; a frame forms at most two poses (the one that ends
+// the hold of the first frames, when they are held, at most two per held frame); no pose before
 // every axis has been seen; a pose's time is its newest sample's and its skew newest − oldest.
 #include <algorithm>
 #include <cstdint>
@@ -39,6 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.pose_on = head / 5 % 3 == 0   ? PoseOn::cycle
                     : head / 5 % 3 == 1 ? PoseOn::frame
                                         : PoseOn::sync;
+  options.hold_first_frames = head / 15 % 2 == 1;
   options.cycle_timeout_ns = 1 + in.take<std::uint16_t>() * std::int64_t{1000};
   PoseAssembler a(axes, options);
   std::uint64_t expected = 1;
@@ -66,6 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::int64_t time = op % 31 == 30 ? toolpose::can::kNoTimestamp
                                             : (t += std::int64_t{step} * (op & 0x80 ? 1 : 1000));
     const std::size_t before = formed;
+    const std::size_t bound = a.holding() ? 2 * PoseAssembler::kHoldFrames + 2 : 2;
     if (op % 31 == 29) {
       a.sync(time, on_pose);
     } else if (op % 31 == 28) {
@@ -74,7 +77,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       const AxisSample s{static_cast<int>(op % axes), static_cast<double>(op), false};
       a.add_frame(time, std::span<const AxisSample>(&s, 1), on_pose);
     }
-    if (formed - before > 2) std::abort();
+    if (formed - before > bound) std::abort();
   }
   a.finish(on_pose);
   if (a.poses() != formed) std::abort();

@@ -74,12 +74,15 @@ mkdir -p "$corpus_root/spool"
 cp tests/fuzz/corpus/spool/* "$corpus_root/spool/"
 
 # Pose formation: a bursty bus of three drives at 1 kHz (80 µs apart), and the same with
-# delays of up to 400 µs (records: axis, step in µs; see fuzz_formation.cpp).
+# delays of up to 400 µs, each formed at once (head 2) and with the first frames held (head 17)
+# (records: axis, step in µs; see fuzz_formation.cpp).
 mkdir -p "$corpus_root/formation"
+cp tests/fuzz/corpus/formation/* "$corpus_root/formation/"
 python3 - "$corpus_root/formation" <<'PY'
 import random, struct, sys
-for name, jitter in (("bursty", 0), ("delayed", 400)):
-    rng, out, t = random.Random(1), bytearray([2]) + struct.pack("<H", 20000), 0
+for name, jitter, head in (("bursty", 0, 2), ("delayed", 400, 2), ("bursty-held", 0, 17),
+                           ("delayed-held", 400, 17)):
+    rng, out, t = random.Random(1), bytearray([head]) + struct.pack("<H", 20000), 0
     for k in range(300):
         for axis in range(3):
             want = k * 1000 + axis * 80 + rng.randint(0, jitter)

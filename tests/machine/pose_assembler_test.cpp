@@ -307,5 +307,105 @@ TEST(PoseAssemblerSync, SyncIsIgnoredInOtherModes) {
   sync(a, r, 0);
   EXPECT_EQ(a.sync_counts().syncs, 0u);
 }
+// The first frames held (docs/interface.md, "The first frames are held").
+AssemblerOptions holding() {
+  AssemblerOptions o;
+  o.hold_first_frames = true;
+  return o;
+}
+
+// Three drives in bursts 1 ms apart, with a little jitter: `bursts` of them from `t0`.
+void bursts(PoseAssembler& a, Recorder& r, int from, int to, std::int64_t t0 = 0) {
+  for (int k = from; k < to; ++k) {
+    for (int axis = 0; axis < 3; ++axis) {
+      frame(a, r, t0 + k * kMs + axis * 50'000 + (k * 7 + axis * 3) % 11 * 1000, axis,
+            100 * axis + k);
+    }
+  }
+}
+
+TEST(PoseAssemblerHold, HeldPosesAreThoseFormedAtOnceOnlyLater) {
+  PoseAssembler now(3, {});
+  PoseAssembler held(3, holding());
+  Recorder r_now, r_held;
+  bursts(now, r_now, 0, 5);
+  bursts(held, r_held, 0, 5);
+  EXPECT_EQ(r_now.poses.size(), 5u);
+  EXPECT_TRUE(r_held.poses.empty());  // nine reports of an axis and 32 frames not yet seen
+  EXPECT_TRUE(held.holding());
+  EXPECT_TRUE(held.seen(2));  // held frames count as heard
+  ASSERT_TRUE(held.cycle_deadline_ns().has_value());
+  EXPECT_EQ(*held.cycle_deadline_ns(), PoseAssembler::kHoldNs);  // from the first held frame
+  bursts(now, r_now, 5, 40);
+  bursts(held, r_held, 5, 40);
+  EXPECT_FALSE(held.holding());
+  ASSERT_EQ(r_held.poses.size(), r_now.poses.size());
+  for (std::size_t k = 0; k < r_now.poses.size(); ++k) {
+    EXPECT_EQ(r_held.poses[k].sequence, r_now.poses[k].sequence);
+    EXPECT_EQ(r_held.poses[k].time_ns, r_now.poses[k].time_ns);
+    EXPECT_EQ(r_held.values[k], r_now.values[k]) << "pose " << k;
+  }
+  EXPECT_TRUE(held.phase_locked());
+  EXPECT_NEAR(static_cast<double>(held.learnt_period_ns()), 1e6, 1e4);
+}
+
+TEST(PoseAssemblerHold, ASlowBusIsHeldNoLongerThanTheBound) {
+  PoseAssembler a(2, holding());
+  Recorder r;
+  // 50 ms apart: the hold ends with frame time, at the first frame or clock tick past 64 ms.
+  frame(a, r, 0, 0, 1);
+  frame(a, r, 1 * kMs, 1, 2);
+  frame(a, r, 50 * kMs, 0, 3);
+  frame(a, r, 51 * kMs, 1, 4);
+  EXPECT_TRUE(r.poses.empty());
+  a.advance_to(63 * kMs, r);
+  EXPECT_TRUE(r.poses.empty());
+  a.advance_to(64 * kMs, r);
+  EXPECT_FALSE(a.holding());
+  ASSERT_EQ(r.poses.size(), 2u);  // both cycles were complete
+  EXPECT_EQ(r.values[0], (std::vector<double>{1, 2}));
+  EXPECT_EQ(r.values[1], (std::vector<double>{3, 4}));
+  frame(a, r, 100 * kMs, 0, 5);  // formed with the frame that closes it from now on
+  frame(a, r, 101 * kMs, 1, 6);
+  ASSERT_EQ(r.poses.size(), 3u);
+  EXPECT_EQ(r.values[2], (std::vector<double>{5, 6}));
+}
+
+TEST(PoseAssemblerHold, AFrameWithoutTimeEndsTheHold) {
+  PoseAssembler a(2, holding());
+  Recorder r;
+  frame(a, r, 0, 0, 1);
+  frame(a, r, 100'000, 1, 2);
+  EXPECT_TRUE(r.poses.empty());
+  frame(a, r, can::kNoTimestamp, 0, 3);
+  EXPECT_FALSE(a.holding());
+  ASSERT_EQ(r.poses.size(), 1u);
+  EXPECT_EQ(r.values[0], (std::vector<double>{1, 2}));
+}
+
+TEST(PoseAssemblerHold, EndHoldFormsTheHeldPosesButNotTheOpenCycle) {
+  PoseAssembler a(2, holding());
+  Recorder r;
+  frame(a, r, 0, 0, 1);
+  frame(a, r, 100'000, 1, 2);
+  frame(a, r, kMs, 0, 3);
+  a.end_hold(r);
+  ASSERT_EQ(r.poses.size(), 1u);
+  EXPECT_EQ(r.values[0], (std::vector<double>{1, 2}));
+  a.finish(r);  // the open cycle, at the end of the input
+  ASSERT_EQ(r.poses.size(), 2u);
+  EXPECT_EQ(r.values[1], (std::vector<double>{3, 2}));
+}
+
+TEST(PoseAssemblerHold, OnlyCycleModeHolds) {
+  AssemblerOptions o = holding();
+  o.pose_on = PoseOn::frame;
+  PoseAssembler a(1, o);
+  Recorder r;
+  frame(a, r, 0, 0, 1);
+  EXPECT_FALSE(a.holding());
+  EXPECT_EQ(r.poses.size(), 1u);
+}
+
 }  // namespace
 }  // namespace toolpose::machine

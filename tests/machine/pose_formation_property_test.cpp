@@ -113,8 +113,11 @@ struct Formed {
   bool operator==(const Formed&) const = default;
 };
 
-std::vector<Formed> form(const Capture& c, const std::vector<std::int64_t>& times, int axes) {
-  PoseAssembler a(static_cast<std::size_t>(axes), {});
+std::vector<Formed> form(const Capture& c, const std::vector<std::int64_t>& times, int axes,
+                         bool hold) {
+  AssemblerOptions options;
+  options.hold_first_frames = hold;
+  PoseAssembler a(static_cast<std::size_t>(axes), options);
   std::vector<Formed> out;
   auto on_pose = [&](const FormedPose& p) {
     Formed f{p.sequence, {}};
@@ -145,14 +148,14 @@ struct Outcome {
 };
 
 // Every seed's capture, delayed in each way up to `fraction` of half the silence.
-Outcome run_seeds(double fraction) {
+Outcome run_seeds(double fraction, bool hold = false) {
   Outcome o;
   for (std::uint64_t seed = 1; seed <= 1200; ++seed) {
     std::mt19937_64 rng(seed);
     const Capture c = make_capture(rng);
     int axes = 0;
     for (const Frame& f : c.frames) axes = std::max(axes, f.axis + 1);
-    const std::vector<Formed> sent = form(c, receive_times(c, Delay::none, 0, rng), axes);
+    const std::vector<Formed> sent = form(c, receive_times(c, Delay::none, 0, rng), axes, hold);
     EXPECT_GT(sent.size(), 90u) << c.what;
     const std::vector<Formed> reference = from_third_burst(sent);
     const auto bound =
@@ -161,7 +164,7 @@ Outcome run_seeds(double fraction) {
       if (d == Delay::grouped_250us && bound < 250'000) continue;  // beyond the bound
       if (d == Delay::grouped_1ms && bound < 1'000'000) continue;
       const std::vector<Formed> delayed =
-          from_third_burst(form(c, receive_times(c, d, bound, rng), axes));
+          from_third_burst(form(c, receive_times(c, d, bound, rng), axes, hold));
       ++o.compared;
       if (delayed != reference && ++o.differ <= 3) {
         std::printf("differs: seed %llu: %s, delay mode %d: %zu poses, not %zu\n",
@@ -183,9 +186,9 @@ Outcome run_seeds(double fraction) {
     }
   }
   std::printf(
-      "delays up to %.2f of half the silence: %d of %d delayed captures differ; %d of %d "
+      "delays up to %.2f of half the silence%s: %d of %d delayed captures differ; %d of %d "
       "bursty captures mix bursts\n",
-      fraction, o.differ, o.compared, o.mixed, o.bursty);
+      fraction, hold ? ", first frames held" : "", o.differ, o.compared, o.mixed, o.bursty);
   return o;
 }
 
@@ -215,6 +218,19 @@ TEST(PoseFormationProperty, DelaysUpToTheBound) {
   EXPECT_GT(o.compared, 2000);
   EXPECT_EQ(o.mixed, 0);
   EXPECT_LE(o.differ, o.compared / 40) << "of " << o.compared;
+}
+
+// With the first frames held (docs/interface.md, "The first frames are held"), as `toolpose
+// replay` and `toolposed` form poses, the period and the phase come from many bursts before any
+// pose is formed: no delayed capture forms other poses from its third burst on, up to the full
+// bound (docs/performance.md, "Pose formation").
+TEST(PoseFormationProperty, WithTheFirstFramesHeldDelaysUpToTheBoundChangeNoPose) {
+  for (double fraction : {0.25, 0.5, 0.75, 1.0}) {
+    const Outcome o = run_seeds(fraction, true);
+    EXPECT_GT(o.compared, 1400);
+    EXPECT_EQ(o.mixed, 0);
+    EXPECT_EQ(o.differ, 0) << "of " << o.compared << " at " << fraction << " of the bound";
+  }
 }
 
 }  // namespace

@@ -20,6 +20,11 @@
 ///   one burst answer. A capture that starts in the middle of a burst is back in phase from its
 ///   third burst on. Buses spread wider are formed by the rules above alone, which delays that
 ///   keep the order do not change.
+///   The first frames are held (docs/interface.md, "The first frames are held"): no pose is formed
+///   until some axis has reported kHoldReports times and every axis three times (or kHoldNs of
+///   frame time, or kHoldFrames frames, have passed); then the period comes from every interval
+///   of the held frames, the lock from all of their phases, and the held frames are formed as if
+///   both had been known from the start.
 /// - sync: a SYNC frame (sync()) opens sampling period k; samples that follow carry values sampled
 ///   at that SYNC, and get its time. The pose of period k is formed when every axis has reported
 ///   in it, or else when SYNC k+1 arrives (counted incomplete; silent axes keep their last value;
@@ -48,6 +53,10 @@ enum class PoseOn { cycle, frame, sync };
 struct AssemblerOptions {
   PoseOn pose_on = PoseOn::cycle;
   std::int64_t cycle_timeout_ns = 20'000'000;
+  /// Cycle mode: hold the first frames until the bus's period and phase are known from many of
+  /// them (docs/interface.md, "The first frames are held"). `toolpose replay` and `toolposed`
+  /// hold; off, every pose is formed with the frame that closes it.
+  bool hold_first_frames = false;
 };
 
 struct AxisState {
@@ -70,7 +79,8 @@ class PoseAssembler {
   PoseAssembler(std::size_t axis_count, AssemblerOptions options);
 
   /// The samples of one frame at time `t_ns`. Calls `on_pose(const FormedPose&)` for each pose
-  /// this forms (at most two: a cycle closed by this frame, and one this frame completes).
+  /// this forms (at most two: a cycle closed by this frame, and one this frame completes; more
+  /// when this frame ends the hold of the first frames).
   template <class OnPose>
   void add_frame(std::int64_t t_ns, std::span<const AxisSample> samples, OnPose&& on_pose);
 
@@ -83,9 +93,17 @@ class PoseAssembler {
   template <class OnPose>
   void finish(OnPose&& on_pose);
 
+  /// Ends the hold of the first frames, if it has not ended: forms the held frames' poses (not
+  /// the open cycle). For an input that stops at an error: the poses before it come out.
+  template <class OnPose>
+  void end_hold(OnPose&& on_pose) {
+    if (holding_) release(on_pose);
+  }
+
   /// The frame time at which the open cycle times out; nullopt when no cycle is open, poses are
   /// formed per frame, or the cycle has no time.
   std::optional<std::int64_t> cycle_deadline_ns() const {
+    if (holding_ && !held_.empty()) return held_.front().t_ns + kHoldNs;  // the hold's end
     if (options_.pose_on == PoseOn::frame || in_period() || !cycle_open_ ||
         cycle_start_ns_ == can::kNoTimestamp) {
       return std::nullopt;
@@ -100,8 +118,8 @@ class PoseAssembler {
 
   std::span<const AxisState> axes() const { return axes_; }
   bool all_seen() const { return seen_count_ == axes_.size(); }
-  /// Whether axis `axis` has reported at least once.
-  bool seen(std::size_t axis) const { return seen_[axis] != 0; }
+  /// Whether axis `axis` has reported at least once (held frames included).
+  bool seen(std::size_t axis) const { return seen_[axis] != 0 || held_reports_[axis] != 0; }
   std::uint64_t poses() const { return sequence_; }
 
   /// Sync mode: SYNC frames seen, periods that ended with a pose or without one, and of those
@@ -119,10 +137,29 @@ class PoseAssembler {
   /// The next burst boundary (frame time) while phase-locked: the middle of the silence between
   /// the envelope of burst ends and that of burst starts one period on.
   std::int64_t next_cut_ns() const { return (burst_start_ns_ + burst_end_ns_ + period()) / 2; }
+  /// Whether the first frames are still held (no pose formed from them yet).
+  bool holding() const { return holding_; }
+
+  /// The hold of the first frames ends once some axis has reported this often (so that the
+  /// period comes from at least eight intervals) and every axis three times...
+  static constexpr std::size_t kHoldReports = 9;
+  /// ... or this much frame time after the first held frame (a slow bus: formed as before),
+  static constexpr std::int64_t kHoldNs = 64'000'000;
+  /// ... or once this many frames are held.
+  static constexpr std::size_t kHoldFrames = 256;
+  static constexpr std::size_t kHoldLeast = 32;
 
  private:
   std::int64_t period() const { return static_cast<std::int64_t>(period_ns_); }  // whole ns
   bool form(FormedPose& out);  // closes the open cycle; true when a pose results
+  template <class OnPose>
+  void add_now(std::int64_t t_ns, std::span<const AxisSample> samples, OnPose& on_pose);
+  // Holds a frame; true when the hold is to end with it.
+  bool hold(std::int64_t t_ns, std::span<const AxisSample> samples);
+  // Ends the hold: the period and the lock from the held frames, then the held frames formed.
+  template <class OnPose>
+  void release(OnPose& on_pose);
+  void learn_from_held();
   void close_cycle();
   // Cycle mode: notes the report times of a frame's samples and says whether the silence before
   // it closes the open cycle (phase lock).
@@ -185,6 +222,8 @@ class PoseAssembler {
   std::uint64_t intervals_since_coarse_ = 0;
   void learn_timing(std::int64_t t_ns, std::span<const AxisSample> samples);
   void count_interval(double interval_ns, double periods);  // into the mean
+  double coarse_period() const;
+  void recount(double coarse);  // a new bus rate: the mean again from each axis's intervals
   // The widest gap between the recent frames' phases, the next widest, and the envelopes of
   // the burst they leave.
   struct Silence {
@@ -192,6 +231,26 @@ class PoseAssembler {
     std::int64_t start_ns = 0, end_ns = 0;
   };
   Silence silence() const;  // of the recent frames, at the period learnt
+  // Of `n` frame times, relative to `ref`, at period `p`; `phase` holds n values.
+  static Silence silence_of(const std::int64_t* times, std::size_t n, std::int64_t ref,
+                            std::int64_t p, std::int64_t* phase);
+  // The hold of the first frames (cycle mode only): the frames and their samples, the reports
+  // per axis, and the phases' room (made up front: nothing allocates once poses form).
+  struct HeldFrame {
+    std::int64_t t_ns;
+    std::size_t first, count;  // in held_samples_
+  };
+  bool holding_ = false;
+  std::vector<HeldFrame> held_;
+  std::vector<AxisSample> held_samples_;
+  std::vector<std::size_t> held_reports_;
+  std::vector<std::int64_t> held_scratch_;
+  std::vector<std::int64_t> held_bins_;     // per axis: the burst of its last held report
+  static constexpr std::size_t kSteps = 5;  // bursts from one report to the next: 0 to 4 or more
+  std::vector<std::size_t> held_steps_;     // per axis, how many of each
+  // Set when the held frames did not show a bursty bus: the quick lock of a capture's first
+  // frames does not apply, the silence must show in 16 frames running.
+  bool settled_ = false;
   bool bursty(const Silence& s) const;
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
@@ -203,6 +262,30 @@ class PoseAssembler {
 template <class OnPose>
 void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> samples,
                               OnPose&& on_pose) {
+  if (holding_) {
+    if (t_ns != can::kNoTimestamp && !samples.empty()) {
+      if (hold(t_ns, samples)) release(on_pose);
+      return;
+    }
+    release(on_pose);  // a frame without time (or samples) is never held: nor is what came before
+  }
+  add_now(t_ns, samples, on_pose);
+}
+
+template <class OnPose>
+void PoseAssembler::release(OnPose& on_pose) {
+  holding_ = false;
+  learn_from_held();
+  for (const HeldFrame& f : held_) {
+    add_now(f.t_ns, std::span<const AxisSample>(held_samples_.data() + f.first, f.count), on_pose);
+  }
+  held_.clear();
+  held_samples_.clear();
+}
+
+template <class OnPose>
+void PoseAssembler::add_now(std::int64_t t_ns, std::span<const AxisSample> samples,
+                            OnPose& on_pose) {
   FormedPose p;
   const bool period = in_period();
   if (period) {
@@ -255,6 +338,7 @@ void PoseAssembler::add_frame(std::int64_t t_ns, std::span<const AxisSample> sam
 template <class OnPose>
 void PoseAssembler::sync(std::int64_t t_ns, OnPose&& on_pose) {
   if (options_.pose_on != PoseOn::sync) return;
+  if (holding_) release(on_pose);
   ++sync_counts_.syncs;
   FormedPose p;
   if (period_ns_start_ != kNoPeriod && !period_formed_) {
@@ -271,6 +355,10 @@ void PoseAssembler::sync(std::int64_t t_ns, OnPose&& on_pose) {
 
 template <class OnPose>
 void PoseAssembler::advance_to(std::int64_t t_ns, OnPose&& on_pose) {
+  if (holding_ && !held_.empty() && t_ns != can::kNoTimestamp &&
+      t_ns - held_.front().t_ns >= kHoldNs) {
+    release(on_pose);
+  }
   FormedPose p;
   if (options_.pose_on != PoseOn::frame && !in_period() && cycle_open_ && timed_out(t_ns) &&
       form(p)) {
@@ -280,6 +368,7 @@ void PoseAssembler::advance_to(std::int64_t t_ns, OnPose&& on_pose) {
 
 template <class OnPose>
 void PoseAssembler::finish(OnPose&& on_pose) {
+  if (holding_) release(on_pose);
   FormedPose p;
   if (in_period()) {
     if (!period_formed_) {

@@ -101,6 +101,12 @@ class PosePipeline {
   void finish(OnPose&& on_pose) {
     assembler_.finish([&](const FormedPose& p) { emit(p, on_pose); });
   }
+  /// An input that stops at an error: the poses of the frames still held (PoseAssembler::end_hold).
+  template <class OnPose>
+  void end_hold(OnPose&& on_pose) {
+    assembler_.end_hold([&](const FormedPose& p) { emit(p, on_pose); });
+  }
+  void end_hold() { end_hold(Unsolved{}); }
 
   const FrameCounters& counters() const { return counters_; }
   /// Why no pose has been formed yet: "" once every axis has been heard, else `no pose: never
