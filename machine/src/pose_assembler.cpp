@@ -93,9 +93,9 @@ void PoseAssembler::learn_from_held() {
   std::fill(held_reports_.begin(), held_reports_.end(), 0);
   if (held_.empty()) return;
   // The period from every interval of the held frames (the medians, then the mean counted in
-  // whole periods): delays cancel in the sum, so eight intervals an axis leave an eighth of
-  // one interval's error. Then the per-axis state starts again, the period kept with the weight
-  // of the periods it was counted from, and the held frames are formed with it.
+  // whole periods): delays cancel in the sum. Then the per-axis state starts again, the period
+  // kept with the weight of the periods it was counted from, and the held frames are formed
+  // with it.
   for (const HeldFrame& f : held_) {
     learn_timing(f.t_ns, std::span<const AxisSample>(held_samples_.data() + f.first, f.count));
   }
@@ -108,54 +108,60 @@ void PoseAssembler::learn_from_held() {
   std::fill(timing_.begin(), timing_.end(), AxisTiming{});
   intervals_since_coarse_ = 0;
   if (period_ns_ < kMinLockPeriodNs || held_.size() < 2 * timing_.size()) return;
-  // The lock from the phases of every held frame, at the burst of the first. Near the bound the
-  // mean can still be off by a tenth (an interval of 1.5 P is one period or two): of the periods
-  // within P/4 of it, the bus's is the one whose phases, cut in the middle of their widest gap,
-  // put no axis twice into one burst (a wrong period carries frames over the cut as the held
-  // span goes on), and of those the middle (the span runs out at both ends alike); tried in steps
-  // that move the last held frame's phase by P/512.
+  // The lock from the phases of every held frame, at the burst of the first.
+  Silence s;
+  period_ns_ = held_period(period_ns_, s);
+  interval_sum_ns_ = period_ns_ * weight;
+  if (8 * s.widest >= 3 * period() && s.widest >= 2 * s.second) {
+    locked_ = true;
+    burst_start_ns_ = s.start_ns;
+    burst_end_ns_ = s.end_ns;
+    cuts_ = 28;  // the period is known from many bursts: the envelopes widen by P/32 from now on
+  } else {
+    settled_ = true;  // not bursty in many bursts: no quick lock on the first few frames
+  }
+}
+
+PoseAssembler::Silence PoseAssembler::fold_held(double p) {
   const std::size_t n = held_.size();
-  const std::int64_t first = held_.front().t_ns;
-  const double span = static_cast<double>(held_.back().t_ns - first);
-  auto fold = [&](double p) {
-    for (std::size_t k = 0; k < n; ++k) held_scratch_[k] = held_[k].t_ns;
-    return silence_of(held_scratch_.data(), n, first, static_cast<std::int64_t>(p),
-                      held_scratch_.data());
-  };
-  // How many of the axes' steps from one burst to the next are not the axis's usual one (one
-  // burst for most drives, two for one at half the rate): at the bus's period only its skipped
-  // reports; a longer one puts two reports of an axis into one burst, a shorter one skips bursts.
-  auto irregular = [&](double p, const Silence& s) {
-    const auto whole = static_cast<std::int64_t>(p);
-    const std::int64_t cut = s.start_ns - s.widest / 2;
-    std::fill(held_bins_.begin(), held_bins_.end(), -1);
-    std::fill(held_steps_.begin(), held_steps_.end(), 0);
-    for (const HeldFrame& f : held_) {
-      const std::int64_t bin = (f.t_ns - cut) / whole;
-      for (std::size_t k = 0; k < f.count; ++k) {
-        const auto axis = static_cast<std::size_t>(held_samples_[f.first + k].axis);
-        auto& last = held_bins_[axis];
-        if (last >= 0) ++held_steps_[axis * kSteps + std::min<std::size_t>(bin - last, kSteps - 1)];
-        last = bin;
-      }
+  for (std::size_t k = 0; k < n; ++k) held_scratch_[k] = held_[k].t_ns;
+  return silence_of(held_scratch_.data(), n, held_.front().t_ns, static_cast<std::int64_t>(p),
+                    held_scratch_.data());
+}
+
+std::size_t PoseAssembler::irregular_steps(double p, const Silence& s) {
+  // The held frames cut into bursts in the middle of the widest gap at period p; for each axis,
+  // the steps from one report's burst to the next one's that are not its usual step.
+  const auto whole = static_cast<std::int64_t>(p);
+  const std::int64_t cut = s.start_ns - s.widest / 2;
+  std::fill(held_bins_.begin(), held_bins_.end(), -1);
+  std::fill(held_steps_.begin(), held_steps_.end(), 0);
+  for (const HeldFrame& f : held_) {
+    const std::int64_t bin = (f.t_ns - cut) / whole;
+    for (std::size_t k = 0; k < f.count; ++k) {
+      const auto axis = static_cast<std::size_t>(held_samples_[f.first + k].axis);
+      auto& last = held_bins_[axis];
+      if (last >= 0) ++held_steps_[axis * kSteps + std::min<std::size_t>(bin - last, kSteps - 1)];
+      last = bin;
     }
-    std::size_t count = 0;
-    for (std::size_t axis = 0; axis < held_bins_.size(); ++axis) {
-      const auto* h = held_steps_.data() + axis * kSteps;
-      std::size_t all = 0, usual = 0;
-      for (std::size_t k = 0; k < kSteps; ++k) {
-        all += h[k];
-        usual = std::max(usual, h[k]);
-      }
-      count += all - usual;
+  }
+  std::size_t count = 0;
+  for (std::size_t axis = 0; axis < held_bins_.size(); ++axis) {
+    const auto* h = held_steps_.data() + axis * kSteps;
+    std::size_t all = 0, usual = 0;
+    for (std::size_t k = 0; k < kSteps; ++k) {
+      all += h[k];
+      usual = std::max(usual, h[k]);
     }
-    return count;
-  };
-  // How far off the mean can be: each axis's reports lie within its delays (and its place in
-  // the burst) of one line, so the spread of its residuals over the periods it spans bounds
-  // its own mean's error; an interval counted wrong leaves residuals of half a period. The
-  // widest of the axes', at most P/4.
-  const double p0 = period_ns_;
+    count += all - usual;
+  }
+  return count;
+}
+
+double PoseAssembler::held_reach(double p0) const {
+  // Each axis's reports lie within its delays (and its place in the burst) of one line, so the
+  // spread of its residuals over the periods it spans bounds its own mean's error; an interval
+  // counted wrong leaves residuals of half a period. The widest of the axes'.
   double reach = 0;
   for (std::size_t axis = 0; axis < timing_.size(); ++axis) {
     std::int64_t from = can::kNoTimestamp, to = 0;
@@ -175,63 +181,54 @@ void PoseAssembler::learn_from_held() {
     if (from == can::kNoTimestamp) continue;  // an axis not heard in the hold
     const double spanned = std::round(static_cast<double>(to - from) / p0);
     if (spanned < 1) continue;
-    // Residuals that fill half a period: some interval was counted wrong.
     reach = std::max(reach, 2 * (high - low) >= p0 ? p0 : (high - low) / spanned);
   }
-  const double range = std::min(p0 / 4, reach);
+  return reach;
+}
+
+double PoseAssembler::held_period(double p0, Silence& out) {
+  // Near the bound the mean can be off by a tenth (an interval of 1.5 P is one period or two).
+  // Of the periods within the mean's reach of it (at most P/4), tried in steps that move the
+  // last held frame's phase by P/512: those that leave the fewest irregular steps (a wrong
+  // period carries frames over the cut as the held span goes on), in the longest run of them
+  // next to each other, and of that run the one that leaves the widest silence — a delay only
+  // ever narrows the silence, and so does a period that is off. Whether the bus is bursty is
+  // judged by that silence (at the bound it is 3P/8).
+  const double span = static_cast<double>(held_.back().t_ns - held_.front().t_ns);
+  const double range = std::min(p0 / 4, held_reach(p0));
   const double step = span > 0 ? std::max({1.0, p0 * p0 / (512 * span), range / 2048}) : p0;
   const auto steps = static_cast<int>(range / step);
-  // The fewest repeats, and the longest run of periods next to each other that leave them.
-  // Also the widest silence in that run: whether the bus is bursty is judged by it (at the
-  // bound the silence is 3P/8, and a period a little off narrows it).
   std::size_t best = std::numeric_limits<std::size_t>::max();
-  double lo = p0, hi = p0, run_lo = p0;
+  double lo = p0, hi = p0, run_lo = p0;  // the longest run, and where the current one began
   bool in_run = false;
-  Silence run_widest, widest;
+  Silence run_widest;  // the widest silence of the current run, and its period
   double run_widest_p = p0, widest_p = p0;
   for (int k = -steps; k <= steps; ++k) {
     const double p = p0 + k * step;
-    const Silence s = fold(p);
-    const std::size_t r = irregular(p, s);
-    if (r < best) {
+    const Silence s = fold_held(p);
+    const std::size_t r = irregular_steps(p, s);
+    if (r < best || (r == best && !in_run)) {
+      if (r < best) lo = hi = p;
       best = r;
-      lo = hi = run_lo = p;
+      run_lo = p;
+      run_widest = s;
+      run_widest_p = p;
       in_run = true;
-      widest = run_widest = s;
-      widest_p = run_widest_p = p;
-    } else if (r == best) {
-      if (!in_run) {
-        run_lo = p;
-        run_widest = s;
-        run_widest_p = p;
-      }
-      in_run = true;
-      if (s.widest > run_widest.widest) {
-        run_widest = s;
-        run_widest_p = p;
-      }
-      if (p - run_lo > hi - lo) {
-        lo = run_lo;
-        hi = p;
-        widest = run_widest;
-        widest_p = run_widest_p;
-      }
-    } else {
+    } else if (r > best) {
       in_run = false;
+      continue;
+    } else if (s.widest > run_widest.widest) {
+      run_widest = s;
+      run_widest_p = p;
+    }
+    if (p - run_lo >= hi - lo) {
+      lo = run_lo;
+      hi = p;
+      out = run_widest;
+      widest_p = run_widest_p;
     }
   }
-  // The period is the one of that run that leaves the widest silence: a delay only ever
-  // narrows the silence, and so does a period that is off.
-  period_ns_ = widest_p;
-  interval_sum_ns_ = period_ns_ * weight;
-  if (8 * widest.widest >= 3 * period() && widest.widest >= 2 * widest.second) {
-    locked_ = true;
-    burst_start_ns_ = widest.start_ns;
-    burst_end_ns_ = widest.end_ns;
-    cuts_ = 28;  // the period is known from many bursts: the envelopes widen by P/32 from now on
-  } else {
-    settled_ = true;  // not bursty in many bursts: no quick lock on the first few frames
-  }
+  return widest_p;
 }
 
 bool PoseAssembler::bursty(const Silence& s) const {

@@ -252,6 +252,15 @@ class PoseAssembler {
   // frames does not apply, the silence must show in 16 frames running.
   bool settled_ = false;
   bool bursty(const Silence& s) const;
+  Silence fold_held(double p);  // the held frames' silence at period p
+  // At the end of the hold: the period near `p0` (the mean) at which the held frames' phases
+  // are cut as the bus's bursts (docs/interface.md, "The first frames are held"), and their
+  // silence in `out`.
+  double held_period(double p0, Silence& out);
+  double held_reach(double p0) const;  // how far off the mean can be
+  // The axes' steps from one burst to the next, the held frames cut at period p, that are not
+  // each axis's usual step.
+  std::size_t irregular_steps(double p, const Silence& s);
   // Sync mode: the open period's SYNC time (kNoPeriod before the first SYNC), and whether its
   // pose has been formed.
   std::int64_t period_ns_start_ = kNoPeriod;
