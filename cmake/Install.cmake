@@ -1,7 +1,7 @@
 # `cmake --install`: the programs, the libraries and their headers as a CMake package
 # (find_package(toolpose) gives toolpose::kinematics, toolpose::can, toolpose::can_io,
 # toolpose::machine, toolpose::service), the systemd unit, man pages and the examples.
-# `cpack -G DEB` packages the same tree (docs/packaging in the README).
+# `cpack -G DEB` packages the same tree (docs/guides/install.md).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -106,6 +106,9 @@ endif()
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/interface.md
         ${PROJECT_SOURCE_DIR}/deploy/copyright
         DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/toolpose COMPONENT programs)
+file(GLOB TOOLPOSE_GUIDES ${PROJECT_SOURCE_DIR}/docs/guides/*.md)
+install(FILES ${TOOLPOSE_GUIDES} DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/toolpose/docs/guides
+        COMPONENT programs)
 
 # The static libraries keep their debug info in the build tree (RelWithDebInfo); installed with
 # --strip (and in the packages) they lose it, as the programs do: 96 MB → a few MB.

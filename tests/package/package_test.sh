@@ -81,13 +81,13 @@ grep -q "^ExecStart=/usr/bin/toolposed " "$work/deb/usr/lib/systemd/system/toolp
 grep -q "^DynamicUser=yes" "$work/deb/usr/lib/systemd/system/toolposed.service" || fail "the unit lost DynamicUser"
 grep -q "^Documentation=man:toolposed(1) file:///usr/share/doc/toolpose/README.md$" "$work/deb/usr/lib/systemd/system/toolposed.service" ||
   fail "the packaged unit's Documentation= is not the packaged README"
-# The sizes the README states are the sizes of these packages (within 15 %).
-readme_size() { grep -o "$1" "$SOURCE_DIR/README.md" | head -1 | grep -o '[0-9.]* MB' | cut -d' ' -f1; }
+# The sizes the installation guide states are the sizes of these packages (within 15 %).
+readme_size() { grep -o "$1" "$SOURCE_DIR/docs/guides/install.md" | head -1 | grep -o '[0-9.]* MB' | cut -d' ' -f1; }
 check_size() {  # FILE STATED_MB
   local bytes=$1 stated=$2
-  [[ -n $stated ]] || fail "the README states no size for $(basename "$3")"
+  [[ -n $stated ]] || fail "docs/guides/install.md states no size for $(basename "$3")"
   awk -v b="$bytes" -v s="$stated" 'BEGIN { m = b / 1e6; exit !(m > 0.85 * s && m < 1.15 * s) }' ||
-    fail "$(basename "$3") is $bytes bytes; the README says about $stated MB"
+    fail "$(basename "$3") is $bytes bytes; docs/guides/install.md says about $stated MB"
 }
 check_size "$(stat -c %s "$deb")" "$(readme_size 'binaries stripped, about [0-9.]* MB')" "$deb"
 check_size "$(stat -c %s "$dev")" "$(readme_size 'toolpose-dev` ([^)]*about [0-9.]* MB')" "$dev"

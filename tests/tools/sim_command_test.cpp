@@ -301,7 +301,7 @@ TEST(Sim, ExampleRecordingsReplayOnTheirMachines) {
   }
 }
 
-// The CANopen example's recording is what sim writes for it (README, "CANopen drives"), and it
+// The CANopen example's recording is what sim writes for it (docs/guides/canopen.md), and it
 // replays as one complete SYNC period per pose, every drive operational.
 TEST(Sim, TheCanopenRecordingIsTheSimulationOfItsMachine) {
   const std::string root = std::string(TOOLPOSE_SOURCE_DIR) + "/examples/";

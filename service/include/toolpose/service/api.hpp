@@ -1,5 +1,5 @@
 #pragma once
-/// The HTTP API (docs/interface.md and the README's HTTP section) as a pure function of the
+/// The HTTP API (docs/interface.md; docs/guides/service.md, "HTTP API") as a pure function of the
 /// request: method, target and the headers it needs in, status, headers and body out. No sockets
 /// here: the server calls it, and so do the tests and fuzzers. One route table names every path,
 /// the methods it takes and its typed query parameters; the event stream is served by the server

@@ -23,7 +23,7 @@ class Option;
 
 namespace toolpose::service {
 
-/// The MQTT options as given (README, "Publishing to MQTT").
+/// The MQTT options as given (docs/guides/mqtt.md).
 struct MqttArgs {
   std::string url;  ///< --mqtt; empty: no publisher
   std::string topic;

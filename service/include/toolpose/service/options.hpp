@@ -1,5 +1,5 @@
 #pragma once
-/// toolposed's command line (README, "The service"), read once at the edge into a typed struct.
+/// toolposed's command line (docs/guides/service.md), read once at the edge into a typed struct.
 
 #include <cstdint>
 #include <optional>
