@@ -192,14 +192,12 @@ class StopDeadline {
 
 }  // namespace
 
-int run_service(const ServiceOptions& o) {
-  raise_file_limit();
-  auto logger = spdlog::stderr_color_mt("toolposed");
-  spdlog::set_default_logger(logger);
-  spdlog::set_level(spdlog::level::from_str(o.log_level));
+namespace {
 
-  machine::MachineSetup setup;
-  machine::PipelineOptions pipeline_options;
+// The machine and the pipeline's options from the command line; an exit code when they do not
+// load (1) or do not fit (2).
+std::optional<int> load_service_setup(const ServiceOptions& o, machine::MachineSetup& setup,
+                                      machine::PipelineOptions& pipeline_options) {
   try {
     setup = machine::load_setup(o.machine_path);
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
@@ -227,29 +225,33 @@ int run_service(const ServiceOptions& o) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return 1;
   }
+  return std::nullopt;
+}
 
-  // A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now,
-  // with exit code 1, not later in /healthz.
-  // Standard input is read once, by the source: a look at it here would take its first lines
-  // (docs/interface.md, "Running unattended").
-  if (o.can_interface.empty() && !o.demo && o.replay_file != "-") {
-    try {
-      can::CandumpFile file(o.replay_file);
-      can::CanFrame frame;
-      can::CandumpFile::Event event;
-      while ((event = file.next(frame)) != can::CandumpFile::Event::end &&
-             event != can::CandumpFile::Event::frame) {
-      }
-      if (const std::string empty = file.no_frame_error(); !empty.empty()) {
-        std::cerr << empty << '\n';
-        return 1;
-      }
-    } catch (const std::exception& e) {
-      std::cerr << "toolposed: " << e.what() << '\n';
+// A replay file must open and hold a frame (docs/interface.md, "candump lines"): said now, with
+// exit code 1, not later in /healthz. Standard input is read once, by the source: a look at it
+// here would take its first lines (docs/interface.md, "Running unattended").
+std::optional<int> check_replay_file(const ServiceOptions& o) {
+  if (!o.can_interface.empty() || o.demo || o.replay_file == "-") return std::nullopt;
+  try {
+    can::CandumpFile file(o.replay_file);
+    can::CanFrame frame;
+    can::CandumpFile::Event event;
+    while ((event = file.next(frame)) != can::CandumpFile::Event::end &&
+           event != can::CandumpFile::Event::frame) {
+    }
+    if (const std::string empty = file.no_frame_error(); !empty.empty()) {
+      std::cerr << empty << '\n';
       return 1;
     }
+  } catch (const std::exception& e) {
+    std::cerr << "toolposed: " << e.what() << '\n';
+    return 1;
   }
+  return std::nullopt;
+}
 
+SourceConfig source_config_of(const ServiceOptions& o) {
   SourceConfig source;
   if (!o.can_interface.empty()) {
     source.kind = SourceConfig::Kind::socketcan;
@@ -265,128 +267,190 @@ int run_service(const ServiceOptions& o) {
     source.rate = o.rate;
     source.loop = o.loop;
   }
+  return source;
+}
 
-  try {
-    Telemetry telemetry(o.history, setup.machine->values.size(),
-                        setup.canopen ? setup.canopen->nodes.size() : 0,
-                        setup.machine->tools.has_value());
-    DataPath data(setup, pipeline_options, telemetry,
-                  source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
-    ApiConfig api_config;
-    api_config.stale_ms = o.stale_ms;
-    api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
-    api_config.source_name = source.name;
-    api_config.mtconnect_uuid = o.mtconnect_uuid;
-    // The readers of poses (docs/architecture.md, "Sinks"): the HTTP server first, then each
-    // sink its options ask for. /healthz and /metrics show every one of them.
-    net::io_context io(1);  // first: the sinks' sockets and timers are on it
-    // Installed before anything is announced: a signal that comes right after the "listening"
-    // line must still shut down cleanly.
-    net::signal_set signals(io, SIGINT, SIGTERM);
-    Sinks sinks;
-    Api api(setup, telemetry, api_config, embedded::dashboard_html, &sinks);
-    ServerOptions server_options;
-    if (const auto code = server_options_of(o, server_options)) return *code;
-    HttpServer server(io, api, telemetry, server_options);
-    // SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS"),
-    // and the token file ("Tokens").
-    // Handled without TLS too, so that a stray HUP does not end the service.
-    net::signal_set hangup(io, SIGHUP);
-    std::function<void()> on_hangup = [&] {
-      hangup.async_wait([&](const boost::system::error_code& e, int) {
-        if (e) return;
-        bool reloaded = false;
-        if (!o.api_tokens.empty()) {
-          reloaded = true;
-          reload_tokens(o, server, telemetry.counters);
-        }
-        if (!server_options.tls) {
-          if (!reloaded) spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
-        } else {
-          const TlsContexts::Reload r = server_options.tls->reload();
-          if (r.ok) {
-            spdlog::info("{}", r.message);
-          } else {
-            spdlog::error("{}", r.message);
-          }
-          (r.ok ? telemetry.counters.reloads_ok : telemetry.counters.reloads_failed)
-              .fetch_add(1, std::memory_order_relaxed);
-        }
-        on_hangup();
-      });
-    };
-    on_hangup();
-    sinks.add(server);
-    std::string host;
-    unsigned short port = 0;
-    split_host_port(o.listen, host, port);
-    const auto endpoint = resolve(io, host, port);
-    if (!endpoint) {
-      std::cerr << "toolposed: --listen: cannot resolve '" << host << "'\n";
-      return 2;
-    }
-    try {
-      server.listen(*endpoint);
-    } catch (const boost::system::system_error& e) {
-      std::cerr << "toolposed: cannot listen on " << o.listen << ": " << e.code().message() << '\n';
-      return 1;
-    }
-    // The sinks the options ask for (docs/architecture.md, "Sinks"): one line each.
-    SinkContext context{setup, telemetry, api_config, io, sinks, o.version};
-    try {
-      sinks.add(make_mqtt_sink(o.mqtt, context));
-      sinks.add(make_shdr_sink(o.shdr, context));
-      sinks.add(make_sparkplug_sink(o.sparkplug, o.mqtt, context));
-      sinks.add(make_postgres_sink(o.postgres, context));
-    } catch (const SinkError& e) {
-      std::cerr << "toolposed: " << e.what() << '\n';
-      return e.exit_code();
-    }
-    const auto bound = server.local_endpoint();
-    const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
-                                                      : bound.address().to_string();
-    if (!o.version.empty()) spdlog::info("{}", o.version);
-    spdlog::info("machine {} ({}), {} joints; DBC {}", setup.machine->name, setup.machine->source,
-                 setup.machine->values.size(), setup.dbc_name);
-    spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind,
-                 source.name, source.loop ? " (looped)" : "", o.history,
-                 static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
-    std::printf("toolposed: listening on %s://%s:%u\n", server_options.tls ? "https" : "http",
-                shown.c_str(), bound.port());
-    std::fflush(stdout);
+// SIGHUP: the certificate and key again, for new connections (docs/interface.md, "HTTPS"), and
+// the token file ("Tokens"). Handled without TLS too, so that a stray HUP does not end the
+// service.
+class Hangup {
+ public:
+  Hangup(net::io_context& io, const ServiceOptions& o, HttpServer& server,
+         const ServerOptions& server_options, Counters& counters)
+      : signals_(io, SIGHUP),
+        o_(o),
+        server_(server),
+        server_options_(server_options),
+        counters_(counters) {
+    wait();
+  }
+  void cancel() { signals_.cancel(); }
 
-    SourceRunner runner(source, data, setup);
-    sinks.start();
-    runner.start();
-    ServiceWatch watch(
-        io, SystemdNotifier::from_environment(),
-        {[&](std::int64_t now, std::int64_t max_age) { return runner.alive(now, max_age); },
-         status_text(telemetry, api_config)});
-    watch.ready();
-
-    // The stop (docs/interface.md, "Limits", "Stopping"): every reader is told, and whatever
-    // still runs on the I/O thread 4 s later is cut off, so that the service ends within 5 s.
-    // The deadline is a thread of its own: a timer on the I/O thread would itself keep it
-    // running for those 4 s.
-    StopDeadline deadline(io, std::chrono::seconds(4));
-    signals.async_wait([&](const boost::system::error_code& e, int signal) {
+ private:
+  void wait() {
+    signals_.async_wait([this](const boost::system::error_code& e, int) {
       if (e) return;
-      spdlog::info("signal {}: shutting down", signal);
-      watch.stopping();
-      hangup.cancel();
-      sinks.stop();
-      runner.request_stop();  // never a join here: a source may wait on a pipe
-      deadline.start();
+      reload();
+      wait();
     });
-    run_guarded(io, [&](const char* what) {
-      telemetry.counters.internal_errors.fetch_add(1, std::memory_order_relaxed);
-      spdlog::error("internal error in a handler (served on): {}", what);
-    });
-    deadline.cancel();
-    runner.stop();
-    sinks.join();  // MQTT: the retained status says offline
-    spdlog::info("stopped");
-    return 0;
+  }
+  void reload() {
+    bool reloaded = false;
+    if (!o_.api_tokens.empty()) {
+      reloaded = true;
+      reload_tokens(o_, server_, counters_);
+    }
+    if (!server_options_.tls) {
+      if (!reloaded) spdlog::info("SIGHUP: nothing to reload (no --tls-cert)");
+      return;
+    }
+    const TlsContexts::Reload r = server_options_.tls->reload();
+    if (r.ok) {
+      spdlog::info("{}", r.message);
+    } else {
+      spdlog::error("{}", r.message);
+    }
+    (r.ok ? counters_.reloads_ok : counters_.reloads_failed)
+        .fetch_add(1, std::memory_order_relaxed);
+  }
+  net::signal_set signals_;
+  const ServiceOptions& o_;
+  HttpServer& server_;
+  const ServerOptions& server_options_;
+  Counters& counters_;
+};
+
+// The HTTP server on --listen; an exit code when the address does not resolve (2) or cannot be
+// bound (1).
+std::optional<int> listen_on(net::io_context& io, HttpServer& server, const std::string& listen) {
+  std::string host;
+  unsigned short port = 0;
+  split_host_port(listen, host, port);
+  const auto endpoint = resolve(io, host, port);
+  if (!endpoint) {
+    std::cerr << "toolposed: --listen: cannot resolve '" << host << "'\n";
+    return 2;
+  }
+  try {
+    server.listen(*endpoint);
+  } catch (const boost::system::system_error& e) {
+    std::cerr << "toolposed: cannot listen on " << listen << ": " << e.code().message() << '\n';
+    return 1;
+  }
+  return std::nullopt;
+}
+
+// The start-up summary in the log, then the one line on stdout that says where it listens.
+void announce(const ServiceOptions& o, const machine::MachineSetup& setup,
+              const SourceConfig& source, const ApiConfig& api_config, const Telemetry& telemetry,
+              const HttpServer& server, bool tls) {
+  const auto bound = server.local_endpoint();
+  const std::string shown = bound.address().is_v6() ? "[" + bound.address().to_string() + "]"
+                                                    : bound.address().to_string();
+  if (!o.version.empty()) spdlog::info("{}", o.version);
+  spdlog::info("machine {} ({}), {} joints; DBC {}", setup.machine->name, setup.machine->source,
+               setup.machine->values.size(), setup.dbc_name);
+  spdlog::info("source: {} {}{}; history {} poses ({:.1f} MB)", api_config.source_kind, source.name,
+               source.loop ? " (looped)" : "", o.history,
+               static_cast<double>(telemetry.history_memory_bytes()) / 1e6);
+  std::printf("toolposed: listening on %s://%s:%u\n", tls ? "https" : "http", shown.c_str(),
+              bound.port());
+  std::fflush(stdout);
+}
+
+ApiConfig api_config_of(const ServiceOptions& o, const SourceConfig& source) {
+  ApiConfig api_config;
+  api_config.stale_ms = o.stale_ms;
+  api_config.source_kind = source.kind == SourceConfig::Kind::socketcan ? "socketcan" : "replay";
+  api_config.source_name = source.name;
+  api_config.mtconnect_uuid = o.mtconnect_uuid;
+  return api_config;
+}
+
+// The service, its machine loaded and its source chosen: the readers of poses, the source, the
+// I/O thread until a signal stops it.
+int serve(const ServiceOptions& o, const machine::MachineSetup& setup,
+          const machine::PipelineOptions& pipeline_options, const SourceConfig& source) {
+  Telemetry telemetry(o.history, setup.machine->values.size(),
+                      setup.canopen ? setup.canopen->nodes.size() : 0,
+                      setup.machine->tools.has_value());
+  DataPath data(setup, pipeline_options, telemetry,
+                source.kind == SourceConfig::Kind::socketcan ? 1.0 : source.rate);
+  const ApiConfig api_config = api_config_of(o, source);
+  // The readers of poses (docs/architecture.md, "Sinks"): the HTTP server first, then each sink
+  // its options ask for. /healthz and /metrics show every one of them.
+  net::io_context io(1);  // first: the sinks' sockets and timers are on it
+  // Installed before anything is announced: a signal that comes right after the "listening"
+  // line must still shut down cleanly.
+  net::signal_set signals(io, SIGINT, SIGTERM);
+  Sinks sinks;
+  Api api(setup, telemetry, api_config, embedded::dashboard_html, &sinks);
+  ServerOptions server_options;
+  if (const auto code = server_options_of(o, server_options)) return *code;
+  HttpServer server(io, api, telemetry, server_options);
+  Hangup hangup(io, o, server, server_options, telemetry.counters);
+  sinks.add(server);
+  if (const auto code = listen_on(io, server, o.listen)) return *code;
+  // The sinks the options ask for (docs/architecture.md, "Sinks"): one line each.
+  SinkContext context{setup, telemetry, api_config, io, sinks, o.version};
+  try {
+    sinks.add(make_mqtt_sink(o.mqtt, context));
+    sinks.add(make_shdr_sink(o.shdr, context));
+    sinks.add(make_sparkplug_sink(o.sparkplug, o.mqtt, context));
+    sinks.add(make_postgres_sink(o.postgres, context));
+  } catch (const SinkError& e) {
+    std::cerr << "toolposed: " << e.what() << '\n';
+    return e.exit_code();
+  }
+  announce(o, setup, source, api_config, telemetry, server, server_options.tls != nullptr);
+
+  SourceRunner runner(source, data, setup);
+  sinks.start();
+  runner.start();
+  ServiceWatch watch(
+      io, SystemdNotifier::from_environment(),
+      {[&](std::int64_t now, std::int64_t max_age) { return runner.alive(now, max_age); },
+       status_text(telemetry, api_config)});
+  watch.ready();
+
+  // The stop (docs/interface.md, "Limits", "Stopping"): every reader is told, and whatever still
+  // runs on the I/O thread 4 s later is cut off, so that the service ends within 5 s. The
+  // deadline is a thread of its own: a timer on the I/O thread would itself keep it running for
+  // those 4 s.
+  StopDeadline deadline(io, std::chrono::seconds(4));
+  signals.async_wait([&](const boost::system::error_code& e, int signal) {
+    if (e) return;
+    spdlog::info("signal {}: shutting down", signal);
+    watch.stopping();
+    hangup.cancel();
+    sinks.stop();
+    runner.request_stop();  // never a join here: a source may wait on a pipe
+    deadline.start();
+  });
+  run_guarded(io, [&](const char* what) {
+    telemetry.counters.internal_errors.fetch_add(1, std::memory_order_relaxed);
+    spdlog::error("internal error in a handler (served on): {}", what);
+  });
+  deadline.cancel();
+  runner.stop();
+  sinks.join();  // MQTT: the retained status says offline
+  spdlog::info("stopped");
+  return 0;
+}
+
+}  // namespace
+
+int run_service(const ServiceOptions& o) {
+  raise_file_limit();
+  auto logger = spdlog::stderr_color_mt("toolposed");
+  spdlog::set_default_logger(logger);
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+  machine::MachineSetup setup;
+  machine::PipelineOptions pipeline_options;
+  if (const auto code = load_service_setup(o, setup, pipeline_options)) return *code;
+  if (const auto code = check_replay_file(o)) return *code;
+  try {
+    return serve(o, setup, pipeline_options, source_config_of(o));
   } catch (const std::bad_alloc&) {
     std::cerr << "toolposed: out of memory: stopping (systemd restarts the unit)\n";
     return 1;

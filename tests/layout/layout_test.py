@@ -83,7 +83,6 @@ IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", 
 LONG = {
     ("tools/sim_command.cpp", "generate_sim_frames"): 288,
     ("tools/replay_command.cpp", "run_replay"): 228,
-    ("service/src/app.cpp", "run_service"): 203,
     ("service/src/http_session.hpp", "::on_read"): 147,
     ("can/io/src/replay_source.cpp", "ReplaySource::run"): 147,
     ("machine/src/mtconnect.cpp", "mtconnect_devices_xml"): 137,
