@@ -81,7 +81,6 @@ LIBRARIES = {
 IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", "iomanip"}
 # Functions still over the bound, and the most lines each may have until it is split.
 LONG = {
-    ("tools/replay_command.cpp", "run_replay"): 228,
     ("service/src/http_session.hpp", "::on_read"): 147,
     ("can/io/src/replay_source.cpp", "ReplaySource::run"): 147,
     ("machine/src/mtconnect.cpp", "mtconnect_devices_xml"): 137,
