@@ -35,7 +35,10 @@ class Broker:
         conf = os.path.join(self.dir, "mosquitto.conf")
         with open(conf, "w") as f:
             f.write(f"listener {self.port} 127.0.0.1\npersistence false\n"
-                    f"allow_anonymous {'true' if self.anonymous else 'false'}\n{self.extra}\n")
+                    f"allow_anonymous {'true' if self.anonymous else 'false'}\n{self.extra}\n"
+                    # The defaults, and each subscription ("CLIENT QOS TOPIC"): what subscribed() reads.
+                    "log_type error\nlog_type warning\nlog_type notice\nlog_type information\n"
+                    "log_type subscribe\n")
         self.log = open(os.path.join(self.dir, "broker.log"), "ab")
         self.proc = subprocess.Popen(["mosquitto", "-c", conf], stdout=self.log, stderr=self.log)
         deadline = time.time() + 10
@@ -71,6 +74,19 @@ class Broker:
     def subscriber(self, topic, *args):
         return Subscriber(self, topic, *args)
 
+    def subscriptions(self, topic):
+        """How many subscriptions to `topic` the broker has logged."""
+        with open(os.path.join(self.dir, "broker.log"), errors="replace") as f:
+            return sum(1 for line in f if line.rstrip("\n").endswith(" " + topic))
+
+    def wait_subscribed(self, topic, before, timeout=10):
+        """Waits until the broker logs a subscription to `topic` beyond the `before` it had."""
+        deadline = time.time() + timeout
+        while self.subscriptions(topic) <= before:
+            if time.time() > deadline:
+                raise AssertionError(f"no subscription to {topic} within {timeout} s")
+            time.sleep(0.02)  # the poll of the broker's log
+
 
 class Subscriber:
     """A mosquitto_sub running in the background, writing to a file (a pipe nobody reads would
@@ -78,9 +94,11 @@ class Subscriber:
 
     def __init__(self, broker, topic, *args):
         self.file = tempfile.NamedTemporaryFile(prefix="toolpose-sub-", suffix=".txt")
+        before = broker.subscriptions(topic)
         self.proc = subprocess.Popen(["stdbuf", "-oL", "mosquitto_sub", "-h", "127.0.0.1", "-p", str(broker.port),
                                       "-t", topic, "-F", "%t\t%r\t%p", *args], stdout=self.file)
         self.pid = self.proc.pid
+        broker.wait_subscribed(topic, before)  # subscribed once the broker says so
 
     def communicate(self, timeout=10):
         self.proc.wait(timeout=timeout)
@@ -153,7 +171,6 @@ class Publishing(unittest.TestCase):
 
     def test_every_pose_in_order_equal_to_the_api(self):
         sub = self.broker.subscriber("toolpose/mill-turn-xyc/pose")
-        time.sleep(0.3)
         svc = Service("--replay", CIRCLE, "--rate", "2", "--mqtt", self.url, "--mqtt-rate-hz", "0",
                       "--mqtt-qos", "1")
         try:
@@ -179,7 +196,6 @@ class Publishing(unittest.TestCase):
 
     def test_poses_at_the_set_rate_newest_wins(self):
         sub = self.broker.subscriber("toolpose/mill-turn-xyc/pose")
-        time.sleep(0.3)
         svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--mqtt", self.url, "--mqtt-rate-hz", "5")
         try:
             time.sleep(3.2)
@@ -240,7 +256,6 @@ class Publishing(unittest.TestCase):
 
     def test_a_slow_subscriber_does_not_slow_the_service(self):
         slow = self.broker.subscriber("toolpose/#")
-        time.sleep(0.3)
         os.kill(slow.pid, signal.SIGSTOP)  # reads nothing from now on
         try:
             svc = Service("--replay", CIRCLE, "--rate", "0", "--loop", "--mqtt", self.url, "--mqtt-rate-hz", "0")
@@ -348,7 +363,6 @@ class Fleet(unittest.TestCase):
         services = []
         try:
             sub = broker.subscriber("toolpose/+/pose")
-            time.sleep(0.3)
             for machine, log in zip(machines, logs):
                 args = ["--replay", log, "--rate", "1", "--loop", "--mqtt", url]
                 if machine:

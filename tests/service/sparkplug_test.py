@@ -46,9 +46,10 @@ class Recorder:
 
     def __init__(self, broker, topic="spBv1.0/#"):
         self.file = tempfile.NamedTemporaryFile(prefix="toolpose-spb-", suffix=".txt")
+        before = broker.subscriptions(topic)
         self.proc = subprocess.Popen(["stdbuf", "-oL", "mosquitto_sub", "-h", "127.0.0.1", "-p", str(broker.port),
                                       "-t", topic, "-F", "%t %x", "-q", "1"], stdout=self.file)
-        time.sleep(0.3)  # subscribed before the node starts
+        broker.wait_subscribed(topic, before)  # subscribed before the node starts
 
     def messages(self):
         """What the node sent: the commands and STATE the test publishes are left out."""
