@@ -27,6 +27,18 @@ def data(name):
     return os.path.join(SOURCE_DIR, name)
 
 
+def wait_until(predicate, timeout=10, every=0.05):
+    """True once predicate() is, False when `timeout` seconds pass first: the one poll the tests
+    use to wait for something to happen (a metric, a file, a broker's message)."""
+    deadline = time.time() + timeout
+    while True:
+        if predicate():
+            return True
+        if time.time() >= deadline:
+            return False
+        time.sleep(every)
+
+
 class Service:
     """A toolposed process; reads its `listening on` line to learn its port."""
 
@@ -71,12 +83,7 @@ class Service:
         return r.status, json.loads(body)
 
     def wait_for(self, predicate, timeout=10):
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            if predicate():
-                return True
-            time.sleep(0.05)
-        return False
+        return wait_until(predicate, timeout)
 
     def stop(self, sig=signal.SIGTERM, timeout=10):
         if self.proc.poll() is None:

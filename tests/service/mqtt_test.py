@@ -12,7 +12,7 @@ import tempfile
 import time
 import unittest
 
-from harness import Service, data, free_port
+from harness import Service, data, free_port, wait_until
 
 CIRCLE = data("examples/recordings/circle.log")
 
@@ -100,6 +100,11 @@ class Subscriber:
         self.pid = self.proc.pid
         broker.wait_subscribed(topic, before)  # subscribed once the broker says so
 
+    def lines(self):
+        """What it has received so far."""
+        with open(self.file.name) as f:
+            return f.read().splitlines()
+
     def communicate(self, timeout=10):
         self.proc.wait(timeout=timeout)
         with open(self.file.name) as f:
@@ -139,6 +144,11 @@ class Publishing(unittest.TestCase):
         self.broker = Broker()
         self.url = f"mqtt://127.0.0.1:{self.broker.port}"
 
+    def retained(self, topic):
+        """The message retained on `topic` now, parsed; None when there is none."""
+        got = self.broker.sub(topic, 1, 2)
+        return json.loads(got[0][2]) if got else None
+
     def tearDown(self):
         self.broker.close()
 
@@ -149,7 +159,8 @@ class Publishing(unittest.TestCase):
             self.assertEqual(mqtt_health(svc)["broker"], self.url)
             # Retained health follows a change of status within a second.
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["status"] == "ok"))
-            time.sleep(1.5)
+            self.assertTrue(svc.wait_for(
+                lambda: (self.retained("toolpose/mill-turn-xyc/health") or {}).get("status") == "ok"))
             got = {t: (r, p) for t, r, p in self.broker.sub("toolpose/mill-turn-xyc/+", 3, 5,
                                                                "-T", "toolpose/mill-turn-xyc/pose")}
             self.assertEqual(set(got), {"toolpose/mill-turn-xyc/status", "toolpose/mill-turn-xyc/machine",
@@ -177,7 +188,9 @@ class Publishing(unittest.TestCase):
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["source"]["state"] == "finished", 20))
             total = int(metric(svc, "toolpose_poses_total"))
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_mqtt_messages_published_total") >= 3 + total - 2))
-            time.sleep(0.5)
+            # The subscriber has the last pose (QoS 1: it comes).
+            self.assertTrue(svc.wait_for(
+                lambda: any(json.loads(l.split("\t", 2)[2])["sequence"] == total for l in sub.lines()[-5:])))
         finally:
             sub.terminate()
             out, _ = sub.communicate(timeout=10)
@@ -198,7 +211,7 @@ class Publishing(unittest.TestCase):
         sub = self.broker.subscriber("toolpose/mill-turn-xyc/pose")
         svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--mqtt", self.url, "--mqtt-rate-hz", "5")
         try:
-            time.sleep(3.2)
+            time.sleep(3.2)  # the window the rate is counted over, not a wait for a condition
         finally:
             sub.terminate()
             out, _ = sub.communicate(timeout=10)
@@ -222,16 +235,15 @@ class Publishing(unittest.TestCase):
             status, h = svc.json("/healthz")
             self.assertEqual((status, h["status"]), (200, "degraded"))
             before = metric(svc, "toolpose_poses_total")
-            time.sleep(1.5)
-            self.assertGreater(metric(svc, "toolpose_poses_total"), before)  # the data path goes on
-            self.assertGreater(metric(svc, "toolpose_mqtt_poses_dropped_total"), 0)
+            # The data path goes on, and the poses the broker cannot take are counted.
+            self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_poses_total") > before and
+                                         metric(svc, "toolpose_mqtt_poses_dropped_total") > 0))
             # Meanwhile a subscriber would see nothing; the broker comes back on the same port.
             self.broker.start()
             self.assertTrue(svc.wait_for(lambda: mqtt_health(svc).get("state") == "connected", timeout=40))
             self.assertGreaterEqual(metric(svc, "toolpose_mqtt_reconnects_total"), 1)
-            time.sleep(0.3)
-            got = {t: p for t, r, p in self.broker.sub("toolpose/mill-turn-xyc/status", 1, 5)}
-            self.assertEqual(json.loads(got["toolpose/mill-turn-xyc/status"])["state"], "online")
+            self.assertTrue(svc.wait_for(
+                lambda: (self.retained("toolpose/mill-turn-xyc/status") or {}).get("state") == "online"))
             self.assertEqual(len(self.broker.sub("toolpose/mill-turn-xyc/machine", 1, 5)), 1)
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["status"] == "ok"))
         finally:
@@ -241,18 +253,11 @@ class Publishing(unittest.TestCase):
     def test_sigkill_leaves_the_offline_will(self):
         svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", "--mqtt", self.url, "--mqtt-topic", "shop/m7")
         self.assertTrue(svc.wait_for(lambda: mqtt_health(svc).get("state") == "connected"))
-        time.sleep(0.3)
-        self.assertEqual(json.loads(self.broker.sub("shop/m7/status", 1, 5)[0][2])["state"], "online")
+        self.assertTrue(wait_until(lambda: (self.retained("shop/m7/status") or {}).get("state") == "online"))
         svc.proc.kill()
         svc.proc.wait(timeout=10)
         # The broker notices the dead connection (its socket closed) and publishes the will.
-        deadline = time.time() + 10
-        state = None
-        while time.time() < deadline and state != "offline":
-            got = self.broker.sub("shop/m7/status", 1, 3)
-            state = json.loads(got[0][2])["state"] if got else None
-            time.sleep(0.2)
-        self.assertEqual(state, "offline")
+        self.assertTrue(wait_until(lambda: (self.retained("shop/m7/status") or {}).get("state") == "offline"))
 
     def test_a_slow_subscriber_does_not_slow_the_service(self):
         slow = self.broker.subscriber("toolpose/#")
@@ -368,7 +373,8 @@ class Fleet(unittest.TestCase):
                 if machine:
                     args += ["--machine", machine]
                 services.append(Service(*args))
-            time.sleep(2)
+            # Until a pose of each machine has come (three topics), not for a time.
+            self.assertTrue(wait_until(lambda: len({l.split("\t", 1)[0] for l in sub.lines()}) >= 3, 20))
             sub.terminate()
             out, _ = sub.communicate(timeout=10)
             topics = {line.split("\t", 1)[0] for line in out.splitlines()}
