@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 
@@ -103,6 +104,18 @@ class SparkplugNode : public Sink {
                           {kMessageNames[ddeath], messages_[ddeath].load()}});
     prometheus::counter(out, "toolpose_sparkplug_rebirths_total",
                         "Rebirths asked for by NCMD or DCMD.", rebirths_.load());
+    prometheus::counters(out, "toolpose_sparkplug_commands_total",
+                         "NCMD and DCMD messages received, by what became of them.", "result",
+                         {{"rebirth", rebirths_.load()},
+                          {"ignored", commands_ignored_.load()},
+                          {"malformed", commands_malformed_.load()}});
+    prometheus::counters(out, "toolpose_sparkplug_states_total",
+                         "STATE messages of the primary host received, by what they said.",
+                         "result",
+                         {{"online", states_[0].load()},
+                          {"offline", states_[1].load()},
+                          {"stale", states_[2].load()},
+                          {"malformed", states_[3].load()}});
     prometheus::counter(out, "toolpose_sparkplug_poses_dropped_total",
                         "Poses not published: broker unreachable, or no birth yet.",
                         poses_dropped_.load());
@@ -301,12 +314,16 @@ class SparkplugNode : public Sink {
     if (topic != t_ncmd_ && topic != t_dcmd_) return;
     const auto command = decode_sparkplug(payload);
     if (!command) {
+      commands_malformed_.fetch_add(1, std::memory_order_relaxed);
       warn_limited("sparkplug-command",
                    "Sparkplug: {}: not a Sparkplug B payload ({} bytes), ignored", topic,
                    payload.size());
       return;
     }
-    if (!asks_rebirth(*command)) return;
+    if (!asks_rebirth(*command)) {
+      commands_ignored_.fetch_add(1, std::memory_order_relaxed);  // no rebirth: nothing to do
+      return;
+    }
     rebirths_.fetch_add(1, std::memory_order_relaxed);
     if (state() != NodeState::online) return;  // births follow the primary host anyway
     spdlog::info("Sparkplug: rebirth asked for on {}", topic);
@@ -317,6 +334,7 @@ class SparkplugNode : public Sink {
   void on_state(std::string_view payload) {
     const auto j = nlohmann::json::parse(payload, nullptr, false);
     if (j.is_discarded() || !j.is_object() || !j.contains("online") || !j["online"].is_boolean()) {
+      states_[3].fetch_add(1, std::memory_order_relaxed);
       warn_limited("sparkplug-state", "Sparkplug: {}: not a STATE message, ignored: {}", t_state_,
                    std::string(payload.substr(0, 200)));
       return;
@@ -326,6 +344,7 @@ class SparkplugNode : public Sink {
                                  ? j["timestamp"].get<std::uint64_t>()
                                  : 0;
     if (online) {
+      states_[0].fetch_add(1, std::memory_order_relaxed);
       host_online_ts_ = std::max(host_online_ts_, ts);
       if (state() == NodeState::waiting) {
         spdlog::info("Sparkplug: primary host {} is online", config_.primary_host);
@@ -334,7 +353,11 @@ class SparkplugNode : public Sink {
       return;
     }
     // Offline: a message not older than the last online one means the host went away.
-    if (ts < host_online_ts_) return;
+    if (ts < host_online_ts_) {
+      states_[2].fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    states_[1].fetch_add(1, std::memory_order_relaxed);
     if (state() == NodeState::online) {
       publish_deaths();
       client_.disconnect("primary host " + config_.primary_host + " went offline");
@@ -358,6 +381,8 @@ class SparkplugNode : public Sink {
   std::atomic<std::uint64_t> bd_seq_shown_{0};
   std::atomic<std::uint64_t> messages_[kMessages] = {};
   std::atomic<std::uint64_t> rebirths_{0};
+  std::atomic<std::uint64_t> commands_ignored_{0}, commands_malformed_{0};
+  std::array<std::atomic<std::uint64_t>, 4> states_{};  // online, offline, stale, malformed
   std::atomic<std::uint64_t> poses_dropped_{0};
   PosePacing pacing_;
   MqttClient client_;  // last: its thread uses everything above

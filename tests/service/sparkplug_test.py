@@ -12,7 +12,7 @@ import tempfile
 import time
 import unittest
 
-from harness import SOURCE_DIR, Service, data, toolposed_fails
+from harness import SOURCE_DIR, Service, data, toolposed_fails, wait_until
 from mqtt_test import Broker, metric
 
 CIRCLE = data("examples/recordings/circle.log")
@@ -41,6 +41,15 @@ def encode(payload):
     return bytes.fromhex(r.stdout.strip())
 
 
+def labelled(svc, name, value, label="result"):
+    """The value of one labelled series of a counter in /metrics (0 when it is not there)."""
+    want = f'{name}{{{label}="{value}"}} '
+    for line in svc.get("/metrics")[1].decode().splitlines():
+        if line.startswith(want):
+            return float(line.rsplit(" ", 1)[1])
+    return 0.0
+
+
 class Recorder:
     """mosquitto_sub on spBv1.0/# writing `TOPIC HEX` lines to a file; decoded by Tahu on read."""
 
@@ -59,12 +68,13 @@ class Recorder:
         return decode("\n".join(lines) + "\n") if lines else []
 
     def wait_for(self, predicate, timeout=15):
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            msgs = self.messages()
-            if predicate(msgs):
-                return msgs
-            time.sleep(0.2)
+        last = []
+
+        def met():
+            last[:] = [self.messages()]
+            return predicate(last[0])
+        if wait_until(met, timeout, every=0.2):
+            return last[0]
         raise AssertionError("timed out; got " + ", ".join(t.split("/")[2] for t, _ in self.messages()))
 
     def close(self):
@@ -204,7 +214,8 @@ class Node(unittest.TestCase):
             publish(self.broker, f"spBv1.0/{GROUP}/NCMD/{NODE}",
                     encode({"metrics": [{"name": "Node Control/Rebirth", "type": "Boolean", "value": False}]}))
             publish(self.broker, f"spBv1.0/{GROUP}/NCMD/{NODE}", b"\xff\xff\xff")
-            time.sleep(0.5)
+            self.assertTrue(svc.wait_for(lambda: labelled(svc, "toolpose_sparkplug_commands_total", "malformed") == 1))
+            self.assertEqual(labelled(svc, "toolpose_sparkplug_commands_total", "ignored"), 1)
             self.assertEqual(metric(svc, "toolpose_sparkplug_rebirths_total"), 2)
             self.assertEqual(svc.json("/healthz")[1]["sparkplug"]["state"], "online")
         finally:
@@ -222,7 +233,7 @@ class Node(unittest.TestCase):
             # The broker goes away and comes back: a new session, bdSeq 1.
             self.rec.close()
             self.broker.stop()
-            time.sleep(0.5)
+            self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["sparkplug"]["state"] != "online"))
             self.broker.start()
             self.rec = Recorder(self.broker)
             msgs = self.rec.wait_for(lambda m: len(of(m, "NBIRTH")) >= 1, timeout=20)
@@ -300,8 +311,9 @@ class PrimaryHost(unittest.TestCase):
             self.assertTrue(svc.wait_for(
                 lambda: svc.json("/healthz")[1]["sparkplug"]["state"] == "waiting_for_primary_host"))
             self.assertEqual(svc.json("/healthz")[1]["status"], "degraded")
-            time.sleep(1)
-            self.assertEqual([kind(t) for t, _ in self.rec.messages()], [])  # no birth yet
+            # No birth yet: births come only after the host's online STATE (it has none yet).
+            self.assertEqual(labelled(svc, "toolpose_sparkplug_messages_total", "NBIRTH", "type"), 0)
+            self.assertEqual([kind(t) for t, _ in self.rec.messages()], [])
             t0 = int(time.time() * 1000)
             publish(self.broker, self.state_topic, json.dumps({"online": True, "timestamp": t0}), retain=True)
             msgs = self.rec.wait_for(lambda m: len(of(m, "DBIRTH")) >= 1)
@@ -309,7 +321,7 @@ class PrimaryHost(unittest.TestCase):
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["sparkplug"]["state"] == "online"))
             # An offline message older than the online one changes nothing.
             publish(self.broker, self.state_topic, json.dumps({"online": False, "timestamp": t0 - 1000}))
-            time.sleep(0.5)
+            self.assertTrue(svc.wait_for(lambda: labelled(svc, "toolpose_sparkplug_states_total", "stale") == 1))
             self.assertEqual(svc.json("/healthz")[1]["sparkplug"]["state"], "online")
             # The host goes offline: DDEATH, NDEATH, and the node disconnects.
             publish(self.broker, self.state_topic, json.dumps({"online": False, "timestamp": t0 + 1000}),
