@@ -291,6 +291,7 @@ class Hangup {
     signals_.async_wait([this](const boost::system::error_code& e, int) {
       if (e) return;
       reload();
+      counters_.sighups.fetch_add(1, std::memory_order_relaxed);  // after its reloads
       wait();
     });
   }

@@ -195,6 +195,9 @@ std::string render_metrics(const Telemetry& t,
                        "not load keeps the one in use.",
                        "result",
                        {{"ok", c.reloads_ok.load()}, {"failed", c.reloads_failed.load()}});
+  counter(out, "toolpose_sighups_total",
+          "SIGHUPs handled, once their reloads are done (with nothing to reload too).",
+          c.sighups.load());
   counter(out, "toolpose_internal_errors_total",
           "Exceptions out of a handler on the I/O thread: logged, counted, served on.",
           c.internal_errors.load());

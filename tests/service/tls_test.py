@@ -303,6 +303,15 @@ class MutualTls(unittest.TestCase):
 
 
 class Reload(unittest.TestCase):
+    def hangup(self, svc):
+        """SIGHUP, and back once the service has handled it (toolpose_sighups_total)."""
+        def sighups():
+            body = svc.get("/metrics")[1].decode()
+            return int(next(l for l in body.splitlines() if l.startswith("toolpose_sighups_total ")).split()[1])
+        before = sighups()
+        svc.proc.send_signal(signal.SIGHUP)
+        self.assertTrue(svc.wait_for(lambda: sighups() > before))
+
     def test_sighup_loads_the_new_pair_and_a_bad_one_keeps_the_old(self):
         pki = Pki()
         cert, key = pki.issue("first")
@@ -331,13 +340,11 @@ class Reload(unittest.TestCase):
             # A key that is not the certificate's, then a file that is no PEM: both keep the second.
             cert3, key3 = pki.issue("third")
             shutil.copy(cert3, live_cert)
-            svc.proc.send_signal(signal.SIGHUP)
-            time.sleep(0.5)
+            self.hangup(svc)
             self.assertEqual(get(ctx, svc.port)[3]["serial"], second_serial)
             with open(live_cert, "w") as f:
                 f.write("not a certificate\n")
-            svc.proc.send_signal(signal.SIGHUP)
-            time.sleep(0.5)
+            self.hangup(svc)
             self.assertEqual(get(ctx, svc.port)[3]["serial"], second_serial)
             self.assertIsNone(svc.proc.poll())
         finally:
@@ -353,8 +360,7 @@ class Reload(unittest.TestCase):
 
     def test_without_tls_sighup_changes_nothing(self):
         svc = Service("--replay", CIRCLE, "--rate", "0")
-        svc.proc.send_signal(signal.SIGHUP)
-        time.sleep(0.3)
+        self.hangup(svc)
         self.assertEqual(svc.get("/healthz")[0].status, 200)
         self.assertEqual(svc.stop(), 0)
         self.assertIn("SIGHUP: nothing to reload (no --tls-cert)", svc.proc_stderr)

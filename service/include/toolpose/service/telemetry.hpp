@@ -61,6 +61,7 @@ struct Counters {
   std::atomic<std::uint64_t> internal_errors{0};  ///< exceptions out of I/O-thread handlers
   std::atomic<std::uint64_t> reloads_ok{0};       ///< SIGHUP: files (tokens, TLS) reloaded
   std::atomic<std::uint64_t> reloads_failed{0};   ///< SIGHUP: files that did not load (kept)
+  std::atomic<std::uint64_t> sighups{0};          ///< SIGHUPs handled (whatever they reloaded)
   std::atomic<std::uint64_t> http_connections_refused{0};  ///< beyond --max-connections
   std::atomic<std::uint64_t> tls_handshake_failures{0};    ///< HTTPS: handshakes that failed
   /// Requests refused for their token (docs/interface.md, "Tokens"), by reason.
