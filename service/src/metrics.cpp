@@ -116,13 +116,10 @@ void canopen_metrics(std::string& out, const Telemetry& t, const machine::DriveL
 
 }  // namespace
 
-std::string render_metrics(const Telemetry& t,
-                           const std::vector<std::pair<int, std::uint64_t>>& responses,
-                           const machine::DriveLayout* drive_layout, std::int64_t now_ns,
-                           bool tools) {
-  const Counters& c = t.counters;
-  std::string out;
-  out.reserve(4096);
+namespace {
+
+// The source's frames: received, decoded, dropped, restamped, the bus's error frames.
+void frame_metrics(std::string& out, const Counters& c) {
   counter(out, "toolpose_frames_received_total", "CAN frames received from the source.",
           c.frames_received.load());
   counter(out, "toolpose_frames_decoded_total", "Frames that carried a mapped axis signal.",
@@ -155,14 +152,11 @@ std::string render_metrics(const Telemetry& t,
   }
   counter(out, "toolpose_malformed_lines_total", "Malformed lines in replayed recordings.",
           c.malformed_lines.load());
-  counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
-  if (tools) {  // docs/interface.md, "Tools"
-    counter(out, "toolpose_tool_changes_total", "Active tool numbers heard that changed the tool.",
-            c.tool_changes.load());
-    counter(out, "toolpose_tool_errors_total",
-            "Tool-number samples that were no tool number (not used; the tool stayed).",
-            c.tool_errors.load());
-  }
+}
+
+// HTTP's own: responses by code, refused tokens and connections, TLS handshakes.
+void http_metrics(std::string& out, const Counters& c,
+                  const std::vector<std::pair<int, std::uint64_t>>& responses) {
   header(out, "toolpose_http_requests_total",
          "HTTP requests answered, by the status code of the response (an event stream counts once, "
          "when it starts).",
@@ -187,6 +181,10 @@ std::string render_metrics(const Telemetry& t,
           "HTTPS connections whose TLS handshake failed (a protocol version, a client "
           "certificate, plain HTTP on the TLS port).",
           c.tls_handshake_failures.load());
+}
+
+// The service's housekeeping: logs held back, SIGHUP's reloads, internal errors.
+void service_metrics(std::string& out, const Counters& c) {
   counter(out, "toolpose_log_lines_suppressed_total",
           "Repeated warnings not logged: at most one line a second per kind.",
           log_limiter().suppressed());
@@ -201,6 +199,10 @@ std::string render_metrics(const Telemetry& t,
   counter(out, "toolpose_internal_errors_total",
           "Exceptions out of a handler on the I/O thread: logged, counted, served on.",
           c.internal_errors.load());
+}
+
+// The history's memory and the frame-to-pose latency histogram.
+void latency_metrics(std::string& out, const Telemetry& t) {
   gauge(out, "toolpose_history_bytes", "Memory held by the pose history.",
         static_cast<double>(t.history_memory_bytes()));
   header(out, "toolpose_pose_latency_seconds", "Frame receipt to pose published.", "histogram");
@@ -215,6 +217,29 @@ std::string render_metrics(const Telemetry& t,
   out += "toolpose_pose_latency_seconds_count " + std::to_string(t.latency.count()) + '\n';
   gauge(out, "toolpose_pose_latency_max_seconds", "Largest frame-receipt-to-pose latency so far.",
         static_cast<double>(t.latency.max_ns()) / 1e9);
+}
+
+}  // namespace
+
+std::string render_metrics(const Telemetry& t,
+                           const std::vector<std::pair<int, std::uint64_t>>& responses,
+                           const machine::DriveLayout* drive_layout, std::int64_t now_ns,
+                           bool tools) {
+  const Counters& c = t.counters;
+  std::string out;
+  out.reserve(4096);
+  frame_metrics(out, c);
+  counter(out, "toolpose_poses_total", "Poses formed.", c.poses.load());
+  if (tools) {  // docs/interface.md, "Tools"
+    counter(out, "toolpose_tool_changes_total", "Active tool numbers heard that changed the tool.",
+            c.tool_changes.load());
+    counter(out, "toolpose_tool_errors_total",
+            "Tool-number samples that were no tool number (not used; the tool stayed).",
+            c.tool_errors.load());
+  }
+  http_metrics(out, c, responses);
+  service_metrics(out, c);
+  latency_metrics(out, t);
   canopen_metrics(out, t, drive_layout, now_ns);
   return out;
 }

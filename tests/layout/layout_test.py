@@ -88,7 +88,6 @@ LONG = {
     ("machine/src/machine_file_can.cpp", "detail::read_can"): 120,
     ("machine/src/tools.cpp", "parse_tool_table"): 113,
     ("machine/src/machine_file.cpp", "read_joint"): 107,
-    ("service/src/metrics.cpp", "render_metrics"): 96,
     ("can/src/candump.cpp", "parse_plain_log_line"): 94,
     ("machine/src/machine_file.cpp", "machine_to_json"): 93,
     ("machine/src/urdf.cpp", "parse_urdf"): 90,

@@ -190,7 +190,10 @@ class Node(unittest.TestCase):
         self.assertGreater(checked, 40)
 
     def test_seq_wraps_from_255_to_0(self):
-        svc = self.start("--replay", CIRCLE, "--rate", "0", "--sparkplug-rate-hz", "0")
+        # Looped at 4× real time (800 poses/s): poses keep coming after the node is online. A
+        # single pass at full speed could end before the node had connected, and it publishes
+        # only poses formed once it is (the race failed this test on a loaded machine).
+        svc = self.start("--replay", CIRCLE, "--rate", "4", "--loop", "--sparkplug-rate-hz", "0")
         try:
             msgs = self.rec.wait_for(lambda m: len(of(m, "DDATA")) >= 600, timeout=30)
         finally:
