@@ -92,7 +92,10 @@ if(HELP2MAN)
     endif()
     set(out ${man_dir}/${page}.1)
     add_custom_command(OUTPUT ${out}
-      COMMAND ${HELP2MAN} --no-info --no-discard-stderr --version-string=${PROJECT_VERSION}
+      # The --help text is UTF-8 (its em dashes): help2man reads it in the C locale unless told,
+      # and writes `???` for each.
+      COMMAND ${HELP2MAN} --locale=C.UTF-8 --no-info --no-discard-stderr
+              --version-string=${PROJECT_VERSION}
               "--name=${name}" ${include} --output=${out} ${exe}
       DEPENDS ${target} COMMENT "man page ${page}(1)" VERBATIM)
     list(APPEND TOOLPOSE_MAN_PAGES ${out})

@@ -32,6 +32,15 @@ done
 grep -q '\\-\\-format' "$work/prefix/share/man/man1/toolpose-replay.1" || fail "toolpose-replay(1) lacks --format"
 grep -q '\\-\\-fault' "$work/prefix/share/man/man1/toolpose-sim.1" || fail "toolpose-sim(1) lacks --fault"
 grep -q 'toolpose-replay' "$work/prefix/share/man/man1/toolpose.1" || fail "toolpose(1) does not point to toolpose-replay(1)"
+# Each page as man renders it, in the C locale and in UTF-8: no `???` where the --help text had
+# a character help2man could not read (its em dashes).
+for page in toolpose toolposed toolpose-replay; do
+  for loc in C C.UTF-8; do
+    shown=$(LC_ALL=$loc MANWIDTH=100 man -l "$work/prefix/share/man/man1/$page.1" 2>&1) ||
+      fail "man -l cannot render $page(1): $shown"
+    [[ $shown != *"???"* ]] || fail "$page(1) shows ??? (LC_ALL=$loc): $(grep -m1 -F '???' <<<"$shown")"
+  done
+done
 # The static libraries lose their debug info with --strip, as the programs do (each was up to 96 MB).
 # What stays is code and symbols: the service's Beast server, with its sessions for plain TCP and
 # for TLS, is most of its 16 MB (a section and a long template name per function).
