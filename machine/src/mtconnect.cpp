@@ -128,31 +128,66 @@ MtconnectKeys mtconnect_keys(const Machine& m, const DriveLayout* drives) {
   return k;
 }
 
-std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
-                                  std::string_view uuid, std::string_view creation_time) {
-  const kin::Model& model = m.model;
-  const std::vector<std::string> ids = value_ids(m);
-  // Each joint's Motion id, and the Transformation relative to the Motion before it: the
-  // parent joint's constant tip (DH joints have one) times this joint's origin.
-  // Every id in the document is unique: the Motions' are made so against the others.
-  std::set<std::string> used = {"device", "machine_cs", "avail",       "axes", "controller",
-                                "path",   "tool_pos",   "tool_orient", "feed", "tool_number"};
-  for (const std::string& id : ids) {
-    used.insert({id + "_axis", id + "_act", id + "_drive"});
+namespace {
+
+// The device document of one machine (mtconnect_devices_xml): each joint a Motion, each value an
+// axis, the tool's pose on the controller's Path.
+class DevicesDocument {
+ public:
+  DevicesDocument(const Machine& m, const DriveLayout* drives)
+      : m_(m), model_(m.model), drives_(drives), ids_(value_ids(m)) {
+    name_motions();
+    // The tip frame of a machine's tools moves with the active tool, not with an axis: a FIXED
+    // Motion at the mount frame, described as the tip of the tool TOOL_NUMBER names.
+    tip_ = m.tools ? model_.find_frame(m.tools->tip_frame).value_or(-1) : -1;
   }
-  std::vector<std::string> motion_id(static_cast<std::size_t>(model.frame_count()));
-  for (int f = 1; f < model.frame_count(); ++f) {
-    std::string id = mtconnect_id(model.joint_name(f)) + "_motion";
-    for (int n = 2; used.count(id); ++n) {
-      id = mtconnect_id(model.joint_name(f)) + "_motion_" + std::to_string(n);
+
+  std::string xml(std::string_view uuid, std::string_view creation_time) const {
+    std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+    x += "<MTConnectDevices xmlns=\"urn:mtconnect.org:MTConnectDevices:2.5\" "
+         "xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
+         "xsi:schemaLocation=\"urn:mtconnect.org:MTConnectDevices:2.5 "
+         "http://schemas.mtconnect.org/schemas/MTConnectDevices_2.5.xsd\">\n";
+    x += "  <Header creationTime=\"" + std::string(creation_time) +
+         "\" sender=\"toolpose\" instanceId=\"1\" version=\"2.5.0.0\" assetBufferSize=\"1024\" "
+         "assetCount=\"0\" bufferSize=\"131072\" deviceModelChangeTime=\"" +
+         std::string(creation_time) + "\"/>\n";
+    device(x, uuid);
+    x += "      </Configuration>\n      <DataItems>\n"
+         "        <DataItem id=\"avail\" type=\"AVAILABILITY\" category=\"EVENT\"/>\n"
+         "      </DataItems>\n      <Components>\n        <Axes id=\"axes\">\n"
+         "          <Components>\n";
+    for (std::size_t i = 0; i < m_.values.size(); ++i) axis(x, i);
+    x += "          </Components>\n        </Axes>\n";
+    controller(x);
+    x += "      </Components>\n    </Device>\n  </Devices>\n</MTConnectDevices>\n";
+    return x;
+  }
+
+ private:
+  // Each joint's Motion id. Every id in the document is unique: the Motions' are made so against
+  // the others.
+  void name_motions() {
+    std::set<std::string> used = {"device", "machine_cs", "avail",       "axes", "controller",
+                                  "path",   "tool_pos",   "tool_orient", "feed", "tool_number"};
+    for (const std::string& id : ids_) used.insert({id + "_axis", id + "_act", id + "_drive"});
+    motion_id_.resize(static_cast<std::size_t>(model_.frame_count()));
+    for (int f = 1; f < model_.frame_count(); ++f) {
+      std::string id = mtconnect_id(model_.joint_name(f)) + "_motion";
+      for (int n = 2; used.count(id); ++n) {
+        id = mtconnect_id(model_.joint_name(f)) + "_motion_" + std::to_string(n);
+      }
+      used.insert(id);
+      motion_id_[static_cast<std::size_t>(f)] = id;
     }
-    used.insert(id);
-    motion_id[static_cast<std::size_t>(f)] = id;
   }
-  // The tip frame of a machine's tools moves with the active tool, not with an axis: a FIXED
-  // Motion at the mount frame, described as the tip of the tool TOOL_NUMBER names.
-  const int tip = m.tools ? model.find_frame(m.tools->tip_frame).value_or(-1) : -1;
-  auto motion = [&](int f, const char* indent) {
+
+  // Frame f's Motion, with the Transformation relative to the Motion before it: the parent
+  // joint's constant tip (DH joints have one) times this joint's origin.
+  std::string motion(int f, const char* indent) const {
+    const kin::Model& model = model_;
+    const int tip = tip_;
+    const std::vector<std::string>& motion_id = motion_id_;
     const kin::Joint& j = model.joint(f);
     const char* type = f == tip ? "FIXED" : motion_type(j.type);
     if (!type) return std::string();
@@ -189,47 +224,39 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
     x += indent;
     x += "</Motion>\n";
     return x;
-  };
-
-  std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  x += "<MTConnectDevices xmlns=\"urn:mtconnect.org:MTConnectDevices:2.5\" "
-       "xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
-       "xsi:schemaLocation=\"urn:mtconnect.org:MTConnectDevices:2.5 "
-       "http://schemas.mtconnect.org/schemas/MTConnectDevices_2.5.xsd\">\n";
-  x += "  <Header creationTime=\"" + std::string(creation_time) +
-       "\" sender=\"toolpose\" instanceId=\"1\" version=\"2.5.0.0\" assetBufferSize=\"1024\" "
-       "assetCount=\"0\" bufferSize=\"131072\" deviceModelChangeTime=\"" +
-       std::string(creation_time) + "\"/>\n";
-  x += "  <Devices>\n    <Device id=\"device\" name=\"";
-  append_escaped(x, m.name);
-  x += "\" uuid=\"";
-  append_escaped(x, uuid);
-  x += "\">\n      <Description manufacturer=\"toolpose\">";
-  append_escaped(x, m.name);
-  x += ": the tool (frame ";
-  append_escaped(x, m.tool_frame);
-  x += ") relative to ";
-  append_escaped(x, m.reference_frame);
-  x += ", from toolpose</Description>\n";
-  x += "      <Configuration>\n        <CoordinateSystems>\n"
-       "          <CoordinateSystem id=\"machine_cs\" type=\"MACHINE\" name=\"";
-  append_escaped(x, model.frame_name(0));
-  x += "\"/>\n        </CoordinateSystems>\n";
-  for (int f = 1; f < model.frame_count(); ++f) {
-    if (model.joint(f).type == kin::JointType::fixed || f == tip) x += motion(f, "        ");
   }
-  x += "      </Configuration>\n      <DataItems>\n"
-       "        <DataItem id=\"avail\" type=\"AVAILABILITY\" category=\"EVENT\"/>\n"
-       "      </DataItems>\n      <Components>\n        <Axes id=\"axes\">\n"
-       "          <Components>\n";
-  for (std::size_t i = 0; i < m.values.size(); ++i) {
-    const JointValue& v = m.values[i];
-    if (v.unit.empty()) continue;
+
+  // The Device element up to its Configuration's fixed Motions.
+  void device(std::string& x, std::string_view uuid) const {
+    x += "  <Devices>\n    <Device id=\"device\" name=\"";
+    append_escaped(x, m_.name);
+    x += "\" uuid=\"";
+    append_escaped(x, uuid);
+    x += "\">\n      <Description manufacturer=\"toolpose\">";
+    append_escaped(x, m_.name);
+    x += ": the tool (frame ";
+    append_escaped(x, m_.tool_frame);
+    x += ") relative to ";
+    append_escaped(x, m_.reference_frame);
+    x += ", from toolpose</Description>\n";
+    x += "      <Configuration>\n        <CoordinateSystems>\n"
+         "          <CoordinateSystem id=\"machine_cs\" type=\"MACHINE\" name=\"";
+    append_escaped(x, model_.frame_name(0));
+    x += "\"/>\n        </CoordinateSystems>\n";
+    for (int f = 1; f < model_.frame_count(); ++f) {
+      if (model_.joint(f).type == kin::JointType::fixed || f == tip_) x += motion(f, "        ");
+    }
+  }
+
+  // Value i as a Linear or Rotary axis (none for a quaternion component).
+  void axis(std::string& x, std::size_t i) const {
+    const JointValue& v = m_.values[i];
+    if (v.unit.empty()) return;
     const bool linear = v.unit == "mm";
     const int f = v.frame;
     // The Motion goes with the joint's first value only.
-    const bool first_value = model.value_offset(f) == v.q_index;
-    x += std::string("            <") + (linear ? "Linear" : "Rotary") + " id=\"" + ids[i] +
+    const bool first_value = model_.value_offset(f) == v.q_index;
+    x += std::string("            <") + (linear ? "Linear" : "Rotary") + " id=\"" + ids_[i] +
          "_axis\" name=\"";
     append_escaped(x, v.name);
     x += "\">\n";
@@ -238,33 +265,49 @@ std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
       x += "              <Configuration>\n" + m_xml + "              </Configuration>\n";
     }
     x += "              <DataItems>\n";
-    x += "                <DataItem id=\"" + ids[i] + "_act\" type=\"" +
+    x += "                <DataItem id=\"" + ids_[i] + "_act\" type=\"" +
          (linear ? "POSITION" : "ANGLE") + "\" subType=\"ACTUAL\" category=\"SAMPLE\" units=\"" +
          (linear ? "MILLIMETER" : "DEGREE") + "\"/>\n";
-    if (drives && drives->node_of_value[i] >= 0) {
-      x += "                <DataItem id=\"" + ids[i] +
+    if (drives_ && drives_->node_of_value[i] >= 0) {
+      x += "                <DataItem id=\"" + ids_[i] +
            "_drive\" type=\"MESSAGE\" category=\"EVENT\" name=\"cia402_state\"/>\n";
     }
     x += "              </DataItems>\n            </";
     x += linear ? "Linear" : "Rotary";
     x += ">\n";
   }
-  x += "          </Components>\n        </Axes>\n"
-       "        <Controller id=\"controller\">\n          <Components>\n"
-       "            <Path id=\"path\">\n              <DataItems>\n"
-       "                <DataItem id=\"tool_pos\" type=\"PATH_POSITION\" subType=\"ACTUAL\" "
-       "category=\"SAMPLE\" units=\"MILLIMETER_3D\" coordinateSystem=\"WORK\"/>\n"
-       "                <DataItem id=\"tool_orient\" type=\"ORIENTATION\" subType=\"ACTUAL\" "
-       "category=\"SAMPLE\" units=\"DEGREE_3D\"/>\n"
-       "                <DataItem id=\"feed\" type=\"PATH_FEEDRATE\" subType=\"ACTUAL\" "
-       "category=\"SAMPLE\" units=\"MILLIMETER/SECOND\"/>\n";
-  if (m.tools) {
-    x += "                <DataItem id=\"tool_number\" type=\"TOOL_NUMBER\" category=\"EVENT\"/>\n";
+
+  // The controller's Path: the tool's position, orientation and feed, and its number.
+  void controller(std::string& x) const {
+    x += "        <Controller id=\"controller\">\n          <Components>\n"
+         "            <Path id=\"path\">\n              <DataItems>\n"
+         "                <DataItem id=\"tool_pos\" type=\"PATH_POSITION\" subType=\"ACTUAL\" "
+         "category=\"SAMPLE\" units=\"MILLIMETER_3D\" coordinateSystem=\"WORK\"/>\n"
+         "                <DataItem id=\"tool_orient\" type=\"ORIENTATION\" subType=\"ACTUAL\" "
+         "category=\"SAMPLE\" units=\"DEGREE_3D\"/>\n"
+         "                <DataItem id=\"feed\" type=\"PATH_FEEDRATE\" subType=\"ACTUAL\" "
+         "category=\"SAMPLE\" units=\"MILLIMETER/SECOND\"/>\n";
+    if (m_.tools) {
+      x += "                <DataItem id=\"tool_number\" type=\"TOOL_NUMBER\" "
+           "category=\"EVENT\"/>\n";
+    }
+    x += "              </DataItems>\n            </Path>\n          </Components>\n"
+         "        </Controller>\n";
   }
-  x += "              </DataItems>\n            </Path>\n          </Components>\n"
-       "        </Controller>\n      </Components>\n    </Device>\n  </Devices>\n"
-       "</MTConnectDevices>\n";
-  return x;
+
+  const Machine& m_;
+  const kin::Model& model_;
+  const DriveLayout* drives_;
+  const std::vector<std::string> ids_;
+  std::vector<std::string> motion_id_;
+  int tip_ = -1;
+};
+
+}  // namespace
+
+std::string mtconnect_devices_xml(const Machine& m, const DriveLayout* drives,
+                                  std::string_view uuid, std::string_view creation_time) {
+  return DevicesDocument(m, drives).xml(uuid, creation_time);
 }
 
 void mtconnect_values(const MtconnectKeys& keys, const Pose& pose, const std::vector<bool>& stale,

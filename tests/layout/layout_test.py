@@ -83,7 +83,6 @@ IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", 
 LONG = {
     ("service/src/http_session.hpp", "::on_read"): 147,
     ("can/io/src/replay_source.cpp", "ReplaySource::run"): 147,
-    ("machine/src/mtconnect.cpp", "mtconnect_devices_xml"): 137,
     ("service/src/options.cpp", "parse_options"): 125,
     ("machine/src/machine_file_can.cpp", "detail::read_can"): 120,
     ("machine/src/tools.cpp", "parse_tool_table"): 113,
