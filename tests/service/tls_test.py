@@ -106,9 +106,11 @@ def get(ctx, port, path="/healthz", host="127.0.0.1"):
         raw.close()
         raise
     try:
+        # The session's facts as the handshake left them: read after the peer's close, the
+        # session may already be torn down (Python then says "handshake not done yet").
+        facts = {"version": s.version(), "cipher": s.cipher()[0], "serial": s.getpeercert()["serialNumber"]}
         s.sendall(f"GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n".encode())
         out = read_to_end(s)
-        facts = {"version": s.version(), "cipher": s.cipher()[0], "serial": s.getpeercert()["serialNumber"]}
     finally:
         s.close()
     head, body = out.split(b"\r\n\r\n", 1)
