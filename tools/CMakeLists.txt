@@ -9,6 +9,7 @@ add_library(toolpose_tools
   options.cpp
   replay_command.cpp
   sim_command.cpp
+  sim_frames.cpp
   sim_options.cpp
   sim_tools.cpp
   sim_programs.cpp
