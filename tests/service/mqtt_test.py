@@ -81,11 +81,8 @@ class Broker:
 
     def wait_subscribed(self, topic, before, timeout=10):
         """Waits until the broker logs a subscription to `topic` beyond the `before` it had."""
-        deadline = time.time() + timeout
-        while self.subscriptions(topic) <= before:
-            if time.time() > deadline:
-                raise AssertionError(f"no subscription to {topic} within {timeout} s")
-            time.sleep(0.02)  # the poll of the broker's log
+        if not wait_until(lambda: self.subscriptions(topic) > before, timeout, every=0.02):
+            raise AssertionError(f"no subscription to {topic} within {timeout} s")
 
 
 class Subscriber:
