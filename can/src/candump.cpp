@@ -428,26 +428,32 @@ bool hex_16(const char* p, std::uint8_t* out) {
 // other line (or any error) returns false and goes through the full grammar, which accepts the
 // same lines with the same result and words the errors; this only skips the general machinery
 // for the common case.
-bool parse_plain_log_line(std::string_view line, CanFrame& f) {
-  const char* p = line.data();
-  const char* const end = p + line.size();
-  // A run of decimal digits; returns how many. Unsigned, so that an absurdly long run wraps
-  // harmlessly before the digit count rejects it.
-  auto digits = [&](std::uint64_t& v) {
-    const char* start = p;
-    v = 0;
-    std::uint32_t eight;
-    while (end - p >= 8 && eight_digits(p, eight)) {
-      v = v * 100'000'000 + eight;
-      p += 8;
-    }
-    while (p < end && static_cast<unsigned>(*p - '0') <= 9)
-      v = v * 10 + static_cast<unsigned>(*p++ - '0');
-    return p - start;
-  };
+namespace {
+
+// The pieces of a `candump -l` line, each from `p` on (which it advances), false when the text
+// is not one. Inlined into parse_plain_log_line: the replay's hot path.
+
+// A run of decimal digits; returns how many. Unsigned, so that an absurdly long run wraps
+// harmlessly before the digit count rejects it.
+[[gnu::always_inline]] inline std::ptrdiff_t log_digits(const char*& p, const char* end,
+                                                        std::uint64_t& v) {
+  const char* start = p;
+  v = 0;
+  std::uint32_t eight;
+  while (end - p >= 8 && eight_digits(p, eight)) {
+    v = v * 100'000'000 + eight;
+    p += 8;
+  }
+  while (p < end && static_cast<unsigned>(*p - '0') <= 9)
+    v = v * 10 + static_cast<unsigned>(*p++ - '0');
+  return p - start;
+}
+
+// `(SECONDS.FRACTION) `: six or nine digits of fraction.
+[[gnu::always_inline]] inline bool log_time(const char*& p, const char* end, CanFrame& f) {
   if (p == end || *p++ != '(') return false;
   std::uint64_t sec, frac;
-  const auto sec_digits = digits(sec);
+  const auto sec_digits = log_digits(p, end, sec);
   if (sec_digits < 1 || sec_digits > 10 || sec > 9'223'372'035 || p == end || *p++ != '.')
     return false;
   // The fraction, usually six digits and ')': as "00" and those six, one word at once.
@@ -458,12 +464,16 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
     frac_digits = 6;
     p += 6;
   } else {
-    frac_digits = digits(frac);
+    frac_digits = log_digits(p, end, frac);
   }
   if ((frac_digits != 6 && frac_digits != 9) || p == end || *p++ != ')') return false;
   f.timestamp_ns =
       static_cast<std::int64_t>(sec * 1'000'000'000 + (frac_digits == 6 ? frac * 1000 : frac));
-  if (p == end || *p++ != ' ') return false;
+  return p != end && *p++ == ' ';
+}
+
+// The interface's name and the space after it.
+[[gnu::always_inline]] inline bool log_interface(const char*& p, const char* end, CanFrame& f) {
   const char* iface = p;
 #if defined(__SSE2__)
   if (end - p >= 16) {
@@ -471,17 +481,22 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
     const unsigned n = name_length_16(p);
     if (n == 0 || n >= kInterfaceNameSize || p[n] != ' ') return false;
     std::memcpy(f.interface.data(), p, n);
-    p += n;
-  } else
-#endif
-  {
-    while (p<end&& * p> 0x20 && *p < 0x7F && *p != '/') ++p;
-    if (p == iface || p == end || *p != ' ' ||
-        !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
-      return false;
-    }
+    p += n + 1;
+    return true;
   }
-  const char* id = ++p;
+#endif
+  while (p<end&& * p> 0x20 && *p < 0x7F && *p != '/') ++p;
+  if (p == iface || p == end || *p != ' ' ||
+      !f.set_interface({iface, static_cast<std::size_t>(p - iface)})) {
+    return false;
+  }
+  ++p;
+  return true;
+}
+
+// The id and the `#` after it.
+[[gnu::always_inline]] inline bool log_id(const char*& p, const char* end, CanFrame& f) {
+  const char* id = p;
   std::uint32_t id_value = 0;
   unsigned nibbles = 0;  // OR of every digit's table value: above 15 when one is not hex
   while (p < end && *p != '#') {
@@ -496,6 +511,11 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
     return false;
   }
   ++p;  // '#'
+  return true;
+}
+
+// The data bytes, then the end of the line or ` R` / ` T`.
+[[gnu::always_inline]] inline bool log_data(const char*& p, const char* end, CanFrame& f) {
   std::size_t n = 0;
   if (end - p == 16 || (end - p > 16 && p[16] == ' ')) {
     // Eight data bytes, the usual payload: in one straight run.
@@ -524,6 +544,15 @@ bool parse_plain_log_line(std::string_view line, CanFrame& f) {
   f.length = static_cast<std::uint8_t>(n);
   if (p == end) return true;
   return end - p == 2 && p[0] == ' ' && (p[1] == 'R' || p[1] == 'T');
+}
+
+}  // namespace
+
+bool parse_plain_log_line(std::string_view line, CanFrame& f) {
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  return log_time(p, end, f) && log_interface(p, end, f) && log_id(p, end, f) &&
+         log_data(p, end, f);
 }
 
 }  // namespace

@@ -38,53 +38,40 @@ std::optional<kin::JointType> parse_joint_type(std::string_view s) {
   return std::nullopt;
 }
 
-JointDescription read_joint(const Reader& r, const json& j, const std::string& path) {
-  r.expect_object(j, path);
-  r.only_keys(
-      j, path,
-      {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh", "mimic"});
-  JointDescription d;
-  d.name = r.string(r.required(j, path, "name"), Reader::member(path, "name"));
-  const std::string type_path = Reader::member(path, "type");
-  const std::string type = r.string(r.required(j, path, "type"), type_path);
-  auto t = parse_joint_type(type);
-  if (!t) {
-    r.fail(type_path, "unknown joint type '" + type +
-                          "' (expected fixed, revolute, continuous, prismatic, screw, "
-                          "cylindrical, planar, spherical or floating)");
+// `dh`: the joint's origin and axis as Denavit–Hartenberg parameters.
+void read_joint_dh(const Reader& r, const json& j, const std::string& path, JointDescription& d) {
+  auto it = j.find("dh");
+  if (it == j.end()) return;
+  const std::string dh_path = Reader::member(path, "dh");
+  if (j.contains("origin") || j.contains("axis")) {
+    r.fail(dh_path, "give either dh or origin/axis, not both");
   }
-  d.type = *t;
-  d.parent = r.string(r.required(j, path, "parent"), Reader::member(path, "parent"));
-  d.child = r.string(r.required(j, path, "child"), Reader::member(path, "child"));
-
-  if (auto it = j.find("dh"); it != j.end()) {
-    const std::string dh_path = Reader::member(path, "dh");
-    if (j.contains("origin") || j.contains("axis")) {
-      r.fail(dh_path, "give either dh or origin/axis, not both");
-    }
-    using T = kin::JointType;
-    if (d.type != T::revolute && d.type != T::continuous && d.type != T::prismatic &&
-        d.type != T::fixed) {
-      r.fail(dh_path, "dh parameters are for revolute, continuous, prismatic and fixed joints");
-    }
-    r.expect_object(*it, dh_path);
-    r.only_keys(*it, dh_path, {"convention", "a", "alpha", "d", "theta"});
-    const std::string conv_path = Reader::member(dh_path, "convention");
-    const std::string conv = r.string(r.required(*it, dh_path, "convention"), conv_path);
-    if (conv == "classic") {
-      d.dh_convention = kin::DhConvention::classic;
-    } else if (conv == "modified") {
-      d.dh_convention = kin::DhConvention::modified;
-    } else {
-      r.fail(conv_path, "unknown convention '" + conv + "' (expected classic or modified)");
-    }
-    d.dh.a_mm = r.number_or(*it, dh_path, "a", 0);
-    d.dh.alpha_deg = r.number_or(*it, dh_path, "alpha", 0);
-    d.dh.d_mm = r.number_or(*it, dh_path, "d", 0);
-    d.dh.theta_deg = r.number_or(*it, dh_path, "theta", 0);
-    d.axis = Eigen::Vector3d::UnitZ();
+  using T = kin::JointType;
+  if (d.type != T::revolute && d.type != T::continuous && d.type != T::prismatic &&
+      d.type != T::fixed) {
+    r.fail(dh_path, "dh parameters are for revolute, continuous, prismatic and fixed joints");
   }
+  r.expect_object(*it, dh_path);
+  r.only_keys(*it, dh_path, {"convention", "a", "alpha", "d", "theta"});
+  const std::string conv_path = Reader::member(dh_path, "convention");
+  const std::string conv = r.string(r.required(*it, dh_path, "convention"), conv_path);
+  if (conv == "classic") {
+    d.dh_convention = kin::DhConvention::classic;
+  } else if (conv == "modified") {
+    d.dh_convention = kin::DhConvention::modified;
+  } else {
+    r.fail(conv_path, "unknown convention '" + conv + "' (expected classic or modified)");
+  }
+  d.dh.a_mm = r.number_or(*it, dh_path, "a", 0);
+  d.dh.alpha_deg = r.number_or(*it, dh_path, "alpha", 0);
+  d.dh.d_mm = r.number_or(*it, dh_path, "d", 0);
+  d.dh.theta_deg = r.number_or(*it, dh_path, "theta", 0);
+  d.axis = Eigen::Vector3d::UnitZ();
+}
 
+// `origin` and `axis` (a unit vector once read).
+void read_joint_geometry(const Reader& r, const json& j, const std::string& path,
+                         JointDescription& d) {
   if (auto it = j.find("origin"); it != j.end()) {
     const std::string origin_path = Reader::member(path, "origin");
     r.expect_object(*it, origin_path);
@@ -104,7 +91,11 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
     if (!std::isfinite(n)) r.fail(axis_path, "axis length is not finite");
     d.axis = axis / n;
   }
+}
 
+// `limits` (required for revolute joints, refused for continuous ones).
+void read_joint_limits(const Reader& r, const json& j, const std::string& path,
+                       JointDescription& d) {
   const bool one_value = kin::joint_value_count(d.type) == 1;
   const std::string limits_path = Reader::member(path, "limits");
   if (auto it = j.find("limits"); it != j.end()) {
@@ -125,7 +116,11 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
   } else if (d.type == kin::JointType::revolute) {
     r.fail(limits_path, "missing (required for revolute joints; use continuous for none)");
   }
+}
 
+// `pitch` (screw joints) and `mimic`.
+void read_joint_extras(const Reader& r, const json& j, const std::string& path,
+                       JointDescription& d) {
   const std::string pitch_path = Reader::member(path, "pitch");
   if (auto it = j.find("pitch"); it != j.end()) {
     if (d.type != kin::JointType::screw) r.fail(pitch_path, "only screw joints have a pitch");
@@ -143,6 +138,31 @@ JointDescription read_joint(const Reader& r, const json& j, const std::string& p
     m.offset = r.number_or(*it, mimic_path, "offset", 0);
     d.mimic = m;
   }
+}
+
+JointDescription read_joint(const Reader& r, const json& j, const std::string& path) {
+  r.expect_object(j, path);
+  r.only_keys(
+      j, path,
+      {"name", "type", "parent", "child", "origin", "axis", "limits", "pitch", "dh", "mimic"});
+  JointDescription d;
+  d.name = r.string(r.required(j, path, "name"), Reader::member(path, "name"));
+  const std::string type_path = Reader::member(path, "type");
+  const std::string type = r.string(r.required(j, path, "type"), type_path);
+  auto t = parse_joint_type(type);
+  if (!t) {
+    r.fail(type_path, "unknown joint type '" + type +
+                          "' (expected fixed, revolute, continuous, prismatic, screw, "
+                          "cylindrical, planar, spherical or floating)");
+  }
+  d.type = *t;
+  d.parent = r.string(r.required(j, path, "parent"), Reader::member(path, "parent"));
+  d.child = r.string(r.required(j, path, "child"), Reader::member(path, "child"));
+
+  read_joint_dh(r, j, path, d);
+  read_joint_geometry(r, j, path, d);
+  read_joint_limits(r, j, path, d);
+  read_joint_extras(r, j, path, d);
   return d;
 }
 
@@ -409,74 +429,68 @@ const Machine& default_machine() {
   return m;
 }
 
-nlohmann::ordered_json machine_to_json(const Machine& m) {
-  using ojson = nlohmann::ordered_json;
-  ojson doc;
-  doc["format"] = kFormat;
-  doc["name"] = m.name;
-  doc["reference_frame"] = m.reference_frame;
-  doc["tool_frame"] = m.tool_frame;
-  ojson joints = ojson::array();
-  for (const JointDescription& d : m.joints) {
-    ojson j;
-    j["name"] = d.name;
-    j["type"] = kin::to_string(d.type);
-    j["parent"] = d.parent;
-    j["child"] = d.child;
-    if (d.dh_convention) {
-      j["dh"] = {
-          {"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
-          {"a", json_number(d.dh.a_mm)},
-          {"alpha", json_number(d.dh.alpha_deg)},
-          {"d", json_number(d.dh.d_mm)},
-          {"theta", json_number(d.dh.theta_deg)}};
-    } else {
-      j["origin"] = {{"xyz", json_vector(d.origin_xyz_mm)}, {"rpy", json_vector(d.origin_rpy_deg)}};
-      if (d.type != kin::JointType::fixed) j["axis"] = json_vector(d.axis);
-    }
-    if (d.limits) {
-      j["limits"] = {{"lower", json_number(d.limits->lower)},
-                     {"upper", json_number(d.limits->upper)}};
-    }
-    if (d.type == kin::JointType::screw) j["pitch"] = json_number(d.pitch_mm_per_turn);
-    if (d.mimic) {
-      j["mimic"] = {{"joint", d.mimic->joint},
-                    {"multiplier", json_number(d.mimic->multiplier)},
-                    {"offset", json_number(d.mimic->offset)}};
-    }
-    joints.push_back(std::move(j));
+namespace {
+
+using ojson = nlohmann::ordered_json;
+
+ojson joint_to_json(const JointDescription& d) {
+  ojson j;
+  j["name"] = d.name;
+  j["type"] = kin::to_string(d.type);
+  j["parent"] = d.parent;
+  j["child"] = d.child;
+  if (d.dh_convention) {
+    j["dh"] = {
+        {"convention", *d.dh_convention == kin::DhConvention::classic ? "classic" : "modified"},
+        {"a", json_number(d.dh.a_mm)},
+        {"alpha", json_number(d.dh.alpha_deg)},
+        {"d", json_number(d.dh.d_mm)},
+        {"theta", json_number(d.dh.theta_deg)}};
+  } else {
+    j["origin"] = {{"xyz", json_vector(d.origin_xyz_mm)}, {"rpy", json_vector(d.origin_rpy_deg)}};
+    if (d.type != kin::JointType::fixed) j["axis"] = json_vector(d.axis);
   }
-  doc["joints"] = std::move(joints);
-  if (!m.dbc.empty()) {
-    doc["can"] = {{"dbc", m.dbc}};
-    if (m.sync_cob_id) doc["can"]["sync_cob_id"] = can::hex_text(*m.sync_cob_id, 3);
+  if (d.limits) {
+    j["limits"] = {{"lower", json_number(d.limits->lower)},
+                   {"upper", json_number(d.limits->upper)}};
   }
-  if (m.canopen) {
-    ojson nodes = ojson::object();
-    for (const can::CanopenNode& n : m.canopen->nodes) {
-      if (!n.eds.empty()) {
-        nodes[std::to_string(n.id)] = {{"eds", n.eds}};
-        continue;
+  if (d.type == kin::JointType::screw) j["pitch"] = json_number(d.pitch_mm_per_turn);
+  if (d.mimic) {
+    j["mimic"] = {{"joint", d.mimic->joint},
+                  {"multiplier", json_number(d.mimic->multiplier)},
+                  {"offset", json_number(d.mimic->offset)}};
+  }
+  return j;
+}
+
+// `can.canopen`: each node by its EDS, or its TPDOs written out.
+ojson canopen_to_json(const can::CanopenBus& bus) {
+  ojson nodes = ojson::object();
+  for (const can::CanopenNode& n : bus.nodes) {
+    if (!n.eds.empty()) {
+      nodes[std::to_string(n.id)] = {{"eds", n.eds}};
+      continue;
+    }
+    ojson pdos = ojson::array();
+    for (const can::Tpdo& p : n.tpdos) {
+      ojson mapping = ojson::array();
+      for (const can::PdoEntry& e : p.mapping) {
+        mapping.push_back(can::hex_text(static_cast<std::uint32_t>(e.index) << 16 |
+                                            static_cast<std::uint32_t>(e.sub) << 8 | e.bits,
+                                        8));
       }
-      ojson pdos = ojson::array();
-      for (const can::Tpdo& p : n.tpdos) {
-        ojson mapping = ojson::array();
-        for (const can::PdoEntry& e : p.mapping) {
-          mapping.push_back(can::hex_text(static_cast<std::uint32_t>(e.index) << 16 |
-                                              static_cast<std::uint32_t>(e.sub) << 8 | e.bits,
-                                          8));
-        }
-        pdos.push_back({{"cob_id", can::hex_text(p.cob_id, 3)},
-                        {"mapping", std::move(mapping)},
-                        {"transmission_type", p.transmission_type}});
-      }
-      nodes[std::to_string(n.id)] = {{"tpdo", std::move(pdos)}};
+      pdos.push_back({{"cob_id", can::hex_text(p.cob_id, 3)},
+                      {"mapping", std::move(mapping)},
+                      {"transmission_type", p.transmission_type}});
     }
-    doc["can"] = {{"canopen",
-                   {{"sync_cob_id", can::hex_text(m.canopen->sync_cob_id, 3)},
-                    {"heartbeat_timeout_ms", json_number(m.canopen->heartbeat_timeout_ms)},
-                    {"nodes", std::move(nodes)}}}};
+    nodes[std::to_string(n.id)] = {{"tpdo", std::move(pdos)}};
   }
+  return {{"sync_cob_id", can::hex_text(bus.sync_cob_id, 3)},
+          {"heartbeat_timeout_ms", json_number(bus.heartbeat_timeout_ms)},
+          {"nodes", std::move(nodes)}};
+}
+
+ojson axes_to_json(const Machine& m) {
   ojson axes = ojson::object();
   for (const AxisMapping& a : m.axes) {
     if (a.node != 0) {
@@ -498,7 +512,26 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
       axes[a.joint]["velocity_scale"] = json_number(a.velocity_scale);
     }
   }
-  if (!m.default_layout) doc["axes"] = std::move(axes);  // else implied: the default layout
+  return axes;
+}
+
+}  // namespace
+
+nlohmann::ordered_json machine_to_json(const Machine& m) {
+  ojson doc;
+  doc["format"] = kFormat;
+  doc["name"] = m.name;
+  doc["reference_frame"] = m.reference_frame;
+  doc["tool_frame"] = m.tool_frame;
+  ojson joints = ojson::array();
+  for (const JointDescription& d : m.joints) joints.push_back(joint_to_json(d));
+  doc["joints"] = std::move(joints);
+  if (!m.dbc.empty()) {
+    doc["can"] = {{"dbc", m.dbc}};
+    if (m.sync_cob_id) doc["can"]["sync_cob_id"] = can::hex_text(*m.sync_cob_id, 3);
+  }
+  if (m.canopen) doc["can"] = {{"canopen", canopen_to_json(*m.canopen)}};
+  if (!m.default_layout) doc["axes"] = axes_to_json(m);  // else implied: the default layout
   if (m.tools) doc["tools"] = tools_to_json(*m.tools);
   return doc;
 }

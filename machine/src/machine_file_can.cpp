@@ -140,45 +140,119 @@ can::CanopenBus read_canopen(const Reader& r, const json& spec,
 
 }  // namespace
 
-void detail::read_can(const Reader& r, const json& doc, Machine& m,
+namespace {
+
+// `can`: a DBC (with an optional SYNC COB-ID) or a CANopen bus.
+void read_can_section(const Reader& r, const json& doc, Machine& m,
                       const std::filesystem::path& base_dir) {
-  if (auto it = doc.find("can"); it != doc.end()) {
-    r.expect_object(*it, "can");
-    r.only_keys(*it, "can", {"dbc", "sync_cob_id", "canopen"});
-    if (it->contains("canopen")) {
-      if (it->contains("dbc") || it->contains("sync_cob_id")) {
-        r.fail("can", "give can.dbc (with an optional sync_cob_id) or can.canopen, not both");
-      }
-      m.canopen = read_canopen(r, (*it)["canopen"], base_dir);
-      m.sync_cob_id = m.canopen->sync_cob_id;
-    } else {
-      m.dbc = r.string(r.required(*it, "can", "dbc"), "can.dbc");
-      m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
-      if (it->contains("sync_cob_id")) {
-        m.sync_cob_id = static_cast<std::uint32_t>(
-            unsigned_value(r, (*it)["sync_cob_id"], "can.sync_cob_id", 0x7FF));
-      }
+  auto it = doc.find("can");
+  if (it == doc.end()) return;
+  r.expect_object(*it, "can");
+  r.only_keys(*it, "can", {"dbc", "sync_cob_id", "canopen"});
+  if (it->contains("canopen")) {
+    if (it->contains("dbc") || it->contains("sync_cob_id")) {
+      r.fail("can", "give can.dbc (with an optional sync_cob_id) or can.canopen, not both");
+    }
+    m.canopen = read_canopen(r, (*it)["canopen"], base_dir);
+    m.sync_cob_id = m.canopen->sync_cob_id;
+  } else {
+    m.dbc = r.string(r.required(*it, "can", "dbc"), "can.dbc");
+    m.dbc_path = (base_dir / m.dbc).lexically_normal().string();
+    if (it->contains("sync_cob_id")) {
+      m.sync_cob_id = static_cast<std::uint32_t>(
+          unsigned_value(r, (*it)["sync_cob_id"], "can.sync_cob_id", 0x7FF));
     }
   }
+}
+
+// No CAN layout given: the default one, one message per movable value in file order. Two
+// values whose names differ only in characters the layout replaces get _2, _3, ...
+void default_axes(Machine& m) {
+  m.default_layout = true;
+  std::vector<std::string> used;
+  for (const JointValue& v : m.values) {
+    std::string name = default_layout_name(v.name);
+    for (int n = 2; std::find(used.begin(), used.end(), name) != used.end(); ++n) {
+      name = default_layout_name(v.name) + "_" + std::to_string(n);
+    }
+    used.push_back(name);
+    AxisMapping a;
+    a.joint = v.name;
+    a.message = name + "_AXIS";
+    a.signal = name + "_ActualPosition";
+    m.axes.push_back(std::move(a));
+  }
+}
+
+// An axis of a CANopen machine: its node, its position object and its velocity object.
+void read_canopen_axis(const Reader& r, const json& spec, const std::string& path, const Machine& m,
+                       AxisMapping& a) {
+  r.only_keys(spec, path,
+              {"node", "object", "scale", "offset", "velocity_object", "velocity_scale"});
+  const json& node = r.required(spec, path, "node");
+  if (!node.is_number_unsigned() || !m.canopen->find_node(node.get<unsigned>())) {
+    std::string ids;
+    for (const auto& n : m.canopen->nodes) ids += (ids.empty() ? "" : ", ") + std::to_string(n.id);
+    r.fail(path + ".node", "expected the id of a node of can.canopen.nodes (" + ids + ")");
+  }
+  a.node = node.get<unsigned>();
+  const std::string object =
+      spec.contains("object") ? r.string(spec["object"], path + ".object") : "0x6064";
+  const auto parsed = can::parse_canopen_object(object);
+  if (!parsed) {
+    r.fail(path + ".object",
+           "expected an object such as \"0x6064\" or \"0x2000sub1\", got '" + object + "'");
+  }
+  a.object_index = parsed->first;
+  a.object_sub = parsed->second;
+  a.signal = can::canopen_object_name(a.object_index, a.object_sub);
+  a.velocity_required = spec.contains("velocity_object");
+  const std::string velocity =
+      a.velocity_required ? r.string(spec["velocity_object"], path + ".velocity_object") : "0x606C";
+  const auto v = can::parse_canopen_object(velocity);
+  if (!v) {
+    r.fail(path + ".velocity_object",
+           "expected an object such as \"0x606C\", got '" + velocity + "'");
+  }
+  a.velocity_signal = can::canopen_object_name(v->first, v->second);
+}
+
+// An axis of a DBC machine: its signal ("Signal" or "Message.Signal") and its velocity signal.
+void read_dbc_axis(const Reader& r, const json& spec, const std::string& path, AxisMapping& a) {
+  r.only_keys(spec, path, {"signal", "scale", "offset", "velocity_signal", "velocity_scale"});
+  if (spec.contains("velocity_signal")) {
+    const std::string v = r.string(spec["velocity_signal"], path + ".velocity_signal");
+    const auto dot = v.find('.');
+    a.velocity_message = dot == std::string::npos ? "" : v.substr(0, dot);
+    a.velocity_signal = dot == std::string::npos ? v : v.substr(dot + 1);
+    a.velocity_required = true;
+    if (a.velocity_signal.empty() || (dot != std::string::npos && a.velocity_message.empty())) {
+      r.fail(path + ".velocity_signal",
+             "expected \"Signal\" or \"Message.Signal\", got '" + v + "'");
+    }
+  } else if (spec.contains("velocity_scale")) {
+    r.fail(path + ".velocity_scale", "goes with velocity_signal");
+  }
+  const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
+  if (auto dot = signal.find('.'); dot != std::string::npos) {
+    a.message = signal.substr(0, dot);
+    a.signal = signal.substr(dot + 1);
+    if (a.message.empty() || a.signal.empty()) {
+      r.fail(path + ".signal", "expected \"Signal\" or \"Message.Signal\", got '" + signal + "'");
+    }
+  } else {
+    a.signal = signal;
+  }
+}
+
+}  // namespace
+
+void detail::read_can(const Reader& r, const json& doc, Machine& m,
+                      const std::filesystem::path& base_dir) {
+  read_can_section(r, doc, m, base_dir);
   auto it = doc.find("axes");
   if (m.dbc.empty() && !m.canopen && (it == doc.end() || (it->is_object() && it->empty()))) {
-    // No CAN layout given: the default one, one message per movable value in file order.
-    // Two values whose names differ only in characters the layout replaces get _2, _3, ...
-    m.default_layout = true;
-    std::vector<std::string> used;
-    for (const JointValue& v : m.values) {
-      std::string name = default_layout_name(v.name);
-      for (int n = 2; std::find(used.begin(), used.end(), name) != used.end(); ++n) {
-        name = default_layout_name(v.name) + "_" + std::to_string(n);
-      }
-      used.push_back(name);
-      AxisMapping a;
-      a.joint = v.name;
-      a.message = name + "_AXIS";
-      a.signal = name + "_ActualPosition";
-      m.axes.push_back(std::move(a));
-    }
-    return;
+    return default_axes(m);
   }
   if (it == doc.end()) return;
   r.expect_object(*it, "axes");
@@ -196,62 +270,9 @@ void detail::read_can(const Reader& r, const json& doc, Machine& m,
     AxisMapping a;
     a.joint = name;
     if (m.canopen) {
-      r.only_keys(spec, path,
-                  {"node", "object", "scale", "offset", "velocity_object", "velocity_scale"});
-      const json& node = r.required(spec, path, "node");
-      if (!node.is_number_unsigned() || !m.canopen->find_node(node.get<unsigned>())) {
-        std::string ids;
-        for (const auto& n : m.canopen->nodes)
-          ids += (ids.empty() ? "" : ", ") + std::to_string(n.id);
-        r.fail(path + ".node", "expected the id of a node of can.canopen.nodes (" + ids + ")");
-      }
-      a.node = node.get<unsigned>();
-      const std::string object =
-          spec.contains("object") ? r.string(spec["object"], path + ".object") : "0x6064";
-      const auto parsed = can::parse_canopen_object(object);
-      if (!parsed) {
-        r.fail(path + ".object",
-               "expected an object such as \"0x6064\" or \"0x2000sub1\", got '" + object + "'");
-      }
-      a.object_index = parsed->first;
-      a.object_sub = parsed->second;
-      a.signal = can::canopen_object_name(a.object_index, a.object_sub);
-      a.velocity_required = spec.contains("velocity_object");
-      const std::string velocity =
-          a.velocity_required ? r.string(spec["velocity_object"], path + ".velocity_object")
-                              : "0x606C";
-      const auto v = can::parse_canopen_object(velocity);
-      if (!v) {
-        r.fail(path + ".velocity_object",
-               "expected an object such as \"0x606C\", got '" + velocity + "'");
-      }
-      a.velocity_signal = can::canopen_object_name(v->first, v->second);
+      read_canopen_axis(r, spec, path, m, a);
     } else {
-      r.only_keys(spec, path, {"signal", "scale", "offset", "velocity_signal", "velocity_scale"});
-      if (spec.contains("velocity_signal")) {
-        const std::string v = r.string(spec["velocity_signal"], path + ".velocity_signal");
-        const auto dot = v.find('.');
-        a.velocity_message = dot == std::string::npos ? "" : v.substr(0, dot);
-        a.velocity_signal = dot == std::string::npos ? v : v.substr(dot + 1);
-        a.velocity_required = true;
-        if (a.velocity_signal.empty() || (dot != std::string::npos && a.velocity_message.empty())) {
-          r.fail(path + ".velocity_signal",
-                 "expected \"Signal\" or \"Message.Signal\", got '" + v + "'");
-        }
-      } else if (spec.contains("velocity_scale")) {
-        r.fail(path + ".velocity_scale", "goes with velocity_signal");
-      }
-      const std::string signal = r.string(r.required(spec, path, "signal"), path + ".signal");
-      if (auto dot = signal.find('.'); dot != std::string::npos) {
-        a.message = signal.substr(0, dot);
-        a.signal = signal.substr(dot + 1);
-        if (a.message.empty() || a.signal.empty()) {
-          r.fail(path + ".signal",
-                 "expected \"Signal\" or \"Message.Signal\", got '" + signal + "'");
-        }
-      } else {
-        a.signal = signal;
-      }
+      read_dbc_axis(r, spec, path, a);
     }
     a.scale = r.number_or(spec, path, "scale", 1);
     a.scale_given = spec.contains("scale");

@@ -88,13 +88,103 @@ std::optional<double> parse_decimal(std::string_view s) {
 
 }  // namespace
 
+namespace {
+
+// Where in the tool table a word is, for its error: FILE:LINE:COLUMN: reason.
+struct TableLine {
+  const std::string& file;
+  std::size_t line;
+  [[noreturn]] void fail(std::size_t column, const std::string& reason) const {
+    throw InputFileError(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
+                         reason);
+  }
+};
+
+// One word of a tool line, a letter and its number at `column`, into `tool` (`seen` the letters
+// so far; `t_column` where T is, for a tool listed twice).
+void read_tool_word(const TableLine& at, std::string_view word, std::size_t column, Tool& tool,
+                    bool (&seen)[26], std::size_t& t_column) {
+  const char letter =
+      static_cast<char>(word[0] >= 'a' && word[0] <= 'z' ? word[0] - 'a' + 'A' : word[0]);
+  if (letter < 'A' || letter > 'Z' ||
+      std::string_view("TPXYZABCUVWDIJQ").find(letter) == std::string_view::npos) {
+    at.fail(column, "unknown word '" + std::string(word) +
+                        "' (expected T, P, X, Y, Z, A, B, C, U, V, W, D, I, J or Q)");
+  }
+  if (seen[letter - 'A'])
+    at.fail(column, std::string("word ") + letter + " given twice on one line");
+  seen[letter - 'A'] = true;
+  const std::string_view number = word.substr(1);
+  const auto value = parse_decimal(number);
+  if (!value) {
+    at.fail(column + 1, "malformed number '" + std::string(number) + "' after " + letter +
+                            " (expected a decimal number such as +120.5)");
+  }
+  auto integral = [&](const char* what) {
+    if (*value != std::floor(*value) || std::abs(*value) > 2147483647.0) {
+      at.fail(column + 1,
+              std::string(what) + " must be a whole number, got '" + std::string(number) + "'");
+    }
+    return static_cast<std::int32_t>(*value);
+  };
+  switch (letter) {
+    case 'T':
+      tool.number = integral("the tool number T");
+      if (tool.number <= 0) {
+        at.fail(column + 1, "the tool number T must be positive, got '" + std::string(number) +
+                                "' (tool 0 is \"no tool\" and is not listed)");
+      }
+      t_column = column;
+      break;
+    case 'P':
+      tool.pocket = integral("the pocket P");
+      if (tool.pocket < 0) {
+        at.fail(column + 1, "the pocket P must not be negative, got '" + std::string(number) + "'");
+      }
+      break;
+    case 'X':
+      tool.offset_mm.x() = *value;
+      break;
+    case 'Y':
+      tool.offset_mm.y() = *value;
+      break;
+    case 'Z':
+      tool.offset_mm.z() = *value;
+      break;
+    case 'D':
+      tool.diameter_mm = *value;
+      break;
+    default:
+      tool.other_words.emplace_back(word);
+      break;
+  }
+}
+
+// The words of one line's `body` (the part before `;`) into a tool; `t_column` where T is.
+Tool read_tool_line(const TableLine& at, std::string_view body, std::size_t& t_column) {
+  Tool tool;
+  bool seen[26] = {};
+  std::size_t i = 0;
+  while (i < body.size()) {
+    if (is_space(body[i])) {
+      ++i;
+      continue;
+    }
+    const std::size_t start = i;
+    while (i < body.size() && !is_space(body[i])) ++i;
+    read_tool_word(at, body.substr(start, i - start), start + 1, tool, seen, t_column);
+  }
+  const std::size_t first_word = body.find_first_not_of(" \t\r\v\f") + 1;
+  if (!seen['T' - 'A']) at.fail(first_word, "missing tool number T");
+  if (!seen['P' - 'A']) at.fail(first_word, "missing pocket P");
+  return tool;
+}
+
+}  // namespace
+
 ToolTable parse_tool_table(std::string_view text, const std::string& file) {
   ToolTable table;
   std::vector<std::size_t> line_of;  // per tool in table.tools, the line it came from
-  auto fail = [&](std::size_t line, std::size_t column, const std::string& reason) {
-    throw InputFileError(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " +
-                         reason);
-  };
   std::size_t line_no = 0;
   std::size_t pos = 0;
   while (pos <= text.size()) {
@@ -110,88 +200,14 @@ ToolTable parse_tool_table(std::string_view text, const std::string& file) {
       comment = trim(line.substr(semi + 1));
     }
     if (trim(body).empty()) continue;  // blank, or a comment line
-    Tool tool;
-    tool.comment = std::string(comment);
-    bool seen[26] = {};
+    const TableLine at{file, line_no};
     std::size_t t_column = 0;
-    std::size_t i = 0;
-    while (i < body.size()) {
-      if (is_space(body[i])) {
-        ++i;
-        continue;
-      }
-      const std::size_t start = i;
-      while (i < body.size() && !is_space(body[i])) ++i;
-      const std::string_view word = body.substr(start, i - start);
-      const std::size_t column = start + 1;
-      const char letter =
-          static_cast<char>(word[0] >= 'a' && word[0] <= 'z' ? word[0] - 'a' + 'A' : word[0]);
-      if (letter < 'A' || letter > 'Z' ||
-          std::string_view("TPXYZABCUVWDIJQ").find(letter) == std::string_view::npos) {
-        fail(line_no, column,
-             "unknown word '" + std::string(word) +
-                 "' (expected T, P, X, Y, Z, A, B, C, U, V, W, D, I, J or Q)");
-      }
-      if (seen[letter - 'A']) {
-        fail(line_no, column, std::string("word ") + letter + " given twice on one line");
-      }
-      seen[letter - 'A'] = true;
-      const std::string_view number = word.substr(1);
-      const auto value = parse_decimal(number);
-      if (!value) {
-        fail(line_no, column + 1,
-             "malformed number '" + std::string(number) + "' after " + letter +
-                 " (expected a decimal number such as +120.5)");
-      }
-      auto integral = [&](const char* what) {
-        if (*value != std::floor(*value) || std::abs(*value) > 2147483647.0) {
-          fail(line_no, column + 1,
-               std::string(what) + " must be a whole number, got '" + std::string(number) + "'");
-        }
-        return static_cast<std::int32_t>(*value);
-      };
-      switch (letter) {
-        case 'T':
-          tool.number = integral("the tool number T");
-          if (tool.number <= 0) {
-            fail(line_no, column + 1,
-                 "the tool number T must be positive, got '" + std::string(number) +
-                     "' (tool 0 is \"no tool\" and is not listed)");
-          }
-          t_column = column;
-          break;
-        case 'P':
-          tool.pocket = integral("the pocket P");
-          if (tool.pocket < 0) {
-            fail(line_no, column + 1,
-                 "the pocket P must not be negative, got '" + std::string(number) + "'");
-          }
-          break;
-        case 'X':
-          tool.offset_mm.x() = *value;
-          break;
-        case 'Y':
-          tool.offset_mm.y() = *value;
-          break;
-        case 'Z':
-          tool.offset_mm.z() = *value;
-          break;
-        case 'D':
-          tool.diameter_mm = *value;
-          break;
-        default:
-          tool.other_words.emplace_back(word);
-          break;
-      }
-    }
-    const std::size_t first_word = body.find_first_not_of(" \t\r\v\f") + 1;
-    if (!seen['T' - 'A']) fail(line_no, first_word, "missing tool number T");
-    if (!seen['P' - 'A']) fail(line_no, first_word, "missing pocket P");
+    Tool tool = read_tool_line(at, body, t_column);
+    tool.comment = std::string(comment);
     if (const Tool* before = table.find(tool.number)) {
       const std::size_t k = static_cast<std::size_t>(before - table.tools.data());
-      fail(line_no, t_column,
-           "tool " + std::to_string(tool.number) + " listed twice (first on line " +
-               std::to_string(line_of[k]) + ")");
+      at.fail(t_column, "tool " + std::to_string(tool.number) + " listed twice (first on line " +
+                            std::to_string(line_of[k]) + ")");
     }
     auto it = std::lower_bound(table.tools.begin(), table.tools.end(), tool.number,
                                [](const Tool& t, std::int32_t n) { return t.number < n; });

@@ -82,13 +82,7 @@ IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", 
 # Functions still over the bound, and the most lines each may have until it is split.
 LONG = {
     ("service/src/http_session.hpp", "::on_read"): 147,
-    ("can/io/src/replay_source.cpp", "ReplaySource::run"): 147,
     ("service/src/options.cpp", "parse_options"): 125,
-    ("machine/src/machine_file_can.cpp", "detail::read_can"): 120,
-    ("machine/src/tools.cpp", "parse_tool_table"): 113,
-    ("machine/src/machine_file.cpp", "read_joint"): 107,
-    ("can/src/candump.cpp", "parse_plain_log_line"): 94,
-    ("machine/src/machine_file.cpp", "machine_to_json"): 93,
     ("machine/src/urdf.cpp", "parse_urdf"): 90,
     ("can/io/src/socketcan_source.cpp", "SocketCanSource::read_batch"): 89,
     ("machine/src/machine_file_tools.cpp", "read_tools"): 87,
