@@ -1,16 +1,24 @@
 # `cmake --install`: the programs, the libraries and their headers as a CMake package
 # (find_package(toolpose) gives toolpose::kinematics, toolpose::can, toolpose::can_io,
-# toolpose::machine, toolpose::service), the systemd unit, man pages and the examples.
+# toolpose::machine, toolpose::historian and the service's rooms: toolpose::service_core,
+# toolpose::service_http, a toolpose::service_NAME per sink and toolpose::service, the wiring),
+# the systemd unit, man pages and the examples.
 # `cpack -G DEB` packages the same tree (docs/guides/install.md).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(TOOLPOSE_LIBRARIES toolpose_kinematics toolpose_can toolpose_can_io toolpose_machine toolpose_service)
+get_property(toolpose_sink_kinds GLOBAL PROPERTY TOOLPOSE_SINK_KINDS)
+list(TRANSFORM toolpose_sink_kinds PREPEND toolpose_service_ OUTPUT_VARIABLE toolpose_sink_libraries)
+set(TOOLPOSE_LIBRARIES toolpose_kinematics toolpose_can toolpose_can_io toolpose_machine toolpose_historian
+    toolpose_service_core toolpose_service_http ${toolpose_sink_libraries} toolpose_service)
 install(TARGETS toolpose toolposed RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT programs)
 install(TARGETS ${TOOLPOSE_LIBRARIES} EXPORT toolposeTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT development
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-foreach(dir kinematics can can/io machine service)
+file(GLOB_RECURSE toolpose_include_dirs LIST_DIRECTORIES true RELATIVE ${PROJECT_SOURCE_DIR}
+     ${PROJECT_SOURCE_DIR}/service/*)
+list(FILTER toolpose_include_dirs INCLUDE REGEX "(^|/)include$")
+foreach(dir kinematics can can/io machine ${toolpose_include_dirs})
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           COMPONENT development)
 endforeach()

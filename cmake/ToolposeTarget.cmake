@@ -22,6 +22,17 @@ function(toolpose_library name)
   toolpose_set_warnings(toolpose_${name})
 endfunction()
 
+# toolpose_sink(NAME SOURCES src... [LIBS lib...]): a sink's room (docs/architecture.md,
+# "Sinks"): the library toolpose::service_NAME on the service's core, and its entry in the sink
+# registry, which service/CMakeLists.txt generates from every sink's entry. The folder's source
+# defines `std::unique_ptr<SinkKind> toolpose::service::sink_kind_NAME()`.
+function(toolpose_sink name)
+  cmake_parse_arguments(S "" "" "SOURCES;LIBS" ${ARGN})
+  toolpose_library(service_${name} ${S_SOURCES})
+  target_link_libraries(toolpose_service_${name} PUBLIC toolpose::service_core ${S_LIBS})
+  set_property(GLOBAL APPEND PROPERTY TOOLPOSE_SINK_KINDS ${name})
+endfunction()
+
 # toolpose_add_test(NAME LIBS lib... [DEFINITIONS def...]): one GoogleTest executable from
 # NAME.cpp, its tests registered with CTest one by one.
 function(toolpose_add_test name)

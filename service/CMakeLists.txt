@@ -1,60 +1,44 @@
-# toolpose::service — the live service: telemetry, data path, HTTP API on Beast, dashboard.
+# toolposed: the live service, in rooms (docs/architecture.md, "Rooms and links"), one library
+# target each, whose links say the direction: core ← http; core ← each sink; the wiring (this
+# folder's src/: the command line and run_service) links them all. HTTP links no sink, no sink
+# links HTTP, the core neither. The historian's writer (historian/) is the library that
+# `toolpose replay --postgres` shares with the PostgreSQL sink.
 find_package(spdlog REQUIRED)
 find_package(OpenSSL REQUIRED)
-# Sparkplug B payloads: protobuf-c (docs/architecture.md, "Sparkplug B": a C runtime of some
-# 40 KB and table-driven generated code, against the C++ runtime's megabytes and per-message
-# templates).
-find_program(PROTOC_C protoc-c REQUIRED)
-enable_language(C)
-set(sparkplug_proto ${CMAKE_CURRENT_SOURCE_DIR}/proto/sparkplug_b.proto)
-set(sparkplug_gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
-add_custom_command(
-  OUTPUT ${sparkplug_gen}/sparkplug_b.pb-c.c ${sparkplug_gen}/sparkplug_b.pb-c.h
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${sparkplug_gen}
-  COMMAND ${PROTOC_C} --proto_path=${CMAKE_CURRENT_SOURCE_DIR}/proto --c_out=${sparkplug_gen}
-          ${sparkplug_proto}
-  DEPENDS ${sparkplug_proto}
-  COMMENT "protoc-c sparkplug_b.proto" VERBATIM)
-# Generated C, compiled without the project's warnings into the service library.
-add_library(toolpose_sparkplug_proto OBJECT ${sparkplug_gen}/sparkplug_b.pb-c.c)
-target_include_directories(toolpose_sparkplug_proto PUBLIC ${sparkplug_gen})
-target_link_libraries(toolpose_sparkplug_proto PUBLIC PkgConfig::PROTOBUF_C)
-set_target_properties(toolpose_sparkplug_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_subdirectory(core)
+add_subdirectory(http)
+add_subdirectory(historian)
+
+# The sinks (docs/architecture.md, "Sinks"): a folder each, whose CMakeLists.txt makes its
+# library with toolpose_sink(); adding a sink is one line here. The order is their options'
+# in --help and the order they start.
+add_subdirectory(mqtt)
+add_subdirectory(shdr)
+add_subdirectory(sparkplug)
+add_subdirectory(historian/sink)
+
+# The registry of the sinks above, generated from what they registered (SinkKinds::registered).
+get_property(toolpose_sink_kinds GLOBAL PROPERTY TOOLPOSE_SINK_KINDS)
+set(TOOLPOSE_SINK_DECLARATIONS "")
+set(TOOLPOSE_SINK_ENTRIES "")
+set(sink_targets "")
+foreach(kind IN LISTS toolpose_sink_kinds)
+  string(APPEND TOOLPOSE_SINK_DECLARATIONS "std::unique_ptr<SinkKind> sink_kind_${kind}();\n")
+  string(APPEND TOOLPOSE_SINK_ENTRIES "  kinds.add(sink_kind_${kind}());\n")
+  list(APPEND sink_targets toolpose::service_${kind})
+endforeach()
+configure_file(src/sink_registry.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/sink_registry.cpp
+               @ONLY)
 
 toolpose_library(service
-  src/api.cpp
-  src/api_writes.cpp
-  src/auth.cpp
-  src/routes.cpp
   src/app.cpp
-  src/cli.cpp
-  src/data_path.cpp
-  src/documents.cpp
-  src/historian.cpp
-  src/postgres_writer.cpp
-  src/history.cpp
-  src/log_limit.cpp
-  src/metrics.cpp
-  src/mqtt.cpp
-  src/mqtt_client.cpp
   src/options.cpp
-  src/pose_view.cpp
-  src/postgres_sink.cpp
-  src/server.cpp
-  src/shdr.cpp
-  src/spool.cpp
-  src/systemd.cpp
-  src/sparkplug.cpp
-  src/sparkplug_payload.cpp
-  $<TARGET_OBJECTS:toolpose_sparkplug_proto>
-  src/telemetry.cpp
-  src/tls.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/sink_registry.cpp
 )
 target_link_libraries(toolpose_service
-  PUBLIC toolpose::machine toolpose::can_io
-  PRIVATE spdlog::spdlog CLI11::CLI11 Threads::Threads PkgConfig::MOSQUITTO OpenSSL::SSL OpenSSL::Crypto
-          PkgConfig::PROTOBUF_C PkgConfig::LIBPQ ZLIB::ZLIB)
-target_include_directories(toolpose_service PRIVATE ${sparkplug_gen})
+  PUBLIC toolpose::service_core
+  PRIVATE toolpose::service_http ${sink_targets} spdlog::spdlog CLI11::CLI11 Threads::Threads)
 toolpose_embed_text(toolpose_service dashboard_html ${CMAKE_CURRENT_SOURCE_DIR}/assets/dashboard.html)
 toolpose_embed_text(toolpose_service demo_recording ${PROJECT_SOURCE_DIR}/examples/recordings/circle.log)
 

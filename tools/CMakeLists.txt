@@ -16,7 +16,7 @@ add_library(toolpose_tools
 )
 add_library(toolpose::tools ALIAS toolpose_tools)
 target_include_directories(toolpose_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(toolpose_tools PUBLIC toolpose::machine toolpose::service CLI11::CLI11 PRIVATE toolpose::can_io)
+target_link_libraries(toolpose_tools PUBLIC toolpose::machine toolpose::service_core CLI11::CLI11 PRIVATE toolpose::can_io toolpose::historian)
 toolpose_set_warnings(toolpose_tools)
 
 add_executable(toolpose main.cpp)

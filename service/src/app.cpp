@@ -19,17 +19,13 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 
-#include "resolve.hpp"
 #include "toolpose/can/candump.hpp"
 #include "toolpose/can/candump_file.hpp"
 #include "toolpose/service/api.hpp"
 #include "toolpose/service/auth.hpp"
 #include "toolpose/service/data_path.hpp"
-#include "toolpose/service/mqtt.hpp"
-#include "toolpose/service/postgres.hpp"
+#include "toolpose/service/resolve.hpp"
 #include "toolpose/service/server.hpp"
-#include "toolpose/service/shdr.hpp"
-#include "toolpose/service/sparkplug.hpp"
 #include "toolpose/service/systemd.hpp"
 #include "toolpose/service/tls.hpp"
 
@@ -395,10 +391,7 @@ int serve(const ServiceOptions& o, const machine::MachineSetup& setup,
   // The sinks the options ask for (docs/architecture.md, "Sinks"): one line each.
   SinkContext context{setup, telemetry, api_config, io, sinks, o.version};
   try {
-    sinks.add(make_mqtt_sink(o.mqtt, context));
-    sinks.add(make_shdr_sink(o.shdr, context));
-    sinks.add(make_sparkplug_sink(o.sparkplug, o.mqtt, context));
-    sinks.add(make_postgres_sink(o.postgres, context));
+    o.sinks.make(context, sinks);
   } catch (const SinkError& e) {
     std::cerr << "toolposed: " << e.what() << '\n';
     return e.exit_code();

@@ -1,43 +1,18 @@
 #include "toolpose/service/options.hpp"
 
-#include <charconv>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 
 #include "toolpose/service/cli.hpp"
-#include "toolpose/service/mqtt.hpp"
-#include "toolpose/service/postgres.hpp"
-#include "toolpose/service/shdr.hpp"
+#include "toolpose/service/resolve.hpp"
 
 namespace toolpose::service {
 
-bool split_host_port(const std::string& listen, std::string& host, unsigned short& port) {
-  std::size_t colon;
-  if (!listen.empty() && listen.front() == '[') {
-    const std::size_t close = listen.find(']');
-    if (close == std::string::npos || close + 1 >= listen.size() || listen[close + 1] != ':')
-      return false;
-    host = listen.substr(1, close - 1);
-    colon = close + 1;
-  } else {
-    colon = listen.rfind(':');
-    if (colon == std::string::npos) return false;
-    host = listen.substr(0, colon);
-  }
-  const std::string p = listen.substr(colon + 1);
-  unsigned value = 0;
-  const auto [end, ec] = std::from_chars(p.data(), p.data() + p.size(), value);
-  if (p.empty() || ec != std::errc() || end != p.data() + p.size() || value > 65535 || host.empty())
-    return false;
-  port = static_cast<unsigned short>(value);
-  return true;
-}
+namespace {
 
-std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
-  CLI::App app{"toolposed — live tool pose of a mill-turn machine over HTTP/JSON"};
-  if (!o.version.empty())
-    app.set_version_flag("--version", o.version, "Print the version and exit");
+// Where the frames come from, and the machine they are decoded for.
+void add_source_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--machine", o.machine_path, "Machine file (default: embedded mill-turn-xyc)");
   auto* can = app.add_option("--can", o.can_interface, "Read frames from this SocketCAN interface");
   auto* replay = app.add_option("--replay", o.replay_file, "Replay this candump log (- for stdin)");
@@ -57,14 +32,10 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
          "SO_RCVBUF of the CAN socket in bytes (default: the system's; the kernel doubles it)")
       ->check(CLI::Range(0, 1 << 30))
       ->needs(can);
-  app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")
-      ->capture_default_str();
-  add_mqtt_options(app, o.mqtt);
-  add_shdr_options(app, o.shdr);
-  add_sparkplug_options(app, o.sparkplug);
-  add_postgres_options(app, o.postgres);
-  app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
-                 "uuid of the MTConnect Device (default: toolpose-<machine name>)");
+}
+
+// The HTTP port's limits, HTTPS, tokens and CORS.
+void add_http_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--max-connections", o.max_connections,
                  "HTTP connections at most, event streams included; one more is answered 503 "
                  "busy")
@@ -95,6 +66,10 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--cors-origin", o.cors_origins,
                  "A web origin whose pages may call the API (https://hmi.plant.example; * for "
                  "any; repeatable): CORS headers and OPTIONS preflights, else OPTIONS is 405");
+}
+
+// How poses are formed and kept, and the log.
+void add_pose_options(CLI::App& app, ServiceOptions& o) {
   app.add_option("--history", o.history, "Poses kept in the history")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000000));
@@ -118,26 +93,13 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, critical or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();
-  cli::one_value_per_occurrence(app);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return cli::report_usage_error(app, e, "toolposed", std::cerr);
-  }
-  // The broker credentials and CA are for --mqtt and --sparkplug alike.
-  if (o.mqtt.url.empty() && o.sparkplug.url.empty()) {
-    for (const auto& [name, value] :
-         {std::pair{"--mqtt-username", &o.mqtt.username}, std::pair{"--mqtt-ca", &o.mqtt.ca}}) {
-      if (value->empty()) continue;
-      std::cerr << "toolposed: " << name
-                << " requires --mqtt or --sparkplug\nRun with --help for "
-                   "more information.\n";
-      return 2;
-    }
+}
+
+// What CLI11 cannot say: the sinks' own checks, that a source is given, a --listen that is one.
+std::optional<int> check_options(const ServiceOptions& o) {
+  if (const std::string e = o.sinks.check(); !e.empty()) {
+    std::cerr << "toolposed: " << e << "\nRun with --help for more information.\n";
+    return 2;
   }
   if (o.can_interface.empty() && o.replay_file.empty() && !o.demo) {
     std::cerr << "toolposed: give a source: --can IFACE, --replay FILE or --demo\nRun with --help "
@@ -158,6 +120,33 @@ std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
     return 2;
   }
   return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<int> parse_options(int argc, char** argv, ServiceOptions& o) {
+  CLI::App app{"toolposed — live tool pose of a mill-turn machine over HTTP/JSON"};
+  if (!o.version.empty())
+    app.set_version_flag("--version", o.version, "Print the version and exit");
+  add_source_options(app, o);
+  app.add_option("--listen", o.listen, "HOST:PORT to listen on (port 0 picks a free one)")
+      ->capture_default_str();
+  o.sinks.add_options(app);
+  app.add_option("--mtconnect-uuid", o.mtconnect_uuid,
+                 "uuid of the MTConnect Device (default: toolpose-<machine name>)");
+  add_http_options(app, o);
+  add_pose_options(app, o);
+  cli::one_value_per_occurrence(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return cli::report_usage_error(app, e, "toolposed", std::cerr);
+  }
+  return check_options(o);
 }
 
 }  // namespace toolpose::service

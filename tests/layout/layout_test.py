@@ -27,53 +27,70 @@ FOLDERS = {
     "can": "can",
     "can_io": "can/io",
     "machine": "machine",
-    "service": "service",
+    "service_core": "service/core",
+    "service_http": "service/http",
+    "historian": "service/historian",
+    "service_mqtt": "service/mqtt",
+    "service_shdr": "service/shdr",
+    "service_sparkplug": "service/sparkplug",
+    "service_postgres": "service/historian/sink",
+    "service": "service",  # the wiring: the command line, run_service, main
     "tools": "tools",
 }
-# Which folders' headers each may include (docs/architecture.md): kinematics ← machine → can ←
-# can_io; service → machine, can, can_io; tools → everything but, in time, the service's HTTP
-# and sinks (SERVICE_FOR_TOOLS).
+# The sinks' rooms (toolpose_sink in service/CMakeLists.txt's list).
+SINKS = {"service_mqtt", "service_shdr", "service_sparkplug", "service_postgres"}
+BASE = {"kinematics", "can", "can_io", "machine"}
+# Which folders' headers each may include (docs/architecture.md, "Rooms and links"):
+# kinematics ← machine → can ← can_io; the service's core → those; HTTP → the core; each sink →
+# the core (Sparkplug B → MQTT's broker connection too; the PostgreSQL sink → the historian's
+# writer); the wiring → every room. HTTP links no sink, no sink HTTP, the core neither. tools →
+# everything but the service's HTTP, its sinks and its wiring.
 LINKS = {
     "kinematics": set(),
     "can": set(),
     "can_io": {"can"},
     "machine": {"kinematics", "can"},
-    "service": {"kinematics", "can", "can_io", "machine"},
-    "tools": {"kinematics", "can", "can_io", "machine", "service"},
+    "historian": {"kinematics", "can", "machine"},
+    "service_core": BASE,
+    "service_http": BASE | {"service_core"},
+    "service_mqtt": BASE | {"service_core"},
+    "service_shdr": BASE | {"service_core"},
+    "service_sparkplug": BASE | {"service_core", "service_mqtt"},
+    "service_postgres": BASE | {"service_core", "historian"},
+    "service": BASE | {"service_core", "service_http", "historian"} | SINKS,
+    "tools": BASE | {"service_core", "historian"},
 }
-# The headers of the service tools/ may include: the command-line helpers and the historian's
-# writer, which `toolpose replay --postgres` uses (no HTTP, no sink).
-SERVICE_FOR_TOOLS = {"toolpose/service/cli.hpp", "toolpose/service/historian.hpp"}
 # Outside libraries by include prefix, and who may use them. kinematics is Eigen only: no IO,
 # JSON or logging; the parsers (can, machine) build without Boost.
+SERVICE = {"service", "service_core", "service_http"} | SINKS  # the service's rooms
 LIBRARIES = {
-    "Eigen/": {"kinematics", "machine", "service", "tools", "can_io"},
-    "nlohmann/": {"machine", "service", "tools"},
-    "spdlog/": {"service", "tools", "can_io"},
-    "fmt/": {"machine", "service", "tools", "can_io"},  # machine: number formatting only
-    "boost/": {"can_io", "service", "tools"},
-    "CLI/": {"tools", "service"},
-    "zlib.h": {"can", "machine", "service", "tools", "can_io"},
+    "Eigen/": {"kinematics", "machine", "tools", "can_io"} | SERVICE,
+    "nlohmann/": {"machine", "tools", "historian"} | SERVICE,
+    "spdlog/": {"tools", "can_io"} | SERVICE,
+    "fmt/": {"machine", "tools", "can_io"} | SERVICE,  # machine: number formatting only
+    "boost/": {"can_io", "tools"} | SERVICE,
+    "CLI/": {"tools"} | SERVICE,
+    "zlib.h": {"can", "machine", "tools", "can_io", "historian"} | SERVICE,
     "urdf_": {"machine"},
     "console_bridge/": {"machine"},  # urdfdom's logger, silenced
-    "mosquitto.h": {"service"},
-    "openssl/": {"service"},
-    "libpq-fe.h": {"service"},
-    "protobuf-c/": {"service"},
-    "systemd/": {"service"},
+    "mosquitto.h": {"service_mqtt"},
+    "openssl/": {"service_http", "service_mqtt", "service"},
+    "libpq-fe.h": {"historian", "service_postgres"},
+    "protobuf-c/": {"service_sparkplug"},
+    "systemd/": {"service_core"},
     "linux/": {"can", "can_io"},
-    "sys/": {"can", "can_io", "machine", "service", "tools"},
-    "netinet/": {"can_io", "service"},
-    "arpa/": {"can_io", "service"},
-    "net/": {"can_io", "service"},
-    "poll.h": {"can", "can_io", "service", "tools"},
-    "unistd.h": {"can", "can_io", "machine", "service", "tools"},
-    "fcntl.h": {"can", "can_io", "machine", "service", "tools"},
-    "signal.h": {"service", "tools", "can_io"},
-    "dirent.h": {"service", "machine", "tools"},
-    "errno.h": {"can", "can_io", "service", "tools", "machine"},
-    "ifaddrs.h": {"service"},
-    "netdb.h": {"service"},
+    "sys/": {"can", "can_io", "machine", "tools", "historian"} | SERVICE,
+    "netinet/": {"can_io"} | SERVICE,
+    "arpa/": {"can_io"} | SERVICE,
+    "net/": {"can_io"} | SERVICE,
+    "poll.h": {"can", "can_io", "tools", "historian"} | SERVICE,
+    "unistd.h": {"can", "can_io", "machine", "tools", "historian"} | SERVICE,
+    "fcntl.h": {"can", "can_io", "machine", "tools", "historian"} | SERVICE,
+    "signal.h": {"tools", "can_io"} | SERVICE,
+    "dirent.h": {"machine", "tools"} | SERVICE,
+    "errno.h": {"can", "can_io", "tools", "machine", "historian"} | SERVICE,
+    "ifaddrs.h": SERVICE,
+    "netdb.h": SERVICE,
     "termios.h": {"tools"},
     "iconv.h": {"can"},
 }
@@ -81,18 +98,16 @@ LIBRARIES = {
 IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", "iomanip"}
 # Functions still over the bound, and the most lines each may have until it is split.
 LONG = {
-    ("service/src/http_session.hpp", "::on_read"): 147,
-    ("service/src/options.cpp", "parse_options"): 125,
     ("machine/src/urdf.cpp", "parse_urdf"): 90,
     ("can/io/src/socketcan_source.cpp", "SocketCanSource::read_batch"): 89,
     ("machine/src/machine_file_tools.cpp", "read_tools"): 87,
     ("tools/main.cpp", "main"): 84,
     ("kinematics/src/tree.cpp", "Model::build"): 84,
-    ("service/src/mqtt_client.cpp", "MqttClient::run"): 83,
-    ("service/src/routes.cpp", "route_request"): 82,
+    ("service/mqtt/src/mqtt_client.cpp", "MqttClient::run"): 83,
+    ("service/http/src/routes.cpp", "route_request"): 82,
 }
 # Headers the build generates (CMake's configure_file, protoc-c), and who includes them.
-GENERATED = {"toolpose/version.hpp": {"service", "tools"}, "sparkplug_b.pb-c.h": {"service"}}
+GENERATED = {"toolpose/version.hpp": {"service", "tools"}, "sparkplug_b.pb-c.h": {"service_sparkplug"}}
 STANDARD = re.compile(r"^[a-z_0-9]+(\.h)?$")  # <vector>, <cstdint>, <string.h>: the standard's
 
 
@@ -139,8 +154,6 @@ def include_problems(path, text, owners):
             owner = owners[header]
             if owner != me and owner not in LINKS[me]:
                 problems.append(f"{rel}:{n}: {me} may not include {header} ({owner}'s)")
-            elif me == "tools" and owner == "service" and header not in SERVICE_FOR_TOOLS:
-                problems.append(f"{rel}:{n}: tools may not include {header} (the service's HTTP or sinks)")
             continue
         if m.group(1) == '"':
             if not os.path.exists(os.path.join(os.path.dirname(path), header)):
@@ -201,7 +214,23 @@ class Layout(unittest.TestCase):
         self.assertTrue(include_problems(kin, "#include <nlohmann/json.hpp>\n", owners))
         tool = os.path.join(ROOT, "tools", "made_up.cpp")
         self.assertTrue(include_problems(tool, '#include "toolpose/service/server.hpp"\n', owners))
+        self.assertTrue(include_problems(tool, '#include "toolpose/service/mqtt.hpp"\n', owners))
         self.assertEqual(include_problems(tool, '#include "toolpose/service/cli.hpp"\n', owners), [])
+        self.assertEqual(include_problems(tool, '#include "toolpose/service/historian.hpp"\n', owners), [])
+        # The service's rooms: HTTP includes no sink, a sink no HTTP, the core neither.
+        http = os.path.join(ROOT, "service", "http", "src", "made_up.cpp")
+        self.assertTrue(include_problems(http, '#include "toolpose/service/mqtt.hpp"\n', owners))
+        self.assertTrue(include_problems(http, "#include <mosquitto.h>\n", owners))
+        self.assertEqual(include_problems(http, '#include "toolpose/service/telemetry.hpp"\n', owners), [])
+        shdr = os.path.join(ROOT, "service", "shdr", "src", "made_up.cpp")
+        self.assertTrue(include_problems(shdr, '#include "toolpose/service/server.hpp"\n', owners))
+        self.assertTrue(include_problems(shdr, '#include "toolpose/service/sparkplug.hpp"\n', owners))
+        core = os.path.join(ROOT, "service", "core", "src", "made_up.cpp")
+        self.assertTrue(include_problems(core, '#include "toolpose/service/api.hpp"\n', owners))
+        self.assertTrue(include_problems(core, '#include "toolpose/service/postgres.hpp"\n', owners))
+        sink = os.path.join(ROOT, "service", "historian", "sink", "src", "made_up.cpp")
+        self.assertEqual(include_problems(sink, '#include "toolpose/service/spool.hpp"\n', owners), [])
+        self.assertEqual(owners["toolpose/service/spool.hpp"], "historian")
         mach = os.path.join(ROOT, "machine", "src", "made_up.cpp")
         self.assertTrue(include_problems(mach, "#include <boost/asio.hpp>\n", owners))
         self.assertEqual(include_problems(mach, '#include "toolpose/kinematics/tree.hpp"\n', owners), [])

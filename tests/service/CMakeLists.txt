@@ -1,12 +1,12 @@
 # The data path in C++, and tests against a real toolposed (Python standard library only), one
 # CTest entry per class.
-toolpose_add_test(data_path_test LIBS toolpose::service)
-toolpose_add_test(systemd_test LIBS toolpose::service)
-toolpose_add_test(api_writes_test LIBS toolpose::service
+toolpose_add_test(data_path_test LIBS toolpose::service_core)
+toolpose_add_test(systemd_test LIBS toolpose::service_core)
+toolpose_add_test(api_writes_test LIBS toolpose::service_http
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-toolpose_add_test(historian_test LIBS toolpose::service
+toolpose_add_test(historian_test LIBS toolpose::historian
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-toolpose_add_test(sparkplug_payload_test LIBS toolpose::service
+toolpose_add_test(sparkplug_payload_test LIBS toolpose::service_sparkplug
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(service_env

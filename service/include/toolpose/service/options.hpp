@@ -6,10 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "toolpose/service/mqtt.hpp"
-#include "toolpose/service/postgres.hpp"
-#include "toolpose/service/shdr.hpp"
-#include "toolpose/service/sparkplug.hpp"
+#include "toolpose/service/sink.hpp"
 
 namespace toolpose::service {
 
@@ -39,19 +36,14 @@ struct ServiceOptions {
   std::optional<std::int32_t> tool_number;  ///< --tool-number: the initial active tool
   std::string log_level = "info";
   int receive_buffer_bytes = 0;  ///< --rcvbuf: SO_RCVBUF of the CAN socket; 0 = system default
-  // The sinks' own options, declared beside each (docs/architecture.md, "Sinks").
-  MqttArgs mqtt;            ///< off unless --mqtt is given
-  ShdrArgs shdr;            ///< off unless --shdr is given
-  SparkplugArgs sparkplug;  ///< off unless --sparkplug is given
-  PostgresArgs postgres;    ///< off unless --postgres is given
+  /// The sinks, each with its own options (docs/architecture.md, "Sinks"): a sink is off
+  /// unless its options ask for it.
+  SinkKinds sinks = SinkKinds::registered();
   std::string mtconnect_uuid;
 };
 
 /// Parses argv. Returns the exit code when the program should end right away (0 after --help,
 /// 2 for a usage error, with the message printed), nothing when it should run.
 std::optional<int> parse_options(int argc, char** argv, ServiceOptions& out);
-
-/// Splits HOST:PORT (IPv6 hosts in brackets: [::1]:8080); false when it is not one.
-bool split_host_port(const std::string& listen, std::string& host, unsigned short& port);
 
 }  // namespace toolpose::service

@@ -1,0 +1,15 @@
+# toolpose::service_http — the HTTP server on Beast (plain and TLS sessions, event streams), the
+# routes and the API behind them, writes, tokens, TLS contexts, /metrics, and HTTP's counters.
+# Links the core, never a sink (the sinks' health and metrics come through the Sink interface).
+toolpose_library(service_http
+  src/api.cpp
+  src/api_writes.cpp
+  src/auth.cpp
+  src/metrics.cpp
+  src/routes.cpp
+  src/server.cpp
+  src/tls.cpp
+)
+target_link_libraries(toolpose_service_http
+  PUBLIC toolpose::service_core
+  PRIVATE Threads::Threads OpenSSL::SSL OpenSSL::Crypto)
