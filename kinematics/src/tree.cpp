@@ -6,9 +6,15 @@
 
 namespace toolpose::kinematics {
 
-Model Model::build(const std::vector<JointSpec>& joints) {
+namespace {
+
+using FrameIndex = std::map<std::string, int, std::less<>>;
+
+// Every joint named once, its frames named, each child frame the child of one joint: the joint
+// of each child frame.
+FrameIndex check_joints(const std::vector<JointSpec>& joints) {
   std::map<std::string, int, std::less<>> joint_by_name;
-  std::map<std::string, int, std::less<>> joint_by_child;
+  FrameIndex joint_by_child;
   for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
     const JointSpec& js = joints[i];
     if (js.name.empty()) throw TreeError(i, "name", "joint name is empty");
@@ -27,8 +33,11 @@ Model Model::build(const std::vector<JointSpec>& joints) {
     }
   }
   if (joints.empty()) throw TreeError(-1, "", "the tree has no joints");
+  return joint_by_child;
+}
 
-  // Roots are parents that are no joint's child; exactly one is allowed.
+// Roots are parents that are no joint's child; exactly one is allowed.
+std::string find_root(const std::vector<JointSpec>& joints, const FrameIndex& joint_by_child) {
   std::string root;
   for (int i = 0; i < static_cast<int>(joints.size()); ++i) {
     const std::string& parent = joints[i].parent;
@@ -41,7 +50,14 @@ Model Model::build(const std::vector<JointSpec>& joints) {
     root = parent;
   }
   if (root.empty()) throw TreeError(0, "parent", "no root frame: the joints form a cycle");
+  return root;
+}
 
+}  // namespace
+
+Model Model::build(const std::vector<JointSpec>& joints) {
+  const FrameIndex joint_by_child = check_joints(joints);
+  const std::string root = find_root(joints, joint_by_child);
   std::multimap<std::string, int, std::less<>> children;  // parent frame → joint indices
   for (int i = 0; i < static_cast<int>(joints.size()); ++i) children.emplace(joints[i].parent, i);
 

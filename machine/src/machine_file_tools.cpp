@@ -45,13 +45,9 @@ Tool read_tool(const Reader& r, const json& j, const std::string& path) {
 
 // The machine file's `tools` (docs/interface.md, "Tools"), before the tree is built: the frames
 // it names are checked against the joints' frames.
-Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescription>& joints,
-                 const std::filesystem::path& base_dir, bool canopen) {
-  r.expect_object(spec, "tools");
-  r.only_keys(spec, "tools", {"mount_frame", "tip_frame", "table", "active"});
-  Tools t;
-  t.mount_frame = r.string(r.required(spec, "tools", "mount_frame"), "tools.mount_frame");
-  if (spec.contains("tip_frame")) t.tip_frame = r.string(spec["tip_frame"], "tools.tip_frame");
+// The mount frame must be a frame of the joints, the tip frame a new one.
+void check_tool_frames(const Reader& r, const json& spec,
+                       const std::vector<JointDescription>& joints, const Tools& t) {
   bool mount_known = false;
   for (const JointDescription& d : joints) {
     mount_known = mount_known || d.parent == t.mount_frame || d.child == t.mount_frame;
@@ -72,65 +68,86 @@ Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescr
     for (const std::string& f : frames) list += (list.empty() ? "" : ", ") + f;
     r.fail("tools.mount_frame", "unknown frame '" + t.mount_frame + "' (frames: " + list + ")");
   }
-  if (auto it = spec.find("table"); it != spec.end()) {
-    if (it->is_string()) {
-      t.table_file = r.string(*it, "tools.table");
-      t.table_path = (base_dir / t.table_file).string();
-      std::string text;
-      try {
-        text = read_text_file(t.table_path, "tool table");
-      } catch (const InputFileError& e) {  // name the machine file and key too
-        r.fail("tools.table", e.what());
-      }
-      t.table = parse_tool_table(text, t.table_path);
-    } else if (it->is_array()) {
-      for (std::size_t k = 0; k < it->size(); ++k) {
-        const std::string path = "tools.table[" + std::to_string(k) + "]";
-        Tool tool = read_tool(r, (*it)[k], path);
-        if (t.table.find(tool.number)) {
-          r.fail(Reader::member(path, "number"),
-                 "tool " + std::to_string(tool.number) + " listed twice");
-        }
-        t.table.put(std::move(tool));
-      }
-    } else {
-      r.fail("tools.table", "expected a tool table file name or an array of tools");
+}
+
+// `tools.table`: a tool table file (docs/interface.md, "Tools") or an array of tools.
+void read_tool_table(const Reader& r, const json& spec, const std::filesystem::path& base_dir,
+                     Tools& t) {
+  auto it = spec.find("table");
+  if (it == spec.end()) return;
+  if (it->is_string()) {
+    t.table_file = r.string(*it, "tools.table");
+    t.table_path = (base_dir / t.table_file).string();
+    std::string text;
+    try {
+      text = read_text_file(t.table_path, "tool table");
+    } catch (const InputFileError& e) {  // name the machine file and key too
+      r.fail("tools.table", e.what());
     }
-  }
-  if (auto it = spec.find("active"); it != spec.end()) {
-    r.expect_object(*it, "tools.active");
-    r.only_keys(*it, "tools.active", {"signal", "node", "object"});
-    if (it->contains("signal")) {
-      if (it->contains("node") || it->contains("object"))
-        r.fail("tools.active", "give either signal or node and object, not both");
-      t.active.kind = ActiveToolSource::Kind::signal;
-      t.active.signal = r.string((*it)["signal"], "tools.active.signal");
-      const auto dot = t.active.signal.find('.');
-      if (dot == 0 || (dot != std::string::npos && dot + 1 == t.active.signal.size())) {
-        r.fail("tools.active.signal",
-               "expected \"Signal\" or \"Message.Signal\", got '" + t.active.signal + "'");
+    t.table = parse_tool_table(text, t.table_path);
+  } else if (it->is_array()) {
+    for (std::size_t k = 0; k < it->size(); ++k) {
+      const std::string path = "tools.table[" + std::to_string(k) + "]";
+      Tool tool = read_tool(r, (*it)[k], path);
+      if (t.table.find(tool.number)) {
+        r.fail(Reader::member(path, "number"),
+               "tool " + std::to_string(tool.number) + " listed twice");
       }
-    } else {
-      if (!canopen) {
-        r.fail("tools.active",
-               "expected {\"signal\": \"NAME\"} (node and object are for CANopen machines)");
-      }
-      const json& node = r.required(*it, "tools.active", "node");
-      if (!node.is_number_unsigned() || node.get<unsigned>() < 1 || node.get<unsigned>() > 127)
-        r.fail("tools.active.node", "expected a node id from 1 to 127");
-      t.active.kind = ActiveToolSource::Kind::canopen;
-      t.active.node = node.get<unsigned>();
-      const std::string object =
-          r.string(r.required(*it, "tools.active", "object"), "tools.active.object");
-      const auto parsed = can::parse_canopen_object(object);
-      if (!parsed) {
-        r.fail("tools.active.object",
-               "expected an object such as \"0x2000\" or \"0x2000sub1\", got '" + object + "'");
-      }
-      t.active.object_index = parsed->first;
-      t.active.object_sub = parsed->second;
+      t.table.put(std::move(tool));
     }
+  } else {
+    r.fail("tools.table", "expected a tool table file name or an array of tools");
   }
+}
+
+// `tools.active`: the signal, or on a CANopen machine the node and object, of the active tool.
+void read_active_tool(const Reader& r, const json& spec, bool canopen, Tools& t) {
+  auto it = spec.find("active");
+  if (it == spec.end()) return;
+  r.expect_object(*it, "tools.active");
+  r.only_keys(*it, "tools.active", {"signal", "node", "object"});
+  if (it->contains("signal")) {
+    if (it->contains("node") || it->contains("object"))
+      r.fail("tools.active", "give either signal or node and object, not both");
+    t.active.kind = ActiveToolSource::Kind::signal;
+    t.active.signal = r.string((*it)["signal"], "tools.active.signal");
+    const auto dot = t.active.signal.find('.');
+    if (dot == 0 || (dot != std::string::npos && dot + 1 == t.active.signal.size())) {
+      r.fail("tools.active.signal",
+             "expected \"Signal\" or \"Message.Signal\", got '" + t.active.signal + "'");
+    }
+  } else {
+    if (!canopen) {
+      r.fail("tools.active",
+             "expected {\"signal\": \"NAME\"} (node and object are for CANopen machines)");
+    }
+    const json& node = r.required(*it, "tools.active", "node");
+    if (!node.is_number_unsigned() || node.get<unsigned>() < 1 || node.get<unsigned>() > 127)
+      r.fail("tools.active.node", "expected a node id from 1 to 127");
+    t.active.kind = ActiveToolSource::Kind::canopen;
+    t.active.node = node.get<unsigned>();
+    const std::string object =
+        r.string(r.required(*it, "tools.active", "object"), "tools.active.object");
+    const auto parsed = can::parse_canopen_object(object);
+    if (!parsed) {
+      r.fail("tools.active.object",
+             "expected an object such as \"0x2000\" or \"0x2000sub1\", got '" + object + "'");
+    }
+    t.active.object_index = parsed->first;
+    t.active.object_sub = parsed->second;
+  }
+}
+
+Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescription>& joints,
+                 const std::filesystem::path& base_dir, bool canopen) {
+  r.expect_object(spec, "tools");
+  r.only_keys(spec, "tools", {"mount_frame", "tip_frame", "table", "active"});
+  Tools t;
+  t.mount_frame = r.string(r.required(spec, "tools", "mount_frame"), "tools.mount_frame");
+  if (spec.contains("tip_frame")) t.tip_frame = r.string(spec["tip_frame"], "tools.tip_frame");
+  check_tool_frames(r, spec, joints, t);
+  read_tool_table(r, spec, base_dir, t);
+  read_active_tool(r, spec, canopen, t);
   return t;
 }
 

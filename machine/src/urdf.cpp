@@ -100,14 +100,10 @@ JointDescription describe(const urdf::Joint& j, const std::string& source) {
 
 }  // namespace
 
-UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
-  // TinyXML, under urdfdom, reads C strings and steps over multi-byte sequences without looking:
-  // it gets only whole UTF-8 text (a truncated sequence made it read past the end: found by
-  // fuzzing).
-  if (const std::size_t at = can::first_invalid_utf8(xml); at != std::string_view::npos) {
-    throw InputFileError(source_name + ": byte " + std::to_string(at + 1) + " is " +
-                         (xml[at] == '\0' ? "a NUL" : "not UTF-8") + ": a URDF is UTF-8 text");
-  }
+namespace {
+
+// urdfdom's reading of `xml`, its complaints collected into the error.
+urdf::ModelInterfaceSharedPtr read_model(std::string_view xml, const std::string& source_name) {
   urdf::ModelInterfaceSharedPtr model;
   Collect collect;
   {
@@ -125,6 +121,71 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
     for (std::size_t k = 1; k < collect.errors.size(); ++k) why += "; " + collect.errors[k];
     throw InputFileError(source_name + ": " + why);
   }
+  return model;
+}
+
+// The joints depth-first from the root, siblings by joint name.
+void read_joints(const urdf::ModelInterface& model, const std::string& source_name,
+                 UrdfRobot& robot) {
+  std::vector<urdf::LinkConstSharedPtr> stack = {model.getRoot()};
+  while (!stack.empty()) {
+    const urdf::LinkConstSharedPtr link = stack.back();
+    stack.pop_back();
+    std::vector<urdf::JointSharedPtr> children = link->child_joints;
+    std::sort(children.begin(), children.end(),
+              [](const auto& a, const auto& b) { return a->name < b->name; });
+    for (auto it = children.rbegin(); it != children.rend(); ++it) {
+      stack.push_back(model.getLink((*it)->child_link_name));
+    }
+    if (link->parent_joint) robot.joints.push_back(describe(*link->parent_joint, source_name));
+  }
+}
+
+// Every joint must hang below the root link: none is left out unsaid.
+void check_connected(const urdf::ModelInterface& model, const std::string& source_name,
+                     const UrdfRobot& robot) {
+  for (const auto& entry : model.joints_) {
+    const urdf::Joint& joint = *entry.second;
+    const bool read = std::any_of(robot.joints.begin(), robot.joints.end(),
+                                  [&](const JointDescription& d) { return d.name == joint.name; });
+    if (!read) {
+      throw InputFileError(source_name + ": joint '" + joint.name + "' (parent link " +
+                           joint.parent_link_name + ", child link " + joint.child_link_name +
+                           ") is not connected to the root link " + robot.root_link);
+    }
+  }
+}
+
+// Mimic multipliers and offsets from URDF units (m, rad) into the interface's (mm, deg).
+void convert_mimics(const std::string& source_name, UrdfRobot& robot) {
+  for (JointDescription& d : robot.joints) {
+    if (!d.mimic) continue;
+    const auto master = std::find_if(robot.joints.begin(), robot.joints.end(),
+                                     [&](const auto& j) { return j.name == d.mimic->joint; });
+    if (master == robot.joints.end()) {
+      throw InputFileError(source_name + ": joint '" + d.name + "': <mimic joint=\"" +
+                           d.mimic->joint + "\"> is not a joint of the robot");
+    }
+    if (kin::joint_value_count(d.type) != 1 || kin::joint_value_count(master->type) != 1) {
+      throw InputFileError(source_name + ": joint '" + d.name +
+                           "': <mimic> joins only revolute, continuous and prismatic joints");
+    }
+    d.mimic->multiplier *= value_unit(d.type) / value_unit(master->type);
+    d.mimic->offset *= value_unit(d.type);
+  }
+}
+
+}  // namespace
+
+UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
+  // TinyXML, under urdfdom, reads C strings and steps over multi-byte sequences without looking:
+  // it gets only whole UTF-8 text (a truncated sequence made it read past the end: found by
+  // fuzzing).
+  if (const std::size_t at = can::first_invalid_utf8(xml); at != std::string_view::npos) {
+    throw InputFileError(source_name + ": byte " + std::to_string(at + 1) + " is " +
+                         (xml[at] == '\0' ? "a NUL" : "not UTF-8") + ": a URDF is UTF-8 text");
+  }
+  const urdf::ModelInterfaceSharedPtr model = read_model(xml, source_name);
   // urdfdom's links hold their child links and joints by shared_ptr; a tree it accepts with a
   // joint whose child is its own parent is a cycle of them that would never be freed. The links
   // are unlinked once read.
@@ -147,47 +208,10 @@ UrdfRobot parse_urdf(std::string_view xml, const std::string& source_name) {
   UrdfRobot robot;
   robot.name = model->getName();
   robot.root_link = model->getRoot()->name;
-  // Depth-first from the root, siblings by joint name.
-  std::vector<urdf::LinkConstSharedPtr> stack = {model->getRoot()};
-  while (!stack.empty()) {
-    const urdf::LinkConstSharedPtr link = stack.back();
-    stack.pop_back();
-    std::vector<urdf::JointSharedPtr> children = link->child_joints;
-    std::sort(children.begin(), children.end(),
-              [](const auto& a, const auto& b) { return a->name < b->name; });
-    for (auto it = children.rbegin(); it != children.rend(); ++it) {
-      stack.push_back(model->getLink((*it)->child_link_name));
-    }
-    if (link->parent_joint) robot.joints.push_back(describe(*link->parent_joint, source_name));
-  }
+  read_joints(*model, source_name, robot);
   if (robot.joints.empty()) throw InputFileError(source_name + ": the robot has no joints");
-  // Every joint must hang below the root link: none is left out unsaid.
-  for (const auto& entry : model->joints_) {
-    const urdf::Joint& joint = *entry.second;
-    const bool read = std::any_of(robot.joints.begin(), robot.joints.end(),
-                                  [&](const JointDescription& d) { return d.name == joint.name; });
-    if (!read) {
-      throw InputFileError(source_name + ": joint '" + joint.name + "' (parent link " +
-                           joint.parent_link_name + ", child link " + joint.child_link_name +
-                           ") is not connected to the root link " + robot.root_link);
-    }
-  }
-  // Mimic multipliers and offsets from URDF units (m, rad) into the interface's (mm, deg).
-  for (JointDescription& d : robot.joints) {
-    if (!d.mimic) continue;
-    const auto master = std::find_if(robot.joints.begin(), robot.joints.end(),
-                                     [&](const auto& j) { return j.name == d.mimic->joint; });
-    if (master == robot.joints.end()) {
-      throw InputFileError(source_name + ": joint '" + d.name + "': <mimic joint=\"" +
-                           d.mimic->joint + "\"> is not a joint of the robot");
-    }
-    if (kin::joint_value_count(d.type) != 1 || kin::joint_value_count(master->type) != 1) {
-      throw InputFileError(source_name + ": joint '" + d.name +
-                           "': <mimic> joins only revolute, continuous and prismatic joints");
-    }
-    d.mimic->multiplier *= value_unit(d.type) / value_unit(master->type);
-    d.mimic->offset *= value_unit(d.type);
-  }
+  check_connected(*model, source_name, robot);
+  convert_mimics(source_name, robot);
   return robot;
 }
 

@@ -96,16 +96,10 @@ LIBRARIES = {
 }
 # Standard headers kinematics may not use: IO and logging stay out of it.
 IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", "iomanip"}
-# Functions still over the bound, and the most lines each may have until it is split.
-LONG = {
-    ("machine/src/urdf.cpp", "parse_urdf"): 90,
-    ("can/io/src/socketcan_source.cpp", "SocketCanSource::read_batch"): 89,
-    ("machine/src/machine_file_tools.cpp", "read_tools"): 87,
-    ("tools/main.cpp", "main"): 84,
-    ("kinematics/src/tree.cpp", "Model::build"): 84,
-    ("service/mqtt/src/mqtt_client.cpp", "MqttClient::run"): 83,
-    ("service/http/src/routes.cpp", "route_request"): 82,
-}
+# Functions still over the bound, and the most lines each may have until it is split: none
+# since round 4 (it listed 22). A function that must stay longer (a generated table) would be
+# listed here with its length and why.
+LONG: dict = {}
 # Headers the build generates (CMake's configure_file, protoc-c), and who includes them.
 GENERATED = {"toolpose/version.hpp": {"service", "tools"}, "sparkplug_b.pb-c.h": {"service_sparkplug"}}
 STANDARD = re.compile(r"^[a-z_0-9]+(\.h)?$")  # <vector>, <cstdint>, <string.h>: the standard's

@@ -229,8 +229,7 @@ void SocketCanSource::on_readable() {
   wait_readable();
 }
 
-SocketCanSource::ReadResult SocketCanSource::read_batch() {
-  const int fd = socket_.native_handle();
+void SocketCanSource::prepare_headers() {
   for (unsigned i = 0; i < kBatch; ++i) {
     iovecs_[i] = {buffers_[i].data(), buffers_[i].size()};
     msghdr& h = headers_[i].msg_hdr;
@@ -241,29 +240,65 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     h.msg_controllen = controls_[i].size();
     headers_[i].msg_len = 0;
   }
-  const int n = receive_ ? receive_(fd, headers_.data(), kBatch)
-                         : ::recvmmsg(fd, headers_.data(), kBatch, MSG_DONTWAIT, nullptr);
-  if (n < 0) {
-    const int e = errno;
-    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return ReadResult::drained;
-    if (e == ENETDOWN) {
-      // The interface is down; the socket stays bound and frames come back when it is up. The
-      // link is watched too, so a quiet bus shows `up` again as soon as the interface is.
-      set_state(SourceState::down, options_.interface + ": interface is down");
-      watch_link();
-      return ReadResult::drained;
-    }
-    if (e == ENODEV && !adopted_) {
-      set_state(SourceState::missing, options_.interface + ": interface disappeared");
-      boost::system::error_code ignored;
-      socket_.close(ignored);
-      schedule_reopen();
-      return ReadResult::stop;
-    }
-    set_state(SourceState::down, options_.interface + ": receive error: " + errno_text(e));
-    if (adopted_ && (e == EBADF || e == ENOTSOCK)) return ReadResult::stop;
+}
+
+SocketCanSource::ReadResult SocketCanSource::receive_failed(int e) {
+  if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return ReadResult::drained;
+  if (e == ENETDOWN) {
+    // The interface is down; the socket stays bound and frames come back when it is up. The
+    // link is watched too, so a quiet bus shows `up` again as soon as the interface is.
+    set_state(SourceState::down, options_.interface + ": interface is down");
+    watch_link();
     return ReadResult::drained;
   }
+  if (e == ENODEV && !adopted_) {
+    set_state(SourceState::missing, options_.interface + ": interface disappeared");
+    boost::system::error_code ignored;
+    socket_.close(ignored);
+    schedule_reopen();
+    return ReadResult::stop;
+  }
+  set_state(SourceState::down, options_.interface + ": receive error: " + errno_text(e));
+  if (adopted_ && (e == EBADF || e == ENOTSOCK)) return ReadResult::stop;
+  return ReadResult::drained;
+}
+
+void SocketCanSource::note_drops(std::uint32_t counter) {
+  // SO_RXQ_OVFL is cumulative since the socket opened and wraps at 2^32: report only what is
+  // new, the unsigned difference (as candump does).
+  const std::uint32_t base = has_drop_base_ ? last_drop_counter_ : 0;
+  const std::uint32_t fresh = counter - base;
+  if (fresh != 0) {
+    dropped_ += fresh;
+    sink_.on_dropped(fresh);
+  }
+  has_drop_base_ = true;
+  last_drop_counter_ = counter;
+}
+
+void SocketCanSource::report_clock() {
+  if (!reported_clock_ || clock_.restamped() != reported_restamped_ ||
+      clock_.held_back() != reported_held_back_) {
+    if (clock_.kind() != FrameClock::Kind::unknown) {
+      sink_.on_clock(clock_.name(), clock_.restamped() - reported_restamped_,
+                     clock_.held_back() - reported_held_back_);
+      reported_clock_ = true;
+      reported_restamped_ = clock_.restamped();
+      reported_held_back_ = clock_.held_back();
+    }
+  }
+  if (clock_.steps() != reported_steps_) {
+    reported_steps_ = clock_.steps();
+    sink_.on_clock_step(clock_.last_step_ns(), clock_.shift_ns());
+  }
+}
+
+SocketCanSource::ReadResult SocketCanSource::read_batch() {
+  const int fd = socket_.native_handle();
+  prepare_headers();
+  const int n = receive_ ? receive_(fd, headers_.data(), kBatch)
+                         : ::recvmmsg(fd, headers_.data(), kBatch, MSG_DONTWAIT, nullptr);
+  if (n < 0) return receive_failed(errno);
   if (n == 0) {  // the peer of a socketpair closed: nothing more will come
     set_state(SourceState::finished, options_.interface + ": socket closed");
     return ReadResult::stop;
@@ -284,37 +319,13 @@ SocketCanSource::ReadResult SocketCanSource::read_batch() {
     f.timestamp_ns =
         clock_.stamp(stamps, [&] { return now != 0 ? now : (now = realtime_now_ns()); });
     f.set_interface(options_.interface);
-    if (has_drops) {
-      // SO_RXQ_OVFL is cumulative since the socket opened and wraps at 2^32: report only what
-      // is new, the unsigned difference (as candump does).
-      const std::uint32_t base = has_drop_base_ ? last_drop_counter_ : 0;
-      const std::uint32_t fresh = counter - base;
-      if (fresh != 0) {
-        dropped_ += fresh;
-        sink_.on_dropped(fresh);
-      }
-      has_drop_base_ = true;
-      last_drop_counter_ = counter;
-    }
+    if (has_drops) note_drops(counter);
     if (f.error) ++error_frames_;
     ++frames_;
     batch_.push_back(f);
   }
   set_state(SourceState::up, options_.interface);
-  if (!reported_clock_ || clock_.restamped() != reported_restamped_ ||
-      clock_.held_back() != reported_held_back_) {
-    if (clock_.kind() != FrameClock::Kind::unknown) {
-      sink_.on_clock(clock_.name(), clock_.restamped() - reported_restamped_,
-                     clock_.held_back() - reported_held_back_);
-      reported_clock_ = true;
-      reported_restamped_ = clock_.restamped();
-      reported_held_back_ = clock_.held_back();
-    }
-  }
-  if (clock_.steps() != reported_steps_) {
-    reported_steps_ = clock_.steps();
-    sink_.on_clock_step(clock_.last_step_ns(), clock_.shift_ns());
-  }
+  report_clock();
   if (!batch_.empty()) sink_.on_frames(batch_);
   return static_cast<unsigned>(n) < kBatch ? ReadResult::drained : ReadResult::more;
 }

@@ -128,6 +128,61 @@ std::optional<double> Routed::number(std::string_view name) const {
   return std::nullopt;
 }
 
+namespace {
+
+// `methods` ("GET, HEAD") holds `method`.
+bool allows(std::string_view methods, std::string_view method) {
+  for (std::string_view rest = methods; !rest.empty();) {
+    const std::size_t comma = rest.find(", ");
+    if (rest.substr(0, comma) == method) return true;
+    rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 2);
+  }
+  return false;
+}
+
+// The query parameter number `k` of `t` checked against the route's and read into `out`; the
+// error response when it is not one.
+std::optional<ApiResponse> read_param(const RouteSpec& route, const Target& t, std::size_t k,
+                                      Routed& out) {
+  const std::string& name = t.query[k].first;
+  const std::string& text = t.query[k].second;
+  const auto spec = std::find_if(route.params.begin(), route.params.end(),
+                                 [&](const ParamSpec& p) { return p.name == name; });
+  if (spec == route.params.end()) {
+    std::string known;
+    for (const ParamSpec& p : route.params)
+      known += (known.empty() ? "" : ", ") + std::string(p.name);
+    return error_response(400, "bad_request",
+                          "unknown query parameter '" + name + "' (" + std::string(route.path) +
+                              " takes " + (known.empty() ? std::string("none") : known) + ")");
+  }
+  for (std::size_t j = 0; j < k; ++j) {
+    if (t.query[j].first == name) {
+      return error_response(400, "bad_request", "query parameter '" + name + "' is given twice");
+    }
+  }
+  if (spec->type == ParamType::integer) {
+    const auto v = parse_count(text);
+    if (!v) return error_response(400, "bad_request", std::string(spec->error));
+    if (*v > spec->max) {
+      return error_response(400, "bad_request",
+                            name + " must be at most " + std::to_string(spec->max));
+    }
+    out.integers.emplace_back(spec->name, *v);
+  } else if (spec->type == ParamType::frame) {
+    out.strings.emplace_back(spec->name, text);
+  } else {
+    const std::optional<double> v = machine::parse_rate(text);
+    if (!v) {
+      return error_response(400, "bad_request", machine::rate_error(spec->name, text, spec->error));
+    }
+    out.numbers.emplace_back(spec->name, *v);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 Routed route_request(const ApiRequest& request) {
   Routed out;
   Target t;
@@ -148,13 +203,7 @@ Routed route_request(const ApiRequest& request) {
     return out;
   }
   if (number) out.integers.emplace_back("number", *number);
-  bool allowed = false;
-  for (std::string_view rest = it->methods; !rest.empty();) {
-    const std::size_t comma = rest.find(", ");
-    allowed = allowed || rest.substr(0, comma) == request.method;
-    rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 2);
-  }
-  if (!allowed) {
+  if (!allows(it->methods, request.method)) {
     out.error = error_response(
         405, "method_not_allowed",
         std::string(request.method) + " is not allowed; use " + std::string(it->methods));
@@ -162,49 +211,9 @@ Routed route_request(const ApiRequest& request) {
     return out;
   }
   for (std::size_t k = 0; k < t.query.size(); ++k) {
-    const std::string& name = t.query[k].first;
-    const std::string& text = t.query[k].second;
-    const auto spec = std::find_if(it->params.begin(), it->params.end(),
-                                   [&](const ParamSpec& p) { return p.name == name; });
-    if (spec == it->params.end()) {
-      std::string known;
-      for (const ParamSpec& p : it->params)
-        known += (known.empty() ? "" : ", ") + std::string(p.name);
-      out.error =
-          error_response(400, "bad_request",
-                         "unknown query parameter '" + name + "' (" + std::string(it->path) +
-                             " takes " + (known.empty() ? std::string("none") : known) + ")");
+    if (auto error = read_param(*it, t, k, out)) {
+      out.error = std::move(error);
       return out;
-    }
-    for (std::size_t j = 0; j < k; ++j) {
-      if (t.query[j].first == name) {
-        out.error =
-            error_response(400, "bad_request", "query parameter '" + name + "' is given twice");
-        return out;
-      }
-    }
-    if (spec->type == ParamType::integer) {
-      const auto v = parse_count(text);
-      if (!v) {
-        out.error = error_response(400, "bad_request", std::string(spec->error));
-        return out;
-      }
-      if (*v > spec->max) {
-        out.error = error_response(400, "bad_request",
-                                   name + " must be at most " + std::to_string(spec->max));
-        return out;
-      }
-      out.integers.emplace_back(spec->name, *v);
-    } else if (spec->type == ParamType::frame) {
-      out.strings.emplace_back(spec->name, text);
-    } else {
-      const std::optional<double> v = machine::parse_rate(text);
-      if (!v) {
-        out.error =
-            error_response(400, "bad_request", machine::rate_error(spec->name, text, spec->error));
-        return out;
-      }
-      out.numbers.emplace_back(spec->name, *v);
     }
   }
   out.route = &*it;

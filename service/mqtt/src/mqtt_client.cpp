@@ -203,6 +203,64 @@ bool MqttClient::pose_held() const {
   return !bounds.empty && bounds.last_sequence >= pacing_.next_sequence;
 }
 
+void MqttClient::turn_socket(short revents) {
+  if (connected_socket_) {
+    int rc = MOSQ_ERR_SUCCESS;
+    if (revents & (POLLIN | POLLHUP | POLLERR)) rc = mosquitto_loop_read(mosq_, 1);
+    if (rc == MOSQ_ERR_SUCCESS && connected_socket_ && mosquitto_want_write(mosq_)) {
+      rc = mosquitto_loop_write(mosq_, 1);
+    }
+    if (rc == MOSQ_ERR_SUCCESS && connected_socket_) rc = mosquitto_loop_misc(mosq_);
+    if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && connected_socket_) {
+      const std::string why = rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
+      if (state() == MqttState::connected) {
+        log_once(endpoint_.log_name + ": connection to " + endpoint_.url + " lost: " + why);
+      } else {
+        log_once(endpoint_.log_name + ": cannot connect to " + endpoint_.url + ": " + why +
+                 " before the broker answered");
+      }
+      lost();
+    }
+  }
+  if (connected_socket_ && state() == MqttState::connecting &&
+      Clock::now() - connect_started_ > kConnectTimeout) {
+    log_once(endpoint_.log_name + ": cannot connect to " + endpoint_.url + ": no answer within " +
+             std::to_string(kConnectTimeout.count()) + " s");
+    lost();
+  }
+}
+
+void MqttClient::run_hooks() {
+  if (state() == MqttState::connected && just_connected_) {
+    just_connected_ = false;
+    if (hooks_.connected) hooks_.connected();
+  }
+  std::vector<std::pair<std::string, std::string>> inbox;
+  inbox.swap(inbox_);
+  for (const auto& [topic, payload] : inbox) {
+    if (hooks_.message && state() == MqttState::connected) hooks_.message(topic, payload);
+  }
+  if (state() == MqttState::connected) {
+    if (hooks_.work) hooks_.work();
+    if (state() == MqttState::connected && mosquitto_want_write(mosq_)) {
+      mosquitto_loop_write(mosq_, 1);
+    }
+  } else if (hooks_.idle) {
+    hooks_.idle();
+  }
+}
+
+void MqttClient::say_goodbye() {
+  if (state() != MqttState::connected) return;
+  if (hooks_.goodbye) hooks_.goodbye();
+  const auto deadline = Clock::now() + std::chrono::seconds(2);
+  while (pending_ > 0 && Clock::now() < deadline &&
+         mosquitto_loop(mosq_, 50, 1) == MOSQ_ERR_SUCCESS) {
+  }
+  mosquitto_disconnect(mosq_);
+  mosquitto_loop(mosq_, 50, 1);
+}
+
 void MqttClient::run() {
   while (!stopping_.load()) {
     const auto now = Clock::now();
@@ -231,59 +289,10 @@ void MqttClient::run() {
     const int n = poll(fds, sock >= 0 ? 2 : 1, static_cast<int>(std::min<long>(wait_ms, 1000)));
     if (n < 0 && errno != EINTR) break;
     if (fds[0].revents & POLLIN) wakeup_.drain();
-    if (connected_socket_) {
-      int rc = MOSQ_ERR_SUCCESS;
-      if (fds[1].revents & (POLLIN | POLLHUP | POLLERR)) rc = mosquitto_loop_read(mosq_, 1);
-      if (rc == MOSQ_ERR_SUCCESS && connected_socket_ && mosquitto_want_write(mosq_)) {
-        rc = mosquitto_loop_write(mosq_, 1);
-      }
-      if (rc == MOSQ_ERR_SUCCESS && connected_socket_) rc = mosquitto_loop_misc(mosq_);
-      if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN && connected_socket_) {
-        const std::string why =
-            rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
-        if (state() == MqttState::connected) {
-          log_once(endpoint_.log_name + ": connection to " + endpoint_.url + " lost: " + why);
-        } else {
-          log_once(endpoint_.log_name + ": cannot connect to " + endpoint_.url + ": " + why +
-                   " before the broker answered");
-        }
-        lost();
-      }
-    }
-    if (connected_socket_ && state() == MqttState::connecting &&
-        Clock::now() - connect_started_ > kConnectTimeout) {
-      log_once(endpoint_.log_name + ": cannot connect to " + endpoint_.url + ": no answer within " +
-               std::to_string(kConnectTimeout.count()) + " s");
-      lost();
-    }
-    if (state() == MqttState::connected && just_connected_) {
-      just_connected_ = false;
-      if (hooks_.connected) hooks_.connected();
-    }
-    std::vector<std::pair<std::string, std::string>> inbox;
-    inbox.swap(inbox_);
-    for (const auto& [topic, payload] : inbox) {
-      if (hooks_.message && state() == MqttState::connected) hooks_.message(topic, payload);
-    }
-    if (state() == MqttState::connected) {
-      if (hooks_.work) hooks_.work();
-      if (state() == MqttState::connected && mosquitto_want_write(mosq_)) {
-        mosquitto_loop_write(mosq_, 1);
-      }
-    } else if (hooks_.idle) {
-      hooks_.idle();
-    }
+    turn_socket(fds[1].revents);
+    run_hooks();
   }
-  if (state() == MqttState::connected) {
-    // A clean stop: the owner's last messages (as the will would say), then DISCONNECT.
-    if (hooks_.goodbye) hooks_.goodbye();
-    const auto deadline = Clock::now() + std::chrono::seconds(2);
-    while (pending_ > 0 && Clock::now() < deadline &&
-           mosquitto_loop(mosq_, 50, 1) == MOSQ_ERR_SUCCESS) {
-    }
-    mosquitto_disconnect(mosq_);
-    mosquitto_loop(mosq_, 50, 1);
-  }
+  say_goodbye();
   set_state(MqttState::disconnected);
 }
 

@@ -189,6 +189,10 @@ class SocketCanSource {
   void on_readable();
   enum class ReadResult { more, drained, stop };
   ReadResult read_batch();
+  void prepare_headers();                  // the recvmmsg headers, each pointing at its buffers
+  ReadResult receive_failed(int error);    // what a failed receive means for the source
+  void note_drops(std::uint32_t counter);  // SO_RXQ_OVFL's counter, as heard with a frame
+  void report_clock();                     // the clock's kind, restamps and steps, when new
   void set_state(SourceState s, const std::string& detail);
 
   SocketCanOptions options_;

@@ -98,6 +98,13 @@ class MqttClient {
   void connect();
   bool pose_held() const;
   void run();
+  // One turn of run: the socket's reads, writes and housekeeping after poll (`revents` its
+  // events), a lost connection or a CONNACK that is late said and dropped.
+  void turn_socket(short revents);
+  // One turn of run: the owner's hooks (connected, messages, work or idle).
+  void run_hooks();
+  // A clean stop: the owner's last messages (as the will would say), then DISCONNECT.
+  void say_goodbye();
   void set_state(MqttState s) { state_.store(s, std::memory_order_relaxed); }
 
   MqttEndpoint endpoint_;
