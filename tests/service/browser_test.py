@@ -5,12 +5,11 @@ import os
 import shutil
 import subprocess
 import tempfile
-import time
 import unittest
 import urllib.request
 
 from cdp import DevTools
-from harness import Service, data, free_port
+from harness import Service, data, free_port, wait_until
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = os.environ.get("TOOLPOSE_ARTIFACTS", os.path.join(tempfile.gettempdir(), "toolpose-artifacts"))
@@ -27,16 +26,19 @@ class Browser:
             "--disable-background-networking", "--disable-component-update", "--disable-sync",
             "--disable-quic", f"--user-data-dir={self.profile}", f"--remote-debugging-port={debug_port}",
             "--window-size=1280,900", "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.time() + 30
         self.tools = None
-        while self.tools is None:
+        errors = []
+
+        def connected():
             try:
                 self.tools = DevTools(debug_port)
-            except Exception:  # noqa: BLE001 — not up yet
-                if time.time() > deadline:
-                    self.close()
-                    raise
-                time.sleep(0.2)
+            except Exception as e:  # noqa: BLE001 — not up yet
+                errors[:] = [e]
+            return self.tools is not None
+
+        if not wait_until(connected, 30, every=0.2):
+            self.close()
+            raise errors[0]
         self.tools.call("Page.enable")
 
     def open(self, url):
@@ -44,13 +46,13 @@ class Browser:
 
     def wait_for(self, script, timeout=30):
         """Evaluates `script` until it gives something truthy; returns it (None on timeout)."""
-        deadline = time.time() + timeout
-        while time.time() < deadline:
-            value = self.tools.evaluate(script)
-            if value:
-                return value
-            time.sleep(0.2)
-        return None
+        value = [None]
+
+        def shown():
+            value[0] = self.tools.evaluate(script)
+            return bool(value[0])
+
+        return value[0] if wait_until(shown, timeout, every=0.2) else None
 
     def screenshot(self, name, full_page=False):
         if full_page:  # the whole page, below the window's fold too
@@ -95,7 +97,11 @@ class Dashboard(unittest.TestCase):
                 })()"""
             first = browser.wait_for(shown_script)
             self.assertIsNotNone(first, "the dashboard never showed a pose")
-            time.sleep(1.0)
+            # The next poses are drawn (the stream goes on): a later pose, moved, on the page.
+            def moved():
+                now = browser.tools.evaluate(shown_script)
+                return now["sequence"] > first["sequence"] and (now["X"], now["C"]) != (first["X"], first["C"])
+            wait_until(moved, 10, every=0.2)
             second = browser.tools.evaluate(shown_script)
             self.assertGreater(second["sequence"], first["sequence"])
             self.assertNotEqual((second["X"], second["C"]), (first["X"], first["C"]))

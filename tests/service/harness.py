@@ -39,6 +39,21 @@ def wait_until(predicate, timeout=10, every=0.05):
         time.sleep(every)
 
 
+def unsent_bytes(local_port, remote_port):
+    """What a TCP socket of this host (local_port to remote_port) holds that its peer has not
+    taken (the tx_queue of /proc/net/tcp): on loopback it stays above zero only while the peer's
+    window is shut, i.e. once a peer that does not read has filled its buffers."""
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(name) as f:
+            next(f)
+            for line in f:
+                fields = line.split()
+                local, remote = fields[1].rsplit(":", 1)[1], fields[2].rsplit(":", 1)[1]
+                if int(local, 16) == local_port and int(remote, 16) == remote_port:
+                    return int(fields[4].split(":")[0], 16)
+    return 0
+
+
 class Service:
     """A toolposed process; reads its `listening on` line to learn its port."""
 

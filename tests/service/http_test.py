@@ -8,7 +8,7 @@ import threading
 import time
 import unittest
 
-from harness import SOURCE_DIR, Service, data, raw_request, replay_jsonl
+from harness import SOURCE_DIR, Service, data, raw_request, replay_jsonl, unsent_bytes, wait_until
 
 CIRCLE = data("examples/recordings/circle.log")
 EXAMPLE = data("tests/data/xyc-example.log")
@@ -413,7 +413,8 @@ class Stream(unittest.TestCase):
         stalled.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         stalled.connect(("127.0.0.1", self.svc.port))
         stalled.sendall(b"GET /api/v1/stream?max_rate_hz=0 HTTP/1.1\r\nHost: x\r\n\r\n")  # never read
-        time.sleep(1.5)  # its buffers fill up
+        # Its buffers fill up: the service's socket holds what the stalled one does not take.
+        self.assertTrue(wait_until(lambda: unsent_bytes(self.svc.port, stalled.getsockname()[1]) >= 4096, 10))
         worst = 0
         for _ in range(20):
             t = time.time()

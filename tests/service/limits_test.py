@@ -7,7 +7,7 @@ import socket
 import time
 import unittest
 
-from harness import Service, data, raw_request, toolposed_fails
+from harness import Service, data, raw_request, toolposed_fails, wait_until
 
 CIRCLE = data("examples/recordings/circle.log")
 
@@ -40,8 +40,15 @@ class Limits(unittest.TestCase):
             for _ in range(4):  # idle keep-alive connections: each holds its place
                 s = socket.create_connection(("127.0.0.1", svc.port), timeout=5)
                 held.append(s)
-            time.sleep(0.3)
-            out = raw_request(svc.port, b"GET /api/v1/pose HTTP/1.1\r\nHost: x\r\n\r\n")
+            # Once the service has accepted the four, the next request is answered busy.
+            out = b""
+
+            def busy():
+                nonlocal out
+                out = raw_request(svc.port, b"GET /api/v1/pose HTTP/1.1\r\nHost: x\r\n\r\n")
+                return out.startswith(b"HTTP/1.1 503 ")
+
+            wait_until(busy, 10)
             self.assertTrue(out.startswith(b"HTTP/1.1 503 "), out[:200])
             self.assertIn(b'"code":"busy"', out)
             self.assertIn(b"Connection: close", out)
@@ -49,12 +56,12 @@ class Limits(unittest.TestCase):
                 s.close()
             held = []
             # Places come back as connections close.
-            deadline = time.time() + 5
-            while time.time() < deadline:
+            def answered():
+                nonlocal out
                 out = raw_request(svc.port, b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
-                if out.startswith(b"HTTP/1.1 200 "):
-                    break
-                time.sleep(0.1)
+                return out.startswith(b"HTTP/1.1 200 ")
+
+            wait_until(answered, 5, every=0.1)
             self.assertTrue(out.startswith(b"HTTP/1.1 200 "), out[:200])
             self.assertGreaterEqual(metric(svc, "toolpose_http_connections_refused_total"), 1)
         finally:
@@ -141,7 +148,7 @@ class Limits(unittest.TestCase):
             extra.close()
             self.assertEqual(metric(svc, "toolpose_shdr_agents_refused_total"), 1)
             agents.pop().close()
-            time.sleep(0.2)
+            self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["shdr"]["agents"] == 15))
             again = socket.create_connection(("127.0.0.1", port), timeout=5)
             self.assertIn(b"|avail|", again.recv(65536))
             again.close()
@@ -169,7 +176,7 @@ class Limits(unittest.TestCase):
                                ("postgres", ["--postgres", f"host=127.0.0.1 port={port} dbname=x user=x "
                                              "connect_timeout=60"])):
                 svc = Service("--replay", CIRCLE, "--rate", "1", "--loop", *args)
-                time.sleep(2)  # the connect is under way
+                self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1][sink]["state"] == "connecting"))
                 status, h = svc.json("/healthz")
                 self.assertEqual(h[sink]["state"], "connecting", sink)
                 start = time.time()

@@ -41,13 +41,15 @@ class Broker:
                     "log_type subscribe\n")
         self.log = open(os.path.join(self.dir, "broker.log"), "ab")
         self.proc = subprocess.Popen(["mosquitto", "-c", conf], stdout=self.log, stderr=self.log)
-        deadline = time.time() + 10
-        while time.time() < deadline:
+        def listening():
             try:
                 socket.create_connection(("127.0.0.1", self.port), timeout=0.2).close()
-                return
+                return True
             except OSError:
-                time.sleep(0.05)
+                return False
+
+        if wait_until(listening, 10):
+            return
         raise RuntimeError("mosquitto did not start: " + open(os.path.join(self.dir, "broker.log")).read())
 
     def stop(self):

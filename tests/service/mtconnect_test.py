@@ -11,7 +11,7 @@ import tempfile
 import time
 import unittest
 
-from harness import SOURCE_DIR, TOOLPOSE, Service, data
+from harness import SOURCE_DIR, TOOLPOSE, Service, data, wait_until
 
 SCHEMA = os.path.join(SOURCE_DIR, "tests", "data", "mtconnect", "MTConnectDevices_2.5_1.0.xsd")
 CIRCLE = data("examples/recordings/circle.log")
@@ -170,23 +170,33 @@ class Adapter(unittest.TestCase):
             # The mute agent's backlog passes 1 MiB (or it stays silent 20 s): dropped; the others
             # and the data path go on. The three agents ping, as agents do.
             before = float(re.search(r"^toolpose_poses_total (\S+)$", svc.get("/metrics")[1].decode(), re.M).group(1))
-            deadline = time.time() + 40
             dropped = 0
-            while time.time() < deadline and dropped < 1:
+
+            def mute_dropped():
+                nonlocal dropped
                 for a in agents:
                     a.sock.sendall(b"* PING\n")
                     a.drain()  # these read everything, as agents do
                 m = svc.get("/metrics")[1].decode()
                 dropped = float(re.search(r"^toolpose_shdr_agents_dropped_total (\S+)$", m, re.M).group(1))
-                time.sleep(0.05)
+                return dropped >= 1
+
+            wait_until(mute_dropped, 40)
             self.assertEqual(dropped, 1)
             after = float(re.search(r"^toolpose_poses_total (\S+)$", svc.get("/metrics")[1].decode(), re.M).group(1))
             self.assertGreater(after, before)
             self.assertTrue(svc.wait_for(lambda: svc.json("/healthz")[1]["shdr"]["agents"] == 3))
             for a in agents:
                 a.buf = b""
-                time.sleep(0.2)
-                self.assertGreater(a.drain(), 0)  # still served
+                served = 0
+
+                def heard(agent=a):
+                    nonlocal served
+                    served += agent.drain()
+                    return served > 0
+
+                wait_until(heard, 5)
+                self.assertGreater(served, 0)  # still served
                 a.close()
             mute.close()
         finally:

@@ -327,7 +327,7 @@ class Live(WithCluster):
                                          20))
             # The rate: 20 poses a second at most (batches are at most a second old).
             t0, n0 = time.time(), metric(svc, "toolpose_postgres_rows_written_total")
-            time.sleep(3)
+            time.sleep(3)  # the window the rate is counted over, not a wait for a condition
             t1, n1 = time.time(), metric(svc, "toolpose_postgres_rows_written_total")
             self.assertLessEqual(n1 - n0, 20 * (t1 - t0) + 20)
             self.assertGreaterEqual(n1 - n0, 20 * (t1 - t0) - 25)

@@ -12,7 +12,7 @@ import tempfile
 import time
 import unittest
 
-from harness import Service, TOOLPOSED, data
+from harness import Service, TOOLPOSED, data, unsent_bytes, wait_until
 from http_test import open_stream, read_events
 
 CIRCLE = data("examples/recordings/circle.log")
@@ -47,8 +47,9 @@ class Stop(unittest.TestCase):
         read_headers(s)
         # The service's send buffer fills: the stream's write waits for a reader that never reads.
         self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_stream_events_sent_total") > 200, 10))
-        time.sleep(0.5)  # let the write block on the full buffers (not a wait for a condition: the
-        # kernel shows no event for "a peer's window is shut" that a test could wait on)
+        # The write blocks on the full buffers: the service's socket holds what the peer's shut
+        # window does not take.
+        self.assertTrue(wait_until(lambda: unsent_bytes(svc.port, s.getsockname()[1]) >= 4096, 10))
         t0 = time.monotonic()
         code = svc.stop(signal.SIGTERM, timeout=20)
         elapsed = time.monotonic() - t0

@@ -9,7 +9,7 @@ import time
 import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "service"))
-from harness import TOOLPOSE, Service, replay_jsonl  # noqa: E402
+from harness import TOOLPOSE, Service, replay_jsonl, wait_until  # noqa: E402
 
 PROBE = os.environ["VCAN_PROBE"]
 TMP = tempfile.mkdtemp(prefix="toolpose-vcan-")
@@ -37,6 +37,13 @@ def metric(svc, name):
 
 def health(svc):
     return svc.json("/healthz")
+
+
+def raw_receivers(interface):
+    """The CAN_RAW receivers the kernel has on `interface` (/proc/net/can/rcvlist_all: one line
+    per filter of each bound socket), to wait until a can-utils program has bound its socket."""
+    with open("/proc/net/can/rcvlist_all") as f:
+        return sum(1 for line in f if line.split()[:1] == [interface] and line.rstrip().endswith("raw"))
 
 
 class Probe:
@@ -162,9 +169,10 @@ class EndToEnd(unittest.TestCase):
             # boundary or the cycle timeout, so the original file's timing is not the oracle).
             capture = os.path.join(TMP, "circle-captured.log")
             with open(capture, "w") as out:
+                bound = raw_receivers("vcan0")
                 dump = subprocess.Popen(["candump", "-L", "-n", str(len(sent)), "-T", "30000", "vcan0"],
                                         stdout=out, stderr=subprocess.PIPE, text=True)
-                time.sleep(0.5)  # candump has bound its socket
+                self.assertTrue(wait_until(lambda: raw_receivers("vcan0") > bound, 10))  # candump has bound
                 sh("canplayer", "vcan0=can0", "-I", log, timeout=60)
                 dump.wait(timeout=40)
                 dump.stderr.close()
@@ -293,8 +301,9 @@ class KernelFilters(unittest.TestCase):
             sh("cangen", "vcan0", "-e", "-I", "181", "-L", "8", "-g", "0", "-n", "2000", timeout=60)  # extended 0x181
             sh("cansend", "vcan0", "181#R")  # a remote request for a mapped id
             sh("cansend", "vcan0", "182#50C3000027000000")
+            # 182 was sent last and a socket delivers in order: once it is counted, nothing sent
+            # before it is still on its way.
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") == 2))
-            time.sleep(0.3)
             self.assertEqual(metric(svc, "toolpose_frames_received_total"), 2)
             self.assertEqual(metric(svc, "toolpose_frames_unmapped_total"), 0)
         finally:
@@ -384,13 +393,12 @@ class Load(unittest.TestCase):
             gens = [subprocess.Popen(["cangen", "vcan0", "-I", i, "-L", "8", "-D", "i", "-g", "0"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                     for i in ("181", "182", "183")]
-            time.sleep(10)
+            time.sleep(10)  # the window the load and the CPU are measured over, not a wait for a condition
             for g in gens:
                 g.terminate()
                 g.wait()
             self.assertTrue(svc.wait_for(lambda: metric(svc, "toolpose_frames_received_total") ==
                                          metric(svc, "toolpose_frames_decoded_total")))
-            time.sleep(0.5)
             elapsed, cpu = time.time() - t0, cpu_seconds(svc.proc.pid) - cpu0
             received = metric(svc, "toolpose_frames_received_total")
             dropped = metric(svc, "toolpose_frames_dropped_total")
