@@ -18,6 +18,7 @@ install(TARGETS ${TOOLPOSE_LIBRARIES} EXPORT toolposeTargets
 file(GLOB_RECURSE toolpose_include_dirs LIST_DIRECTORIES true RELATIVE ${PROJECT_SOURCE_DIR}
      ${PROJECT_SOURCE_DIR}/service/*)
 list(FILTER toolpose_include_dirs INCLUDE REGEX "(^|/)include$")
+list(TRANSFORM toolpose_include_dirs REPLACE "/include$" "")  # service/core, service/http, ...
 foreach(dir kinematics can can/io machine ${toolpose_include_dirs})
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           COMPONENT development)
