@@ -2,6 +2,7 @@
 # CTest entry per class.
 toolpose_add_test(data_path_test LIBS toolpose::service_core)
 toolpose_add_test(systemd_test LIBS toolpose::service_core)
+toolpose_add_test(sink_registry_test LIBS toolpose::service)
 toolpose_add_test(api_writes_test LIBS toolpose::service_http
                   DEFINITIONS TOOLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 toolpose_add_test(historian_test LIBS toolpose::historian
