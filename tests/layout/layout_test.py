@@ -97,8 +97,8 @@ LIBRARIES = {
 # Standard headers kinematics may not use: IO and logging stay out of it.
 IO_HEADERS = {"iostream", "fstream", "sstream", "cstdio", "ostream", "istream", "iomanip"}
 # Functions still over the bound, and the most lines each may have until it is split: none
-# since round 4 (it listed 20 when the check came in). A function that must stay longer (a generated table) would be
-# listed here with its length and why.
+# since round 4 (it listed 20 when the check came in). A function that must stay longer (a
+# generated table) would be listed here with its length and why.
 LONG: dict = {}
 # Headers the build generates (CMake's configure_file, protoc-c), and who includes them.
 GENERATED = {"toolpose/version.hpp": {"service", "tools"}, "sparkplug_b.pb-c.h": {"service_sparkplug"}}
