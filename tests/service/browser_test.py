@@ -100,7 +100,8 @@ class Dashboard(unittest.TestCase):
             # The next poses are drawn (the stream goes on): a later pose, moved, on the page.
             def moved():
                 now = browser.tools.evaluate(shown_script)
-                return now["sequence"] > first["sequence"] and (now["X"], now["C"]) != (first["X"], first["C"])
+                return bool(now) and now["sequence"] > first["sequence"] and \
+                    (now["X"], now["C"]) != (first["X"], first["C"])
             wait_until(moved, 10, every=0.2)
             second = browser.tools.evaluate(shown_script)
             self.assertGreater(second["sequence"], first["sequence"])
