@@ -1,4 +1,21 @@
 cmake_minimum_required(VERSION 3.25)
+# Build times (docs/guides/install.md, "Build times"). RelWithDebInfo with -g1: line tables
+# and functions, enough for a backtrace with file and line, without the variables' locations,
+# which made the build a third slower (the HTTP server's sessions: 133 s at -g, 90 s at -g1); the
+# packages strip either. -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG" gives gdb the locals
+# back.
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING "Flags of the RelWithDebInfo build")
+# Unity builds: each library's sources compiled six to a translation unit, so the headers they
+# share (Asio, spdlog, nlohmann/json, CLI11, Eigen) are parsed and their templates instantiated
+# once per six files, not per file: a third less CPU for toolposed. -DCMAKE_UNITY_BUILD=OFF
+# compiles file by file (quicker for an edit-build loop; CI's sanitizer build does, which proves
+# every file compiles on its own includes).
+if(NOT DEFINED CMAKE_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+endif()
+if(NOT DEFINED CMAKE_UNITY_BUILD_BATCH_SIZE)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 6)
+endif()
 project(toolpose VERSION 0.1.0 DESCRIPTION "Tool pose of a mill-turn machine from CAN" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)

@@ -8,8 +8,14 @@ toolpose_library(service_http
   src/metrics.cpp
   src/routes.cpp
   src/server.cpp
+  src/session_plain.cpp
+  src/session_tls.cpp
   src/tls.cpp
 )
 target_link_libraries(toolpose_service_http
   PUBLIC toolpose::service_core
   PRIVATE Threads::Threads OpenSSL::SSL OpenSSL::Crypto)
+# The two session types hold most of the build's work (the Beast stack of each stream type):
+# each compiles alone, beside everything else, not in a unity batch.
+set_source_files_properties(src/session_plain.cpp src/session_tls.cpp
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

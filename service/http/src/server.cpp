@@ -6,7 +6,6 @@
 #include <boost/asio/write.hpp>
 #include <charconv>
 
-#include "http_session.hpp"
 #include "server_impl.hpp"
 #include "toolpose/service/log_limit.hpp"
 #include "toolpose/service/prometheus.hpp"
@@ -50,18 +49,10 @@ void HttpServer::Impl::accept() {
       // the handshake.
       SlotPtr slot = full ? std::make_shared<Impl::Slot>(self->busy_handshakes)
                           : std::make_shared<Impl::Slot>(*self);
-      std::shared_ptr<Connection> s;
-      if (self->options.tls) {
-        auto tls = std::make_shared<Session<TlsStream>>(std::move(socket), self, std::move(slot),
-                                                        self->options.tls->current(), full);
-        tls->start();
-        s = std::move(tls);
-      } else {
-        auto plain =
-            std::make_shared<Session<PlainStream>>(std::move(socket), self, std::move(slot));
-        plain->start();
-        s = std::move(plain);
-      }
+      std::shared_ptr<Connection> s =
+          self->options.tls ? start_tls_session(std::move(socket), self, std::move(slot),
+                                                self->options.tls->current(), full)
+                            : start_plain_session(std::move(socket), self, std::move(slot));
       self->sessions.push_back(s);
       if (self->sessions.size() > 4096)
         self->sessions.remove_if([](const auto& w) { return w.expired(); });

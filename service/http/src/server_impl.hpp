@@ -151,4 +151,17 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
 
 using SlotPtr = std::shared_ptr<HttpServer::Impl::Slot>;
 
+// A new connection's session, started (http_session.hpp): plain TCP, or TLS with the context
+// current at the accept. Each is defined in its own translation unit (session_plain.cpp,
+// session_tls.cpp), which holds the whole Beast stack of its stream type, so the two compile side
+// by side (docs/guides/install.md, "Build times").
+std::shared_ptr<Connection> start_plain_session(tcp::socket socket,
+                                                std::shared_ptr<HttpServer::Impl> server,
+                                                SlotPtr slot);
+std::shared_ptr<Connection> start_tls_session(tcp::socket socket,
+                                              std::shared_ptr<HttpServer::Impl> server,
+                                              SlotPtr slot,
+                                              std::shared_ptr<net::ssl::context> context,
+                                              bool over_cap);
+
 }  // namespace toolpose::service

@@ -98,11 +98,8 @@ std::string topic_level(std::string_view name) {
   return out.empty() ? "_" : out;
 }
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-// The publisher's counts (docs/interface.md, "MQTT"), read by /metrics on other threads.
+// The publisher's counts (docs/interface.md, "MQTT"), read by /metrics on other threads; not
+// in the anonymous namespace, as MqttPublisher::Impl holds them.
 struct MqttCounters {
   std::atomic<std::uint64_t> status_published{0};
   std::atomic<std::uint64_t> machine_published{0};
@@ -111,6 +108,10 @@ struct MqttCounters {
   std::atomic<std::uint64_t> poses_dropped{0};    ///< not delivered: disconnected, backlog full
   std::atomic<std::uint64_t> poses_decimated{0};  ///< left out to keep to --mqtt-rate-hz
 };
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
 
 constexpr auto kHealthEvery = std::chrono::seconds(10);
 constexpr std::string_view kOffline = "{\"state\":\"offline\"}";
