@@ -7,6 +7,7 @@ toolpose_library(machine
   src/machine.cpp
   src/machine_file.cpp
   src/machine_file_can.cpp
+  src/machine_file_channels.cpp
   src/machine_file_tools.cpp
   src/mtconnect.cpp
   src/names.cpp

@@ -81,6 +81,23 @@ std::vector<double> parse_assignments(const machine::Machine& m,
   return values;
 }
 
+// The machine as the channel sees it (docs/interface.md, "Channels and buses"): on a machine
+// with channels, the named one (default: the first) with only its joints; otherwise the machine.
+std::shared_ptr<const machine::Machine> channel_of(std::shared_ptr<const machine::Machine> m,
+                                                   const std::string& name) {
+  if (!m->channels_given && name.empty()) return m;
+  std::size_t k = 0;
+  if (!name.empty()) {
+    try {
+      k = static_cast<std::size_t>(&machine::find_channel(*m, name) - m->channels.data());
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--channel: ") + e.what());
+    }
+  }
+  if (!m->channels_given) return m;  // `main`, the whole machine
+  return std::make_shared<const machine::Machine>(machine::channel_machine(*m, k));
+}
+
 }  // namespace
 
 void add_fk_options(CLI::App& cmd, FkOptions& options) {
@@ -90,6 +107,9 @@ void add_fk_options(CLI::App& cmd, FkOptions& options) {
                  "Euler order of the output: ZYX, XYZ, ZXZ or any of the 12 (also 321, 123, 313)")
       ->capture_default_str();
   add_frame_options(cmd, options.reference, options.tool);
+  cmd.add_option("--channel", options.channel,
+                 "The channel whose tool and reference to use (default: the first); its joints "
+                 "are the values to give");
   cmd.add_option("--rate", options.rates,
                  "A joint rate NAME=RATE in mm/s or deg/s (repeatable; joints not named have "
                  "rate 0): the pose gains \"velocity\"");
@@ -107,7 +127,8 @@ void add_fk_options(CLI::App& cmd, FkOptions& options) {
 Exit run_fk(const FkOptions& options, const Io& io) {
   auto order = kinematics::parse_euler_order(options.euler_order);
   if (!order) throw UsageError("--euler: unknown order '" + options.euler_order + "'");
-  const auto m = with_frames(select_machine(options.machine_path), options.reference, options.tool);
+  const auto m = with_frames(channel_of(select_machine(options.machine_path), options.channel),
+                             options.reference, options.tool);
   const std::vector<double> values = parse_assignments(*m, options.assignments);
   machine::PoseSolver solver(*m);
   if (options.tool_number && !m->tools) {

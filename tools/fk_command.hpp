@@ -19,7 +19,8 @@ struct FkOptions {
   std::vector<std::string> assignments;  ///< NAME=VALUE
   std::string reference;                 ///< empty: the machine's reference_frame
   std::string tool;                      ///< empty: the machine's tool_frame
-  std::vector<std::string> rates;        ///< NAME=RATE (mm/s, deg/s); others 0
+  std::string channel;             ///< empty: the first (docs/interface.md, "Channels and buses")
+  std::vector<std::string> rates;  ///< NAME=RATE (mm/s, deg/s); others 0
   bool jacobian = false;
   std::optional<std::int32_t> tool_number;  ///< --tool-number (machines with tools; default 0)
 };

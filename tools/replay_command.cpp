@@ -4,7 +4,12 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
 #include <ostream>
+#include <vector>
 
 #include <unistd.h>
 
@@ -120,6 +125,9 @@ void add_replay_options(CLI::App& cmd, ReplayOptions& o) {
   cmd.add_option("--euler", o.euler_order, "Euler order of the poses (any of the 12)")
       ->capture_default_str();
   add_frame_options(cmd, o.reference, o.tool);
+  cmd.add_option("--channel", o.channel,
+                 "The channel whose poses to print (default: the first), or all: every "
+                 "channel's, in time order");
   cmd.add_flag("--velocity", o.velocity,
                "csv: append vx,vy,vz (mm/s) and feed (mm/min) — jsonl poses always carry them");
   cmd.add_flag("!--no-progress", o.progress, "No progress bar on stderr");
@@ -233,11 +241,100 @@ struct TimeSpan {
   }
 };
 
+// One channel's poses (every pose of a machine without channels).
+struct ChannelRun {
+  machine::MachineSetup setup;
+  machine::PosePipeline pipeline;
+};
+
+// What each frame was for the chosen channels together: decoded when a channel used it, a
+// decode error when one could not, else unmapped (each channel's own pipeline sees the other
+// channels' frames as unmapped). With one channel, its pipeline's counts.
+class FrameTally {
+ public:
+  void before(const std::vector<std::unique_ptr<ChannelRun>>& runs) {
+    decoded_ = errors_ = 0;
+    for (const auto& r : runs) {
+      decoded_ += r->pipeline.counters().decoded;
+      errors_ += r->pipeline.counters().decode_errors;
+    }
+  }
+  void after(const std::vector<std::unique_ptr<ChannelRun>>& runs) {
+    std::uint64_t decoded = 0, errors = 0;
+    for (const auto& r : runs) {
+      decoded += r->pipeline.counters().decoded;
+      errors += r->pipeline.counters().decode_errors;
+    }
+    ++(decoded > decoded_ ? counts.decoded
+       : errors > errors_ ? counts.decode_errors
+                          : counts.unmapped);
+  }
+  machine::FrameCounters counts;
+
+ private:
+  std::uint64_t decoded_ = 0, errors_ = 0;
+};
+
+// The chosen channels' poses and states together (docs/interface.md, "Channels and buses").
+struct ChannelCounts {
+  std::uint64_t poses = 0, tool_changes = 0, tool_errors = 0, reference_changes = 0,
+                reference_errors = 0;
+  bool tools = false, references = false;
+  machine::PosePipeline* latest = nullptr;  // the channel of the latest pose
+  explicit ChannelCounts(const std::vector<machine::PosePipeline*>& channels) {
+    for (machine::PosePipeline* p : channels) {
+      const machine::FrameCounters& c = p->counters();
+      poses += c.poses;
+      tools = tools || p->machine().tools;
+      tool_changes += c.tool_changes;
+      tool_errors += c.tool_errors;
+      references = references || p->decoder().reference_bound().message;
+      reference_changes += c.reference_changes;
+      reference_errors += c.reference_errors;
+      if (c.poses && (!latest || p->last_info().time_ns > latest->last_info().time_ns)) latest = p;
+    }
+  }
+};
+
+// `"decode_errors_by_message":{...}` of every chosen channel, by name; a message of two
+// channels' joints fails in both and is counted once.
+void append_decode_errors(std::string& s, const std::vector<machine::PosePipeline*>& channels) {
+  auto by_name = channels.front()->counters().decode_errors_by_message;
+  for (machine::PosePipeline* p : channels) {
+    for (const auto& e : p->counters().decode_errors_by_message) {
+      auto it = std::find_if(by_name.begin(), by_name.end(),
+                             [&](const auto& b) { return b.message == e.message; });
+      if (it == by_name.end()) {
+        by_name.push_back(e);
+      } else {
+        it->count = std::max(it->count, e.count);
+      }
+    }
+  }
+  std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) {
+    return message_label(*a.message) < message_label(*b.message);
+  });
+  s += ",\"decode_errors_by_message\":{";
+  bool first = true;
+  for (const auto& [message, count] : by_name) {
+    if (count == 0) continue;
+    if (!first) s += ',';
+    first = false;
+    machine::append_string(s, message_label(*message));
+    s += ':' + std::to_string(count);
+  }
+  s += '}';
+}
+
 // `--format summary`: the counts, the span and the last pose (docs/interface.md, "replay").
-void append_summary(std::string& s, const can::LineCounts& lc, machine::PosePipeline& pipeline,
-                    const TimeSpan& span) {
-  const machine::Machine& m = pipeline.machine();
-  const machine::FrameCounters& fc = pipeline.counters();
+// `tally` counts the frames; `channels` are the chosen channels' pipelines, whose poses are
+// counted (per channel on a machine with channels) and whose latest pose is the last one.
+void append_summary(std::string& s, const can::LineCounts& lc, const FrameTally& tally,
+                    const std::vector<machine::PosePipeline*>& channels, const TimeSpan& span) {
+  machine::PosePipeline& frames = *channels.front();  // SYNC and drives: every channel sees them
+  const machine::Machine& whole = frames.machine();
+  const machine::FrameCounters& fc = tally.counts;
+  const ChannelCounts cc(channels);
   s += "{\"lines\":" + std::to_string(lc.lines);
   s += ",\"frames\":" + std::to_string(lc.frames);
   s += ",\"skipped_lines\":" + std::to_string(lc.skipped);
@@ -245,18 +342,31 @@ void append_summary(std::string& s, const can::LineCounts& lc, machine::PosePipe
   s += ",\"decoded_frames\":" + std::to_string(fc.decoded);
   s += ",\"unmapped_frames\":" + std::to_string(fc.unmapped);
   s += ",\"decode_errors\":" + std::to_string(fc.decode_errors);
-  s += ",\"poses\":" + std::to_string(fc.poses);
-  if (m.tools) {  // docs/interface.md, "Tools"
-    s += ",\"tool_changes\":" + std::to_string(fc.tool_changes);
-    s += ",\"tool_errors\":" + std::to_string(fc.tool_errors);
+  s += ",\"poses\":" + std::to_string(cc.poses);
+  if (whole.channels_given) {  // docs/interface.md, "Channels and buses"
+    s += ",\"poses_by_channel\":{";
+    for (std::size_t k = 0; k < channels.size(); ++k) {
+      if (k) s += ',';
+      machine::append_string(s, channels[k]->machine().channels[0].name);
+      s += ':' + std::to_string(channels[k]->counters().poses);
+    }
+    s += '}';
   }
-  if (m.sync_cob_id) {
-    const auto& sc = pipeline.assembler().sync_counts();
-    s += ",\"sync_frames\":" + std::to_string(fc.sync_frames);
+  if (cc.tools) {  // docs/interface.md, "Tools"
+    s += ",\"tool_changes\":" + std::to_string(cc.tool_changes);
+    s += ",\"tool_errors\":" + std::to_string(cc.tool_errors);
+  }
+  if (cc.references) {
+    s += ",\"reference_changes\":" + std::to_string(cc.reference_changes);
+    s += ",\"reference_errors\":" + std::to_string(cc.reference_errors);
+  }
+  if (whole.sync_cob_id) {
+    const auto& sc = frames.assembler().sync_counts();
+    s += ",\"sync_frames\":" + std::to_string(frames.counters().sync_frames);
     s += ",\"periods\":" + std::to_string(sc.periods);
     s += ",\"periods_incomplete\":" + std::to_string(sc.incomplete);
   }
-  if (const machine::DriveMonitor* drives = pipeline.drives()) {
+  if (const machine::DriveMonitor* drives = frames.drives()) {
     s += ",\"emcy_frames\":" + std::to_string(drives->counters().emcy_frames);
     s += ",\"heartbeat_frames\":" + std::to_string(drives->counters().heartbeat_frames);
     s += ",\"nmt_frames\":" + std::to_string(drives->counters().nmt_frames);
@@ -266,26 +376,13 @@ void append_summary(std::string& s, const can::LineCounts& lc, machine::PosePipe
   s += ",\"last_time\":";
   append_time_or_null(s, span.have, span.last);
   s += ",\"last_pose\":";
-  if (const Pose* last = pipeline.last_pose()) {
-    machine::append_live_pose_json(s, m, *last, pipeline.last_info());
+  if (const Pose* last = cc.latest ? cc.latest->last_pose() : nullptr) {
+    machine::append_live_pose_json(s, cc.latest->machine(), *last, cc.latest->last_info());
   } else {
     s += "null";
   }
-  s += ",\"decode_errors_by_message\":{";
-  bool first = true;
-  auto by_name = fc.decode_errors_by_message;
-  std::sort(by_name.begin(), by_name.end(), [](const auto& a, const auto& b) {
-    return message_label(*a.message) < message_label(*b.message);
-  });
-  for (const auto& [message, count] : by_name) {
-    if (count == 0) continue;
-    const std::string name = message_label(*message);
-    if (!first) s += ',';
-    first = false;
-    machine::append_string(s, name);
-    s += ':' + std::to_string(count);
-  }
-  s += "}}\n";
+  append_decode_errors(s, channels);
+  s += "}\n";
 }
 
 // The progress bar on stderr: on a terminal only, for inputs over 64 MiB.
@@ -304,79 +401,236 @@ struct ProgressBar {
   }
 };
 
-// The machine with the command's frames, checked against --tool-number.
-machine::MachineSetup replay_setup(const ReplayOptions& o, std::ostream& err) {
+// The channels --channel names (docs/interface.md, "Channels and buses"), by index: the first
+// by default, NAME, or every one (`all`).
+std::vector<std::size_t> chosen_channels(const machine::Machine& m, const ReplayOptions& o) {
+  std::vector<std::size_t> out;
+  if (o.channel == "all") {
+    for (std::size_t k = 0; k < std::max<std::size_t>(1, m.channels.size()); ++k) out.push_back(k);
+    if (out.size() > 1 && o.format == "csv")
+      throw UsageError("--channel all: csv holds one channel's poses (give --channel NAME)");
+    if (out.size() > 1 && !o.postgres.empty())
+      throw UsageError(
+          "--channel all: --postgres stores one channel's poses (give --channel NAME)");
+    if (out.size() > 1 && (!o.reference.empty() || !o.tool.empty()))
+      throw UsageError("--reference, --tool: for one channel (give --channel NAME)");
+    return out;
+  }
+  if (o.channel.empty() || m.channels.empty()) return {0};
+  try {
+    const machine::Channel& c = machine::find_channel(m, o.channel);
+    return {static_cast<std::size_t>(&c - m.channels.data())};
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--channel: ") + e.what());
+  }
+}
+
+// The setups of the chosen channels with the command's frames, checked against --tool-number.
+std::vector<machine::MachineSetup> replay_setups(const ReplayOptions& o,
+                                                 const machine::MachineSetup& whole,
+                                                 std::ostream& err) {
   if (o.velocity && o.format != "csv") {
     throw UsageError("--velocity: only with --format csv (every pose object carries \"velocity\")");
   }
-  machine::MachineSetup setup = machine::load_setup(o.machine_path);
-  setup.machine = with_frames(setup.machine, o.reference, o.tool);
-  print_warnings(setup.warnings, err);
-  if (o.tool_number && setup.machine->tools &&
-      setup.machine->tools->active.kind != machine::ActiveToolSource::Kind::option) {
-    throw UsageError("--tool-number: machine '" + setup.machine->name +
-                     "' takes its active tool from the recording (tools.active)");
+  print_warnings(whole.warnings, err);
+  std::vector<machine::MachineSetup> out;
+  for (std::size_t k : chosen_channels(*whole.machine, o)) {
+    machine::MachineSetup setup = machine::channel_setup(whole, k);
+    setup.machine = with_frames(setup.machine, o.reference, o.tool);
+    if (o.tool_number && setup.machine->tools &&
+        setup.machine->tools->active.kind != machine::ActiveToolSource::Kind::option) {
+      throw UsageError("--tool-number: machine '" + setup.machine->name +
+                       "' takes its active tool from the recording (tools.active)");
+    }
+    out.push_back(std::move(setup));
   }
-  return setup;
+  return out;
+}
+
+// The poses of several channels in time order (`--channel all`): each channel forms its poses
+// in time order, so a pose can go once every channel has formed one at or after its time (or,
+// with more than kHeld waiting, when the oldest must). Ties keep the channels' order.
+class ChannelMerge {
+ public:
+  explicit ChannelMerge(std::size_t channels) : newest_(channels, kNone) {}
+  template <class Emit>
+  void add(std::size_t channel, std::int64_t time_ns, std::string text, Emit&& emit) {
+    newest_[channel] = time_ns;
+    held_.push_back({time_ns, channel, order_++, std::move(text)});
+    std::push_heap(held_.begin(), held_.end(), Later{});
+    std::int64_t bound = std::numeric_limits<std::int64_t>::max();
+    for (std::int64_t t : newest_) bound = std::min(bound, t);
+    while (!held_.empty() && (held_.front().time_ns <= bound || held_.size() > kHeld)) pop(emit);
+  }
+  template <class Emit>
+  void finish(Emit&& emit) {
+    while (!held_.empty()) pop(emit);
+  }
+
+ private:
+  static constexpr std::int64_t kNone = std::numeric_limits<std::int64_t>::min();
+  static constexpr std::size_t kHeld = 4096;
+  struct Held {
+    std::int64_t time_ns;
+    std::size_t channel;
+    std::uint64_t order;
+    std::string text;
+  };
+  struct Later {  // a min-heap by time, then channel, then arrival
+    bool operator()(const Held& a, const Held& b) const {
+      if (a.time_ns != b.time_ns) return a.time_ns > b.time_ns;
+      if (a.channel != b.channel) return a.channel > b.channel;
+      return a.order > b.order;
+    }
+  };
+  template <class Emit>
+  void pop(Emit& emit) {
+    std::pop_heap(held_.begin(), held_.end(), Later{});
+    emit(held_.back().text);
+    held_.pop_back();
+  }
+  std::vector<std::int64_t> newest_;
+  std::vector<Held> held_;
+  std::uint64_t order_ = 0;
+};
+
+// Where the chosen channels' poses go (docs/interface.md, "replay"): PostgreSQL, jsonl or csv
+// lines, only the last one for the summary (unsolved), or with several channels jsonl merged
+// in time order. Feeds every channel each frame and counts what the frame was.
+class PoseOutput {
+ public:
+  PoseOutput(const ReplayOptions& o, std::vector<std::unique_ptr<ChannelRun>>& runs, Output& out,
+             std::optional<PostgresCopy>& db)
+      : o_(o),
+        runs_(runs),
+        out_(out),
+        db_(db),
+        format_(o.format == "jsonl" ? Format::jsonl
+                : o.format == "csv" ? Format::csv
+                                    : Format::summary),
+        unsolved_(format_ == Format::summary && !db),
+        merged_(runs.size() > 1 && !unsolved_),
+        merge_(runs.size()) {
+    if (format_ == Format::csv) append_csv_header(out_.buffer(), machine(0), o.velocity);
+  }
+
+  void frame(const can::CanFrame& f) {
+    tally.before(runs_);
+    for (std::size_t k = 0; k < runs_.size(); ++k) {
+      machine::PosePipeline& p = runs_[k]->pipeline;
+      if (unsolved_) {
+        p.on_frame(f);
+      } else {
+        p.on_frame(f,
+                   [this, k](const Pose& pose, const LivePoseInfo& info) { put(k, pose, info); });
+      }
+    }
+    tally.after(runs_);
+  }
+
+  // End of input, or (`held`) the poses of the frames held at an error.
+  void end(bool held) {
+    for (std::size_t k = 0; k < runs_.size(); ++k) {
+      machine::PosePipeline& p = runs_[k]->pipeline;
+      auto put_k = [this, k](const Pose& pose, const LivePoseInfo& info) { put(k, pose, info); };
+      if (unsolved_) {
+        held ? p.end_hold() : p.finish();
+      } else {
+        held ? p.end_hold(put_k) : p.finish(put_k);
+      }
+    }
+    merge_.finish([this](const std::string& text) { emit(text); });
+  }
+
+  bool summary() const { return format_ == Format::summary; }
+  FrameTally tally;
+
+ private:
+  enum class Format { jsonl, csv, summary };
+  const machine::Machine& machine(std::size_t k) const { return *runs_[k]->setup.machine; }
+  void put(std::size_t k, const Pose& pose, const LivePoseInfo& info) {
+    if (db_) {
+      db_->add(machine(k), pose, info);
+    } else if (merged_) {
+      std::string text;
+      machine::append_live_pose_json(text, machine(k), pose, info);
+      text += '\n';
+      merge_.add(k, info.time_ns, std::move(text), [this](const std::string& t) { emit(t); });
+    } else if (format_ == Format::jsonl) {
+      machine::append_live_pose_json(out_.buffer(), machine(k), pose, info);
+      out_.buffer() += '\n';
+      out_.maybe_flush();
+    } else if (format_ == Format::csv) {
+      append_csv_row(out_.buffer(), machine(k), pose, info, o_.velocity);
+      out_.maybe_flush();
+    }
+  }
+  void emit(const std::string& text) {
+    out_.buffer() += text;
+    out_.maybe_flush();
+  }
+  const ReplayOptions& o_;
+  std::vector<std::unique_ptr<ChannelRun>>& runs_;
+  Output& out_;
+  std::optional<PostgresCopy>& db_;
+  const Format format_;
+  const bool unsolved_;  // the summary shows only the last pose: only that one is computed
+  const bool merged_;
+  ChannelMerge merge_;
+};
+
+// The channels' pipelines (docs/interface.md, "Channels and buses").
+std::vector<std::unique_ptr<ChannelRun>> channel_runs(const ReplayOptions& o,
+                                                      const machine::MachineSetup& whole,
+                                                      std::ostream& err) {
+  machine::PipelineOptions options =
+      pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
+  options.tool_number = o.tool_number;
+  std::vector<std::unique_ptr<ChannelRun>> runs;
+  for (machine::MachineSetup& setup : replay_setups(o, whole, err)) {
+    machine::PosePipeline pipeline = make_pipeline(setup, options);
+    runs.push_back(std::make_unique<ChannelRun>(ChannelRun{std::move(setup), std::move(pipeline)}));
+  }
+  return runs;
+}
+
+// A run that ends without a pose says which axes it waited for (docs/interface.md).
+void say_unheard(const std::vector<std::unique_ptr<ChannelRun>>& runs, bool channels,
+                 const std::string& name, std::ostream& err) {
+  for (const auto& run : runs) {
+    const std::string unheard = run->pipeline.unheard_axes();
+    if (unheard.empty()) continue;
+    err << name << ": "
+        << (channels ? "channel " + run->setup.machine->channels[0].name + ": " : "") << unheard
+        << '\n';
+  }
 }
 
 }  // namespace
 
 Exit run_replay(const ReplayOptions& o, const Io& io) {
-  machine::PipelineOptions pipeline_options =
-      pipeline_options_from(o.pose_on, o.cycle_timeout_ms, o.euler_order);
-  pipeline_options.tool_number = o.tool_number;
-  const machine::MachineSetup setup = replay_setup(o, io.err);
-  machine::PosePipeline pipeline = make_pipeline(setup, pipeline_options);
+  const machine::MachineSetup whole = machine::load_setup(o.machine_path);
+  std::vector<std::unique_ptr<ChannelRun>> runs = channel_runs(o, whole, io.err);
   std::optional<PostgresCopy> db;
-  if (!o.postgres.empty() && !db.emplace().open(o, *setup.machine, io.err)) return Exit::failure;
+  if (!o.postgres.empty() && !db.emplace().open(o, *runs.front()->setup.machine, io.err))
+    return Exit::failure;
   can::CandumpFile file(o.file);
   MalformedReport report(io.err, file.reader().name(), o.strict);
   Output out(io.out);
-  const machine::Machine& m = *setup.machine;
-
+  PoseOutput poses(o, runs, out, db);
   const ProgressBar progress{
       o.progress && isatty(STDERR_FILENO) && file.reader().size() > (64u << 20), file, io.err};
   TimeSpan span;
-  enum class Format { jsonl, csv, summary };
-  const Format format = o.format == "jsonl" ? Format::jsonl
-                        : o.format == "csv" ? Format::csv
-                                            : Format::summary;
-  auto on_pose = [&](const Pose& pose, const LivePoseInfo& info) {
-    if (db) {
-      db->add(m, pose, info);
-    } else if (format == Format::jsonl) {
-      machine::append_live_pose_json(out.buffer(), m, pose, info);
-      out.buffer() += '\n';
-      out.maybe_flush();
-    } else if (format == Format::csv) {
-      append_csv_row(out.buffer(), m, pose, info, o.velocity);
-      out.maybe_flush();
-    }
-  };
-  // The summary shows only the last pose: every pose is formed and counted, and only that one
-  // is computed.
-  const bool unsolved = format == Format::summary && !db;
-  if (o.format == "csv") append_csv_header(out.buffer(), m, o.velocity);
   try {
     read_frames(
         file, report,
         [&](const can::CanFrame& f) {
           span.add(f.timestamp_ns);
-          if (unsolved) {
-            pipeline.on_frame(f);
-          } else {
-            pipeline.on_frame(f, on_pose);
-          }
+          poses.frame(f);
         },
         progress);
   } catch (const StrictError& e) {
-    // The poses of the frames before the bad line, the held ones too.
-    if (unsolved) {
-      pipeline.end_hold();
-    } else {
-      pipeline.end_hold(on_pose);
-    }
+    poses.end(true);  // the poses of the frames before the bad line, the held ones too
     out.flush();
     io.err << e.what() << '\n';
     return Exit::failure;
@@ -384,17 +638,16 @@ Exit run_replay(const ReplayOptions& o, const Io& io) {
     io.err << "replay: " << e.what() << '\n';
     return Exit::failure;
   }
-  if (unsolved) {
-    pipeline.finish();
-  } else {
-    pipeline.finish(on_pose);
-  }
+  poses.end(false);
   if (db) return db->finish(file.reader().name(), io.err, out.buffer());
   progress.clear();
-  // A run that ends without a pose says which axes it waited for (docs/interface.md).
-  if (const std::string unheard = pipeline.unheard_axes(); !unheard.empty() && file.counts().lines)
-    io.err << file.reader().name() << ": " << unheard << '\n';
-  if (format == Format::summary) append_summary(out.buffer(), file.counts(), pipeline, span);
+  if (file.counts().lines)
+    say_unheard(runs, whole.machine->channels_given, file.reader().name(), io.err);
+  if (poses.summary()) {
+    std::vector<machine::PosePipeline*> pipelines;
+    for (const auto& run : runs) pipelines.push_back(&run->pipeline);
+    append_summary(out.buffer(), file.counts(), poses.tally, pipelines, span);
+  }
   return Exit::success;
 }
 

@@ -1,7 +1,7 @@
 #pragma once
 /// `toolpose replay FILE [--machine FILE] [--format jsonl|csv|summary] [--strict]
 ///  [--pose-on cycle|frame|sync] [--cycle-timeout MS] [--reference FRAME] [--tool FRAME]
-///  [--velocity]` — poses from a candump log.
+///  [--velocity] [--channel NAME|all]` — poses from a candump log.
 
 #include <cstdint>
 #include <optional>
@@ -23,6 +23,9 @@ struct ReplayOptions {
   std::string euler_order = "ZYX";
   std::string reference;  ///< empty: the machine's reference_frame
   std::string tool;       ///< empty: the machine's tool_frame
+  /// --channel: a channel's name, `all`, or empty (the first channel; docs/interface.md,
+  /// "Channels and buses").
+  std::string channel;
   bool velocity = false;  ///< csv: append vx,vy,vz,feed
   bool progress = true;   ///< a progress bar on stderr when it is a terminal and the file is large
   std::optional<std::int32_t> tool_number;  ///< machines whose tools name no `active` source

@@ -197,6 +197,7 @@ AxisDecoder::AxisDecoder(const Machine& m, const can::Database& db) : axis_count
     bind_velocity(m, db, *it, static_cast<int>(v));
   }
   if (m.tools) bind_tool(m, db, m.tools->active);
+  if (!m.channels.empty() && m.channels[0].reference) bind_reference(m, db, m.channels[0]);
   std::sort(entries_.begin(), entries_.end(),
             [](const Entry& a, const Entry& b) { return a.key < b.key; });
   for (std::size_t k = 0; k < entries_.size(); ++k) {
@@ -248,15 +249,36 @@ void AxisDecoder::bind_tool(const Machine& m, const can::Database& db,
                    dot == std::string::npos ? source.signal : source.signal.substr(dot + 1),
                    message, signal);
   }
+  check_free(m, path, signal, "the tool number");
+  tool_bound_ = {message, signal, 1, 0};
+  add_binding(m, path, message, {-1, signal, 1, 1, 0, Kind::tool});
+}
+
+void AxisDecoder::check_free(const Machine& m, const std::string& path, const can::Signal* signal,
+                             std::string_view what) const {
   for (std::size_t k = 0; k < bound_.size(); ++k) {
     if (bound_[k].signal == signal || velocity_bound_[k].signal == signal) {
       fail(m, path,
            signal->name + " is bound to joint " + m.values[k].name +
-               " already: the tool number needs a signal of its own");
+               " already: " + std::string(what) + " needs a signal of its own");
     }
   }
-  tool_bound_ = {message, signal, 1, 0};
-  add_binding(m, path, message, {-1, signal, 1, 1, 0, Kind::tool});
+  if (tool_bound_.signal == signal) {
+    fail(m, path,
+         signal->name + " is the active tool's already: " + std::string(what) +
+             " needs a signal of its own");
+  }
+}
+
+// A channel's reference picked by a signal (docs/interface.md, "Channels and buses").
+void AxisDecoder::bind_reference(const Machine& m, const can::Database& db, const Channel& c) {
+  const can::Message* message = nullptr;
+  const can::Signal* signal = nullptr;
+  const std::string path = c.reference->path + ".signal";
+  resolve_signal(m, db, path, c.reference->message, c.reference->signal, message, signal);
+  check_free(m, path, signal, "the reference's selector");
+  reference_bound_ = {message, signal, 1, 0};
+  add_binding(m, path, message, {-1, signal, 1, 1, 0, Kind::reference});
 }
 
 void AxisDecoder::add_binding(const Machine& m, const std::string& path,
@@ -299,7 +321,10 @@ FrameClass AxisDecoder::decode(const can::CanFrame& frame,
         out[count++] = {
             b.axis,
             (b.scale_divisor != 0 ? v.value / b.scale_divisor : b.scale * v.value) + b.offset,
-            v.out_of_range, b.kind == Kind::rate, b.kind == Kind::tool};
+            v.out_of_range,
+            b.kind == Kind::rate,
+            b.kind == Kind::tool,
+            b.kind == Kind::reference};
         break;
       case can::DecodeStatus::too_short:
         short_frame = true;
@@ -344,6 +369,15 @@ std::vector<AxisDecoder::MappedId> receive_ids(const MachineSetup& setup) {
 std::shared_ptr<const AxisDecoder> axis_decoder_of(const MachineSetup& setup) {
   if (setup.decoder) return setup.decoder;
   return std::make_shared<const AxisDecoder>(*setup.machine, *setup.dbc);
+}
+
+MachineSetup channel_setup(const MachineSetup& whole, std::size_t k) {
+  if (!whole.machine->channels_given) return whole;
+  MachineSetup s = whole;
+  s.machine = std::make_shared<const Machine>(channel_machine(*whole.machine, k));
+  s.decoder = std::make_shared<const AxisDecoder>(*s.machine, *s.dbc);
+  s.tools = s.machine->tools ? std::make_shared<ToolBoard>(s.machine->tools->table) : nullptr;
+  return s;
 }
 
 MachineSetup load_setup(const std::string& machine_path, const std::string& dbc_override) {

@@ -81,7 +81,95 @@ Machine with_frames(Machine m, std::string_view reference, std::string_view tool
   pick(reference, "--reference", m.reference_frame, m.reference_index);
   pick(tool, "--tool", m.tool_frame, m.tool_index);
   require_frames(m);
+  if (!m.channels.empty()) {  // the first channel is the machine's pair
+    m.channels[0].reference_frame = m.reference_frame;
+    m.channels[0].reference_index = m.reference_index;
+    m.channels[0].tool_frame = m.tool_frame;
+    m.channels[0].tool_index = m.tool_index;
+  }
   return m;
+}
+
+const Channel& find_channel(const Machine& m, std::string_view name) {
+  std::string list;
+  for (const Channel& c : m.channels) {
+    if (c.name == name) return c;
+    list += (list.empty() ? "" : ", ") + c.name;
+  }
+  throw std::invalid_argument("unknown channel '" + std::string(name) + "' (channels: " + list +
+                              ")");
+}
+
+namespace {
+
+// The frames whose joints lie on the path between frames a and b of the tree: each one's
+// ancestors up to (not including) the frame they share.
+std::vector<int> path_frames(const kinematics::Model& model, int a, int b) {
+  std::vector<int> up_a, up_b;
+  for (int f = a; f >= 0; f = model.parent(f)) up_a.push_back(f);
+  for (int f = b; f >= 0; f = model.parent(f)) up_b.push_back(f);
+  while (!up_a.empty() && !up_b.empty() && up_a.back() == up_b.back()) {
+    up_a.pop_back();
+    up_b.pop_back();
+  }
+  up_a.insert(up_a.end(), up_b.begin(), up_b.end());
+  return up_a;
+}
+
+}  // namespace
+
+std::vector<int> channel_values(const Machine& m, const Channel& channel) {
+  std::vector<bool> on_path(static_cast<std::size_t>(m.model.frame_count()), false);
+  auto mark = [&](int reference) {
+    for (int f : path_frames(m.model, reference, channel.tool_index)) on_path[f] = true;
+  };
+  mark(channel.reference_index);
+  if (channel.reference) {
+    for (const ReferenceSelect::Choice& c : channel.reference->frames) mark(c.frame_index);
+  }
+  std::vector<bool> wanted_q(static_cast<std::size_t>(m.model.value_count()), false);
+  for (const JointValue& v : m.values) {
+    if (on_path[v.frame]) wanted_q[v.q_index] = true;
+  }
+  for (int f = 0; f < m.model.frame_count(); ++f) {  // a mimic on the path needs its master
+    if (!on_path[f]) continue;
+    for (const Mimic& mimic : m.mimics) {
+      if (mimic.q_index == m.model.value_offset(f)) wanted_q[mimic.master_q_index] = true;
+    }
+  }
+  std::vector<int> out;
+  for (std::size_t k = 0; k < m.values.size(); ++k) {
+    if (wanted_q[m.values[k].q_index]) out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
+Machine channel_machine(const Machine& m, std::size_t k) {
+  const Channel& c = m.channels.at(k);
+  Machine out = m;
+  out.reference_frame = c.reference_frame;
+  out.reference_index = c.reference_index;
+  out.tool_frame = c.tool_frame;
+  out.tool_index = c.tool_index;
+  out.tools = c.tools;
+  out.values.clear();
+  std::vector<bool> kept_q(static_cast<std::size_t>(m.model.value_count()), false);
+  for (int v : c.values) {
+    out.values.push_back(m.values[v]);
+    kept_q[m.values[v].q_index] = true;
+  }
+  out.axes.clear();
+  for (const AxisMapping& a : m.axes) {
+    if (out.find_value(a.joint)) out.axes.push_back(a);
+  }
+  out.mimics.clear();
+  for (const Mimic& mimic : m.mimics) {
+    if (kept_q[mimic.master_q_index]) out.mimics.push_back(mimic);
+  }
+  out.channels = {c};
+  out.channels[0].values.clear();
+  for (std::size_t i = 0; i < out.values.size(); ++i) out.channels[0].values.push_back(int(i));
+  return out;
 }
 
 bool within_limits(const JointValue& v, double value) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "machine_file_can.hpp"
+#include "machine_file_channels.hpp"
 #include "machine_file_tools.hpp"
 #include "toolpose/can/canopen.hpp"
 #include "toolpose/kinematics/angles.hpp"
@@ -277,10 +278,18 @@ void build_model(Machine& m) {
   std::vector<kin::JointSpec> specs;
   for (const JointDescription& d : m.joints)
     specs.push_back({d.name, d.parent, d.child, to_kinematics(d)});
-  if (m.tools) {  // at the identity: the tip of tool 0; PoseSolver applies the active tool
-    specs.push_back({m.tools->tip_frame, m.tools->mount_frame, m.tools->tip_frame,
+  auto add_tip = [&](const Tools& t) {  // at the identity: the tip of tool 0; PoseSolver
+                                        // applies the active tool
+    specs.push_back({t.tip_frame, t.mount_frame, t.tip_frame,
                      kin::make_joint(kin::JointType::fixed, kin::Transform::identity(),
                                      Eigen::Vector3d::UnitX())});
+  };
+  if (m.channels_given) {  // each channel's tools have their own tip frame
+    for (const Channel& c : m.channels) {
+      if (c.tools) add_tip(*c.tools);
+    }
+  } else if (m.tools) {
+    add_tip(*m.tools);
   }
   m.model = kin::Model::build(specs);
 }
@@ -304,22 +313,35 @@ void take_urdf_joints(Machine& m, Fail&& fail) {
     fail("joint '" + m.joints[k].name + "': " + why);
 }
 
+// Where a tree error of build_model lies in the file: a joint's field, or the tip frame of the
+// tools (the tree's joints after the file's, one per tools: the machine's or each channel's).
+std::string tree_error_path(const Machine& m, const kin::TreeError& e) {
+  const int k = e.joint_index();
+  const int joints = static_cast<int>(m.joints.size());
+  if (k < 0) return "joints";
+  if (k < joints) return Reader::member("joints[" + std::to_string(k) + "]", e.field());
+  if (!m.channels_given) return "tools.tip_frame";
+  int tip = joints;
+  for (std::size_t c = 0; c < m.channels.size(); ++c) {
+    if (!m.channels[c].tools) continue;
+    if (tip++ == k) return "channels[" + std::to_string(c) + "].tools.tip_frame";
+  }
+  return "channels";
+}
+
 // A machine file's own joints into `m`: the model, the frames it names, the values and mimics.
 void take_file_joints(const Reader& r, const json& doc, Machine& m) {
   try {
     build_model(m);
   } catch (const kin::TreeError& e) {
-    const bool tip = e.joint_index() == static_cast<int>(m.joints.size());  // the tools' joint
-    const std::string path =
-        e.joint_index() < 0 ? "joints"
-        : tip               ? "tools.tip_frame"
-              : Reader::member("joints[" + std::to_string(e.joint_index()) + "]", e.field());
-    r.fail(path, e.what());
+    r.fail(tree_error_path(m, e), e.what());
   }
-  m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
-  m.reference_index = frame_index(r, m.model, doc, "reference_frame");
-  m.tool_frame = r.string(r.required(doc, "", "tool_frame"), "tool_frame");
-  m.tool_index = frame_index(r, m.model, doc, "tool_frame");
+  if (!m.channels_given) {  // else each channel names its frames (resolve_channels)
+    m.reference_frame = r.string(r.required(doc, "", "reference_frame"), "reference_frame");
+    m.reference_index = frame_index(r, m.model, doc, "reference_frame");
+    m.tool_frame = r.string(r.required(doc, "", "tool_frame"), "tool_frame");
+    m.tool_index = frame_index(r, m.model, doc, "tool_frame");
+  }
   add_values(m);
   if (const auto [k, why] = resolve_mimics(m); k >= 0) {
     r.fail("joints[" + std::to_string(k) + "].mimic", why);
@@ -354,9 +376,9 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
         doc, "",
         {"format", "name", "urdf", "reference_frame", "tool_frame", "can", "axes", "tools"});
   } else {
-    r.only_keys(
-        doc, "",
-        {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes", "tools"});
+    r.only_keys(doc, "",
+                {"format", "name", "reference_frame", "tool_frame", "joints", "can", "axes",
+                 "tools", "channels"});
   }
   const std::string format = r.string(r.required(doc, "", "format"), "format");
   if (format != kFormat) {
@@ -391,8 +413,10 @@ Machine parse_machine(std::string_view text, const std::string& source_name,
       m.joints.push_back(read_joint(r, joints[i], "joints[" + std::to_string(i) + "]"));
     }
     detail::read_machine_tools(r, doc, m, base_dir);
+    detail::read_channels(r, doc, m, base_dir);
     take_file_joints(r, doc, m);
   }
+  detail::resolve_channels(r, m);
   detail::read_can(r, doc, m, base_dir);
   return m;
 }
@@ -406,6 +430,7 @@ Machine machine_from_urdf(const std::filesystem::path& path) {
   m.joints = robot.joints;
   // Several leaf links: --tool names the tool frame (with_frames).
   take_urdf_joints(m, [&](const std::string& why) { throw InputFileError(m.source + ": " + why); });
+  detail::resolve_channels(Reader(m.source), m);  // the one channel `main`
   detail::read_can(Reader(m.source), json::object(), m, path.parent_path());  // the default layout
   return m;
 }
@@ -521,8 +546,10 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
   ojson doc;
   doc["format"] = kFormat;
   doc["name"] = m.name;
-  doc["reference_frame"] = m.reference_frame;
-  doc["tool_frame"] = m.tool_frame;
+  if (!m.channels_given) {
+    doc["reference_frame"] = m.reference_frame;
+    doc["tool_frame"] = m.tool_frame;
+  }
   ojson joints = ojson::array();
   for (const JointDescription& d : m.joints) joints.push_back(joint_to_json(d));
   doc["joints"] = std::move(joints);
@@ -532,8 +559,34 @@ nlohmann::ordered_json machine_to_json(const Machine& m) {
   }
   if (m.canopen) doc["can"] = {{"canopen", canopen_to_json(*m.canopen)}};
   if (!m.default_layout) doc["axes"] = axes_to_json(m);  // else implied: the default layout
-  if (m.tools) doc["tools"] = tools_to_json(*m.tools);
+  if (m.channels_given) {
+    doc["channels"] = channels_to_json(m);
+  } else if (m.tools) {
+    doc["tools"] = tools_to_json(*m.tools);
+  }
   return doc;
+}
+
+nlohmann::ordered_json channels_to_json(const Machine& m) {
+  ojson list = ojson::array();
+  for (const Channel& c : m.channels) {
+    ojson j = {{"name", c.name}, {"tool_frame", c.tool_frame}};
+    if (c.reference) {
+      ojson frames = ojson::object();
+      for (const auto& choice : c.reference->frames) {
+        frames[std::to_string(choice.value)] = choice.frame;
+      }
+      const std::string signal = c.reference->message.empty()
+                                     ? c.reference->signal
+                                     : c.reference->message + "." + c.reference->signal;
+      j["reference"] = {{"signal", signal}, {"frames", std::move(frames)}};
+    } else {
+      j["reference_frame"] = c.reference_frame;
+    }
+    if (c.tools) j["tools"] = tools_to_json(*c.tools);
+    list.push_back(std::move(j));
+  }
+  return list;
 }
 
 }  // namespace toolpose::machine

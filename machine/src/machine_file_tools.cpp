@@ -46,13 +46,13 @@ Tool read_tool(const Reader& r, const json& j, const std::string& path) {
 // The machine file's `tools` (docs/interface.md, "Tools"), before the tree is built: the frames
 // it names are checked against the joints' frames.
 // The mount frame must be a frame of the joints, the tip frame a new one.
-void check_tool_frames(const Reader& r, const json& spec,
+void check_tool_frames(const Reader& r, const std::string& at, const json& spec,
                        const std::vector<JointDescription>& joints, const Tools& t) {
   bool mount_known = false;
   for (const JointDescription& d : joints) {
     mount_known = mount_known || d.parent == t.mount_frame || d.child == t.mount_frame;
     if (d.parent == t.tip_frame || d.child == t.tip_frame) {
-      r.fail(spec.contains("tip_frame") ? "tools.tip_frame" : "tools",
+      r.fail(spec.contains("tip_frame") ? at + ".tip_frame" : at,
              "frame '" + t.tip_frame + "' is a frame of joint '" + d.name +
                  "' already: the tip frame is a new frame (give tip_frame another name)");
     }
@@ -66,28 +66,28 @@ void check_tool_frames(const Reader& r, const json& spec,
     }
     std::string list;
     for (const std::string& f : frames) list += (list.empty() ? "" : ", ") + f;
-    r.fail("tools.mount_frame", "unknown frame '" + t.mount_frame + "' (frames: " + list + ")");
+    r.fail(at + ".mount_frame", "unknown frame '" + t.mount_frame + "' (frames: " + list + ")");
   }
 }
 
 // `tools.table`: a tool table file (docs/interface.md, "Tools") or an array of tools.
-void read_tool_table(const Reader& r, const json& spec, const std::filesystem::path& base_dir,
-                     Tools& t) {
+void read_tool_table(const Reader& r, const std::string& at, const json& spec,
+                     const std::filesystem::path& base_dir, Tools& t) {
   auto it = spec.find("table");
   if (it == spec.end()) return;
   if (it->is_string()) {
-    t.table_file = r.string(*it, "tools.table");
+    t.table_file = r.string(*it, at + ".table");
     t.table_path = (base_dir / t.table_file).string();
     std::string text;
     try {
       text = read_text_file(t.table_path, "tool table");
     } catch (const InputFileError& e) {  // name the machine file and key too
-      r.fail("tools.table", e.what());
+      r.fail(at + ".table", e.what());
     }
     t.table = parse_tool_table(text, t.table_path);
   } else if (it->is_array()) {
     for (std::size_t k = 0; k < it->size(); ++k) {
-      const std::string path = "tools.table[" + std::to_string(k) + "]";
+      const std::string path = at + ".table[" + std::to_string(k) + "]";
       Tool tool = read_tool(r, (*it)[k], path);
       if (t.table.find(tool.number)) {
         r.fail(Reader::member(path, "number"),
@@ -96,41 +96,42 @@ void read_tool_table(const Reader& r, const json& spec, const std::filesystem::p
       t.table.put(std::move(tool));
     }
   } else {
-    r.fail("tools.table", "expected a tool table file name or an array of tools");
+    r.fail(at + ".table", "expected a tool table file name or an array of tools");
   }
 }
 
 // `tools.active`: the signal, or on a CANopen machine the node and object, of the active tool.
-void read_active_tool(const Reader& r, const json& spec, bool canopen, Tools& t) {
+void read_active_tool(const Reader& r, const std::string& at, const json& spec, bool canopen,
+                      Tools& t) {
   auto it = spec.find("active");
   if (it == spec.end()) return;
-  r.expect_object(*it, "tools.active");
-  r.only_keys(*it, "tools.active", {"signal", "node", "object"});
+  r.expect_object(*it, at + ".active");
+  r.only_keys(*it, at + ".active", {"signal", "node", "object"});
   if (it->contains("signal")) {
     if (it->contains("node") || it->contains("object"))
-      r.fail("tools.active", "give either signal or node and object, not both");
+      r.fail(at + ".active", "give either signal or node and object, not both");
     t.active.kind = ActiveToolSource::Kind::signal;
-    t.active.signal = r.string((*it)["signal"], "tools.active.signal");
+    t.active.signal = r.string((*it)["signal"], at + ".active.signal");
     const auto dot = t.active.signal.find('.');
     if (dot == 0 || (dot != std::string::npos && dot + 1 == t.active.signal.size())) {
-      r.fail("tools.active.signal",
+      r.fail(at + ".active.signal",
              "expected \"Signal\" or \"Message.Signal\", got '" + t.active.signal + "'");
     }
   } else {
     if (!canopen) {
-      r.fail("tools.active",
+      r.fail(at + ".active",
              "expected {\"signal\": \"NAME\"} (node and object are for CANopen machines)");
     }
-    const json& node = r.required(*it, "tools.active", "node");
+    const json& node = r.required(*it, at + ".active", "node");
     if (!node.is_number_unsigned() || node.get<unsigned>() < 1 || node.get<unsigned>() > 127)
-      r.fail("tools.active.node", "expected a node id from 1 to 127");
+      r.fail(at + ".active.node", "expected a node id from 1 to 127");
     t.active.kind = ActiveToolSource::Kind::canopen;
     t.active.node = node.get<unsigned>();
     const std::string object =
-        r.string(r.required(*it, "tools.active", "object"), "tools.active.object");
+        r.string(r.required(*it, at + ".active", "object"), at + ".active.object");
     const auto parsed = can::parse_canopen_object(object);
     if (!parsed) {
-      r.fail("tools.active.object",
+      r.fail(at + ".active.object",
              "expected an object such as \"0x2000\" or \"0x2000sub1\", got '" + object + "'");
     }
     t.active.object_index = parsed->first;
@@ -138,22 +139,21 @@ void read_active_tool(const Reader& r, const json& spec, bool canopen, Tools& t)
   }
 }
 
-Tools read_tools(const Reader& r, const json& spec, const std::vector<JointDescription>& joints,
-                 const std::filesystem::path& base_dir, bool canopen) {
-  r.expect_object(spec, "tools");
-  r.only_keys(spec, "tools", {"mount_frame", "tip_frame", "table", "active"});
+}  // namespace
+
+Tools detail::read_tools(const Reader& r, const std::string& at, const json& spec,
+                         const std::vector<JointDescription>& joints,
+                         const std::filesystem::path& base_dir, bool canopen) {
+  r.expect_object(spec, at);
+  r.only_keys(spec, at, {"mount_frame", "tip_frame", "table", "active"});
   Tools t;
-  t.mount_frame = r.string(r.required(spec, "tools", "mount_frame"), "tools.mount_frame");
-  if (spec.contains("tip_frame")) t.tip_frame = r.string(spec["tip_frame"], "tools.tip_frame");
-  check_tool_frames(r, spec, joints, t);
-  read_tool_table(r, spec, base_dir, t);
-  read_active_tool(r, spec, canopen, t);
+  t.mount_frame = r.string(r.required(spec, at, "mount_frame"), at + ".mount_frame");
+  if (spec.contains("tip_frame")) t.tip_frame = r.string(spec["tip_frame"], at + ".tip_frame");
+  check_tool_frames(r, at, spec, joints, t);
+  read_tool_table(r, at, spec, base_dir, t);
+  read_active_tool(r, at, spec, canopen, t);
   return t;
 }
-
-// `tools` of the document into m.tools, the joints read (the tip frame joins the tree when it is
-// built). A CANopen machine is known by `can.canopen`.
-}  // namespace
 
 namespace detail {
 
@@ -163,7 +163,7 @@ void read_machine_tools(const Reader& r, const json& doc, Machine& m,
   if (it == doc.end()) return;
   const auto can = doc.find("can");
   const bool canopen = can != doc.end() && can->is_object() && can->contains("canopen");
-  m.tools = read_tools(r, *it, m.joints, base_dir, canopen);
+  m.tools = read_tools(r, "tools", *it, m.joints, base_dir, canopen);
 }
 
 }  // namespace detail

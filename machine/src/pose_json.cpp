@@ -222,12 +222,18 @@ void append_name_key(std::string& out, std::string_view name) {
   out += ':';
 }
 
-// "machine" ... "tool_axis", without braces.
-void append_geometry(std::string& out, const Machine& m, const Pose& pose) {
+// "machine" ... "tool_axis", without braces; "channel" after "machine" when `channel`
+// (docs/interface.md, "Channels and buses").
+void append_geometry(std::string& out, const Machine& m, const Pose& pose, bool channel) {
   const kin::Transform& T = pose.T_reference_tool;
   append_key(out, "machine");
   append_string(out, m.name);
   out += ',';
+  if (channel) {
+    append_key(out, "channel");
+    append_string(out, m.channels.empty() ? kMainChannel : std::string_view(m.channels[0].name));
+    out += ',';
+  }
   append_key(out, "reference_frame");
   append_string(out, m.model.frame_name(pose.frames.reference));
   out += ',';
@@ -284,7 +290,7 @@ void append_velocity(std::string& out, const Pose& pose) {
 
 std::string fk_pose_json(const Machine& m, const Pose& pose, std::int32_t tool_number) {
   std::string out = "{";
-  append_geometry(out, m, pose);
+  append_geometry(out, m, pose, m.channels_given);  // fk: a one-channel machine as before
   if (pose.velocity) append_velocity(out, pose);
   out += ",\"joints\":{"sv;
   for (std::size_t i = 0; i < m.values.size(); ++i) {
@@ -315,7 +321,7 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
   out += ",\"timestamp_ns\":"sv;
   can::append_json_timestamp(out, info.time_ns);
   out += ',';
-  append_geometry(out, m, pose);
+  append_geometry(out, m, pose, true);
   append_velocity(out, pose);
   out += ",\"skew_ns\":"sv;
   can::append_json_timestamp(out, info.skew_ns);
@@ -347,13 +353,14 @@ void append_live_pose_json(std::string& out, const Machine& m, const Pose& pose,
   }
   out += '}';
   valid = append_tool_json(out, m, info.tool_number, info.tool_table) && valid;
+  valid = valid && !info.reference_unknown;
   out += ",\"valid\":"sv;
   out += valid ? "true"sv : "false"sv;
   out += '}';
 }
 
 bool live_pose_valid(const Machine& m, const Pose& pose, const LivePoseInfo& info) {
-  bool valid = pose.within_limits;
+  bool valid = pose.within_limits && !info.reference_unknown;
   for (std::size_t i = 0; i < m.values.size(); ++i) valid = valid && !info.samples[i].stale;
   if (!m.tools) return valid;
   std::string scratch;  // the tool's rule is append_tool_json's

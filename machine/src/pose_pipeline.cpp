@@ -32,7 +32,31 @@ PipelineOptions make_pipeline_options(std::string_view pose_on, double cycle_tim
   return p;
 }
 
-namespace {}  // namespace
+bool HeldChanges::heard(std::int64_t time_ns, std::int64_t value) {
+  if (value == newest()) return false;  // the same value, repeated every cycle
+  if (count_ == kCapacity) {            // more changes than poses: the oldest is settled
+    settled_ = changes_[0].value;
+    std::copy(changes_.begin() + 1, changes_.end(), changes_.begin());
+    --count_;
+  }
+  changes_[count_++] = {time_ns, value};
+  return true;
+}
+
+std::int64_t HeldChanges::take(std::int64_t time_ns) {
+  std::size_t used = 0;
+  while (used < count_ &&
+         (time_ns == can::kNoTimestamp || changes_[used].time_ns == can::kNoTimestamp ||
+          changes_[used].time_ns <= time_ns)) {
+    settled_ = changes_[used++].value;
+  }
+  if (used) {
+    std::copy(changes_.begin() + static_cast<std::ptrdiff_t>(used),
+              changes_.begin() + static_cast<std::ptrdiff_t>(count_), changes_.begin());
+    count_ -= used;
+  }
+  return settled_;
+}
 
 PipelineOptions resolve_pipeline_options(const MachineSetup& setup, PipelineOptions options) {
   if (options.pose_on_default && setup.canopen) options.assembler.pose_on = PoseOn::sync;
@@ -106,7 +130,16 @@ PosePipeline::PosePipeline(const MachineSetup& setup, PipelineOptions options)
   pose_.values.reserve(values_.size());
   pose_.values_in_limits.reserve(values_.size());
   tool_from_can_ = decoder_.tool_bound().message != nullptr;
-  tool_ = options_.tool_number.value_or(tool_from_can_ ? kNoToolYet : 0);
+  tools_.settle(options_.tool_number.value_or(tool_from_can_ ? kNoToolYet : 0));
+  reference_from_can_ = decoder_.reference_bound().message != nullptr;
+  if (reference_from_can_) {
+    const Machine& m = *setup_.machine;
+    const auto& choices = m.channels[0].reference->frames;
+    reference_solvers_.reserve(choices.size());
+    for (const auto& c : choices)
+      reference_solvers_.emplace_back(m, FramePair{c.frame_index, m.tool_index});
+    references_.settle(choices.front().value);  // before the selector's first value
+  }
   if (setup_.machine->tools) {
     board_ = setup_.tools;
     if (board_) {
@@ -128,7 +161,7 @@ void PosePipeline::follow_board() {
     solved_tool_ = kNoToolYet - 1;  // the same number may have another offset now
   }
   if (!tool_from_can_) {
-    if (const auto n = board_->take_requested_tool()) tool_ = *n;
+    if (const auto n = board_->take_requested_tool()) tools_.settle(*n);
   }
 }
 
@@ -137,15 +170,32 @@ void PosePipeline::tool_heard(std::int64_t time_ns, double value) {
     ++counters_.tool_errors;
     return;
   }
-  const auto number = static_cast<std::int32_t>(value);
-  if (number == tool_number()) return;  // the same tool, repeated every cycle
-  ++counters_.tool_changes;
-  if (tool_change_count_ == kToolChanges) {  // more changes than poses: the oldest is settled
-    tool_ = tool_changes_[0].number;
-    std::copy(tool_changes_.begin() + 1, tool_changes_.end(), tool_changes_.begin());
-    --tool_change_count_;
+  if (tools_.heard(time_ns, static_cast<std::int32_t>(value))) ++counters_.tool_changes;
+}
+
+void PosePipeline::reference_heard(std::int64_t time_ns, double value) {
+  const bool integral = value == std::floor(value) && std::abs(value) < 9.0e18;
+  const std::int64_t v = integral ? static_cast<std::int64_t>(value) : kNotAValue;
+  bool listed = false;
+  for (const auto& c : setup_.machine->channels[0].reference->frames)
+    listed = listed || c.value == v;
+  if (!listed) ++counters_.reference_errors;
+  if (references_.heard(time_ns, v)) ++counters_.reference_changes;
+}
+
+void PosePipeline::take_reference(std::int64_t time_ns) {
+  const std::int64_t v = references_.take(time_ns);
+  const auto& choices = setup_.machine->channels[0].reference->frames;
+  for (std::size_t k = 0; k < choices.size(); ++k) {
+    if (choices[k].value != v) continue;
+    if (k != reference_choice_) {
+      reference_choice_ = k;
+      solved_tool_ = kNoToolYet - 1;  // the new solver has no tool yet
+    }
+    info_.reference_unknown = false;
+    return;
   }
-  tool_changes_[tool_change_count_++] = {time_ns, number};
+  info_.reference_unknown = true;  // the reference before, not valid
 }
 
 void PosePipeline::capture(const FormedPose& formed) {
@@ -156,20 +206,10 @@ void PosePipeline::capture(const FormedPose& formed) {
   }
   rates_.at_pose(formed.time_ns, formed.axes, info_.rates);
   follow_board();
-  // The newest tool heard at or before the pose's time (untimed frames: every one heard).
-  std::size_t used = 0;
-  while (used < tool_change_count_ &&
-         (formed.time_ns == can::kNoTimestamp || tool_changes_[used].time_ns == can::kNoTimestamp ||
-          tool_changes_[used].time_ns <= formed.time_ns)) {
-    tool_ = tool_changes_[used++].number;
-  }
-  if (used) {
-    std::copy(tool_changes_.begin() + static_cast<std::ptrdiff_t>(used),
-              tool_changes_.begin() + static_cast<std::ptrdiff_t>(tool_change_count_),
-              tool_changes_.begin());
-    tool_change_count_ -= used;
-  }
-  info_.tool_number = tool_;
+  // The newest tool and reference heard at or before the pose's time (untimed frames: every one
+  // heard).
+  info_.tool_number = static_cast<std::int32_t>(tools_.take(formed.time_ns));
+  if (reference_from_can_) take_reference(formed.time_ns);
   info_.sequence = formed.sequence;
   info_.time_ns = formed.time_ns;
   info_.skew_ns = formed.skew_ns;
@@ -182,11 +222,12 @@ void PosePipeline::capture(const FormedPose& formed) {
 }
 
 void PosePipeline::solve() {
+  PoseSolver& solver = current_solver();
   if (info_.tool_number != solved_tool_ && table_) {
-    solver_.set_tool(table_->find(info_.tool_number));
+    solver.set_tool(table_->find(info_.tool_number));
     solved_tool_ = info_.tool_number;
   }
-  solver_.solve(values_, info_.rates, options_.euler_order, pose_);
+  solver.solve(values_, info_.rates, options_.euler_order, pose_);
   pose_solved_ = true;
 }
 

@@ -197,6 +197,9 @@ std::optional<int> load_service_setup(const ServiceOptions& o, machine::MachineS
   try {
     setup = machine::load_setup(o.machine_path);
     for (const std::string& w : setup.warnings) spdlog::warn("{}", w);
+    // A machine with channels: the service forms the first channel's poses (docs/interface.md,
+    // "Channels and buses"), with its joints, tools and reference.
+    setup = machine::channel_setup(setup, 0);
     if (!o.reference.empty() || !o.tool.empty() || setup.machine->tool_index < 0) {
       try {
         setup.machine = std::make_shared<const machine::Machine>(

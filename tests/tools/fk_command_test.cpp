@@ -267,5 +267,33 @@ TEST(FkCommand, ToolNumberPutsTheTipAtTheToolsOffset) {
   EXPECT_FALSE(unknown["valid"]);
 }
 
+// --channel (docs/interface.md, "Channels and buses"): the channel's tool and reference, its
+// joints the values to give; the pose names the channel.
+TEST(FkCommand, AChannelsPoseTakesOnlyItsJoints) {
+  FkOptions o;
+  o.machine_path = std::string(TOOLPOSE_SOURCE_DIR) + "/tests/data/machines/twin/twin.json";
+  o.channel = "lower";
+  o.assignments = {"C1=0", "W=400", "C2=0", "Z2=250", "X2=80"};
+  const auto pose = nlohmann::ordered_json::parse(fk(o));
+  EXPECT_EQ(pose["channel"], "lower");
+  EXPECT_EQ(pose["reference_frame"], "main_spindle");  // before the selector: the first frame
+  EXPECT_EQ(pose["tool_frame"], "turret");
+  EXPECT_EQ(pose["position"].dump(), "[80.0,0.0,250.0]");
+  EXPECT_EQ(pose["joints"].size(), 5u);
+  // The sub-spindle, turned over and 1300 mm along Z: the turret seen from its face.
+  o.reference = "sub_spindle";
+  EXPECT_EQ(nlohmann::ordered_json::parse(fk(o))["position"].dump(), "[-80.0,0.0,1050.0]");
+  // The first channel by default; X1 is not one of the lower channel's joints.
+  FkOptions upper;
+  upper.machine_path = o.machine_path;
+  upper.assignments = {"C1=0", "X1=50", "B1=0"};
+  EXPECT_EQ(nlohmann::ordered_json::parse(fk(upper))["channel"], "upper");
+  o.assignments.push_back("X1=1");
+  std::ostringstream out, err;
+  EXPECT_THROW(run_fk(o, {out, err}), UsageError);
+  o.channel = "middle";
+  EXPECT_THROW(run_fk(o, {out, err}), UsageError);
+}
+
 }  // namespace
 }  // namespace toolpose::tools

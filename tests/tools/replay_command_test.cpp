@@ -1,6 +1,8 @@
 #include "replay_command.hpp"
 
+#include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -255,6 +257,135 @@ TEST(ReplayCommand, ToolNumberIsRefusedWhereTheRecordingCarriesTheTool) {
                  "--tool-number: machine 'mill-turn-xyc' has no tools (give \"tools\" in its "
                  "machine file)");
   }
+}
+
+// --- Channels (docs/interface.md, "Channels and buses") ---
+
+const std::string kTwin = kData + "machines/twin/twin.json";
+
+// A candump -l line of one int32 axis value (0.001 units) or a one-byte PLC value.
+std::string line(double t, unsigned id, std::int64_t raw, int bytes = 4) {
+  char buf[96];
+  const auto u = static_cast<std::uint32_t>(raw);
+  std::string data;
+  for (int i = 0; i < bytes; ++i) {
+    char b[3];
+    std::snprintf(b, sizeof b, "%02X", (u >> (8 * i)) & 0xFF);
+    data += b;
+  }
+  std::snprintf(buf, sizeof buf, "(%.6f) can0 %03X#%s\n", t, id, data.c_str());
+  return buf;
+}
+
+// Ten cycles a millisecond apart, every axis of both channels in each; the PLC moves the lower
+// channel's part to the sub-spindle before the sixth.
+std::string twin_log() {
+  std::string log;
+  for (int k = 0; k < 10; ++k) {
+    const double t = 1765000000.0 + 0.001 * k;
+    if (k == 5) log += line(t - 0.0005, 0x300, 2, 1);
+    for (unsigned id = 0x101; id <= 0x107; ++id)
+      log += line(t + 0.00001 * (id - 0x100), id, 1000 * k + id);
+  }
+  return log;
+}
+
+// The twin's recording replayed with --channel `channel`.
+ReplayOptions twin_options(const std::string& channel) {
+  ReplayOptions o;
+  o.file = temp_file("twin.log", twin_log());
+  o.machine_path = kTwin;
+  o.channel = channel;
+  return o;
+}
+
+std::vector<nlohmann::ordered_json> lines_of(const std::string& out) {
+  std::vector<nlohmann::ordered_json> v;
+  std::istringstream in(out);
+  for (std::string l; std::getline(in, l);) v.push_back(nlohmann::ordered_json::parse(l));
+  return v;
+}
+
+// The jsonl poses of the twin's recording with --channel `channel`.
+std::vector<nlohmann::ordered_json> twin_poses(const std::string& channel) {
+  const ReplayRun r = replay(twin_options(channel));
+  EXPECT_EQ(r.exit, Exit::success) << r.err;
+  return lines_of(r.out);
+}
+
+TEST(ReplayChannels, TheFirstChannelByDefaultWithOnlyItsJoints) {
+  const auto poses = twin_poses("");
+  ASSERT_EQ(poses.size(), 10u);
+  for (const auto& p : poses) {
+    EXPECT_EQ(p["channel"], "upper");
+    EXPECT_EQ(p["reference_frame"], "main_spindle");
+    EXPECT_EQ(p["tool_frame"], "tip_upper");
+    std::vector<std::string> joints;
+    for (const auto& [name, j] : p["joints"].items()) joints.push_back(name);
+    EXPECT_EQ(joints, (std::vector<std::string>{"C1", "X1", "B1"}));
+  }
+  EXPECT_EQ(poses[9]["sequence"], 10);
+}
+
+TEST(ReplayChannels, TheLowerChannelsReferenceSwitchesAtThePlcFrame) {
+  const auto poses = twin_poses("lower");
+  ASSERT_EQ(poses.size(), 10u);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    EXPECT_EQ(poses[k]["channel"], "lower");
+    EXPECT_EQ(poses[k]["reference_frame"], k < 5 ? "main_spindle" : "sub_spindle") << k;
+    EXPECT_EQ(poses[k]["joints"].size(), 5u);  // C1 W C2 Z2 X2
+    EXPECT_EQ(poses[k]["valid"], true);
+  }
+}
+
+TEST(ReplayChannels, AllGivesEveryChannelsPosesInTimeOrder) {
+  const auto poses = twin_poses("all");
+  ASSERT_EQ(poses.size(), 20u);
+  std::map<std::string, int> per;
+  std::int64_t last = 0;
+  for (const auto& p : poses) {
+    ++per[p["channel"].get<std::string>()];
+    EXPECT_GE(p["timestamp_ns"].get<std::int64_t>(), last);
+    last = p["timestamp_ns"].get<std::int64_t>();
+  }
+  EXPECT_EQ(per["upper"], 10);
+  EXPECT_EQ(per["lower"], 10);
+  // Each channel numbers its own poses.
+  EXPECT_EQ(poses.back()["sequence"], 10);
+
+  ReplayOptions o = twin_options("all");
+  o.format = "summary";
+  const auto summary = nlohmann::ordered_json::parse(replay(o).out);
+  EXPECT_EQ(summary["poses"], 20);
+  EXPECT_EQ(summary["poses_by_channel"].dump(), R"({"upper":10,"lower":10})");
+  EXPECT_EQ(summary["decoded_frames"], 71);  // 70 axis frames and the PLC's
+  EXPECT_EQ(summary["unmapped_frames"], 0);
+  EXPECT_EQ(summary["reference_changes"], 1);
+  EXPECT_EQ(summary["reference_errors"], 0);
+}
+
+TEST(ReplayChannels, UnknownChannelsAndOneChannelFormatsAreUsageErrors) {
+  ReplayOptions o = twin_options("middle");
+  EXPECT_THROW(
+      {
+        try {
+          replay(o);
+        } catch (const UsageError& e) {
+          EXPECT_STREQ(e.what(), "--channel: unknown channel 'middle' (channels: upper, lower)");
+          throw;
+        }
+      },
+      UsageError);
+  o.channel = "all";
+  o.format = "csv";
+  EXPECT_THROW(replay(o), UsageError);
+  // A machine without channels has the one channel `main`.
+  ReplayOptions plain;
+  plain.file = kData + "xyc-example.log";
+  plain.channel = "main";
+  const ReplayRun r = replay(plain);
+  ASSERT_EQ(r.exit, Exit::success);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["channel"], "main");
 }
 
 }  // namespace

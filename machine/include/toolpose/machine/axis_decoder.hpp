@@ -20,6 +20,9 @@ struct AxisSample {
   bool out_of_range = false;  ///< the signal value lies outside its DBC range
   bool rate = false;  ///< a velocity signal's value: the axis's rate (mm/s, deg/s), not its value
   bool tool = false;  ///< the active tool number (axis −1; docs/interface.md, "Tools")
+  /// The value of the signal that picks the channel's reference (axis −1; docs/interface.md,
+  /// "Channels and buses").
+  bool reference = false;
 };
 
 /// What a frame was, for the counts that must add up: decoded + unmapped + decode_error = frames.
@@ -64,6 +67,9 @@ class AxisDecoder {
   /// The signal of the active tool number (message null when the machine's tool does not come
   /// from CAN). Its samples come with AxisSample::tool set.
   const Bound& tool_bound() const { return tool_bound_; }
+  /// The signal that picks the first channel's reference (message null when its reference is
+  /// fixed). Its samples come with AxisSample::reference set.
+  const Bound& reference_bound() const { return reference_bound_; }
 
   /// Classifies `frame` and writes its axis samples to `out`; returns how many in `count`.
   /// Allocates nothing.
@@ -80,14 +86,14 @@ class AxisDecoder {
   std::size_t axis_count() const { return axis_count_; }
 
  private:
-  enum class Kind : unsigned char { value, rate, tool };
+  enum class Kind : unsigned char { value, rate, tool, reference };
   struct Binding {
     int axis;
     const can::Signal* signal;
     double scale;
     double scale_divisor;  // can::exact_divisor(scale): 123456 · 0.0001 as 12.3456
     double offset;
-    Kind kind;  // a position, a velocity signal, the active tool
+    Kind kind;  // a position, a velocity signal, the active tool, the reference's selector
   };
   struct Entry {
     std::uint32_t key;  // id | extended << 31
@@ -101,9 +107,14 @@ class AxisDecoder {
   std::vector<Bound> bound_;
   std::vector<Bound> velocity_bound_;
   Bound tool_bound_{nullptr, nullptr, 1, 0};
+  Bound reference_bound_{nullptr, nullptr, 1, 0};
   std::vector<std::string> warnings_;
   void bind_velocity(const Machine& m, const can::Database& db, const AxisMapping& a, int value);
   void bind_tool(const Machine& m, const can::Database& db, const ActiveToolSource& source);
+  void bind_reference(const Machine& m, const can::Database& db, const Channel& channel);
+  /// Refuses a signal bound already (to a joint, its velocity, the tool number), naming `what`.
+  void check_free(const Machine& m, const std::string& path, const can::Signal* signal,
+                  std::string_view what) const;
   void add_binding(const Machine& m, const std::string& path, const can::Message* message,
                    const Binding& binding);
 };
@@ -126,6 +137,12 @@ struct MachineSetup {
   /// makes it from the machine's table; null in setups assembled by hand, which use the table).
   std::shared_ptr<ToolBoard> tools;
 };
+
+/// The setup of channel `k` of `whole` (docs/interface.md, "Channels and buses"): channel_machine
+/// on the same DBC or CANopen bus, its axes resolved, its own tool board. For a machine without
+/// `channels` (its one channel `main`), `whole` itself. Throws machine::InputFileError as
+/// AxisDecoder does (a channel's reference selector not in the DBC, say).
+MachineSetup channel_setup(const MachineSetup& whole, std::size_t k);
 
 /// The ids a source must receive for this machine (kernel receive filters): the axes' messages;
 /// for a CANopen machine also every PDO of its nodes, NMT, SYNC, and each node's EMCY and

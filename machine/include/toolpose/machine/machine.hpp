@@ -2,6 +2,7 @@
 /// The machine model: a kinematic tree with named joint values in interface units (mm, deg),
 /// limits, the reference and tool frames, and the CAN mapping of its axes.
 
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -97,6 +98,39 @@ struct Mimic {
   double offset;
 };
 
+/// A channel's reference frame picked by a PLC signal (docs/interface.md, "Channels and buses"):
+/// the signal's value names the frame; before its first value the first frame listed holds.
+struct ReferenceSelect {
+  std::string path;     ///< where the file gives it, "channels[1].reference", for messages
+  std::string message;  ///< empty when the file gave only the signal name
+  std::string signal;
+  struct Choice {
+    std::int64_t value;  ///< the signal's value (an integer, as the file's key writes it)
+    std::string frame;
+    int frame_index;
+  };
+  std::vector<Choice> frames;  ///< in file order
+};
+
+/// One channel of the machine (docs/interface.md, "Channels and buses"): a tool at work, its
+/// reference, its tools. A machine file without `channels` has one, `main`, made of its
+/// reference_frame, tool_frame and tools.
+struct Channel {
+  std::string name;
+  std::string tool_frame;
+  int tool_index = 0;
+  std::string reference_frame;  ///< the fixed reference, or the first frame of `reference`
+  int reference_index = 0;
+  std::optional<ReferenceSelect> reference;
+  std::optional<Tools> tools;
+  /// The channel's joints: indices into Machine::values of the movable joints on the paths
+  /// between its tool frame and each of its reference frames (a mimic joint's master with it),
+  /// in value order.
+  std::vector<int> values;
+};
+
+inline constexpr std::string_view kMainChannel = "main";
+
 struct Machine {
   std::string name;
   std::string reference_frame;
@@ -125,6 +159,10 @@ struct Machine {
   /// not in `joints`.
   std::optional<Tools> tools;
   std::string source;  ///< the file it came from, or "<embedded>"
+  /// The channels, at least one; the first one's frames and tools are also the machine's
+  /// reference_frame, tool_frame and tools above, which every one-channel reader uses.
+  std::vector<Channel> channels;
+  bool channels_given = false;  ///< the file has `channels` (else one channel `main`)
 
   /// Index into `values` by name.
   std::optional<int> find_value(std::string_view value_name) const;
@@ -155,6 +193,20 @@ void require_frames(const Machine& m);
 /// `tool` relative to `reference`; an empty name keeps the file's frame. Throws as frame_index,
 /// the message prefixed by `--reference: ` or `--tool: `.
 Machine with_frames(Machine m, std::string_view reference, std::string_view tool);
+
+/// The channel named `name`, or std::invalid_argument `unknown channel 'NAME' (channels: upper,
+/// lower)`.
+const Channel& find_channel(const Machine& m, std::string_view name);
+
+/// Channel::values for `channel` of `m` (its frames resolved): the movable joints on the paths
+/// from its tool frame to its reference frames, with the masters of the mimic joints among them.
+std::vector<int> channel_values(const Machine& m, const Channel& channel);
+
+/// The machine as channel `k` sees it: its frames and tools as the machine's, its joints as the
+/// only values (each keeping its place in the configuration vector), the axes and mimics of those
+/// joints only, and itself as the one channel. A pose pipeline on it forms the channel's poses
+/// (docs/interface.md, "Channels and buses").
+Machine channel_machine(const Machine& m, std::size_t k);
 
 /// True when the value lies within its limits (or has none).
 bool within_limits(const JointValue& v, double value);

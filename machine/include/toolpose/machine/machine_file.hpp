@@ -58,6 +58,9 @@ nlohmann::ordered_json active_tool_json(const ActiveToolSource& active);
 /// The machine file's `tools`, the table inline.
 nlohmann::ordered_json tools_to_json(const Tools& tools);
 
+/// The machine file's `channels` (docs/interface.md, "Channels and buses"), tools inline.
+nlohmann::ordered_json channels_to_json(const Machine& m);
+
 /// The machine in the machine-file format (the joints as described, the CAN part as given).
 nlohmann::ordered_json machine_to_json(const Machine& m);
 

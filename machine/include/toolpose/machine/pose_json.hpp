@@ -58,6 +58,10 @@ struct LivePoseInfo {
   std::int32_t tool_number = 0;
   /// The table the tool number is looked up in (the service's current one); null: the machine's.
   const ToolTable* tool_table = nullptr;
+  /// A channel whose reference a signal picks (docs/interface.md, "Channels and buses"): the
+  /// signal's value names no frame of the channel's; the pose is of the reference before, and not
+  /// valid.
+  bool reference_unknown = false;
 };
 
 /// Appends `,"tool":{...}` (or `,"tool":null`) for a machine with tools, nothing otherwise;
@@ -66,8 +70,8 @@ struct LivePoseInfo {
 bool append_tool_json(std::string& out, const Machine& m, std::int32_t tool_number,
                       const ToolTable* table = nullptr);
 
-/// The pose object's `valid`: within limits, no sample stale at the pose's time, and on a machine
-/// with tools a tool that is known (or 0).
+/// The pose object's `valid`: within limits, no sample stale at the pose's time, on a machine
+/// with tools a tool that is known (or 0), and a reference picked by a signal that is known.
 bool live_pose_valid(const Machine& m, const Pose& pose, const LivePoseInfo& info);
 
 /// Marks stale every sample whose node's heartbeat is lost at the pose's time.

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -35,6 +36,10 @@ struct FrameCounters {
   /// used, the tool stays as it was (docs/interface.md, "Tools").
   std::uint64_t tool_errors = 0;
   std::uint64_t tool_changes = 0;  ///< tool numbers heard that differ from the one before
+  /// Samples of a channel's reference selector whose value names none of its frames
+  /// (docs/interface.md, "Channels and buses"): the poses are not valid while it holds.
+  std::uint64_t reference_errors = 0;
+  std::uint64_t reference_changes = 0;  ///< selector values heard that differ from the one before
   /// One counter per message that carries axes (only those can fail to decode), made when the
   /// pipeline is built.
   struct MessageErrors {
@@ -42,6 +47,34 @@ struct FrameCounters {
     std::uint64_t count;
   };
   std::vector<MessageErrors> decode_errors_by_message;
+};
+
+/// Values of a state signal — the active tool, the signal that picks a channel's reference —
+/// heard and not yet used by a pose, oldest first: a pose takes the newest heard at or before its
+/// time, so one heard after its newest sample waits for the next pose. Fixed capacity: more
+/// changes than poses settle the oldest. Allocates nothing.
+class HeldChanges {
+ public:
+  explicit HeldChanges(std::int64_t settled = 0) : settled_(settled) {}
+  /// The newest value heard, or the settled one when none is pending.
+  std::int64_t newest() const { return count_ ? changes_[count_ - 1].value : settled_; }
+  /// The value before the pending changes (set from elsewhere: --tool-number, HTTP).
+  void settle(std::int64_t value) { settled_ = value; }
+  /// A value heard at `time_ns`; false when it repeats the newest (no change).
+  bool heard(std::int64_t time_ns, std::int64_t value);
+  /// Settles every change heard at or before `time_ns` (untimed frames: every one) and returns
+  /// the settled value.
+  std::int64_t take(std::int64_t time_ns);
+
+ private:
+  struct Change {
+    std::int64_t time_ns;
+    std::int64_t value;
+  };
+  static constexpr std::size_t kCapacity = 8;
+  std::array<Change, kCapacity> changes_{};
+  std::size_t count_ = 0;
+  std::int64_t settled_;
 };
 
 struct PipelineOptions {
@@ -125,11 +158,9 @@ class PosePipeline {
 
   /// The active tool from now on, for a machine whose tool comes from no signal (--tool-number,
   /// HTTP): poses formed after the call use it.
-  void set_tool_number(std::int32_t number) { tool_ = number; }
+  void set_tool_number(std::int32_t number) { tools_.settle(number); }
   /// The newest tool number heard or set (kNoToolYet before a tool signal's first frame).
-  std::int32_t tool_number() const {
-    return tool_change_count_ ? tool_changes_[tool_change_count_ - 1].number : tool_;
-  }
+  std::int32_t tool_number() const { return static_cast<std::int32_t>(tools_.newest()); }
 
  private:
   /// The callback of the callback-less forms: the pose is captured, not solved.
@@ -140,18 +171,21 @@ class PosePipeline {
   void capture(const FormedPose& formed);  // values_ and info_ of the pose
   void solve();                            // pose_ from values_
   void tool_heard(std::int64_t time_ns, double value);
-  // Tool numbers heard and not yet used by a pose, oldest first: a pose takes the newest heard at
-  // or before its time, so one heard after its newest sample waits for the next pose.
-  struct ToolChange {
-    std::int64_t time_ns;
-    std::int32_t number;
-  };
-  static constexpr std::size_t kToolChanges = 8;
-  std::array<ToolChange, kToolChanges> tool_changes_{};
-  std::size_t tool_change_count_ = 0;
-  std::int32_t tool_ = 0;         // the tool before the pending changes
-  std::int32_t solved_tool_ = 0;  // the tool solver_ has
+  void reference_heard(std::int64_t time_ns, double value);
+  void take_reference(std::int64_t time_ns);  // the pose's reference, from the selector
+  PoseSolver& current_solver() {
+    return reference_solvers_.empty() ? solver_ : reference_solvers_[reference_choice_];
+  }
+  HeldChanges tools_;             // the tool numbers heard, and the one before them
+  std::int32_t solved_tool_ = 0;  // the tool the current solver has
   bool tool_from_can_ = false;
+  // A channel whose reference a signal picks: a solver per frame it names (reference_choice_
+  // the one in use), the selector's values as heard (kNotAValue: not an integer).
+  static constexpr std::int64_t kNotAValue = std::numeric_limits<std::int64_t>::min();
+  bool reference_from_can_ = false;
+  HeldChanges references_;
+  std::vector<PoseSolver> reference_solvers_;
+  std::size_t reference_choice_ = 0;
   // The service's tool table and requested tool (null: the machine's table, --tool-number only).
   std::shared_ptr<ToolBoard> board_;
   std::shared_ptr<const ToolTable> table_;  // the table poses use now
@@ -212,13 +246,15 @@ void PosePipeline::on_frame(const can::CanFrame& frame, OnPose&& on_pose) {
   }
   // Velocity signals give rates, not values: they go to the rates; the tool number is a state;
   // the rest go to the assembler.
-  if (have_rate_signals_ || tool_from_can_) {
+  if (have_rate_signals_ || tool_from_can_ || reference_from_can_) {
     std::size_t kept = 0;
     for (std::size_t k = 0; k < n; ++k) {
       if (samples_[k].rate) {
         rates_.measured(samples_[k].axis, samples_[k].value, frame.timestamp_ns);
       } else if (samples_[k].tool) {
         tool_heard(frame.timestamp_ns, samples_[k].value);
+      } else if (samples_[k].reference) {
+        reference_heard(frame.timestamp_ns, samples_[k].value);
       } else {
         samples_[kept++] = samples_[k];
       }
