@@ -8,6 +8,7 @@ add_library(toolpose_tools
   input.cpp
   options.cpp
   replay_command.cpp
+  replay_summary.cpp
   sim_command.cpp
   sim_frames.cpp
   sim_options.cpp

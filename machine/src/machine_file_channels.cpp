@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <set>
+#include <stdexcept>
 
 #include "machine_file_tools.hpp"
 
@@ -79,12 +80,14 @@ Channel read_channel(const JsonReader& r, const json& spec, const std::string& a
   return c;
 }
 
+// The frame `name` (machine.hpp's frame_index), or the failure naming `path` and the frames.
 int find_frame(const JsonReader& r, const Machine& m, const std::string& name,
                const std::string& path) {
-  if (auto f = m.model.find_frame(name)) return *f;
-  std::string list;
-  for (int i = 0; i < m.model.frame_count(); ++i) list += (i ? ", " : "") + m.model.frame_name(i);
-  r.fail(path, "unknown frame '" + name + "' (frames: " + list + ")");
+  try {
+    return frame_index(m, name);
+  } catch (const std::invalid_argument& e) {
+    r.fail(path, e.what());
+  }
 }
 
 }  // namespace
